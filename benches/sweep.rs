@@ -55,16 +55,15 @@ fn end_to_end(c: &mut Criterion) {
         }
         g.throughput(Throughput::Elements(p.rows()));
         g.bench_function(label, |b| {
-            b.iter(|| {
-                sweep::run(
-                    &p,
-                    &RunOptions {
-                        threads: None,
-                        progress: false,
-                    },
-                )
-                .unwrap()
-            })
+            // A finished chunk is never rewritten, so each run starts from an empty directory
+            // (removed outside the timed part).
+            b.iter_batched(
+                || {
+                    let _ = std::fs::remove_dir_all(&dir);
+                },
+                |()| sweep::run(&p, &RunOptions::default()).unwrap(),
+                criterion::BatchSize::PerIteration,
+            )
         });
     }
     g.finish();

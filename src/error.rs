@@ -62,6 +62,25 @@ pub enum Error {
     /// Anything else that is the caller's input at fault.
     #[error("{0}")]
     Input(String),
+
+    /// A stop request (a signal) ended the run cleanly: every finished chunk file is on disk
+    /// and complete, the unfinished one was removed.
+    #[error(
+        "stopped by {}: {done} of {total} chunk files of this run are complete on disk; the \
+         chunk being written was abandoned whole and no unfinished file looks finished",
+        signal_name(*signal)
+    )]
+    Interrupted { signal: i32, done: u64, total: u64 },
+}
+
+/// `SIGINT`, `SIGTERM`, or `signal N`.
+pub fn signal_name(signal: i32) -> String {
+    match signal {
+        2 => "SIGINT".into(),
+        15 => "SIGTERM".into(),
+        1 => "SIGHUP".into(),
+        n => format!("signal {n}"),
+    }
 }
 
 /// Shorthand for results in this crate.

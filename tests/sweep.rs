@@ -363,8 +363,8 @@ fn a_directory_holding_a_different_sweep_is_refused_with_what_differs() {
     let spec = write_spec(tmp.path(), "a", SMALL);
     sweep(&spec, &out, &[]);
     let before = files(&out);
-    // The same sweep again is fine (and writes the same files).
-    sweep(&spec, &out, &["--threads", "1"]);
+    // The same sweep again, resumed, keeps every file as it is.
+    sweep(&spec, &out, &["--threads", "1", "--resume"]);
     assert!(files(&out) == before);
 
     let changed = write_spec(tmp.path(), "b", &SMALL.replace("seed = 7", "seed = 8"));
@@ -511,8 +511,15 @@ fn the_table_lists_every_material_and_placement_with_constraint_counts() {
     }
     assert!(stdout.contains("fastest feasible design"));
     assert!(stdout.contains("small.summary.json"));
-    // The progress bar never reaches a pipe.
-    assert!(assert.get_output().stderr.is_empty());
+    // The progress bar never reaches a pipe: stderr has what the sweep is about to do and its
+    // expected size (a progress line only comes after a minute).
+    let stderr = String::from_utf8(assert.get_output().stderr.clone()).unwrap();
+    assert!(stderr.contains("expected output: "), "{stderr}");
+    assert!(stderr.contains(" free on "), "{stderr}");
+    assert!(
+        !stderr.contains('\r') && !stderr.contains("progress:"),
+        "{stderr}"
+    );
 }
 
 #[cfg(unix)]

@@ -3,8 +3,10 @@
 mod parts;
 mod refine;
 mod run;
+mod signals;
 mod simulate;
 mod sweep;
+mod verify;
 
 use std::process::ExitCode;
 
@@ -28,6 +30,11 @@ pub enum Command {
     /// Sweep a grid or Latin hypercube over every design variable, material and placement
     /// into a Parquet dataset.
     Sweep(sweep::Args),
+    /// Check a dataset directory: which chunks of its sweep are valid, missing or corrupt
+    /// (exit 0 only when complete).
+    Verify(verify::VerifyArgs),
+    /// Rebuild a dataset's per-material summary from its files' footers alone.
+    Summary(verify::SummaryArgs),
     /// Find the fastest realistic train per material from a catalogue of real parts, with
     /// its parts list, pressure window and sensitivity.
     Parts(parts::Args),
@@ -42,6 +49,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Run(args) => run::run(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Verify(args) => verify::verify(args),
+        Command::Summary(args) => verify::summary(args),
         Command::Parts(args) => parts::run(args),
         Command::Refine(args) => refine::run(args),
     }

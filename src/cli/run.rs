@@ -58,6 +58,9 @@ pub struct Args {
     /// Run a sweep of more than 10^10 rows.
     #[arg(long, short = 'y')]
     pub yes: bool,
+    /// Start the sweep even when its expected output is larger than the free space.
+    #[arg(long)]
+    pub force: bool,
     /// No progress on stderr.
     #[arg(long, short)]
     pub quiet: bool,
@@ -118,14 +121,29 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         sweep_dir.display()
     ));
     let t = Instant::now();
-    let summary = sweep::run(
-        &plan,
-        &RunOptions {
-            threads: args.threads.map(|n| n as usize),
-            progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
-        },
-    )
-    .with_context(|| format!("sweep {spec_label}"))?;
+    // The sweep resumes: rerunning `run` after a stop (or on the same inputs) keeps every
+    // chunk already written.
+    let signals = super::signals::Signals::install()?;
+    let opts = RunOptions {
+        threads: args.threads.map(|n| n as usize),
+        progress: super::sweep::progress(args.quiet, 60.0)?,
+        resume: true,
+        shard: None,
+        force: args.force,
+        stop: Some(signals.stop.clone()),
+    };
+    let result = sweep::run(&plan, &opts);
+    signals.exit_on_next();
+    let summary = match result {
+        Err(e @ trainsweep::Error::Interrupted { signal, .. }) => {
+            eprintln!(
+                "error: {e}\nresume with the same `trainsweep run` command: the sweep continues \
+                 where it stopped"
+            );
+            return Ok(ExitCode::from((128 + signal) as u8));
+        }
+        r => r.with_context(|| format!("sweep {spec_label}"))?,
+    };
     stages.push(("sweep", t.elapsed().as_secs_f64()));
     let (_, feasible, _) = summary.total();
     progress.say(&format!(

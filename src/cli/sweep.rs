@@ -1,15 +1,19 @@
 //! `trainsweep sweep SPEC`: run a sweep spec into a Parquet dataset and print its summary.
 //!
 //! Exit codes: 0 the sweep ran (whatever share of its designs is feasible), 2 bad input or a
-//! write error (the message says what and how to fix it).
+//! write error (the message says what and how to fix it), 130 / 143 stopped by SIGINT /
+//! SIGTERM (every finished chunk is kept; `--resume` continues).
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 use anyhow::Context;
-use trainsweep::sweep::{self, Plan, RunOptions, Spec};
+use trainsweep::sweep::{self, Plan, Progress, RunOptions, Shard, Spec};
 use trainsweep::{store, Params};
+
+use super::signals::Signals;
 
 /// Flags of `trainsweep sweep`.
 #[derive(Debug, clap::Args)]
@@ -25,9 +29,30 @@ pub struct Args {
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
 
-    /// No progress bar (it is also hidden when stderr is not a terminal).
+    /// Continue an interrupted sweep: keep the chunk files that validate, write the missing
+    /// and corrupt ones. Where nothing was written yet it simply starts, so job scripts can
+    /// always pass it.
+    #[arg(long)]
+    pub resume: bool,
+
+    /// Write only shard I of N (0-based): the chunks whose number is I modulo N [default:
+    /// from SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT inside a Slurm job array, else
+    /// the whole sweep].
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+
+    /// Start even when the expected output is larger than the free space.
+    #[arg(long)]
+    pub force: bool,
+
+    /// No progress bar or progress lines.
     #[arg(long, short)]
     pub quiet: bool,
+
+    /// When stderr is not a terminal (a log), print a progress line with the rate and ETA
+    /// every SECONDS.
+    #[arg(long, value_name = "SECONDS", default_value_t = 60.0)]
+    pub log_every: f64,
 
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
@@ -42,30 +67,106 @@ pub struct Args {
     pub model: Option<PathBuf>,
 }
 
+/// The progress display for `quiet` and `log_every`: a bar on a terminal, lines in a log.
+pub fn progress(quiet: bool, log_every: f64) -> anyhow::Result<Progress> {
+    if !(log_every.is_finite() && log_every > 0.0) {
+        anyhow::bail!(
+            "--log-every {log_every}: give a positive number of seconds between progress lines"
+        );
+    }
+    Ok(if quiet {
+        Progress::Hidden
+    } else if std::io::stderr().is_terminal() {
+        Progress::Bar
+    } else {
+        Progress::Log(Duration::from_secs_f64(log_every))
+    })
+}
+
+/// The shard from `--shard`, else from a Slurm job array's environment.
+fn shard(flag: Option<&str>) -> anyhow::Result<Option<Shard>> {
+    let s = match flag {
+        Some(text) => Some(Shard::parse(text)?),
+        None => Shard::from_env(|k| std::env::var(k).ok())?,
+    };
+    // `--shard 0/1` is the whole sweep.
+    Ok(s.filter(|s| s.count > 1))
+}
+
+/// The command that continues this run.
+fn resume_command(args: &Args, shard: Option<Shard>, dir: &std::path::Path) -> String {
+    let mut c = format!(
+        "trainsweep sweep {} --out {} --resume",
+        args.spec.display(),
+        dir.display()
+    );
+    if let Some(s) = shard {
+        c.push_str(&format!(" --shard {s}"));
+    }
+    if let Some(m) = &args.model {
+        c.push_str(&format!(" --model {}", m.display()));
+    }
+    c
+}
+
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let params = match &args.model {
         Some(path) => Params::from_file(path)?,
         None => Params::default(),
     };
     let mut spec = Spec::from_file(&args.spec)?;
-    if let Some(dir) = args.out {
-        spec.output.dir = dir;
+    if let Some(dir) = &args.out {
+        spec.output.dir = dir.clone();
     }
     let plan = Plan::new(spec, params, args.yes)?;
+    let shard = shard(args.shard.as_deref())?;
+    let signals = Signals::install()?;
     let opts = RunOptions {
         threads: args.threads,
-        progress: !args.quiet && std::io::stderr().is_terminal(),
+        progress: progress(args.quiet, args.log_every)?,
+        resume: args.resume,
+        shard,
+        force: args.force,
+        stop: Some(signals.stop.clone()),
     };
-    let summary =
-        sweep::run(&plan, &opts).with_context(|| format!("sweep {}", args.spec.display()))?;
+    let dir = plan.spec.output.dir.clone();
+    let prepared =
+        sweep::prepare(&plan, &opts).with_context(|| format!("sweep {}", args.spec.display()))?;
+    if !args.quiet {
+        eprint!("{}", prepared.describe(&plan, &opts));
+    }
+    let result = sweep::execute(&plan, &prepared, &opts);
+    signals.exit_on_next();
+    let summary = match result {
+        Ok(s) => s,
+        Err(trainsweep::Error::Interrupted {
+            signal,
+            done,
+            total,
+        }) => {
+            eprintln!(
+                "error: {}\nresume with: {}",
+                trainsweep::Error::Interrupted {
+                    signal,
+                    done,
+                    total
+                },
+                resume_command(&args, shard, &dir)
+            );
+            return Ok(ExitCode::from((128 + signal) as u8));
+        }
+        Err(e) => {
+            return Err(anyhow::Error::new(e).context(format!("sweep {}", args.spec.display())))
+        }
+    };
+    let summary_file = match shard {
+        Some(s) => sweep::shard_summary_path(&dir, s),
+        None => store::summary_path(&dir),
+    };
     let text = if args.json {
         format!("{}\n", summary.to_json())
     } else {
-        format!(
-            "{}\nsummary: {}\n",
-            summary.table(),
-            store::summary_path(&plan.spec.output.dir).display()
-        )
+        format!("{}\nsummary: {}\n", summary.table(), summary_file.display())
     };
     // A closed pipe (`| head`) is not an error: the data are on disk already.
     match std::io::stdout().lock().write_all(text.as_bytes()) {

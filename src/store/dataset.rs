@@ -21,6 +21,7 @@ use arrow_array::RecordBatch;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::file::reader::{FileReader, SerializedFileReader};
 
+use super::writer;
 use crate::error::{Error, Result};
 use crate::model::Material;
 use crate::sweep::spec::{toml_differences, KEYS_THAT_DO_NOT_CHANGE_DATA};
@@ -43,6 +44,9 @@ pub const META_MATERIAL: &str = "trainsweep.material";
 pub const META_CHUNK: &str = "trainsweep.chunk";
 /// Footer key: this file's half-open range `start..end` of the sweep's global index space.
 pub const META_INDEX_RANGE: &str = "trainsweep.index_range";
+/// Footer key: the chunk's counts per placement (JSON), see `sweep::summary`.
+pub const META_GROUPS: &str = "trainsweep.groups";
+pub use super::writer::{META_DATA_BYTES, META_DATA_CRC32};
 
 /// The directory of one material: `DIR/material=<name>`.
 pub fn partition_dir(dir: &Path, material: Material) -> PathBuf {
@@ -180,16 +184,18 @@ pub fn read_footer(path: &Path) -> Result<Footer> {
     })
 }
 
-/// What a dataset directory holds before a sweep writes into it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Existing {
-    /// Nothing (the directory is missing or empty).
-    Nothing,
-    /// Files of this very sweep (they will be replaced, file by file).
-    SameSweep {
-        /// Finished chunk files found.
-        files: usize,
-    },
+/// The error for a directory holding a different sweep: what differs, key by key.
+pub fn different_sweep(dir: &Path, file: &Path, diffs: &[String]) -> Error {
+    Error::File {
+        path: dir.to_path_buf(),
+        message: format!(
+            "the output directory already holds a different sweep ({}); what differs (the \
+             directory's -> this sweep's): {}; choose another --out or output.dir, or remove \
+             the directory",
+            file.display(),
+            diffs.join("; ")
+        ),
+    }
 }
 
 fn not_a_dataset(dir: &Path, found: &Path) -> Error {
@@ -203,13 +209,38 @@ fn not_a_dataset(dir: &Path, found: &Path) -> Error {
     }
 }
 
-/// The chunk files (`material=*/part-*.parquet`) under `dir`, sorted, and the stale temporary
-/// files. Anything else that is not hidden makes the directory "not a dataset".
-fn scan(dir: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
-    let (mut files, mut stale) = (Vec::new(), Vec::new());
+/// What a dataset directory holds: its chunk files and the temporary files of unfinished ones.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Listing {
+    /// Finished chunk files: material, chunk number within the material, path; sorted.
+    pub files: Vec<(Material, u64, PathBuf)>,
+    /// Temporary files (`.part-NNNNN.parquet.tmp`) left by a run that was stopped or killed:
+    /// material, chunk number, path.
+    pub stale: Vec<(Material, u64, PathBuf)>,
+}
+
+/// `part-00012.parquet` -> 12.
+fn part_number(name: &str) -> Option<u64> {
+    let digits = name.strip_prefix("part-")?.strip_suffix(".parquet")?;
+    (!digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()))
+        .then(|| digits.parse().ok())
+        .flatten()
+}
+
+/// Lists the chunk files (`material=*/part-*.parquet`) and stale temporary files under `dir`
+/// (nothing when `dir` does not exist). Hidden files are skipped; anything else makes the
+/// directory "not a dataset", an error.
+pub fn list(dir: &Path) -> Result<Listing> {
+    let mut out = Listing::default();
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::File {
+            path: dir.to_path_buf(),
+            message: "the output path exists and is not a directory; choose another --out".into(),
+        });
+    }
     let entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((files, stale)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(out),
         Err(e) => return Err(Error::io(dir, e)),
     };
     for entry in entries {
@@ -219,99 +250,86 @@ fn scan(dir: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
         if name.starts_with('.') {
             continue;
         }
-        let is_partition = name
+        let material = name
             .strip_prefix("material=")
-            .is_some_and(|m| Material::ALL.iter().any(|k| k.name() == m))
-            && path.is_dir();
-        if !is_partition {
+            .and_then(|m| Material::ALL.into_iter().find(|k| k.name() == m));
+        let Some(material) = material.filter(|_| path.is_dir()) else {
             return Err(not_a_dataset(dir, &path));
-        }
+        };
         for inner in std::fs::read_dir(&path).map_err(|e| Error::io(&path, e))? {
             let inner = inner.map_err(|e| Error::io(&path, e))?;
             let p = inner.path();
             let n = inner.file_name().to_string_lossy().into_owned();
-            if n.starts_with(".part-") && n.ends_with(".parquet.tmp") {
-                stale.push(p);
-            } else if n.starts_with('.') {
+            if let Some(tmp) = n.strip_prefix('.').and_then(|t| t.strip_suffix(".tmp")) {
+                if let Some(part) = part_number(tmp) {
+                    out.stale.push((material, part, p));
+                }
                 continue;
-            } else if n.starts_with("part-") && n.ends_with(".parquet") && p.is_file() {
-                files.push(p);
-            } else {
-                return Err(not_a_dataset(dir, &p));
+            }
+            match part_number(&n) {
+                Some(part) if p.is_file() => out.files.push((material, part, p)),
+                _ => return Err(not_a_dataset(dir, &p)),
             }
         }
     }
-    files.sort();
-    stale.sort();
-    Ok((files, stale))
+    out.files.sort();
+    out.stale.sort();
+    Ok(out)
 }
 
-/// Checks that `dir` is missing, empty, or holds this very sweep (`identity`); anything else is
-/// refused with a message saying what differs. Stale temporary files of this sweep (from a run
-/// that was killed) are removed.
-pub fn check_existing(dir: &Path, identity: &Identity) -> Result<Existing> {
-    if dir.exists() && !dir.is_dir() {
-        return Err(Error::File {
-            path: dir.to_path_buf(),
-            message: "the output path exists and is not a directory; choose another --out".into(),
-        });
+/// Whether a file's data match the CRC-32 its footer records.
+///
+/// The checksum covers every byte before the page indexes and the footer (the magic number and
+/// every row group); the footer itself is checked by parsing it. Reads the data whole.
+pub fn check_data(path: &Path, footer: &Footer) -> std::result::Result<(), String> {
+    use std::io::{Read, Seek, SeekFrom};
+    let want = footer
+        .get(writer::META_DATA_CRC32)
+        .ok_or("the footer records no data checksum")?;
+    let bytes: u64 = footer
+        .get(writer::META_DATA_BYTES)
+        .and_then(|b| b.parse().ok())
+        .ok_or("the footer records no data length")?;
+    let mut f = File::open(path).map_err(|e| e.to_string())?;
+    let len = f.metadata().map_err(|e| e.to_string())?.len();
+    let mut tail = [0u8; 8];
+    f.seek(SeekFrom::End(-8)).map_err(|e| e.to_string())?;
+    f.read_exact(&mut tail).map_err(|e| e.to_string())?;
+    let footer_len = u64::from(u32::from_le_bytes(tail[..4].try_into().expect("4 bytes")));
+    // Between the data and the footer sit the page indexes, which the footer points to.
+    if &tail[4..] != b"PAR1" || bytes + footer_len + 8 > len {
+        return Err(format!(
+            "the file is {len} bytes but its footer describes at least {} bytes",
+            bytes + footer_len + 8
+        ));
     }
-    let (files, stale) = scan(dir)?;
-    for f in &files {
-        let footer = read_footer(f).map_err(|e| Error::File {
-            path: dir.to_path_buf(),
-            message: format!(
-                "the output directory holds a file that cannot be read ({e}); remove it or \
-                 choose another --out"
-            ),
-        })?;
-        let Some(theirs) = footer.identity() else {
-            return Err(not_a_dataset(dir, f));
-        };
-        let diffs = theirs.differences(identity);
-        if !diffs.is_empty() {
-            return Err(Error::File {
-                path: dir.to_path_buf(),
-                message: format!(
-                    "the output directory already holds a different sweep ({}); what differs \
-                     (the directory's -> this sweep's): {}; choose another --out or \
-                     output.dir, or remove the directory",
-                    f.display(),
-                    diffs.join("; ")
-                ),
-            });
-        }
+    f.seek(SeekFrom::Start(0)).map_err(|e| e.to_string())?;
+    let mut crc = crc32fast::Hasher::new();
+    let mut buf = vec![0u8; 1 << 20];
+    let mut left = bytes;
+    while left > 0 {
+        let n = (left as usize).min(buf.len());
+        f.read_exact(&mut buf[..n]).map_err(|e| e.to_string())?;
+        crc.update(&buf[..n]);
+        left -= n as u64;
     }
-    for s in stale {
-        std::fs::remove_file(&s).map_err(|e| Error::io(&s, e))?;
+    let got = format!("{:08x}", crc.finalize());
+    if got != want {
+        return Err(format!(
+            "the data do not match their checksum (CRC-32 {got}, the footer says {want}): the \
+             file was changed after it was written"
+        ));
     }
-    Ok(if files.is_empty() {
-        Existing::Nothing
-    } else {
-        Existing::SameSweep { files: files.len() }
-    })
+    Ok(())
 }
 
 /// Every chunk file of a dataset, in material (Table 3) then chunk order.
 pub fn chunk_files(dir: &Path) -> Result<Vec<(Material, PathBuf)>> {
-    let (files, _) = scan(dir)?;
-    let mut out: Vec<(Material, PathBuf)> = files
+    Ok(list(dir)?
+        .files
         .into_iter()
-        .map(|p| {
-            let part = p
-                .parent()
-                .and_then(|d| d.file_name())
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let m = part
-                .strip_prefix("material=")
-                .and_then(|m| m.parse().ok())
-                .expect("scan only returns material partitions");
-            (m, p)
-        })
-        .collect();
-    out.sort();
-    Ok(out)
+        .map(|(m, _, p)| (m, p))
+        .collect())
 }
 
 /// Reads a whole dataset back, file by file in material then chunk order (for tests and small
@@ -354,6 +372,15 @@ mod tests {
             summary_path(Path::new("out/smoke/")),
             PathBuf::from("out/smoke.summary.json")
         );
+    }
+
+    #[test]
+    fn part_numbers_parse_only_from_chunk_file_names() {
+        assert_eq!(part_number("part-00012.parquet"), Some(12));
+        assert_eq!(part_number("part-123456.parquet"), Some(123_456));
+        assert_eq!(part_number("part-.parquet"), None);
+        assert_eq!(part_number("part-1x.parquet"), None);
+        assert_eq!(part_number("notes.txt"), None);
     }
 
     #[test]

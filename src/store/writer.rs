@@ -291,15 +291,58 @@ fn parquet_schema(props: &WriterProperties) -> Result<SchemaDescriptor> {
 enum FileJob {
     /// A closed row group, in column order.
     RowGroup(Vec<ArrowColumnChunk>),
-    /// Write the footer, sync, rename.
-    Finish,
+    /// Add these footer entries and the data checksum, write the footer, sync, rename.
+    Finish(Vec<KeyValue>),
 }
+
+/// Footer key: CRC-32 (hex) of every byte of the file before the footer.
+pub const META_DATA_CRC32: &str = "trainsweep.data_crc32";
+/// Footer key: how many bytes [`META_DATA_CRC32`] covers (the file's length before its footer).
+pub const META_DATA_BYTES: &str = "trainsweep.data_bytes";
+
+/// A writer that computes the CRC-32 of everything written through it.
+#[derive(Debug)]
+pub struct Crc32Writer<W> {
+    inner: W,
+    crc: crc32fast::Hasher,
+    bytes: u64,
+}
+
+impl<W> Crc32Writer<W> {
+    fn new(inner: W) -> Self {
+        Crc32Writer {
+            inner,
+            crc: crc32fast::Hasher::new(),
+            bytes: 0,
+        }
+    }
+
+    /// The checksum and count of the bytes written so far.
+    fn sum(&self) -> (u32, u64) {
+        (self.crc.clone().finalize(), self.bytes)
+    }
+}
+
+impl<W: std::io::Write> std::io::Write for Crc32Writer<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.crc.update(&buf[..n]);
+        self.bytes += n as u64;
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+type FileWriter = SerializedFileWriter<Crc32Writer<BufWriter<File>>>;
 
 /// The file thread: splices row groups into the file while the encoders go on with the next
 /// one, then writes the footer, syncs and renames. Whatever stops it early removes the
 /// temporary file.
 fn file_loop(
-    mut writer: SerializedFileWriter<BufWriter<File>>,
+    mut writer: FileWriter,
     tmp: PathBuf,
     path: PathBuf,
     jobs: Receiver<FileJob>,
@@ -322,11 +365,27 @@ fn file_loop(
                 append().map_err(|e| fail(pq_err(&tmp, "writing Parquet", e)))?;
                 release_free_memory();
             }
-            FileJob::Finish => {
+            FileJob::Finish(extra) => {
+                // Everything before the footer goes through the checksum; the footer then
+                // records it, so a reader can tell a garbled data page from a good one.
+                writer.flush().map_err(|e| fail(Error::io(&tmp, e)))?;
+                let (crc, bytes) = writer.inner().sum();
+                for kv in extra {
+                    writer.append_key_value_metadata(kv);
+                }
+                writer.append_key_value_metadata(KeyValue::new(
+                    META_DATA_CRC32.into(),
+                    format!("{crc:08x}"),
+                ));
+                writer.append_key_value_metadata(KeyValue::new(
+                    META_DATA_BYTES.into(),
+                    bytes.to_string(),
+                ));
                 let buf = writer
                     .into_inner()
                     .map_err(|e| fail(pq_err(&tmp, "closing Parquet", e)))?;
                 let file = buf
+                    .inner
                     .into_inner()
                     .map_err(|e| fail(Error::io(&tmp, e.into_error())))?;
                 file.sync_all().map_err(|e| fail(Error::io(&tmp, e)))?;
@@ -416,7 +475,7 @@ impl<'a> ChunkWriter<'a> {
         let file = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
         let setup = || -> std::result::Result<_, ParquetError> {
             let mut writer = SerializedFileWriter::new(
-                BufWriter::with_capacity(1 << 20, file),
+                Crc32Writer::new(BufWriter::with_capacity(1 << 20, file)),
                 descr.root_schema_ptr(),
                 props,
             )?;
@@ -522,11 +581,15 @@ impl<'a> ChunkWriter<'a> {
         self.rows
     }
 
-    /// Closes the last row group and hands the file to its thread, which writes the footer,
-    /// syncs and renames it to its final name; [`PendingFile::wait`] says how that went.
-    pub fn finish(mut self) -> Result<PendingFile> {
+    /// Closes the last row group and hands the file to its thread, which adds `extra` and the
+    /// data checksum to the footer, writes it, syncs and renames the file to its final name;
+    /// [`PendingFile::wait`] says how that went.
+    pub fn finish(mut self, extra: Vec<KeyValue>) -> Result<PendingFile> {
         self.close_row_group()?;
-        let sent = self.jobs.take().map(|j| j.send(FileJob::Finish).is_ok());
+        let sent = self
+            .jobs
+            .take()
+            .map(|j| j.send(FileJob::Finish(extra)).is_ok());
         if sent != Some(true) {
             return Err(self.file_error());
         }
@@ -581,7 +644,7 @@ mod tests {
         w.write(&b.slice(0, 300)).unwrap();
         assert!(temp_path(&path).exists());
         assert!(!path.exists());
-        w.finish().unwrap().wait().unwrap();
+        w.finish(vec![]).unwrap().wait().unwrap();
         assert!(!temp_path(&path).exists());
         std::fs::read(&path).unwrap()
     }

@@ -20,7 +20,7 @@
 //! p0_gauge_pa = [150000, 200000]
 //! [output]
 //! dir = "out/example"
-//! keep = "feasible"        # or "all"
+//! keep = "feasible"        # or "all", or "top" (with top_k = 100)
 //! ```
 
 use std::ops::Range as Span;
@@ -76,14 +76,30 @@ pub enum Keep {
     All,
     /// Only the feasible ones.
     Feasible,
+    /// In each chunk file, the `k` fastest feasible designs of each placement. A design in the
+    /// `k` fastest of its material and placement over the whole sweep is in the `k` fastest of
+    /// its chunk, so the union of the files holds the exact top `k` of every group.
+    Top(u64),
 }
 
+/// Default `output.top_k` of `keep = "top"`.
+pub const DEFAULT_TOP_K: u64 = 100;
+
 impl Keep {
-    /// `all` or `feasible`.
+    /// `all`, `feasible` or `top`.
     pub fn name(self) -> &'static str {
         match self {
             Keep::All => "all",
             Keep::Feasible => "feasible",
+            Keep::Top(_) => "top",
+        }
+    }
+
+    /// `k` of `keep = "top"`.
+    pub fn top_k(self) -> Option<u64> {
+        match self {
+            Keep::Top(k) => Some(k),
+            _ => None,
         }
     }
 }
@@ -214,6 +230,7 @@ impl RawBounds {
 struct RawOutput {
     dir: Option<Spanned<String>>,
     keep: Option<Spanned<String>>,
+    top_k: Option<Spanned<i64>>,
     row_group_rows: Option<Spanned<i64>>,
     chunk_rows: Option<Spanned<i64>>,
     compression: Option<Spanned<String>>,
@@ -253,6 +270,8 @@ struct CanonicalGrid {
 #[derive(Debug, Serialize, Deserialize)]
 struct CanonicalOutput {
     keep: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    top_k: Option<u64>,
     row_group_rows: u64,
     chunk_rows: u64,
     compression: String,
@@ -591,13 +610,38 @@ impl Spec {
             out.keep = match k.get_ref().as_str() {
                 "all" => Keep::All,
                 "feasible" => Keep::Feasible,
+                "top" => Keep::Top(DEFAULT_TOP_K),
                 other => {
                     return Err(loc.err(
                         k.span(),
-                        format!("output.keep = {other:?} is not known; use one of: all, feasible"),
+                        format!(
+                            "output.keep = {other:?} is not known; use one of: all, feasible, top"
+                        ),
                     ))
                 }
             };
+        }
+        if let Some(t) = &raw.top_k {
+            let v = *t.get_ref();
+            if !matches!(out.keep, Keep::Top(_)) {
+                return Err(loc.err(
+                    t.span(),
+                    format!(
+                        "output.top_k = {v} only applies to keep = \"top\"; set keep = \"top\" \
+                         or remove top_k"
+                    ),
+                ));
+            }
+            if !(1..=1_000_000).contains(&v) {
+                return Err(loc.err(
+                    t.span(),
+                    format!(
+                        "output.top_k = {v} must be in 1 ..= 1000000 (designs kept per chunk, \
+                         material and placement)"
+                    ),
+                ));
+            }
+            out.keep = Keep::Top(v as u64);
         }
         let positive = |v: &Option<Spanned<i64>>, key: &str, what: &str| -> Result<Option<u64>> {
             match v {
@@ -767,6 +811,7 @@ impl Spec {
             bounds: self.resolve_bounds(model),
             output: CanonicalOutput {
                 keep: self.output.keep.name().into(),
+                top_k: self.output.keep.top_k(),
                 row_group_rows: self.output.row_group_rows,
                 chunk_rows: self.output.chunk_rows,
                 compression,

@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use serde::ser::{SerializeMap, Serializer};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::model::{Constraint, Design, Material, Placement, Var};
 use crate::sim::Evaluation;
@@ -135,6 +135,72 @@ impl Group {
     }
 }
 
+/// A group as one chunk file's footer records it (`trainsweep.groups`, JSON): the chunk's
+/// counts, so that a summary can be rebuilt from the files alone, whatever rows they keep.
+#[derive(Debug, Serialize, Deserialize)]
+struct FooterGroup {
+    placement: String,
+    designs: u64,
+    feasible: u64,
+    violated: [u64; 8],
+    fastest: Option<FooterFastest>,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct FooterFastest {
+    sample_id: u64,
+    t_finish_s: f64,
+    x_stop_m: f64,
+    mass_kg: f64,
+    /// The design variables in `Var::ALL` order.
+    design: [f64; 6],
+}
+
+/// The footer form of one chunk's groups (one per placement).
+pub fn groups_to_footer(groups: &[Group]) -> String {
+    let v: Vec<FooterGroup> = groups
+        .iter()
+        .map(|g| FooterGroup {
+            placement: g.placement.name().into(),
+            designs: g.designs,
+            feasible: g.feasible,
+            violated: g.violated,
+            fastest: g.fastest.map(|f| FooterFastest {
+                sample_id: f.sample_id,
+                t_finish_s: f.t_finish_s,
+                x_stop_m: f.x_stop_m,
+                mass_kg: f.mass_kg,
+                design: Var::ALL.map(|v| f.design.get(v)),
+            }),
+        })
+        .collect();
+    serde_json::to_string(&v).expect("groups always serialise")
+}
+
+/// Reads the groups of a chunk of `material` back from its footer form.
+pub fn groups_from_footer(material: Material, text: &str) -> Result<Vec<Group>, String> {
+    let v: Vec<FooterGroup> = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    v.into_iter()
+        .map(|g| {
+            let placement: Placement = g.placement.parse().map_err(|e| format!("{e}"))?;
+            Ok(Group {
+                material,
+                placement,
+                designs: g.designs,
+                feasible: g.feasible,
+                violated: g.violated,
+                fastest: g.fastest.map(|f| Fastest {
+                    sample_id: f.sample_id,
+                    design: Design::from_array(f.design, material, placement),
+                    t_finish_s: f.t_finish_s,
+                    x_stop_m: f.x_stop_m,
+                    mass_kg: f.mass_kg,
+                }),
+            })
+        })
+        .collect()
+}
+
 struct Violated<'a>(&'a [u64; 8]);
 
 impl Serialize for Violated<'_> {
@@ -172,21 +238,32 @@ pub struct Summary {
     pub seed: u64,
     /// The dataset directory.
     pub dir: PathBuf,
-    /// `all` or `feasible`.
+    /// `all`, `feasible` or `top`.
     pub keep: &'static str,
+    /// `top_k` of `keep = "top"`.
+    pub top_k: Option<u64>,
+    /// The shard this summary covers (`i/N`), or none for the whole sweep.
+    pub shard: Option<String>,
+    /// `run` (made by the sweep that wrote the files) or `files` (rebuilt from the files'
+    /// footers by `trainsweep summary`).
+    pub source: &'static str,
     /// Design points per material and placement.
     pub designs_per_group: u64,
-    /// Rows evaluated (designs x materials x placements).
+    /// Rows covered (designs x materials x placements, or the shard's share of them).
     pub rows: u64,
-    /// Rows written to the dataset.
+    /// Rows the covered chunk files hold.
     pub rows_written: u64,
-    /// Chunk files written.
+    /// Chunk files covered.
     pub files: u64,
-    /// Worker threads.
+    /// Of those, files that were already on disk and valid (a resumed run keeps them).
+    pub files_resumed: u64,
+    /// Rows this run evaluated (the rest were on disk already).
+    pub rows_evaluated: u64,
+    /// Worker threads (0 when rebuilt from the files).
     pub threads: usize,
-    /// Wall time of the sweep (s).
+    /// Wall time of this run (s; 0 when rebuilt from the files).
     pub elapsed_s: f64,
-    /// Rows evaluated per second of wall time.
+    /// Rows this run evaluated per second of wall time.
     pub rows_per_s: f64,
     /// Per material and placement, in Table 3 then placement order.
     pub groups: Vec<Group>,
@@ -255,17 +332,42 @@ impl Summary {
             count(placements as u64, "placement"),
             count(self.rows, "row")
         );
-        let _ = writeln!(
-            s,
-            "{:.2} s on {} ({} rows/s); wrote {} (keep = {}) in {} to {}",
-            self.elapsed_s,
-            count(self.threads as u64, "thread"),
-            thousands(self.rows_per_s.round() as u64),
-            count(self.rows_written, "row"),
-            self.keep,
-            count(self.files, "file"),
-            self.dir.display()
-        );
+        if let Some(shard) = &self.shard {
+            let _ = writeln!(s, "shard {shard}: {} of them", count(self.rows, "row"));
+        }
+        let keep = match self.top_k {
+            Some(k) => format!("{} (top_k = {k})", self.keep),
+            None => self.keep.to_string(),
+        };
+        if self.source == "files" {
+            let _ = writeln!(
+                s,
+                "rebuilt from the footers of {}: {} (keep = {keep}) in {}",
+                count(self.files, "file"),
+                count(self.rows_written, "row"),
+                self.dir.display()
+            );
+        } else {
+            let _ = writeln!(
+                s,
+                "{:.2} s on {}: evaluated {} ({} rows/s){}; {} (keep = {keep}) in {} in {}",
+                self.elapsed_s,
+                count(self.threads as u64, "thread"),
+                count(self.rows_evaluated, "row"),
+                thousands(self.rows_per_s.round() as u64),
+                if self.files_resumed > 0 {
+                    format!(
+                        ", kept {} already on disk",
+                        count(self.files_resumed, "file")
+                    )
+                } else {
+                    String::new()
+                },
+                count(self.rows_written, "row"),
+                count(self.files, "file"),
+                self.dir.display()
+            );
+        }
         s.push('\n');
         let _ = write!(
             s,
@@ -365,6 +467,16 @@ mod tests {
             g
         };
         let forward: Vec<usize> = (0..40).collect();
+        let mut g = fold(&forward);
+        g.fastest = Some(Fastest {
+            sample_id: 17,
+            design: designs[3].design,
+            t_finish_s: 5.572_101_234_567_89,
+            x_stop_m: 0.1 + 0.2,
+            mass_kg: std::f64::consts::PI,
+        });
+        let back = groups_from_footer(g.material, &groups_to_footer(&[g, g])).unwrap();
+        assert_eq!(back, vec![g, g], "the footer form round-trips every bit");
         let backward: Vec<usize> = (0..40).rev().collect();
         assert_eq!(fold(&forward), fold(&backward));
         assert_eq!(fold(&forward).designs, 40);

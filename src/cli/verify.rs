@@ -1,0 +1,205 @@
+//! `trainsweep verify DIR` and `trainsweep summary DIR`: what a dataset directory holds.
+//!
+//! `verify` checks every chunk of the sweep the directory holds (the spec and model come from
+//! the files' footers, or from `--spec`): present and valid (footer, identity, counts, row
+//! count and the CRC-32 of the data), missing, or corrupt. Exit 0 only when every chunk is
+//! valid, 1 when some are missing or corrupt, 2 when the directory cannot be read or holds a
+//! different sweep.
+//!
+//! `summary` rebuilds the per-material summary from the footers alone (they carry each
+//! chunk's counts, whatever rows the files keep), writes `DIR.summary.json` when the dataset
+//! is complete, and exits 1 when it is not.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context;
+use serde_json::json;
+use trainsweep::sweep::{self, survey, ChunkState, Plan, Spec};
+use trainsweep::{store, Params};
+
+/// Flags of `trainsweep verify`.
+#[derive(Debug, clap::Args)]
+pub struct VerifyArgs {
+    /// The dataset directory.
+    pub dir: PathBuf,
+
+    /// Check against this spec instead of the one in the files' footers (needed when no file
+    /// is readable).
+    #[arg(long, value_name = "SPEC")]
+    pub spec: Option<PathBuf>,
+
+    /// Model file that goes with --spec.
+    #[arg(long, value_name = "FILE", requires = "spec")]
+    pub model: Option<PathBuf>,
+
+    /// Check footers only, not the data checksums (does not read the files whole).
+    #[arg(long)]
+    pub quick: bool,
+
+    /// Print the canonical spec the dataset was made with (to resume it) and exit.
+    #[arg(long)]
+    pub print_spec: bool,
+
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Flags of `trainsweep summary`.
+#[derive(Debug, clap::Args)]
+pub struct SummaryArgs {
+    /// The dataset directory (the union of shards, or one shard's share of it).
+    pub dir: PathBuf,
+
+    /// Print the summary as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn plan(dir: &Path, spec: Option<&Path>, model: Option<&Path>) -> anyhow::Result<Plan> {
+    Ok(match spec {
+        Some(path) => {
+            let params = match model {
+                Some(m) => Params::from_file(m)?,
+                None => Params::default(),
+            };
+            let mut spec = Spec::from_file(path)?;
+            spec.output.dir = dir.to_path_buf();
+            Plan::new(spec, params, true)?
+        }
+        None => sweep::plan_of_dataset(dir)?,
+    })
+}
+
+/// `material=pvc/part-00003.parquet`, relative to the dataset.
+fn chunk_name(plan: &Plan, id: u64) -> String {
+    let c = plan.chunk(id);
+    format!("material={}/part-{:05}.parquet", c.material.name(), c.part)
+}
+
+fn print(text: &str) -> anyhow::Result<()> {
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("writing to stdout"),
+        _ => Ok(()),
+    }
+}
+
+pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
+    let plan = plan(&args.dir, args.spec.as_deref(), args.model.as_deref())
+        .with_context(|| format!("verify {}", args.dir.display()))?;
+    if args.print_spec {
+        print(&plan.spec.to_toml(&plan.params.bounds))?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    let deep = !args.quick;
+    let s = survey(&plan, &args.dir, &|_| deep)
+        .with_context(|| format!("verify {}", args.dir.display()))?;
+    let (valid, missing, corrupt) = s.counts();
+    let mut missing_ids = Vec::new();
+    let mut corrupt_list = Vec::new();
+    for (id, st) in s.states.iter().enumerate() {
+        match st {
+            ChunkState::Missing => missing_ids.push(id as u64),
+            ChunkState::Corrupt { path, reason } => corrupt_list.push((path.clone(), reason)),
+            ChunkState::Valid(_) => {}
+        }
+    }
+    let complete = s.complete();
+    let hash = plan.identity().hash();
+    if args.json {
+        let v = json!({
+            "dir": args.dir,
+            "sweep": plan.spec.name,
+            "spec_hash": hash,
+            "chunks": plan.chunks(),
+            "valid": valid,
+            "missing": missing_ids.iter().map(|&c| chunk_name(&plan, c)).collect::<Vec<_>>(),
+            "corrupt": corrupt_list.iter().map(|(p, r)| json!({"path": p, "reason": r})).collect::<Vec<_>>(),
+            "unfinished_temporary_files": s.stale.iter().map(|(_, p)| p).collect::<Vec<_>>(),
+            "data_checked": deep,
+            "complete": complete,
+        });
+        print(&format!("{}\n", serde_json::to_string_pretty(&v)?))?;
+    } else {
+        let mut t = format!(
+            "dataset {}: sweep {:?} (spec hash {hash}), {} chunk files\n  valid    {valid}{}\n  \
+             missing  {missing}\n  corrupt  {corrupt}\n",
+            args.dir.display(),
+            plan.spec.name,
+            plan.chunks(),
+            if deep { "" } else { " (footers only, --quick)" }
+        );
+        if !missing_ids.is_empty() {
+            t.push_str(&format!(
+                "missing chunks {}:\n",
+                survey::ranges(&missing_ids)
+            ));
+            for &c in missing_ids.iter().take(20) {
+                t.push_str(&format!("  {}\n", chunk_name(&plan, c)));
+            }
+            if missing_ids.len() > 20 {
+                t.push_str(&format!("  ... and {} more\n", missing_ids.len() - 20));
+            }
+        }
+        for (p, r) in &corrupt_list {
+            t.push_str(&format!("corrupt: {}: {r}\n", p.display()));
+        }
+        if !s.stale.is_empty() {
+            t.push_str(&format!(
+                "unfinished temporary files: {} (a stopped run's; --resume removes them)\n",
+                s.stale.len()
+            ));
+        }
+        t.push_str(if complete {
+            "complete: every chunk is present and valid\n"
+        } else {
+            "incomplete: run the sweep again with --resume to write the missing and corrupt \
+             chunks (`trainsweep verify DIR --print-spec > spec.toml` gives its spec)\n"
+        });
+        print(&t)?;
+    }
+    Ok(if complete {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+pub fn summary(args: SummaryArgs) -> anyhow::Result<ExitCode> {
+    let ctx = || format!("summary {}", args.dir.display());
+    let plan = plan(&args.dir, None, None).with_context(ctx)?;
+    let s = survey(&plan, &args.dir, &|_| false).with_context(ctx)?;
+    let all: Vec<u64> = (0..plan.chunks()).collect();
+    let summary = sweep::summarize(&plan, &s, &all);
+    let complete = s.complete();
+    if complete {
+        sweep::write_atomically(&store::summary_path(&args.dir), &summary.to_json())
+            .with_context(ctx)?;
+    }
+    let text = if args.json {
+        format!("{}\n", summary.to_json())
+    } else {
+        let mut t = summary.table();
+        if complete {
+            t.push_str(&format!(
+                "\nsummary: {}\n",
+                store::summary_path(&args.dir).display()
+            ));
+        }
+        t
+    };
+    print(&text)?;
+    if !complete {
+        let (valid, missing, corrupt) = s.counts();
+        eprintln!(
+            "incomplete: the summary covers the {valid} valid chunk files of {} (missing: \
+             {missing}, corrupt: {corrupt}; `trainsweep verify {}` lists them)",
+            plan.chunks(),
+            args.dir.display()
+        );
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}

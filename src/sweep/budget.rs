@@ -1,0 +1,207 @@
+//! The storage budget: how many bytes a sweep will write, and how many the target has free.
+//!
+//! The expected size is rows kept x measured bytes per row + files x measured bytes per file.
+//! How many rows `keep = "feasible"` or `"top"` keeps depends on the feasible share of the
+//! spec's box, so a pilot of up to [`PILOT_POINTS`] design points per material, spread over the
+//! sampler's index space, is evaluated first (a few milliseconds).
+
+use std::path::{Path, PathBuf};
+
+use super::plan::Plan;
+use super::spec::{Compression, Keep};
+use super::with_placement;
+use crate::model::Design;
+use crate::sim::{evaluate, evaluate_many};
+
+/// Bytes per row of a file that keeps every row, zstd (level 1). Measured on this project's
+/// reference machine: `sweeps/default.toml` (28,000,000 rows, keep = all) wrote
+/// 2,913,166,170 bytes in 7 files, 104.0 bytes per row; docs/sweeps.md has the command.
+pub const BYTES_PER_ROW_ALL_ZSTD: f64 = 104.0;
+
+/// Bytes per row of a file that keeps only scattered rows (feasible or top), zstd: the
+/// repetition that row blocks give (see `plan`) is gone, so these compress less. Measured:
+/// keep = feasible over 10^8 rows (`sweeps/overnight.toml` scaled down), 137 bytes per row.
+pub const BYTES_PER_ROW_SPARSE_ZSTD: f64 = 137.0;
+
+/// Bytes per row without compression (measured on the smoke sweep, keep = all).
+pub const BYTES_PER_ROW_UNCOMPRESSED: f64 = 252.0;
+
+/// Bytes per file besides its rows: the footer (schema, spec, model, counts) and page
+/// headers. Measured: an empty chunk file of the default spec is 10,245 bytes.
+pub const BYTES_PER_FILE: f64 = 12_000.0;
+
+/// Design points per material the pilot evaluates.
+pub const PILOT_POINTS: u64 = 2048;
+
+/// What a run is expected to write.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// Rows the files will hold.
+    pub rows: u64,
+    /// Files.
+    pub files: u64,
+    /// Bytes per row used.
+    pub bytes_per_row: f64,
+    /// Expected bytes in all.
+    pub bytes: u64,
+    /// The pilot's feasible share (over every material and placement).
+    pub feasible_rate: f64,
+}
+
+/// Bytes per row for `keep` and `compression`.
+pub fn bytes_per_row(keep: Keep, compression: Compression) -> f64 {
+    match (keep, compression) {
+        (_, Compression::None) => BYTES_PER_ROW_UNCOMPRESSED,
+        (Keep::All, Compression::Zstd(_)) => BYTES_PER_ROW_ALL_ZSTD,
+        (_, Compression::Zstd(_)) => BYTES_PER_ROW_SPARSE_ZSTD,
+    }
+}
+
+/// Feasible share per material (in the plan's order) and placement, from a pilot sample.
+pub fn pilot_feasible_rates(plan: &Plan) -> Vec<Vec<f64>> {
+    let n = plan.designs().min(PILOT_POINTS);
+    let placements = &plan.spec.placements;
+    let filler = evaluate(&plan.params, &Design::TABLE4, &plan.sim);
+    plan.spec
+        .materials
+        .iter()
+        .map(|&m| {
+            let designs: Vec<Design> = (0..n)
+                .map(|i| {
+                    let j = (u128::from(i) * u128::from(plan.designs()) / u128::from(n)) as u64;
+                    Design::from_array(plan.sampler.point(j), m, placements[0])
+                })
+                .collect();
+            let mut evals = vec![filler; designs.len()];
+            evaluate_many(&plan.params, &designs, &plan.sim, &mut evals);
+            placements
+                .iter()
+                .map(|&p| {
+                    let ok = evals
+                        .iter()
+                        .filter(|e| with_placement(&plan.params, e, p).feasible())
+                        .count();
+                    ok as f64 / n.max(1) as f64
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The expected output of writing `chunks` of `plan`.
+pub fn estimate(plan: &Plan, chunks: &[u64]) -> Estimate {
+    let keep = plan.spec.output.keep;
+    let rates = match keep {
+        Keep::All => Vec::new(),
+        _ => pilot_feasible_rates(plan),
+    };
+    let np = plan.spec.placements.len() as f64;
+    let per = plan.chunks_per_material();
+    let mut rows = 0f64;
+    for &c in chunks {
+        let chunk = plan.chunk(c);
+        let n = (chunk.rows.end - chunk.rows.start) as f64;
+        let m = (c / per) as usize;
+        rows += match keep {
+            Keep::All => n,
+            Keep::Feasible => rates[m].iter().map(|r| r * n / np).sum(),
+            Keep::Top(k) => rates[m].iter().map(|r| (r * n / np).min(k as f64)).sum(),
+        };
+    }
+    let feasible_rate = if rates.is_empty() {
+        f64::NAN
+    } else {
+        let all: Vec<f64> = rates.iter().flatten().copied().collect();
+        all.iter().sum::<f64>() / all.len() as f64
+    };
+    let bpr = bytes_per_row(keep, plan.spec.output.compression);
+    let files = chunks.len() as u64;
+    Estimate {
+        rows: rows.round() as u64,
+        files,
+        bytes_per_row: bpr,
+        bytes: (rows * bpr + files as f64 * BYTES_PER_FILE).round() as u64,
+        feasible_rate,
+    }
+}
+
+/// Free bytes (for an unprivileged user) on the file system that holds `dir`, or its nearest
+/// existing ancestor, and that directory.
+pub fn free_space(dir: &Path) -> Option<(u64, PathBuf)> {
+    let mut d = if dir.as_os_str().is_empty() {
+        PathBuf::from(".")
+    } else {
+        dir.to_path_buf()
+    };
+    loop {
+        if d.is_dir() {
+            break;
+        }
+        match d.parent() {
+            Some(p) if !p.as_os_str().is_empty() => d = p.to_path_buf(),
+            _ => {
+                d = PathBuf::from(".");
+                break;
+            }
+        }
+    }
+    statvfs_free(&d).map(|b| (b, d))
+}
+
+#[cfg(unix)]
+fn statvfs_free(dir: &Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    let mut st = std::mem::MaybeUninit::<libc::statvfs>::uninit();
+    // SAFETY: `c` is a valid NUL-terminated path and `st` points to writable memory of the
+    // right type; statvfs fills it on success.
+    let rc = unsafe { libc::statvfs(c.as_ptr(), st.as_mut_ptr()) };
+    if rc != 0 {
+        return None;
+    }
+    // SAFETY: statvfs returned 0, so it initialised `st`.
+    let st = unsafe { st.assume_init() };
+    #[allow(clippy::unnecessary_cast)] // the field types differ between platforms
+    Some(st.f_bavail as u64 * st.f_frsize as u64)
+}
+
+#[cfg(not(unix))]
+fn statvfs_free(_dir: &Path) -> Option<u64> {
+    None
+}
+
+/// `1.23 GB`, `456 MB`, `789 kB`, `12 B` (decimal units, as `df -H` prints them).
+pub fn human_bytes(b: u64) -> String {
+    let x = b as f64;
+    if x >= 1e12 {
+        format!("{:.2} TB", x / 1e12)
+    } else if x >= 1e9 {
+        format!("{:.2} GB", x / 1e9)
+    } else if x >= 1e6 {
+        format!("{:.1} MB", x / 1e6)
+    } else if x >= 1e3 {
+        format!("{:.0} kB", x / 1e3)
+    } else {
+        format!("{b} B")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn human_bytes_uses_decimal_units() {
+        assert_eq!(human_bytes(12), "12 B");
+        assert_eq!(human_bytes(2_913_166_170), "2.91 GB");
+        assert_eq!(human_bytes(57_000_000), "57.0 MB");
+    }
+
+    #[test]
+    fn the_free_space_of_a_missing_directory_is_its_ancestors() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (free, at) = free_space(&tmp.path().join("a/b/c")).unwrap();
+        assert_eq!(at, tmp.path());
+        assert!(free > 0);
+    }
+}

@@ -1,0 +1,636 @@
+//! Overnight-grade sweeps, end to end with the real binary: resume, SIGKILL at random moments,
+//! SIGINT and SIGTERM, shards as separate processes, `verify`, `summary`, and the faults (a
+//! changed spec, corrupt files, a read-only directory, a full disk, too little free space).
+//!
+//! Every comparison is against an uninterrupted run of the same spec, byte for byte: each
+//! sweep writes into a directory called `d` (relative, under its own working directory), so the
+//! spec stored in the footers is the same and so are the files.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+fn bin() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_trainsweep"))
+}
+
+/// A working directory with a spec in it; sweeps write to `d` inside it.
+struct Work {
+    _tmp: tempfile::TempDir,
+    root: PathBuf,
+    spec: PathBuf,
+}
+
+impl Work {
+    fn new(spec: &str) -> Work {
+        let tmp = tempfile::tempdir().unwrap();
+        let root = tmp.path().to_path_buf();
+        let spec_path = root.join("spec.toml");
+        std::fs::write(&spec_path, spec).unwrap();
+        Work {
+            _tmp: tmp,
+            root,
+            spec: spec_path,
+        }
+    }
+
+    fn dir(&self) -> PathBuf {
+        self.root.join("d")
+    }
+
+    fn cmd(&self, args: &[&str]) -> Command {
+        let mut c = Command::new(bin());
+        c.current_dir(&self.root)
+            .env_remove("SLURM_ARRAY_TASK_ID")
+            .env_remove("SLURM_ARRAY_TASK_COUNT")
+            .args(args);
+        c
+    }
+
+    fn sweep_cmd(&self, extra: &[&str]) -> Command {
+        let mut c = self.cmd(&["sweep", "spec.toml", "--out", "d", "--quiet", "--json"]);
+        c.args(extra);
+        c
+    }
+
+    /// Runs a sweep to the end; its summary JSON.
+    fn sweep(&self, extra: &[&str]) -> Value {
+        let out = self.sweep_cmd(extra).output().unwrap();
+        assert!(out.status.success(), "sweep failed: {}", stderr(&out));
+        serde_json::from_slice(&out.stdout).unwrap()
+    }
+
+    fn spawn(&self, extra: &[&str]) -> Child {
+        self.sweep_cmd(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    }
+
+    fn verify(&self, extra: &[&str]) -> (Option<i32>, Value) {
+        let mut args = vec!["verify", "d", "--json"];
+        args.extend(extra);
+        let out = self.cmd(&args).output().unwrap();
+        let v = serde_json::from_slice(&out.stdout)
+            .unwrap_or_else(|e| panic!("verify printed no JSON ({e}): {}", stderr(&out)));
+        (out.status.code(), v)
+    }
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Every file under `dir`, by relative path, with its bytes (hidden files included, so that a
+/// leftover temporary file shows).
+fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+fn chunk_files(dir: &Path) -> Vec<String> {
+    files(dir)
+        .into_keys()
+        .filter(|k| k.ends_with(".parquet") && !k.contains("/."))
+        .collect()
+}
+
+fn assert_same_dataset(got: &Path, want: &Path) {
+    let (g, w) = (files(got), files(want));
+    assert_eq!(
+        g.keys().collect::<Vec<_>>(),
+        w.keys().collect::<Vec<_>>(),
+        "the same files"
+    );
+    for (k, v) in &w {
+        assert!(g[k] == *v, "{k} differs from the uninterrupted run's");
+    }
+}
+
+/// About 1.4 M rows in 28 chunks of 50 000: a second or two on two cores.
+const MEDIUM: &str = "sampler = \"lhs\"\nsamples = 100000\nseed = 7\n\
+                      [output]\nchunk_rows = 50000\nrow_group_rows = 25000\n";
+
+/// 84 000 rows in 21 chunks.
+const SMALL: &str = "sampler = \"lhs\"\nsamples = 6000\nseed = 3\n\
+                     [output]\nchunk_rows = 4000\nrow_group_rows = 2000\n";
+
+fn reference(spec: &str) -> Work {
+    let w = Work::new(spec);
+    w.sweep(&[]);
+    w
+}
+
+fn signal(child: &Child, sig: i32) {
+    // SAFETY: kill only sends a signal to our own child process.
+    let rc = unsafe { libc::kill(child.id() as i32, sig) };
+    assert_eq!(rc, 0);
+}
+
+fn wait_for_chunks(dir: &Path, n: usize, child: &mut Child) {
+    let t = Instant::now();
+    while chunk_files(dir).len() < n {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the sweep ended before {n} chunks were written"
+        );
+        assert!(t.elapsed() < Duration::from_secs(60), "no progress");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn resume_redoes_missing_and_corrupt_chunks_and_ends_with_the_uninterrupted_dataset() {
+    let want = reference(SMALL);
+    let w = Work::new(SMALL);
+    // --resume where nothing was written simply starts.
+    let first = w.sweep(&["--resume"]);
+    assert_eq!(first["files_resumed"], 0);
+    assert_same_dataset(&w.dir(), &want.dir());
+
+    // Remove one chunk, truncate one, flip a byte inside another's data, leave a stale
+    // temporary file.
+    let d = w.dir();
+    std::fs::remove_file(d.join("material=pvc/part-00001.parquet")).unwrap();
+    let t = d.join("material=copper/part-00002.parquet");
+    let len = std::fs::metadata(&t).unwrap().len();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&t)
+        .unwrap()
+        .set_len(len / 2)
+        .unwrap();
+    let g = d.join("material=titanium/part-00000.parquet");
+    let mut bytes = std::fs::read(&g).unwrap();
+    bytes[4000] ^= 0x5a;
+    std::fs::write(&g, &bytes).unwrap();
+    std::fs::write(d.join("material=acrylic/.part-00000.parquet.tmp"), b"half").unwrap();
+
+    let (code, v) = w.verify(&[]);
+    assert_eq!(code, Some(1));
+    assert_eq!(v["valid"], 18);
+    assert_eq!(
+        v["missing"],
+        serde_json::json!(["material=pvc/part-00001.parquet"])
+    );
+    let corrupt: Vec<String> = v["corrupt"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| format!("{} {}", c["path"], c["reason"]))
+        .collect();
+    assert_eq!(corrupt.len(), 2, "{corrupt:?}");
+    assert!(
+        corrupt[0].contains("titanium") && corrupt[0].contains("checksum"),
+        "{corrupt:?}"
+    );
+    assert!(
+        corrupt[1].contains("copper") && corrupt[1].contains("footer"),
+        "{corrupt:?}"
+    );
+    assert_eq!(v["unfinished_temporary_files"].as_array().unwrap().len(), 1);
+
+    // Without --resume the directory is refused and left as it is.
+    let before = files(&d);
+    let out = w.sweep_cmd(&[]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("pass --resume"), "{}", stderr(&out));
+    assert!(files(&d) == before);
+
+    let resumed = w.sweep(&["--resume"]);
+    assert_eq!(resumed["files_resumed"], 18);
+    assert_eq!(resumed["rows_evaluated"], 3 * 4000);
+    assert_same_dataset(&w.dir(), &want.dir());
+    assert_eq!(resumed["groups"], first["groups"]);
+    assert_eq!(w.verify(&[]).0, Some(0));
+
+    // A complete dataset resumes to itself without evaluating anything.
+    let again = w.sweep(&["--resume"]);
+    assert_eq!(again["rows_evaluated"], 0);
+    assert_eq!(again["groups"], first["groups"]);
+}
+
+#[test]
+fn killed_with_sigkill_at_random_moments_and_resumed_it_ends_with_the_uninterrupted_dataset() {
+    let want = reference(MEDIUM);
+    let total = chunk_files(&want.dir()).len();
+    let w = Work::new(MEDIUM);
+    // Random kill times, printed so that a failure can be replayed.
+    let mut seed = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    eprintln!("kill seed {seed}");
+    let mut next = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 33) as f64 / (1u64 << 31) as f64
+    };
+    let mut partial_kills = 0;
+    for round in 0..6 {
+        let mut child = w.spawn(&["--resume"]);
+        let delay = Duration::from_secs_f64(0.05 + 0.5 * next());
+        std::thread::sleep(delay);
+        let _ = child.kill(); // SIGKILL
+        let status = child.wait().unwrap();
+        let (code, v) = w.verify(&["--quick"]);
+        let valid = v["valid"].as_u64().unwrap() as usize;
+        eprintln!("round {round}: killed after {delay:?} ({status}); {valid} of {total} valid");
+        assert!(
+            v["corrupt"].as_array().unwrap().is_empty(),
+            "a killed run left a file that looks finished but is not: {v}"
+        );
+        // Every file with a final name is complete, whatever the moment.
+        assert_eq!(code == Some(0), valid == total);
+        if valid > 0 && valid < total {
+            partial_kills += 1;
+        }
+    }
+    assert!(
+        partial_kills > 0,
+        "no kill landed in the middle of the sweep"
+    );
+    let last = w.sweep(&["--resume"]);
+    assert_eq!(last["files"], total as u64);
+    assert_same_dataset(&w.dir(), &want.dir());
+}
+
+#[cfg(unix)]
+#[test]
+fn sigint_and_sigterm_stop_cleanly_with_130_and_143_and_say_how_to_resume() {
+    let want = reference(MEDIUM);
+    for (sig, code) in [(libc::SIGINT, 130), (libc::SIGTERM, 143)] {
+        let w = Work::new(MEDIUM);
+        let mut child = w.spawn(&[]);
+        wait_for_chunks(&w.dir(), 2, &mut child);
+        signal(&child, sig);
+        let out = child.wait_with_output().unwrap();
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(code), "{err}");
+        assert!(
+            err.contains("resume with: trainsweep sweep spec.toml --out d --resume"),
+            "{err}"
+        );
+        // Nothing half-written is left, not even a temporary file.
+        let left = files(&w.dir());
+        assert!(left.keys().all(|k| !k.contains("/.")), "{:?}", left.keys());
+        let (_, v) = w.verify(&[]);
+        assert!(v["corrupt"].as_array().unwrap().is_empty());
+        let valid = v["valid"].as_u64().unwrap();
+        assert!((2..28).contains(&valid), "{valid} chunks");
+        assert!(err.contains(&format!("{valid} of 28 chunk files")), "{err}");
+        w.sweep(&["--resume"]);
+        assert_same_dataset(&w.dir(), &want.dir());
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn a_second_ctrl_c_exits_at_once_and_leaves_no_file_that_looks_finished() {
+    let want = reference(MEDIUM);
+    let w = Work::new(MEDIUM);
+    let mut child = w.spawn(&[]);
+    wait_for_chunks(&w.dir(), 1, &mut child);
+    signal(&child, libc::SIGINT);
+    signal(&child, libc::SIGINT);
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
+    let (_, v) = w.verify(&[]);
+    assert!(v["corrupt"].as_array().unwrap().is_empty(), "{v}");
+    w.sweep(&["--resume"]);
+    assert_same_dataset(&w.dir(), &want.dir());
+}
+
+#[test]
+fn three_shards_as_separate_processes_make_exactly_the_unsharded_dataset() {
+    let want = reference(SMALL);
+    let want_summary: Value =
+        serde_json::from_slice(&std::fs::read(want.root.join("d.summary.json")).unwrap()).unwrap();
+
+    // Into one shared directory, all three at once.
+    let w = Work::new(SMALL);
+    let children: Vec<Child> = (0..3)
+        .map(|i| w.spawn(&["--shard", &format!("{i}/3"), "--resume"]))
+        .collect();
+    let mut shares = Vec::new();
+    for c in children {
+        let out = c.wait_with_output().unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        shares.push(v["files"].as_u64().unwrap());
+    }
+    assert_eq!(shares, [7, 7, 7]);
+    for i in 0..3 {
+        assert!(w
+            .root
+            .join(format!("d.shard-{i}-of-3.summary.json"))
+            .exists());
+    }
+    // The last shard to finish wrote the whole summary; it is the unsharded one's.
+    let union: Value =
+        serde_json::from_slice(&std::fs::read(w.root.join("d.summary.json")).unwrap()).unwrap();
+    assert_eq!(union["groups"], want_summary["groups"]);
+    std::fs::remove_file(w.root.join("d.summary.json")).unwrap();
+    let shard_summaries: Vec<PathBuf> = (0..3)
+        .map(|i| w.root.join(format!("d.shard-{i}-of-3.summary.json")))
+        .collect();
+    for p in &shard_summaries {
+        std::fs::remove_file(p).unwrap();
+    }
+    assert_same_dataset(&w.dir(), &want.dir());
+    assert_eq!(w.verify(&[]).0, Some(0));
+
+    // On three "machines" (directories) from a Slurm job array numbered 1-3, copied together.
+    let merged = Work::new(SMALL);
+    for task in 1..=3 {
+        let m = Work::new(SMALL);
+        let out = m
+            .sweep_cmd(&[])
+            .env("SLURM_ARRAY_TASK_ID", task.to_string())
+            .env("SLURM_ARRAY_TASK_MIN", "1")
+            .env("SLURM_ARRAY_TASK_COUNT", "3")
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["shard"], format!("{}/3", task - 1));
+        for (rel, bytes) in files(&m.dir()) {
+            let to = merged.dir().join(&rel);
+            std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+            assert!(!to.exists(), "{rel} written by two shards");
+            std::fs::write(to, bytes).unwrap();
+        }
+    }
+    assert_same_dataset(&merged.dir(), &want.dir());
+    // `summary` rebuilds the per-material summary from the files alone.
+    let out = merged.cmd(&["summary", "d", "--json"]).output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let rebuilt: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(rebuilt["groups"], want_summary["groups"]);
+    assert_eq!(rebuilt["source"], "files");
+    assert!(merged.root.join("d.summary.json").exists());
+}
+
+#[test]
+fn summary_rebuilds_the_counts_of_a_keep_feasible_sweep_from_its_footers() {
+    let spec = format!("{SMALL}keep = \"feasible\"\n");
+    let w = Work::new(&spec);
+    let ran = w.sweep(&[]);
+    let out = w.cmd(&["summary", "d", "--json"]).output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let rebuilt: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(rebuilt["groups"], ran["groups"]);
+    assert_eq!(rebuilt["rows"], 84_000);
+    assert!(rebuilt["rows_written"].as_u64().unwrap() < 1000);
+
+    // An incomplete dataset: the summary covers what is there, exits 1 and says so.
+    std::fs::remove_file(w.dir().join("material=pvc/part-00000.parquet")).unwrap();
+    let out = w.cmd(&["summary", "d"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("20 valid chunk files of 21"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn keep_top_holds_exactly_the_k_fastest_feasible_designs_of_every_group() {
+    let all = reference(&format!(
+        "{}keep = \"all\"\n",
+        SMALL.replace("samples = 6000", "samples = 30000")
+    ));
+    let k = 4;
+    let top = Work::new(&format!(
+        "{}keep = \"top\"\ntop_k = {k}\n",
+        SMALL.replace("samples = 6000", "samples = 30000")
+    ));
+    let summary = top.sweep(&[]);
+    assert_eq!(summary["keep"], "top");
+    assert_eq!(summary["top_k"], k);
+    let best = |dir: &Path, k: usize| -> BTreeMap<(String, String), Vec<(u64, f64)>> {
+        let mut by: BTreeMap<(String, String), Vec<(u64, f64)>> = BTreeMap::new();
+        for (m, batch) in trainsweep::store::read_dataset(dir).unwrap() {
+            use arrow_array::cast::AsArray;
+            use arrow_array::types::{Float64Type, UInt64Type};
+            let id = batch.column_by_name("sample_id").unwrap();
+            let id = id.as_primitive::<UInt64Type>();
+            let t = batch.column_by_name("t_finish_s").unwrap();
+            let t = t.as_primitive::<Float64Type>();
+            let f = batch.column_by_name("feasible").unwrap();
+            let f = f.as_boolean();
+            let p = batch.column_by_name("placement").unwrap();
+            let p = arrow_cast_strings(p.as_ref());
+            for (i, p) in p.iter().enumerate() {
+                if f.value(i) {
+                    by.entry((m.name().to_string(), p.clone()))
+                        .or_default()
+                        .push((id.value(i), t.value(i)));
+                }
+            }
+        }
+        for v in by.values_mut() {
+            v.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+            v.truncate(k);
+        }
+        by
+    };
+    let want = best(&all.dir(), k);
+    let got = best(&top.dir(), k);
+    assert_eq!(got, want);
+    assert!(
+        want.values().filter(|v| v.len() == k).count() >= 3,
+        "{want:?}"
+    );
+    // Each file keeps at most k rows per placement.
+    for (_, batch) in trainsweep::store::read_dataset(&top.dir()).unwrap() {
+        assert!(batch.num_rows() <= 2 * k);
+    }
+    assert_eq!(top.verify(&[]).0, Some(0));
+}
+
+/// The values of a string or dictionary column.
+fn arrow_cast_strings(a: &dyn arrow_array::Array) -> Vec<String> {
+    use arrow_array::cast::AsArray;
+    use arrow_array::types::Int32Type;
+    use arrow_schema::DataType;
+    match a.data_type() {
+        DataType::Utf8 => a
+            .as_string::<i32>()
+            .iter()
+            .map(|s| s.unwrap().to_string())
+            .collect(),
+        DataType::Dictionary(_, _) => {
+            let d = a.as_dictionary::<Int32Type>();
+            let values = d.values().as_string::<i32>();
+            d.keys()
+                .iter()
+                .map(|k| values.value(k.unwrap() as usize).to_string())
+                .collect()
+        }
+        other => panic!("not a string column: {other}"),
+    }
+}
+
+#[test]
+fn resuming_with_a_changed_spec_is_refused_with_the_keys_that_differ() {
+    let w = Work::new(SMALL);
+    w.sweep(&[]);
+    let before = files(&w.dir());
+    std::fs::write(&w.spec, SMALL.replace("seed = 3", "seed = 4")).unwrap();
+    let out = w.sweep_cmd(&["--resume"]).output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("different sweep") && err.contains("seed: 3 -> 4"),
+        "{err}"
+    );
+    assert!(files(&w.dir()) == before, "nothing was touched");
+}
+
+#[cfg(unix)]
+#[test]
+fn an_output_larger_than_the_free_space_is_refused_with_both_numbers_unless_forced() {
+    let w = Work::new(SMALL);
+    let free = {
+        use std::os::unix::ffi::OsStrExt;
+        let c = std::ffi::CString::new(w.root.as_os_str().as_bytes()).unwrap();
+        let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+        // SAFETY: a valid path and a zeroed struct to fill.
+        assert_eq!(unsafe { libc::statvfs(c.as_ptr(), &mut st) }, 0);
+        st.f_bavail as u64 * st.f_frsize as u64
+    };
+    // Twice the free space at about 104 bytes per row, over 14 rows per design point.
+    let samples = (2 * free / 104 / 14).max(1000);
+    if samples * 14 > 90_000_000_000 {
+        eprintln!("skipped: {free} bytes free is more than a sweep can fill");
+        return;
+    }
+    let spec = SMALL.replace("samples = 6000", &format!("samples = {samples}"));
+    std::fs::write(&w.spec, spec).unwrap();
+    let out = w.sweep_cmd(&["--yes"]).output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("is expected to write") && err.contains(" free on "),
+        "{err}"
+    );
+    assert!(err.contains("--force"), "{err}");
+    assert!(!w.dir().exists(), "nothing was written");
+}
+
+/// A small tmpfs, mounted while the guard lives (needs root; `None` otherwise).
+struct Tmpfs(PathBuf);
+
+impl Tmpfs {
+    fn mount(at: &Path, size: &str) -> Option<Tmpfs> {
+        std::fs::create_dir_all(at).unwrap();
+        let ok = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+            .arg(at)
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        ok.then(|| Tmpfs(at.to_path_buf()))
+    }
+
+    fn remount(&self, opt: &str) {
+        let s = Command::new("mount")
+            .args(["-o", &format!("remount,{opt}")])
+            .arg(&self.0)
+            .status()
+            .unwrap();
+        assert!(s.success());
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn a_read_only_directory_is_a_clear_error_and_loses_no_finished_chunk() {
+    let want = reference(SMALL);
+    let w = Work::new(SMALL);
+    let Some(fs) = Tmpfs::mount(&w.dir(), "64m") else {
+        eprintln!("skipped: cannot mount a tmpfs here (needs root)");
+        return;
+    };
+    w.sweep(&[]);
+    for part in ["pvc/part-00001", "copper/part-00000"] {
+        std::fs::remove_file(w.dir().join(format!("material={part}.parquet"))).unwrap();
+    }
+    let before = files(&w.dir());
+    fs.remount("ro");
+    let out = w.sweep_cmd(&["--resume"]).output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.to_lowercase().contains("read-only file system"),
+        "{err}"
+    );
+    assert!(err.contains("d/material="), "names the path: {err}");
+    assert!(files(&w.dir()) == before, "no finished chunk lost");
+    fs.remount("rw");
+    w.sweep(&["--resume"]);
+    assert_same_dataset(&w.dir(), &want.dir());
+}
+
+#[cfg(unix)]
+#[test]
+fn a_full_disk_stops_the_sweep_cleanly_and_resume_finishes_it_once_there_is_room() {
+    let want = reference(SMALL);
+    let total: u64 = files(&want.dir()).values().map(|b| b.len() as u64).sum();
+    let w = Work::new(SMALL);
+    let Some(fs) = Tmpfs::mount(&w.dir(), &format!("{}", total / 3)) else {
+        eprintln!("skipped: cannot mount a tmpfs here (needs root)");
+        return;
+    };
+    // The budget check sees the small disk first.
+    let out = w.sweep_cmd(&[]).output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("is expected to write"), "{err}");
+    // Forced, it starts, fills the disk and stops with the cause.
+    let out = w.sweep_cmd(&["--force"]).output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.to_lowercase().contains("no space left on device"),
+        "{err}"
+    );
+    assert!(err.contains("--resume"), "{err}");
+    let (_, v) = w.verify(&[]);
+    assert!(v["corrupt"].as_array().unwrap().is_empty(), "{v}");
+    assert!(v["valid"].as_u64().unwrap() > 0);
+    assert!(
+        files(&w.dir()).keys().all(|k| !k.contains("/.")),
+        "no temporary file left"
+    );
+    fs.remount(&format!("size={}", 4 * total));
+    w.sweep(&["--resume"]);
+    assert_same_dataset(&w.dir(), &want.dir());
+}
