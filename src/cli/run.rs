@@ -146,10 +146,24 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     };
     stages.push(("sweep", t.elapsed().as_secs_f64()));
     let (_, feasible, _) = summary.total();
-    progress.say(&format!(
-        "sweep: done, {feasible} feasible rows of {} ({:.0} rows/s)",
-        summary.rows, summary.rows_per_s
-    ));
+    progress.say(&if summary.files_resumed == summary.files {
+        format!(
+            "sweep: {feasible} feasible rows of {}, every chunk file reused from {} (checked)",
+            summary.rows,
+            sweep_dir.display()
+        )
+    } else {
+        format!(
+            "sweep: done, {feasible} feasible rows of {} ({:.0} rows/s{})",
+            summary.rows,
+            summary.rows_per_s,
+            if summary.files_resumed > 0 {
+                format!(", {} chunk files kept from before", summary.files_resumed)
+            } else {
+                String::new()
+            }
+        )
+    });
 
     // 2. Refine.
     let t = Instant::now();

@@ -14,21 +14,23 @@ use crate::model::Design;
 use crate::sim::{evaluate, evaluate_many};
 
 /// Bytes per row of a file that keeps every row, zstd (level 1). Measured on this project's
-/// reference machine: `sweeps/default.toml` (28,000,000 rows, keep = all) wrote
-/// 2,913,166,170 bytes in 7 files, 104.0 bytes per row; docs/sweeps.md has the command.
-pub const BYTES_PER_ROW_ALL_ZSTD: f64 = 104.0;
+/// 2-core reference machine: `sweeps/default.toml` (28,000,000 rows, keep = all) wrote
+/// 2,857,380,000 bytes of Parquet in 7 files, 102.05 bytes per row (a 4,200,000-row LHS sweep:
+/// 102.07).
+pub const BYTES_PER_ROW_ALL_ZSTD: f64 = 102.0;
 
-/// Bytes per row of a file that keeps only scattered rows (feasible or top), zstd: the
-/// repetition that row blocks give (see `plan`) is gone, so these compress less. Measured:
-/// keep = feasible over 10^8 rows (`sweeps/overnight.toml` scaled down), 137 bytes per row.
-pub const BYTES_PER_ROW_SPARSE_ZSTD: f64 = 137.0;
+/// Bytes per row of a file that keeps only scattered rows (keep = feasible or top), zstd: the
+/// repetition that row blocks give (see `plan`) is gone, so they compress less. Measured:
+/// keep = feasible over 100,000,012 LHS rows kept 86,451 rows in 13,870,843 bytes (28 files),
+/// 159.6 bytes per row after the files' own overhead.
+pub const BYTES_PER_ROW_SPARSE_ZSTD: f64 = 160.0;
 
-/// Bytes per row without compression (measured on the smoke sweep, keep = all).
-pub const BYTES_PER_ROW_UNCOMPRESSED: f64 = 252.0;
+/// Bytes per row without compression (measured: 4,200,000 LHS rows, 773,407,795 bytes).
+pub const BYTES_PER_ROW_UNCOMPRESSED: f64 = 184.0;
 
 /// Bytes per file besides its rows: the footer (schema, spec, model, counts) and page
-/// headers. Measured: an empty chunk file of the default spec is 10,245 bytes.
-pub const BYTES_PER_FILE: f64 = 12_000.0;
+/// indexes. Measured: a chunk file with no rows is 2,710 bytes.
+pub const BYTES_PER_FILE: f64 = 3_000.0;
 
 /// Design points per material the pilot evaluates.
 pub const PILOT_POINTS: u64 = 2048;

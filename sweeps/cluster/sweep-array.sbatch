@@ -1,0 +1,32 @@
+#!/bin/bash
+# A sweep as a Slurm job array: each array task is one shard of the sweep's chunks.
+#
+#     sbatch --array=0-7 sweeps/cluster/sweep-array.sbatch            # 8 shards
+#     SPEC=sweeps/my.toml OUT=/scratch/$USER/my sbatch --array=0-15 sweeps/cluster/sweep-array.sbatch
+#
+# trainsweep reads its shard from SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT (any first
+# index and step work: --array=1-8 or --array=0-14:2 too), so every task runs the same
+# command. All tasks write into one directory on a shared file system; chunk files have
+# distinct names, so they never clash. --resume makes a requeued or re-submitted task keep
+# what it already finished, and the last task to finish writes OUT.summary.json for the
+# whole sweep. Resubmitting the same array after a failure finishes only what is missing.
+#
+# Memory: about 25 MB plus 10 MB per thread. Time: rows / (1.3 M rows/s per core with
+# keep = "all", 2.6 M with keep = "feasible") / number of shards.
+#SBATCH --job-name=trainsweep
+#SBATCH --array=0-7
+#SBATCH --cpus-per-task=8
+#SBATCH --mem=1G
+#SBATCH --time=04:00:00
+#SBATCH --requeue
+#SBATCH --output=trainsweep-%A_%a.log
+set -euo pipefail
+
+SPEC=${SPEC:-sweeps/overnight.toml}
+OUT=${OUT:-out/overnight}
+TRAINSWEEP=${TRAINSWEEP:-trainsweep}
+THREADS=${SLURM_CPUS_PER_TASK:-$(nproc)}
+
+# exec: Slurm's SIGTERM (time limit, preemption, scancel) reaches trainsweep itself, which
+# stops cleanly within a second: finished chunks stay, the one in progress is dropped whole.
+exec "$TRAINSWEEP" sweep "$SPEC" --out "$OUT" --resume --threads "$THREADS" --log-every 300
