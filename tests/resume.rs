@@ -570,31 +570,64 @@ impl Drop for Tmpfs {
     }
 }
 
+/// Makes a dataset directory read-only (or writable again) by its permission bits.
+#[cfg(unix)]
+fn set_writable(dir: &Path, writable: bool) {
+    use std::os::unix::fs::PermissionsExt;
+    let mode = if writable { 0o755 } else { 0o555 };
+    for d in std::iter::once(dir.to_path_buf()).chain(
+        std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.is_dir()),
+    ) {
+        std::fs::set_permissions(&d, std::fs::Permissions::from_mode(mode)).unwrap();
+    }
+}
+
 #[cfg(unix)]
 #[test]
 fn a_read_only_directory_is_a_clear_error_and_loses_no_finished_chunk() {
     let want = reference(SMALL);
     let w = Work::new(SMALL);
-    let Some(fs) = Tmpfs::mount(&w.dir(), "64m") else {
-        eprintln!("skipped: cannot mount a tmpfs here (needs root)");
-        return;
+    // As root, permission bits do not stop writes: a tmpfs remounted read-only does. As
+    // another user, the permission bits do.
+    let root = unsafe { libc::geteuid() } == 0;
+    let fs = if root {
+        match Tmpfs::mount(&w.dir(), "64m") {
+            Some(fs) => Some(fs),
+            None => {
+                eprintln!("skipped: running as root and cannot mount a tmpfs here");
+                return;
+            }
+        }
+    } else {
+        None
     };
     w.sweep(&[]);
     for part in ["pvc/part-00001", "copper/part-00000"] {
         std::fs::remove_file(w.dir().join(format!("material={part}.parquet"))).unwrap();
     }
     let before = files(&w.dir());
-    fs.remount("ro");
+    match &fs {
+        Some(fs) => fs.remount("ro"),
+        None => set_writable(&w.dir(), false),
+    }
     let out = w.sweep_cmd(&["--resume"]).output().unwrap();
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{err}");
+    let lower = err.to_lowercase();
     assert!(
-        err.to_lowercase().contains("read-only file system"),
+        lower.contains("read-only file system") || lower.contains("permission denied"),
         "{err}"
     );
     assert!(err.contains("d/material="), "names the path: {err}");
+    assert!(err.contains("--resume"), "says how to go on: {err}");
     assert!(files(&w.dir()) == before, "no finished chunk lost");
-    fs.remount("rw");
+    match &fs {
+        Some(fs) => fs.remount("rw"),
+        None => set_writable(&w.dir(), true),
+    }
     w.sweep(&["--resume"]);
     assert_same_dataset(&w.dir(), &want.dir());
 }
