@@ -6,25 +6,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+use common::files;
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
 }
 
 const SPEC: &str = "sampler = \"lhs\"\nsamples = 3000\nseed = 11\n\
@@ -48,6 +34,24 @@ fn reference(tmp: &Path) -> BTreeMap<String, Vec<u8>> {
     files(&dir.join("d"))
 }
 
+/// Runs sweep-array.sbatch in `work` as task `task` of an array declared `--array=1-3`, with
+/// the environment Slurm gives it.
+fn array_task(work: &Path, task: u32) -> std::process::Output {
+    Command::new("bash")
+        .arg(root().join("sweeps/cluster/sweep-array.sbatch"))
+        .current_dir(work)
+        .env("SPEC", "../spec.toml")
+        .env("OUT", "d")
+        .env("TRAINSWEEP", env!("CARGO_BIN_EXE_trainsweep"))
+        .env("SLURM_ARRAY_TASK_ID", task.to_string())
+        .env("SLURM_ARRAY_TASK_MIN", "1")
+        .env("SLURM_ARRAY_TASK_MAX", "3")
+        .env("SLURM_ARRAY_TASK_COUNT", "3")
+        .env("SLURM_CPUS_PER_TASK", "1")
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn the_slurm_array_script_run_as_three_tasks_makes_the_unsharded_dataset() {
     let tmp = tempfile::tempdir().unwrap();
@@ -57,19 +61,7 @@ fn the_slurm_array_script_run_as_three_tasks_makes_the_unsharded_dataset() {
     std::fs::create_dir_all(&work).unwrap();
     // An array declared as --array=1-3: Slurm numbers the tasks 1, 2, 3.
     for task in 1..=3 {
-        let out = Command::new("bash")
-            .arg(root().join("sweeps/cluster/sweep-array.sbatch"))
-            .current_dir(&work)
-            .env("SPEC", "../spec.toml")
-            .env("OUT", "d")
-            .env("TRAINSWEEP", env!("CARGO_BIN_EXE_trainsweep"))
-            .env("SLURM_ARRAY_TASK_ID", task.to_string())
-            .env("SLURM_ARRAY_TASK_MIN", "1")
-            .env("SLURM_ARRAY_TASK_MAX", "3")
-            .env("SLURM_ARRAY_TASK_COUNT", "3")
-            .env("SLURM_CPUS_PER_TASK", "1")
-            .output()
-            .unwrap();
+        let out = array_task(&work, task);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success(), "task {task}: {err}");
         assert!(err.contains(&format!("shard {}/3", task - 1)), "{err}");
@@ -85,17 +77,7 @@ fn the_slurm_array_script_run_as_three_tasks_makes_the_unsharded_dataset() {
         assert!(work.join(name).exists(), "{name}");
     }
     // Submitting the array again (a requeue) finds every chunk done.
-    let out = Command::new("bash")
-        .arg(root().join("sweeps/cluster/sweep-array.sbatch"))
-        .current_dir(&work)
-        .env("SPEC", "../spec.toml")
-        .env("OUT", "d")
-        .env("TRAINSWEEP", env!("CARGO_BIN_EXE_trainsweep"))
-        .env("SLURM_ARRAY_TASK_ID", "2")
-        .env("SLURM_ARRAY_TASK_MIN", "1")
-        .env("SLURM_ARRAY_TASK_COUNT", "3")
-        .output()
-        .unwrap();
+    let out = array_task(&work, 2);
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("already valid on disk, 0 to write"));
 }

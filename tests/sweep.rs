@@ -13,6 +13,9 @@ use trainsweep::sample::Lhs;
 use trainsweep::store::{read_dataset, read_footer, schema};
 use trainsweep::{evaluate, Bounds, Constraint, Design, Material, Params, Placement, SimOptions};
 
+mod common;
+use common::files;
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -46,24 +49,6 @@ fn sweep(spec: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
         String::from_utf8_lossy(&output.stderr)
     );
     serde_json::from_slice(&output.stdout).unwrap()
-}
-
-/// Every file of a dataset, by path relative to it, with its bytes.
-fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
 }
 
 fn strings(batch: &RecordBatch, name: &str) -> Vec<String> {
