@@ -164,7 +164,11 @@ fn resume_redoes_missing_and_corrupt_chunks_and_ends_with_the_uninterrupted_data
     let mut bytes = std::fs::read(&g).unwrap();
     bytes[4000] ^= 0x5a;
     std::fs::write(&g, &bytes).unwrap();
-    std::fs::write(d.join("material=acrylic/.part-00000.parquet.tmp"), b"half").unwrap();
+    std::fs::write(
+        d.join("material=acrylic/.part-00000.parquet.999999.tmp"),
+        b"half",
+    )
+    .unwrap();
 
     let (code, v) = w.verify(&[]);
     assert_eq!(code, Some(1));

@@ -94,7 +94,7 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let deep = !args.quick;
-    let s = survey(&plan, &args.dir, &|_| deep)
+    let s = survey(&plan, &args.dir, &|_| deep, &|| false)
         .with_context(|| format!("verify {}", args.dir.display()))?;
     let (valid, missing, corrupt) = s.counts();
     let mut missing_ids = Vec::new();
@@ -170,7 +170,7 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
 pub fn summary(args: SummaryArgs) -> anyhow::Result<ExitCode> {
     let ctx = || format!("summary {}", args.dir.display());
     let plan = plan(&args.dir, None, None).with_context(ctx)?;
-    let s = survey(&plan, &args.dir, &|_| false).with_context(ctx)?;
+    let s = survey(&plan, &args.dir, &|_| false, &|| false).with_context(ctx)?;
     let all: Vec<u64> = (0..plan.chunks()).collect();
     let summary = sweep::summarize(&plan, &s, &all);
     let complete = s.complete();

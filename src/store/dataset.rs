@@ -46,7 +46,7 @@ pub const META_CHUNK: &str = "trainsweep.chunk";
 pub const META_INDEX_RANGE: &str = "trainsweep.index_range";
 /// Footer key: the chunk's counts per placement (JSON), see `sweep::summary`.
 pub const META_GROUPS: &str = "trainsweep.groups";
-pub use super::writer::{META_DATA_BYTES, META_DATA_CRC32};
+pub use super::writer::{META_CRC32, META_DATA_BYTES, META_DATA_CRC32};
 
 /// The directory of one material: `DIR/material=<name>`.
 pub fn partition_dir(dir: &Path, material: Material) -> PathBuf {
@@ -214,8 +214,8 @@ fn not_a_dataset(dir: &Path, found: &Path) -> Error {
 pub struct Listing {
     /// Finished chunk files: material, chunk number within the material, path; sorted.
     pub files: Vec<(Material, u64, PathBuf)>,
-    /// Temporary files (`.part-NNNNN.parquet.tmp`) left by a run that was stopped or killed:
-    /// material, chunk number, path.
+    /// Temporary files (`.part-NNNNN.parquet.PID.tmp`) of chunks being written, or left by a
+    /// run that was stopped or killed: material, chunk number, path.
     pub stale: Vec<(Material, u64, PathBuf)>,
 }
 
@@ -261,7 +261,12 @@ pub fn list(dir: &Path) -> Result<Listing> {
             let p = inner.path();
             let n = inner.file_name().to_string_lossy().into_owned();
             if let Some(tmp) = n.strip_prefix('.').and_then(|t| t.strip_suffix(".tmp")) {
-                if let Some(part) = part_number(tmp) {
+                // `.part-00003.parquet.<pid>.tmp` (or without the pid).
+                let base = match tmp.rsplit_once('.') {
+                    Some((b, pid)) if pid.bytes().all(|c| c.is_ascii_digit()) => b,
+                    _ => tmp,
+                };
+                if let Some(part) = part_number(base) {
                     out.stale.push((material, part, p));
                 }
                 continue;
@@ -277,10 +282,91 @@ pub fn list(dir: &Path) -> Result<Listing> {
     Ok(out)
 }
 
+/// Whether a footer's `trainsweep.*` entries match the checksum it records over them (a footer
+/// without one, from another engine version, passes).
+pub fn check_metadata(footer: &Footer) -> std::result::Result<(), String> {
+    let Some(want) = footer.get(META_CRC32) else {
+        return Ok(());
+    };
+    let got = writer::metadata_crc32(
+        footer
+            .metadata
+            .iter()
+            .map(|(k, v)| (k.as_str(), v.as_str())),
+    );
+    if got != want {
+        return Err(format!(
+            "its footer's metadata do not match their checksum (CRC-32 {got}, recorded {want}): \
+             the footer was changed after it was written"
+        ));
+    }
+    Ok(())
+}
+
+/// Whether the footer's map of the data holds together: in every row group the column chunks
+/// lie back to back, the first right after the magic number or the previous row group, and the
+/// last ends where the checksummed data end; every column has the row group's rows.
+fn check_layout(path: &Path, data_bytes: u64) -> std::result::Result<(), String> {
+    use parquet::file::metadata::ParquetMetaDataReader;
+    let file = File::open(path).map_err(|e| e.to_string())?;
+    let meta = ParquetMetaDataReader::new()
+        .parse_and_finish(&file)
+        .map_err(|e| format!("its footer does not decode ({e})"))?;
+    // The schema, column by column: the path, physical and logical type and repetition.
+    let want = parquet::arrow::ArrowSchemaConverter::new()
+        .convert(&super::schema::schema())
+        .map_err(|e| e.to_string())?;
+    let describe = |d: &parquet::schema::types::SchemaDescriptor| -> Vec<String> {
+        d.columns()
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} {:?} {:?} {:?}",
+                    c.path(),
+                    c.physical_type(),
+                    c.logical_type_ref(),
+                    c.self_type().get_basic_info().repetition()
+                )
+            })
+            .collect()
+    };
+    if describe(meta.file_metadata().schema_descr()) != describe(&want) {
+        return Err("its schema is not the dataset schema (a column name or type changed)".into());
+    }
+    let mut next = 4u64; // after "PAR1"
+    for (g, rg) in meta.row_groups().iter().enumerate() {
+        for (c, col) in rg.columns().iter().enumerate() {
+            let start = col
+                .dictionary_page_offset()
+                .unwrap_or(col.data_page_offset()) as u64;
+            let flat = !col
+                .column_descr()
+                .path()
+                .parts()
+                .iter()
+                .any(|p| p == "list");
+            if start != next || (flat && col.num_values() != rg.num_rows()) {
+                return Err(format!(
+                    "its footer does not describe its data (row group {g}, column {c})"
+                ));
+            }
+            next = start + col.compressed_size() as u64;
+        }
+    }
+    if next != data_bytes {
+        return Err(format!(
+            "its footer describes {next} bytes of data, its checksum covers {data_bytes}"
+        ));
+    }
+    Ok(())
+}
+
 /// Whether a file's data match the CRC-32 its footer records.
 ///
 /// The checksum covers every byte before the page indexes and the footer (the magic number and
-/// every row group); the footer itself is checked by parsing it. Reads the data whole.
+/// every row group: the files have no page indexes, so that is everything before the footer).
+/// The footer is checked by decoding it, by [`check_metadata`], and by checking that its map of
+/// the column chunks tiles exactly those bytes. Reads the file whole.
 pub fn check_data(path: &Path, footer: &Footer) -> std::result::Result<(), String> {
     use std::io::{Read, Seek, SeekFrom};
     let want = footer
@@ -296,10 +382,9 @@ pub fn check_data(path: &Path, footer: &Footer) -> std::result::Result<(), Strin
     f.seek(SeekFrom::End(-8)).map_err(|e| e.to_string())?;
     f.read_exact(&mut tail).map_err(|e| e.to_string())?;
     let footer_len = u64::from(u32::from_le_bytes(tail[..4].try_into().expect("4 bytes")));
-    // Between the data and the footer sit the page indexes, which the footer points to.
-    if &tail[4..] != b"PAR1" || bytes + footer_len + 8 > len {
+    if &tail[4..] != b"PAR1" || bytes + footer_len + 8 != len {
         return Err(format!(
-            "the file is {len} bytes but its footer describes at least {} bytes",
+            "the file is {len} bytes but its footer describes {} bytes",
             bytes + footer_len + 8
         ));
     }
@@ -320,7 +405,7 @@ pub fn check_data(path: &Path, footer: &Footer) -> std::result::Result<(), Strin
              file was changed after it was written"
         ));
     }
-    Ok(())
+    check_layout(path, bytes)
 }
 
 /// Every chunk file of a dataset, in material (Table 3) then chunk order.

@@ -18,8 +18,8 @@ pub mod schema;
 pub mod writer;
 
 pub use dataset::{
-    check_data, chunk_files, chunk_path, different_sweep, list, partition_dir, read_dataset,
-    read_footer, summary_path, Footer, Identity, Listing,
+    check_data, check_metadata, chunk_files, chunk_path, different_sweep, list, partition_dir,
+    read_dataset, read_footer, summary_path, Footer, Identity, Listing,
 };
 pub use schema::{columns, record_batch, schema, ColumnDoc};
 pub use writer::{properties, ChunkWriter, Encoders, PendingFile};

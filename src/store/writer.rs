@@ -11,7 +11,7 @@
 //! the same whatever the number of encoders: each column sees the same values in the same
 //! order, cut at the same row-group boundaries.
 //!
-//! **Atomic files.** A chunk file is written as `material=pvc/.part-00003.parquet.tmp` (a
+//! **Atomic files.** A chunk file is written as `material=pvc/.part-00003.parquet.PID.tmp` (a
 //! hidden name, which Polars globs, pyarrow and DuckDB skip) and renamed to `part-00003.parquet`
 //! only after its footer is written and its data are synced to disk. A file with the final
 //! name is therefore always complete. On any error, and whenever a [`ChunkWriter`] is dropped
@@ -75,6 +75,9 @@ pub fn properties(compression: Compression, metadata: Vec<KeyValue>) -> Result<W
         .set_compression(compression)
         .set_dictionary_enabled(false)
         .set_statistics_enabled(EnabledStatistics::None)
+        // No page indexes: the statistics are per column chunk, so they would only hold page
+        // locations, and without them the data checksum covers every byte up to the footer.
+        .set_offset_index_disabled(true)
         .set_key_value_metadata(Some(metadata));
     for name in COLUMNS_WITH_STATISTICS {
         b = b.set_column_statistics_enabled(
@@ -93,13 +96,47 @@ pub fn properties(compression: Compression, metadata: Vec<KeyValue>) -> Result<W
     Ok(b.build())
 }
 
-/// The temporary name of a chunk file while it is written: hidden, with a `.tmp` suffix.
+/// The temporary name of a chunk file while this process writes it: hidden, with this
+/// process's id and a `.tmp` suffix (`.part-00003.parquet.4711.tmp`), so that two processes
+/// never share one.
 pub fn temp_path(path: &Path) -> PathBuf {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp"))
+    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+}
+
+/// Takes an exclusive advisory lock (`flock`) on `file` without waiting; false when another
+/// process holds one. A writer holds it on its temporary file until the file has its final
+/// name, so a stale temporary file (its writer is gone) is one whose lock is free.
+#[cfg(unix)]
+pub fn try_lock(file: &File) -> bool {
+    use std::os::unix::io::AsRawFd;
+    // SAFETY: flock only reads the descriptor number of a file we own.
+    unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) == 0 }
+}
+
+#[cfg(not(unix))]
+pub fn try_lock(_file: &File) -> bool {
+    true
+}
+
+/// Removes `tmp` if no live writer holds it; whether it was removed.
+pub fn remove_if_stale(tmp: &Path) -> Result<bool> {
+    let file = match File::open(tmp) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(false),
+        Err(e) => return Err(Error::io(tmp, e)),
+    };
+    if !try_lock(&file) {
+        return Ok(false);
+    }
+    match std::fs::remove_file(tmp) {
+        Ok(()) => Ok(true),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(Error::io(tmp, e)),
+    }
 }
 
 fn pq_err(path: &Path, what: &str, e: impl std::fmt::Display) -> Error {
@@ -299,6 +336,26 @@ enum FileJob {
 pub const META_DATA_CRC32: &str = "trainsweep.data_crc32";
 /// Footer key: how many bytes [`META_DATA_CRC32`] covers (the file's length before its footer).
 pub const META_DATA_BYTES: &str = "trainsweep.data_bytes";
+/// Footer key: CRC-32 (hex) of every other `trainsweep.*` footer entry, as `key=value\n` in key
+/// order ([`metadata_crc32`]), so that a changed byte in the footer's text shows too.
+pub const META_CRC32: &str = "trainsweep.meta_crc32";
+
+/// The CRC-32 of the `trainsweep.*` entries of `kvs` other than [`META_CRC32`], in key order.
+pub fn metadata_crc32<'a>(kvs: impl IntoIterator<Item = (&'a str, &'a str)>) -> String {
+    let mut ours: Vec<(&str, &str)> = kvs
+        .into_iter()
+        .filter(|(k, _)| k.starts_with("trainsweep.") && *k != META_CRC32)
+        .collect();
+    ours.sort_unstable();
+    let mut crc = crc32fast::Hasher::new();
+    for (k, v) in ours {
+        crc.update(k.as_bytes());
+        crc.update(b"=");
+        crc.update(v.as_bytes());
+        crc.update(b"\n");
+    }
+    format!("{:08x}", crc.finalize())
+}
 
 /// A writer that computes the CRC-32 of everything written through it.
 #[derive(Debug)]
@@ -343,6 +400,7 @@ type FileWriter = SerializedFileWriter<Crc32Writer<BufWriter<File>>>;
 /// temporary file.
 fn file_loop(
     mut writer: FileWriter,
+    mut meta: Vec<KeyValue>,
     tmp: PathBuf,
     path: PathBuf,
     jobs: Receiver<FileJob>,
@@ -370,17 +428,18 @@ fn file_loop(
                 // records it, so a reader can tell a garbled data page from a good one.
                 writer.flush().map_err(|e| fail(Error::io(&tmp, e)))?;
                 let (crc, bytes) = writer.inner().sum();
-                for kv in extra {
+                let mut last = extra;
+                last.push(KeyValue::new(META_DATA_CRC32.into(), format!("{crc:08x}")));
+                last.push(KeyValue::new(META_DATA_BYTES.into(), bytes.to_string()));
+                meta.extend(last.iter().cloned());
+                let sum = metadata_crc32(
+                    meta.iter()
+                        .map(|kv| (kv.key.as_str(), kv.value.as_deref().unwrap_or(""))),
+                );
+                last.push(KeyValue::new(META_CRC32.into(), sum));
+                for kv in last {
                     writer.append_key_value_metadata(kv);
                 }
-                writer.append_key_value_metadata(KeyValue::new(
-                    META_DATA_CRC32.into(),
-                    format!("{crc:08x}"),
-                ));
-                writer.append_key_value_metadata(KeyValue::new(
-                    META_DATA_BYTES.into(),
-                    bytes.to_string(),
-                ));
                 let buf = writer
                     .into_inner()
                     .map_err(|e| fail(pq_err(&tmp, "closing Parquet", e)))?;
@@ -389,8 +448,9 @@ fn file_loop(
                     .into_inner()
                     .map_err(|e| fail(Error::io(&tmp, e.into_error())))?;
                 file.sync_all().map_err(|e| fail(Error::io(&tmp, e)))?;
-                drop(file);
+                // Renamed while still open and locked, so that no one takes it for stale.
                 std::fs::rename(&tmp, &path).map_err(|e| fail(Error::io(&path, e)))?;
+                drop(file);
                 return Ok(path);
             }
         }
@@ -472,7 +532,21 @@ impl<'a> ChunkWriter<'a> {
     ) -> Result<Self> {
         let tmp = temp_path(path);
         let descr = parquet_schema(&props)?;
-        let file = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+            .map_err(|e| Error::io(&tmp, e))?;
+        if !try_lock(&file) {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(Error::File {
+                path: tmp,
+                message: "cannot lock the new temporary file".into(),
+            });
+        }
+        // Every footer entry, for the metadata checksum at the end.
+        let mut meta: Vec<KeyValue> = props.key_value_metadata().cloned().unwrap_or_default();
+        meta.extend(extra.iter().cloned());
         let setup = || -> std::result::Result<_, ParquetError> {
             let mut writer = SerializedFileWriter::new(
                 Crc32Writer::new(BufWriter::with_capacity(1 << 20, file)),
@@ -494,7 +568,7 @@ impl<'a> ChunkWriter<'a> {
         let (t, p) = (tmp.clone(), path.to_path_buf());
         let thread = std::thread::Builder::new()
             .name("trainsweep-file".into())
-            .spawn(move || file_loop(writer, t, p, jobs_rx))
+            .spawn(move || file_loop(writer, meta, t, p, jobs_rx))
             .map_err(|e| {
                 let _ = std::fs::remove_file(&tmp);
                 Error::Input(format!("cannot start a file thread: {e}"))

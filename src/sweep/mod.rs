@@ -817,6 +817,23 @@ impl Prepared {
     }
 }
 
+/// The error of a run that a stop request ended: how many of its chunks are complete on disk
+/// (read from their footers).
+fn interrupted(plan: &Plan, own: &[u64], opts: &RunOptions) -> Error {
+    let done = survey::survey(plan, &plan.spec.output.dir, &|_| false, &|| false)
+        .map(|s| {
+            own.iter()
+                .filter(|&&c| s.states[c as usize].is_valid())
+                .count() as u64
+        })
+        .unwrap_or(0);
+    Error::Interrupted {
+        signal: opts.stop_signal().unwrap_or(2),
+        done,
+        total: own.len() as u64,
+    }
+}
+
 fn thread_count(opts: &RunOptions) -> Result<usize> {
     match opts.threads {
         Some(0) => Err(Error::Input(
@@ -836,11 +853,18 @@ pub fn prepare(plan: &Plan, opts: &RunOptions) -> Result<Prepared> {
     let threads = thread_count(opts)?;
     let dir = &plan.spec.output.dir;
     let owns = |id: u64| opts.shard.map_or(true, |s| s.owns(id));
-    let survey = survey::survey(plan, dir, &|id| opts.resume && owns(id))?;
     let own: Vec<u64> = match opts.shard {
         Some(s) => s.chunks(plan),
         None => (0..plan.chunks()).collect(),
     };
+    // Checking a big dataset's data takes a while: a stop request ends it.
+    let survey = survey::survey(plan, dir, &|id| opts.resume && owns(id), &|| {
+        opts.stop_signal().is_some()
+    })
+    .map_err(|e| match e {
+        Error::Interrupted { .. } => interrupted(plan, &own, opts),
+        e => e,
+    })?;
     let present: Vec<u64> = own
         .iter()
         .copied()
@@ -917,21 +941,17 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
             ),
         })?;
     }
-    // Temporary files of this run's chunks were left by a run that was stopped or killed.
-    // (Other shards' temporary files may be in use: they are left alone.)
+    // Temporary files of this run's chunks whose writer is gone (a run that was stopped or
+    // killed) are removed; one that a live process holds locked (another run of the same
+    // chunks) is left alone.
     let owns = |id: u64| opts.shard.map_or(true, |s| s.owns(id));
-    for (id, path) in store::list(&dir)
-        .map(|l| l.stale)
-        .unwrap_or_default()
-        .into_iter()
-        .filter_map(|(m, part, p)| {
-            let mi = plan.spec.materials.iter().position(|&x| x == m)? as u64;
-            (part < plan.chunks_per_material())
-                .then_some((mi * plan.chunks_per_material() + part, p))
-        })
-    {
-        if owns(id) {
-            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+    let per = plan.chunks_per_material();
+    for (m, part, path) in store::list(&dir).map(|l| l.stale).unwrap_or_default() {
+        let Some(mi) = plan.spec.materials.iter().position(|&x| x == m) else {
+            continue;
+        };
+        if part < per && owns(mi as u64 * per + part) {
+            store::writer::remove_if_stale(&path)?;
         }
     }
 
@@ -944,22 +964,7 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
         }
     } else {
         pipeline(plan, &schedule, threads, opts).map_err(|e| match e {
-            Error::Interrupted { signal, .. } => {
-                let done = survey::survey(plan, &dir, &|_| false)
-                    .map(|s| {
-                        prepared
-                            .own
-                            .iter()
-                            .filter(|&&c| s.states[c as usize].is_valid())
-                            .count() as u64
-                    })
-                    .unwrap_or(0);
-                Error::Interrupted {
-                    signal,
-                    done,
-                    total: prepared.own.len() as u64,
-                }
-            }
+            Error::Interrupted { .. } => interrupted(plan, &prepared.own, opts),
             Error::Input(m) | Error::File { message: m, .. } => Error::File {
                 path: dir.clone(),
                 message: format!(
@@ -979,7 +984,7 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
     let elapsed = start.elapsed().as_secs_f64();
 
     // The summary comes from the footers, as `trainsweep summary` would rebuild it.
-    let after = survey::survey(plan, &dir, &|_| false)?;
+    let after = survey::survey(plan, &dir, &|_| false, &|| false)?;
     if let Some(&bad) = prepared
         .own
         .iter()
@@ -1047,7 +1052,11 @@ pub fn plan_of_dataset(dir: &Path) -> Result<Plan> {
         let mut spec = Spec::from_toml(path, spec)?;
         spec.output.dir = dir.to_path_buf();
         let params = Params::from_toml(path, model)?;
-        return Plan::new(spec, params, true);
+        let mut plan = Plan::new(spec, params, true)?;
+        if let Some(v) = footer.get(dataset::META_VERSION) {
+            plan.engine_version = v.to_string();
+        }
+        return Ok(plan);
     }
     Err(Error::File {
         path: dir.to_path_buf(),

@@ -68,6 +68,9 @@ pub struct Plan {
     pub sampler: Sampler,
     /// Kernel options.
     pub sim: SimOptions,
+    /// The engine version the data are made by: this build's, or a dataset's own when the
+    /// plan was read from its footers (so that `verify` can check data of another version).
+    pub engine_version: String,
     designs: u64,
     rows_per_material: u64,
     chunk_rows: u64,
@@ -114,6 +117,7 @@ impl Plan {
             bounds,
             sampler,
             sim,
+            engine_version: env!("CARGO_PKG_VERSION").to_string(),
             designs,
             rows_per_material,
             chunk_rows,
@@ -235,7 +239,7 @@ impl Plan {
         Identity {
             spec: self.spec.to_toml(&self.params.bounds),
             model: self.params.to_toml(),
-            version: env!("CARGO_PKG_VERSION").to_string(),
+            version: self.engine_version.clone(),
         }
     }
 }

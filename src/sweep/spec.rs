@@ -279,9 +279,11 @@ struct CanonicalOutput {
     zstd_level: Option<i32>,
 }
 
-/// Keys of the canonical spec that do not change the data (ignored when deciding whether a
-/// directory holds "the same sweep").
-pub const KEYS_THAT_DO_NOT_CHANGE_DATA: [&str; 3] = ["name", "confirm_large", "output.dir"];
+/// Keys of a spec that may differ between runs writing into one directory (ignored when
+/// deciding whether a directory holds "the same sweep"). Only the output directory: every
+/// other key is written into each file's footer, so a resumed run with another `name` or
+/// `confirm_large` would write chunk files that differ, byte for byte, from the rest.
+pub const KEYS_THAT_DO_NOT_CHANGE_DATA: [&str; 1] = ["output.dir"];
 
 /// Builds validation errors that point at a value in the spec text.
 struct Located<'a> {

@@ -138,7 +138,15 @@ fn check_footer(
 ///
 /// Errors: `dir` is not a dataset, or holds files of a different sweep (the message lists the
 /// keys that differ).
-pub fn survey(plan: &Plan, dir: &Path, deep: &(dyn Fn(u64) -> bool + Sync)) -> Result<Survey> {
+///
+/// `cancel` is polled before each file: when it turns true the survey stops with
+/// [`Error::Interrupted`] (signal 0: the caller knows which).
+pub fn survey(
+    plan: &Plan,
+    dir: &Path,
+    deep: &(dyn Fn(u64) -> bool + Sync),
+    cancel: &(dyn Fn() -> bool + Sync),
+) -> Result<Survey> {
     let listing = store::list(dir)?;
     let identity = plan.identity();
     let hash = identity.hash();
@@ -152,10 +160,21 @@ pub fn survey(plan: &Plan, dir: &Path, deep: &(dyn Fn(u64) -> bool + Sync)) -> R
         .files
         .par_iter()
         .map(|(m, part, path)| {
+            if cancel() {
+                return Err(Error::Interrupted {
+                    signal: 0,
+                    done: 0,
+                    total: 0,
+                });
+            }
             let footer = store::read_footer(path);
             let id = chunk_id(*m, *part);
+            // A footer whose text was changed is corrupt, whatever it says.
+            let meta_ok = footer
+                .as_ref()
+                .map_or(Ok(()), |f| dataset::check_metadata(f));
             // A file outside the plan's chunks, or of another sweep, is not ours to redo.
-            if let Ok(f) = &footer {
+            if let (Ok(f), Ok(())) = (&footer, &meta_ok) {
                 if let Some(theirs) = f.identity() {
                     let diffs = theirs.differences(&identity);
                     if !diffs.is_empty() {
@@ -185,6 +204,7 @@ pub fn survey(plan: &Plan, dir: &Path, deep: &(dyn Fn(u64) -> bool + Sync)) -> R
             };
             let state = match footer {
                 Err(e) => corrupt(format!("its footer cannot be read ({e})")),
+                Ok(_) if meta_ok.is_err() => corrupt(meta_ok.unwrap_err()),
                 Ok(f) if f.identity().is_none() => {
                     corrupt("its footer is not a trainsweep chunk footer".into())
                 }
