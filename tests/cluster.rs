@@ -127,3 +127,57 @@ fn the_gnu_parallel_script_makes_the_unsharded_dataset() {
         "the union differs from the unsharded run"
     );
 }
+
+#[test]
+fn resubmitting_one_task_with_a_pinned_shard_count_redoes_only_its_shard() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("spec.toml"), SPEC).unwrap();
+    let want = reference(tmp.path());
+    let work = tmp.path().join("array");
+    std::fs::create_dir_all(&work).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_trainsweep"))
+        .current_dir(&work)
+        .args(["sweep", "../spec.toml", "--out", "d", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    // Shard 1 of 3 (chunks 1, 4, 7, ...) "failed": its files are gone.
+    for (rel, _) in want.iter().filter(|(rel, _)| {
+        let part: u64 = rel[rel.len() - 13..rel.len() - 8].parse().unwrap();
+        let m = [
+            "pvc",
+            "acrylic",
+            "galvanized_steel",
+            "stainless_steel",
+            "titanium",
+            "copper",
+        ]
+        .iter()
+        .position(|m| rel.starts_with(&format!("material={m}/")))
+        .unwrap_or(6) as u64;
+        (m * 3 + part) % 3 == 1
+    }) {
+        std::fs::remove_file(work.join("d").join(rel)).unwrap();
+    }
+    // `sbatch --array=1` alone: Slurm says COUNT = 1, SHARDS pins the real count.
+    let out = Command::new("bash")
+        .arg(root().join("sweeps/cluster/sweep-array.sbatch"))
+        .current_dir(&work)
+        .env("SPEC", "../spec.toml")
+        .env("OUT", "d")
+        .env("SHARDS", "3")
+        .env("TRAINSWEEP", env!("CARGO_BIN_EXE_trainsweep"))
+        .env("SLURM_ARRAY_TASK_ID", "1")
+        .env("SLURM_ARRAY_TASK_MIN", "1")
+        .env("SLURM_ARRAY_TASK_COUNT", "1")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("shard 1/3"), "{err}");
+    assert!(
+        err.contains("shard 1/3 takes 7 of them; 7 to write"),
+        "{err}"
+    );
+    assert!(files(&work.join("d")) == want);
+}

@@ -652,3 +652,51 @@ fn a_full_disk_stops_the_sweep_cleanly_and_resume_finishes_it_once_there_is_room
     w.sweep(&["--resume"]);
     assert_same_dataset(&w.dir(), &want.dir());
 }
+
+#[test]
+fn two_runs_of_the_same_chunks_at_once_both_finish_with_the_uninterrupted_dataset() {
+    let want = reference(MEDIUM);
+    let w = Work::new(MEDIUM);
+    let a = w.spawn(&["--resume", "--threads", "1"]);
+    let b = w.spawn(&["--resume", "--threads", "1"]);
+    for c in [a, b] {
+        let out = c.wait_with_output().unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
+    assert_same_dataset(&w.dir(), &want.dir());
+}
+
+#[test]
+fn a_changed_footer_is_corrupt_and_a_renamed_spec_is_a_different_sweep() {
+    let want = reference(SMALL);
+    let w = Work::new(SMALL);
+    w.sweep(&[]);
+    // Change the spec text inside one file's footer, keeping its length.
+    let f = w.dir().join("material=copper/part-00001.parquet");
+    let mut bytes = std::fs::read(&f).unwrap();
+    let at = bytes
+        .windows(14)
+        .position(|x| x == b"samples = 6000")
+        .unwrap();
+    bytes[at + 13] = b'1';
+    std::fs::write(&f, &bytes).unwrap();
+    let (code, v) = w.verify(&[]);
+    assert_eq!(code, Some(1));
+    let reason = v["corrupt"][0]["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("metadata do not match their checksum"),
+        "{v}"
+    );
+    w.sweep(&["--resume"]);
+    assert_same_dataset(&w.dir(), &want.dir());
+
+    // Another name would write other footers into the same dataset: refused.
+    std::fs::write(&w.spec, format!("name = \"renamed\"\n{SMALL}")).unwrap();
+    let out = w.sweep_cmd(&["--resume"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("name: \"spec\" -> \"renamed\""),
+        "{}",
+        stderr(&out)
+    );
+}

@@ -361,7 +361,9 @@ fn a_directory_holding_a_different_sweep_is_refused_with_what_differs() {
         .arg("--quiet")
         .assert()
         .code(2)
-        .stderr(predicate::str::contains("already holds a different sweep"))
+        .stderr(predicate::str::contains(
+            "holds a file of a different sweep",
+        ))
         .stderr(predicate::str::contains("seed: 7 -> 8"));
     assert!(files(&out) == before, "nothing was touched");
 

@@ -84,27 +84,55 @@ pub fn progress(quiet: bool, log_every: f64) -> anyhow::Result<Progress> {
 }
 
 /// The shard from `--shard`, else from a Slurm job array's environment.
-fn shard(flag: Option<&str>) -> anyhow::Result<Option<Shard>> {
+fn shard(flag: Option<&str>, quiet: bool) -> anyhow::Result<Option<Shard>> {
     let s = match flag {
         Some(text) => Some(Shard::parse(text)?),
-        None => Shard::from_env(|k| std::env::var(k).ok())?,
+        None => {
+            let s = Shard::from_env(|k| std::env::var(k).ok())?;
+            if s.is_some_and(|s| s.count == 1) && !quiet {
+                eprintln!(
+                    "note: SLURM_ARRAY_TASK_COUNT = 1, so this task runs the whole sweep; to run \
+                     one shard of N (say, to resubmit one failed task), pass --shard I/N"
+                );
+            }
+            s
+        }
     };
     // `--shard 0/1` is the whole sweep.
     Ok(s.filter(|s| s.count > 1))
+}
+
+/// `text`, quoted for a POSIX shell when it needs to be.
+fn quote(text: &str) -> String {
+    let plain = !text.is_empty()
+        && text
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"_-./=:,+@%".contains(&b));
+    if plain {
+        text.to_string()
+    } else {
+        format!("'{}'", text.replace('\'', r"'\''"))
+    }
 }
 
 /// The command that continues this run.
 fn resume_command(args: &Args, shard: Option<Shard>, dir: &std::path::Path) -> String {
     let mut c = format!(
         "trainsweep sweep {} --out {} --resume",
-        args.spec.display(),
-        dir.display()
+        quote(&args.spec.to_string_lossy()),
+        quote(&dir.to_string_lossy())
     );
     if let Some(s) = shard {
         c.push_str(&format!(" --shard {s}"));
     }
     if let Some(m) = &args.model {
-        c.push_str(&format!(" --model {}", m.display()));
+        c.push_str(&format!(" --model {}", quote(&m.to_string_lossy())));
+    }
+    if args.yes {
+        c.push_str(" --yes");
+    }
+    if args.force {
+        c.push_str(" --force");
     }
     c
 }
@@ -119,7 +147,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         spec.output.dir = dir.clone();
     }
     let plan = Plan::new(spec, params, args.yes)?;
-    let shard = shard(args.shard.as_deref())?;
+    let shard = shard(args.shard.as_deref(), args.quiet)?;
     let signals = Signals::install()?;
     let opts = RunOptions {
         threads: args.threads,
@@ -130,12 +158,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         stop: Some(signals.stop.clone()),
     };
     let dir = plan.spec.output.dir.clone();
-    let prepared =
-        sweep::prepare(&plan, &opts).with_context(|| format!("sweep {}", args.spec.display()))?;
-    if !args.quiet {
-        eprint!("{}", prepared.describe(&plan, &opts));
-    }
-    let result = sweep::execute(&plan, &prepared, &opts);
+    let result = sweep::prepare(&plan, &opts).and_then(|prepared| {
+        if !args.quiet {
+            eprint!("{}", prepared.describe(&plan, &opts));
+        }
+        sweep::execute(&plan, &prepared, &opts)
+    });
     signals.exit_on_next();
     let summary = match result {
         Ok(s) => s,

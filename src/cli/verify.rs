@@ -87,6 +87,13 @@ fn print(text: &str) -> anyhow::Result<()> {
 }
 
 pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
+    if !args.dir.is_dir() {
+        anyhow::bail!(
+            "verify {}: no such directory; give the dataset directory a sweep wrote (its \
+             --out or output.dir)",
+            args.dir.display()
+        );
+    }
     let plan = plan(&args.dir, args.spec.as_deref(), args.model.as_deref())
         .with_context(|| format!("verify {}", args.dir.display()))?;
     if args.print_spec {

@@ -184,14 +184,14 @@ pub fn read_footer(path: &Path) -> Result<Footer> {
     })
 }
 
-/// The error for a directory holding a different sweep: what differs, key by key.
+/// The error for a directory holding a file of a different sweep: what differs, key by key.
 pub fn different_sweep(dir: &Path, file: &Path, diffs: &[String]) -> Error {
     Error::File {
         path: dir.to_path_buf(),
         message: format!(
-            "the output directory already holds a different sweep ({}); what differs (the \
-             directory's -> this sweep's): {}; choose another --out or output.dir, or remove \
-             the directory",
+            "holds a file of a different sweep ({}); what differs (that file's -> this \
+             sweep's): {}; a directory holds one sweep: choose another --out or output.dir, or \
+             remove the directory (or that file)",
             file.display(),
             diffs.join("; ")
         ),

@@ -330,10 +330,19 @@ impl Summary {
             count(self.designs_per_group, "design"),
             count(materials as u64, "material"),
             count(placements as u64, "placement"),
-            count(self.rows, "row")
+            count(
+                self.designs_per_group * materials as u64 * placements as u64,
+                "row"
+            )
         );
         if let Some(shard) = &self.shard {
             let _ = writeln!(s, "shard {shard}: {} of them", count(self.rows, "row"));
+        } else if self.source == "files" && self.rows != self.designs_per_group * groups {
+            let _ = writeln!(
+                s,
+                "incomplete: the files cover {} of them",
+                count(self.rows, "row")
+            );
         }
         let keep = match self.top_k {
             Some(k) => format!("{} (top_k = {k})", self.keep),

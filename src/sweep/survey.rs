@@ -170,9 +170,7 @@ pub fn survey(
             let footer = store::read_footer(path);
             let id = chunk_id(*m, *part);
             // A footer whose text was changed is corrupt, whatever it says.
-            let meta_ok = footer
-                .as_ref()
-                .map_or(Ok(()), dataset::check_metadata);
+            let meta_ok = footer.as_ref().map_or(Ok(()), dataset::check_metadata);
             // A file outside the plan's chunks, or of another sweep, is not ours to redo.
             if let (Ok(f), Ok(())) = (&footer, &meta_ok) {
                 if let Some(theirs) = f.identity() {

@@ -11,6 +11,11 @@
 # what it already finished, and the last task to finish writes OUT.summary.json for the
 # whole sweep. Resubmitting the same array after a failure finishes only what is missing.
 #
+# To resubmit only some tasks, pin the number of shards, because Slurm then counts only the
+# tasks of the new array: with --array=0-7 at first,
+#
+#     SHARDS=8 sbatch --array=3,5 sweeps/cluster/sweep-array.sbatch      # shards 3/8 and 5/8
+#
 # Memory: about 25 MB plus 10 MB per thread. Time: rows / (1.3 M rows/s per core with
 # keep = "all", 2.6 M with keep = "feasible") / number of shards.
 #SBATCH --job-name=trainsweep
@@ -26,7 +31,12 @@ SPEC=${SPEC:-sweeps/overnight.toml}
 OUT=${OUT:-out/overnight}
 TRAINSWEEP=${TRAINSWEEP:-trainsweep}
 THREADS=${SLURM_CPUS_PER_TASK:-$(nproc)}
+SHARD=()
+if [ -n "${SHARDS:-}" ]; then
+    SHARD=(--shard "$SLURM_ARRAY_TASK_ID/$SHARDS")   # else trainsweep reads the array's env
+fi
 
 # exec: Slurm's SIGTERM (time limit, preemption, scancel) reaches trainsweep itself, which
 # stops cleanly within a second: finished chunks stay, the one in progress is dropped whole.
-exec "$TRAINSWEEP" sweep "$SPEC" --out "$OUT" --resume --threads "$THREADS" --log-every 300
+exec "$TRAINSWEEP" sweep "$SPEC" --out "$OUT" --resume --threads "$THREADS" --log-every 300 \
+    "${SHARD[@]}"
