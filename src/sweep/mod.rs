@@ -395,12 +395,6 @@ fn worker(
     }
 }
 
-/// What the writer hands back.
-struct Written {
-    rows_written: u64,
-    files: u64,
-}
-
 fn chunk_metadata(plan: &Plan, chunk: &Chunk) -> Vec<KeyValue> {
     vec![
         KeyValue::new(
@@ -511,15 +505,11 @@ fn writer(
     encoders: usize,
     reporter: &mut Reporter,
     opts: &RunOptions,
-) -> Result<Written> {
+) -> Result<()> {
     let encoders = Encoders::new(encoders)?;
     let encoders = &encoders;
     let dir = &plan.spec.output.dir;
     let placements = &plan.spec.placements;
-    let mut out = Written {
-        rows_written: 0,
-        files: 0,
-    };
     let mut pending: BTreeMap<u64, Done> = BTreeMap::new();
     let mut next = 0u64;
     let mut file: Option<ChunkWriter> = None;
@@ -552,7 +542,6 @@ fn writer(
                 let w = file.as_mut().expect("opened above");
                 if let Some(rows) = &done.rows {
                     w.write(rows)?;
-                    out.rows_written += rows.num_rows() as u64;
                 }
                 for (g, d) in chunk_groups.iter_mut().zip(&done.groups) {
                     g.merge(d);
@@ -567,7 +556,6 @@ fn writer(
                     if batch.last_in_chunk {
                         if let Some(rows) = top_rows(&mut chunk_top, k) {
                             w.write(&rows)?;
-                            out.rows_written += rows.num_rows() as u64;
                         }
                     }
                 }
@@ -582,7 +570,6 @@ fn writer(
                     if let Some(previous) = pending_file.replace(finished) {
                         previous.wait()?;
                     }
-                    out.files += 1;
                 }
                 reporter.inc(batch.rows.end - batch.rows.start);
                 next += 1;
@@ -613,7 +600,7 @@ fn writer(
             schedule.batches()
         )));
     }
-    Ok(out)
+    Ok(())
 }
 
 /// The footer metadata every file of the sweep shares.
@@ -957,12 +944,7 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
 
     let schedule = Schedule::new(plan, prepared.todo.clone());
     let start = Instant::now();
-    let written = if schedule.batches() == 0 {
-        Written {
-            rows_written: 0,
-            files: 0,
-        }
-    } else {
+    if schedule.batches() > 0 {
         pipeline(plan, &schedule, threads, opts).map_err(|e| match e {
             Error::Interrupted { .. } => interrupted(plan, &prepared.own, opts),
             Error::Input(m) | Error::File { message: m, .. } => Error::File {
@@ -979,8 +961,8 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
                      the unfinished one was removed; fix the cause and run again with --resume"
                 ),
             },
-        })?
-    };
+        })?;
+    }
     let elapsed = start.elapsed().as_secs_f64();
 
     // The summary comes from the footers, as `trainsweep summary` would rebuild it.
@@ -1012,7 +994,6 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
     } else {
         0.0
     };
-    let _ = written.rows_written;
     match opts.shard {
         None => write_atomically(&store::summary_path(&dir), &summary.to_json())?,
         Some(s) => {
@@ -1078,7 +1059,7 @@ fn pipeline(
     schedule: &Schedule,
     threads: usize,
     opts: &RunOptions,
-) -> Result<Written> {
+) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .thread_name(|i| format!("trainsweep-worker-{i}"))
