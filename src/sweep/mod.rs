@@ -1054,12 +1054,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary> {
 }
 
 /// Evaluates and writes `schedule`'s chunks.
-fn pipeline(
-    plan: &Plan,
-    schedule: &Schedule,
-    threads: usize,
-    opts: &RunOptions,
-) -> Result<()> {
+fn pipeline(plan: &Plan, schedule: &Schedule, threads: usize, opts: &RunOptions) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .thread_name(|i| format!("trainsweep-worker-{i}"))
