@@ -74,8 +74,11 @@ impl Work {
             .unwrap()
     }
 
+    /// `verify` against the spec file (so that it also answers for a run killed before it
+    /// finished its first file).
     fn verify(&self, extra: &[&str]) -> (Option<i32>, Value) {
-        let mut args = vec!["verify", "d", "--json"];
+        std::fs::create_dir_all(self.dir()).unwrap();
+        let mut args = vec!["verify", "d", "--json", "--spec", "spec.toml"];
         args.extend(extra);
         let out = self.cmd(&args).output().unwrap();
         let v = serde_json::from_slice(&out.stdout)
@@ -193,6 +196,12 @@ fn resume_redoes_missing_and_corrupt_chunks_and_ends_with_the_uninterrupted_data
         "{corrupt:?}"
     );
     assert_eq!(v["unfinished_temporary_files"].as_array().unwrap().len(), 1);
+    // Without --spec, verify takes the sweep from the files' footers and says the same.
+    let out = w.cmd(&["verify", "d", "--json"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let from_footers: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(from_footers["valid"], v["valid"]);
+    assert_eq!(from_footers["missing"], v["missing"]);
 
     // Without --resume the directory is refused and left as it is.
     let before = files(&d);

@@ -159,7 +159,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     };
     let dir = plan.spec.output.dir.clone();
     let result = sweep::prepare(&plan, &opts).and_then(|prepared| {
-        if !args.quiet {
+        if args.quiet {
+            eprint!("{}", prepared.warnings());
+        } else {
             eprint!("{}", prepared.describe(&plan, &opts));
         }
         sweep::execute(&plan, &prepared, &opts)

@@ -53,6 +53,15 @@ pub struct SummaryArgs {
     /// The dataset directory (the union of shards, or one shard's share of it).
     pub dir: PathBuf,
 
+    /// Summarise against this spec instead of the one in the files' footers (needed when no
+    /// file is readable).
+    #[arg(long, value_name = "SPEC")]
+    pub spec: Option<PathBuf>,
+
+    /// Model file that goes with --spec.
+    #[arg(long, value_name = "FILE", requires = "spec")]
+    pub model: Option<PathBuf>,
+
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -86,14 +95,20 @@ fn print(text: &str) -> anyhow::Result<()> {
     }
 }
 
-pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
-    if !args.dir.is_dir() {
+/// Refuses a path that is not a directory, naming it.
+fn existing_dir(command: &str, dir: &Path) -> anyhow::Result<()> {
+    if !dir.is_dir() {
         anyhow::bail!(
-            "verify {}: no such directory; give the dataset directory a sweep wrote (its \
+            "{command} {}: no such directory; give the dataset directory a sweep wrote (its \
              --out or output.dir)",
-            args.dir.display()
+            dir.display()
         );
     }
+    Ok(())
+}
+
+pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
+    existing_dir("verify", &args.dir)?;
     let plan = plan(&args.dir, args.spec.as_deref(), args.model.as_deref())
         .with_context(|| format!("verify {}", args.dir.display()))?;
     if args.print_spec {
@@ -140,7 +155,8 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
         );
         if !missing_ids.is_empty() {
             t.push_str(&format!(
-                "missing chunks {}:\n",
+                "missing chunk files (chunks {} of the sweep, numbered material after \
+                 material):\n",
                 survey::ranges(&missing_ids)
             ));
             for &c in missing_ids.iter().take(20) {
@@ -175,8 +191,9 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
 }
 
 pub fn summary(args: SummaryArgs) -> anyhow::Result<ExitCode> {
+    existing_dir("summary", &args.dir)?;
     let ctx = || format!("summary {}", args.dir.display());
-    let plan = plan(&args.dir, None, None).with_context(ctx)?;
+    let plan = plan(&args.dir, args.spec.as_deref(), args.model.as_deref()).with_context(ctx)?;
     let s = survey(&plan, &args.dir, &|_| false, &|| false).with_context(ctx)?;
     let all: Vec<u64> = (0..plan.chunks()).collect();
     let summary = sweep::summarize(&plan, &s, &all);

@@ -741,7 +741,20 @@ impl Prepared {
         (self.own.len() - self.todo.len()) as u64
     }
 
-    /// What the run is about to do, in a few lines.
+    /// The corrupt files the run will replace, a line each (printed even when quiet).
+    pub fn warnings(&self) -> String {
+        self.corrupt
+            .iter()
+            .map(|(_, path, why)| {
+                format!(
+                    "warning: {} is corrupt ({why}); it will be written again\n",
+                    path.display()
+                )
+            })
+            .collect()
+    }
+
+    /// What the run is about to do, in a few lines (with [`Prepared::warnings`]).
     pub fn describe(&self, plan: &Plan, opts: &RunOptions) -> String {
         let rows: u64 = self
             .todo
@@ -770,12 +783,7 @@ impl Prepared {
             s.push_str(&format!("{} to write ({rows} rows)", self.todo.len()));
         }
         s.push_str(&format!(" on {} threads\n", self.threads));
-        for (id, path, why) in &self.corrupt {
-            s.push_str(&format!(
-                "chunk {id}: {} is corrupt ({why}); it will be written again\n",
-                path.display()
-            ));
-        }
+        s.push_str(&self.warnings());
         let e = &self.estimate;
         s.push_str(&format!(
             "expected output: {} ({} rows x {:.0} B/row + {} files{})",

@@ -90,16 +90,13 @@ impl Shard {
             value: id.to_string(),
             reason: format!("is below SLURM_ARRAY_TASK_MIN = {min}"),
         })?;
-        Self::new(index, count)
-            .map(Some)
-            .map_err(|why| Error::InvalidValue {
-                what: "the Slurm job array".into(),
-                value: format!(
-                    "SLURM_ARRAY_TASK_ID = {id}, SLURM_ARRAY_TASK_MIN = {min}, \
-                     SLURM_ARRAY_TASK_STEP = {step}, SLURM_ARRAY_TASK_COUNT = {count}"
-                ),
-                reason: format!("{why}; pass --shard I/N to override"),
-            })
+        Self::new(index, count).map(Some).map_err(|why| {
+            Error::Input(format!(
+                "the Slurm job array gives no valid shard (SLURM_ARRAY_TASK_ID = {id}, \
+                 SLURM_ARRAY_TASK_MIN = {min}, SLURM_ARRAY_TASK_STEP = {step}, \
+                 SLURM_ARRAY_TASK_COUNT = {count}: {why}); pass --shard I/N to override"
+            ))
+        })
     }
 
     /// Whether chunk `id` belongs to this shard.

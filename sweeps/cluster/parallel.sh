@@ -12,7 +12,14 @@ set -euo pipefail
 
 SPEC=${SPEC:-sweeps/overnight.toml}
 OUT=${OUT:-out/overnight}
-TRAINSWEEP=${TRAINSWEEP:-trainsweep}
+# The binary: $TRAINSWEEP, else trainsweep on PATH, else this checkout's release build.
+if [ -z "${TRAINSWEEP:-}" ]; then
+    if command -v trainsweep >/dev/null 2>&1; then
+        TRAINSWEEP=trainsweep
+    else
+        TRAINSWEEP="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)/target/release/trainsweep"
+    fi
+fi
 N=${N:-4}
 JOBS=${JOBS:-$N}
 THREADS=${THREADS:-$(( ($(nproc) + JOBS - 1) / JOBS ))}

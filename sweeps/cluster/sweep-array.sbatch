@@ -29,7 +29,14 @@ set -euo pipefail
 
 SPEC=${SPEC:-sweeps/overnight.toml}
 OUT=${OUT:-out/overnight}
-TRAINSWEEP=${TRAINSWEEP:-trainsweep}
+# The binary: $TRAINSWEEP, else trainsweep on PATH, else this checkout's release build.
+if [ -z "${TRAINSWEEP:-}" ]; then
+    if command -v trainsweep >/dev/null 2>&1; then
+        TRAINSWEEP=trainsweep
+    else
+        TRAINSWEEP="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)/target/release/trainsweep"
+    fi
+fi
 THREADS=${SLURM_CPUS_PER_TASK:-$(nproc)}
 SHARD=()
 if [ -n "${SHARDS:-}" ]; then
