@@ -115,3 +115,71 @@ fn run_refuses_a_bad_spec_before_writing_anything() {
     );
     assert!(!out.exists(), "nothing written");
 }
+
+/// SIGINT during `run`'s sweep exits 130 and says how to go on; the same command then keeps the
+/// finished chunk files and completes the job.
+#[cfg(unix)]
+#[test]
+fn run_stopped_in_its_sweep_resumes_with_the_same_command() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = tmp.path().join("medium.toml");
+    std::fs::write(
+        &spec,
+        "sampler = \"lhs\"\nsamples = 100000\nseed = 5\n[output]\nchunk_rows = 50000\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("run");
+    let bin = assert_cmd::cargo::cargo_bin("trainsweep");
+    let args = |c: &mut std::process::Command| {
+        c.arg("run")
+            .arg(&spec)
+            .args(["--top", "2", "--quiet", "--out"])
+            .arg(&out);
+    };
+    let mut cmd = std::process::Command::new(&bin);
+    args(&mut cmd);
+    let mut child = cmd
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let chunks = || {
+        std::fs::read_dir(out.join("sweep/material=pvc"))
+            .map(|d| {
+                d.filter(|e| {
+                    let n = e.as_ref().unwrap().file_name();
+                    let n = n.to_string_lossy();
+                    n.starts_with("part-") && n.ends_with(".parquet")
+                })
+                .count()
+            })
+            .unwrap_or(0)
+    };
+    let t = std::time::Instant::now();
+    while chunks() < 1 {
+        assert!(child.try_wait().unwrap().is_none(), "run ended early");
+        assert!(t.elapsed().as_secs() < 60);
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    // SAFETY: a signal to our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let stopped = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&stopped.stderr);
+    assert_eq!(stopped.status.code(), Some(130), "{err}");
+    assert!(err.contains("same `trainsweep run` command"), "{err}");
+    assert!(!out.join("report.md").exists());
+
+    let mut again = std::process::Command::new(&bin);
+    args(&mut again);
+    let done = again.output().unwrap();
+    assert!(
+        done.status.code() == Some(0) || done.status.code() == Some(1),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    assert!(out.join("report.md").exists());
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("sweep.summary.json")).unwrap()).unwrap();
+    assert!(summary["files_resumed"].as_u64().unwrap() >= 1, "{summary}");
+    assert_eq!(summary["files"], 28);
+}
