@@ -141,21 +141,11 @@ fn resubmitting_one_task_with_a_pinned_shard_count_redoes_only_its_shard() {
         .output()
         .unwrap();
     assert!(out.status.success());
-    // Shard 1 of 3 (chunks 1, 4, 7, ...) "failed": its files are gone.
+    // Shard 1 of 3 (chunks 1, 4, 7, ...) "failed": its files are gone. With 3 chunks per
+    // material, chunk m x 3 + k is in shard k % 3.
     for (rel, _) in want.iter().filter(|(rel, _)| {
         let part: u64 = rel[rel.len() - 13..rel.len() - 8].parse().unwrap();
-        let m = [
-            "pvc",
-            "acrylic",
-            "galvanized_steel",
-            "stainless_steel",
-            "titanium",
-            "copper",
-        ]
-        .iter()
-        .position(|m| rel.starts_with(&format!("material={m}/")))
-        .unwrap_or(6) as u64;
-        (m * 3 + part) % 3 == 1
+        part % 3 == 1
     }) {
         std::fs::remove_file(work.join("d").join(rel)).unwrap();
     }

@@ -11,7 +11,7 @@
 //! is complete, and exits 1 when it is not.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
@@ -19,20 +19,27 @@ use serde_json::json;
 use trainsweep::sweep::{self, survey, ChunkState, Plan, Spec};
 use trainsweep::{store, Params};
 
-/// Flags of `trainsweep verify`.
+/// The dataset and, optionally, the spec it should hold.
 #[derive(Debug, clap::Args)]
-pub struct VerifyArgs {
-    /// The dataset directory.
+pub struct Dataset {
+    /// The dataset directory (the union of shards, or one shard's share of it).
     pub dir: PathBuf,
 
-    /// Check against this spec instead of the one in the files' footers (needed when no file
-    /// is readable).
+    /// Use this spec instead of the one in the files' footers (needed when no file is
+    /// readable).
     #[arg(long, value_name = "SPEC")]
     pub spec: Option<PathBuf>,
 
     /// Model file that goes with --spec.
     #[arg(long, value_name = "FILE", requires = "spec")]
     pub model: Option<PathBuf>,
+}
+
+/// Flags of `trainsweep verify`.
+#[derive(Debug, clap::Args)]
+pub struct VerifyArgs {
+    #[command(flatten)]
+    pub dataset: Dataset,
 
     /// Check footers only, not the data checksums (does not read the files whole).
     #[arg(long)]
@@ -50,25 +57,25 @@ pub struct VerifyArgs {
 /// Flags of `trainsweep summary`.
 #[derive(Debug, clap::Args)]
 pub struct SummaryArgs {
-    /// The dataset directory (the union of shards, or one shard's share of it).
-    pub dir: PathBuf,
-
-    /// Summarise against this spec instead of the one in the files' footers (needed when no
-    /// file is readable).
-    #[arg(long, value_name = "SPEC")]
-    pub spec: Option<PathBuf>,
-
-    /// Model file that goes with --spec.
-    #[arg(long, value_name = "FILE", requires = "spec")]
-    pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub dataset: Dataset,
 
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
 }
 
-fn plan(dir: &Path, spec: Option<&Path>, model: Option<&Path>) -> anyhow::Result<Plan> {
-    Ok(match spec {
+/// The plan of the sweep `d` should hold, after checking that its directory exists.
+fn plan(command: &str, d: &Dataset) -> anyhow::Result<Plan> {
+    if !d.dir.is_dir() {
+        anyhow::bail!(
+            "{command} {}: no such directory; give the dataset directory a sweep wrote (its \
+             --out or output.dir)",
+            d.dir.display()
+        );
+    }
+    let (dir, spec, model) = (&d.dir, d.spec.as_deref(), d.model.as_deref());
+    let plan = match spec {
         Some(path) => {
             let params = match model {
                 Some(m) => Params::from_file(m)?,
@@ -79,7 +86,8 @@ fn plan(dir: &Path, spec: Option<&Path>, model: Option<&Path>) -> anyhow::Result
             Plan::new(spec, params, true)?
         }
         None => sweep::plan_of_dataset(dir)?,
-    })
+    };
+    Ok(plan)
 }
 
 /// `material=pvc/part-00003.parquet`, relative to the dataset.
@@ -95,29 +103,17 @@ fn print(text: &str) -> anyhow::Result<()> {
     }
 }
 
-/// Refuses a path that is not a directory, naming it.
-fn existing_dir(command: &str, dir: &Path) -> anyhow::Result<()> {
-    if !dir.is_dir() {
-        anyhow::bail!(
-            "{command} {}: no such directory; give the dataset directory a sweep wrote (its \
-             --out or output.dir)",
-            dir.display()
-        );
-    }
-    Ok(())
-}
-
 pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
-    existing_dir("verify", &args.dir)?;
-    let plan = plan(&args.dir, args.spec.as_deref(), args.model.as_deref())
-        .with_context(|| format!("verify {}", args.dir.display()))?;
+    let dir = &args.dataset.dir;
+    let plan =
+        plan("verify", &args.dataset).with_context(|| format!("verify {}", dir.display()))?;
     if args.print_spec {
         print(&plan.spec.to_toml(&plan.params.bounds))?;
         return Ok(ExitCode::SUCCESS);
     }
     let deep = !args.quick;
-    let s = survey(&plan, &args.dir, &|_| deep, &|| false)
-        .with_context(|| format!("verify {}", args.dir.display()))?;
+    let s = survey(&plan, dir, &|_| deep, &|| false)
+        .with_context(|| format!("verify {}", dir.display()))?;
     let (valid, missing, corrupt) = s.counts();
     let mut missing_ids = Vec::new();
     let mut corrupt_list = Vec::new();
@@ -132,7 +128,7 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
     let hash = plan.identity().hash();
     if args.json {
         let v = json!({
-            "dir": args.dir,
+            "dir": dir,
             "sweep": plan.spec.name,
             "spec_hash": hash,
             "chunks": plan.chunks(),
@@ -148,7 +144,7 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
         let mut t = format!(
             "dataset {}: sweep {:?} (spec hash {hash}), {} chunk files\n  valid    {valid}{}\n  \
              missing  {missing}\n  corrupt  {corrupt}\n",
-            args.dir.display(),
+            dir.display(),
             plan.spec.name,
             plan.chunks(),
             if deep { "" } else { " (footers only, --quick)" }
@@ -191,16 +187,15 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
 }
 
 pub fn summary(args: SummaryArgs) -> anyhow::Result<ExitCode> {
-    existing_dir("summary", &args.dir)?;
-    let ctx = || format!("summary {}", args.dir.display());
-    let plan = plan(&args.dir, args.spec.as_deref(), args.model.as_deref()).with_context(ctx)?;
-    let s = survey(&plan, &args.dir, &|_| false, &|| false).with_context(ctx)?;
+    let dir = &args.dataset.dir;
+    let ctx = || format!("summary {}", dir.display());
+    let plan = plan("summary", &args.dataset).with_context(ctx)?;
+    let s = survey(&plan, dir, &|_| false, &|| false).with_context(ctx)?;
     let all: Vec<u64> = (0..plan.chunks()).collect();
     let summary = sweep::summarize(&plan, &s, &all);
     let complete = s.complete();
     if complete {
-        sweep::write_atomically(&store::summary_path(&args.dir), &summary.to_json())
-            .with_context(ctx)?;
+        sweep::write_atomically(&store::summary_path(dir), &summary.to_json()).with_context(ctx)?;
     }
     let text = if args.json {
         format!("{}\n", summary.to_json())
@@ -209,7 +204,7 @@ pub fn summary(args: SummaryArgs) -> anyhow::Result<ExitCode> {
         if complete {
             t.push_str(&format!(
                 "\nsummary: {}\n",
-                store::summary_path(&args.dir).display()
+                store::summary_path(dir).display()
             ));
         }
         t
@@ -221,7 +216,7 @@ pub fn summary(args: SummaryArgs) -> anyhow::Result<ExitCode> {
             "incomplete: the summary covers the {valid} valid chunk files of {} (missing: \
              {missing}, corrupt: {corrupt}; `trainsweep verify {}` lists them)",
             plan.chunks(),
-            args.dir.display()
+            dir.display()
         );
         return Ok(ExitCode::from(1));
     }
