@@ -9,12 +9,12 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::Value;
 
 mod common;
-use common::files;
+use common::{chunk_files, files, wait_for_chunks};
 
 fn bin() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_trainsweep"))
@@ -91,13 +91,6 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-fn chunk_files(dir: &Path) -> Vec<String> {
-    files(dir)
-        .into_keys()
-        .filter(|k| k.ends_with(".parquet") && !k.contains("/."))
-        .collect()
-}
-
 fn assert_same_dataset(got: &Path, want: &Path) {
     let (g, w) = (files(got), files(want));
     assert_eq!(
@@ -128,18 +121,6 @@ fn signal(child: &Child, sig: i32) {
     // SAFETY: kill only sends a signal to our own child process.
     let rc = unsafe { libc::kill(child.id() as i32, sig) };
     assert_eq!(rc, 0);
-}
-
-fn wait_for_chunks(dir: &Path, n: usize, child: &mut Child) {
-    let t = Instant::now();
-    while chunk_files(dir).len() < n {
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "the sweep ended before {n} chunks were written"
-        );
-        assert!(t.elapsed() < Duration::from_secs(60), "no progress");
-        std::thread::sleep(Duration::from_millis(5));
-    }
 }
 
 #[test]

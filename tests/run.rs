@@ -5,6 +5,8 @@ use std::path::Path;
 
 use assert_cmd::Command;
 
+mod common;
+
 const TINY: &str = r#"
 name = "tiny"
 sampler = "lhs"
@@ -143,24 +145,7 @@ fn run_stopped_in_its_sweep_resumes_with_the_same_command() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let chunks = || {
-        std::fs::read_dir(out.join("sweep/material=pvc"))
-            .map(|d| {
-                d.filter(|e| {
-                    let n = e.as_ref().unwrap().file_name();
-                    let n = n.to_string_lossy();
-                    n.starts_with("part-") && n.ends_with(".parquet")
-                })
-                .count()
-            })
-            .unwrap_or(0)
-    };
-    let t = std::time::Instant::now();
-    while chunks() < 1 {
-        assert!(child.try_wait().unwrap().is_none(), "run ended early");
-        assert!(t.elapsed().as_secs() < 60);
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
+    common::wait_for_chunks(&out.join("sweep"), 1, &mut child);
     // SAFETY: a signal to our own child.
     assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
     let stopped = child.wait_with_output().unwrap();

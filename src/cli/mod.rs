@@ -43,6 +43,28 @@ pub enum Command {
     Refine(refine::Args),
 }
 
+/// Writes `text` to stdout. A closed pipe (`| head`) is not an error: whatever the command
+/// wrote to disk is there already.
+pub(crate) fn print_stdout(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(anyhow::Error::new(e).context("writing to stdout"))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Creates an output directory, or says which and how to fix it.
+pub(crate) fn create_out_dir(dir: &std::path::Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        anyhow::anyhow!(
+            "cannot create the output directory {}: {e}; pass a writable --out DIR",
+            dir.display()
+        )
+    })
+}
+
 /// Runs the chosen subcommand.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {

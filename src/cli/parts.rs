@@ -11,7 +11,6 @@
 //! Exit codes: 0 every material has a feasible realistic train, 1 some have none (the report
 //! says why), 2 bad input.
 
-use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -179,12 +178,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 
     let markdown = render_markdown(&catalogue, &reports, &winners, &missing, elapsed);
     let json = render_json(&catalogue, &reports, &winners, &missing, elapsed);
-    std::fs::create_dir_all(&args.out).map_err(|e| {
-        anyhow::anyhow!(
-            "cannot create the output directory {}: {e}; pass a writable --out DIR",
-            args.out.display()
-        )
-    })?;
+    super::create_out_dir(&args.out)?;
     report::write_atomic(&args.out.join("parts.md"), markdown.as_bytes())?;
     let mut json_text = serde_json::to_string_pretty(&json)?;
     json_text.push('\n');
@@ -201,12 +195,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         ));
         s
     };
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-            return Err(e).context("writing the report to stdout")
-        }
-        _ => {}
-    }
+    super::print_stdout(&text)?;
     Ok(if missing.is_empty() {
         ExitCode::SUCCESS
     } else {

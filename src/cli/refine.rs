@@ -228,12 +228,7 @@ fn write_outputs(
     params: &Params,
     opts: &RefineOptions,
 ) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| {
-        anyhow::anyhow!(
-            "cannot create the output directory {}: {e}; pass a writable --out DIR",
-            dir.display()
-        )
-    })?;
+    super::create_out_dir(dir)?;
     let text = output::text_report(report, params, true);
     report::write_atomic(&dir.join("report.txt"), text.as_bytes())?;
     let mut optima = serde_json::to_string_pretty(&output::json_array(report))?;

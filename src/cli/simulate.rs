@@ -360,12 +360,7 @@ fn write_outputs(
     traj: &trainsweep::Trajectory,
     json: &serde_json::Value,
 ) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| {
-        anyhow::anyhow!(
-            "cannot create the output directory {}: {e}; pass a writable --out DIR",
-            dir.display()
-        )
-    })?;
+    super::create_out_dir(dir)?;
     report::write_atomic(&dir.join("trajectory.csv"), traj.to_csv().as_bytes())?;
     report::plot_trajectory(
         traj,

@@ -4,12 +4,11 @@
 //! write error (the message says what and how to fix it), 130 / 143 stopped by SIGINT /
 //! SIGTERM (every finished chunk is kept; `--resume` continues).
 
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use anyhow::Context;
 use trainsweep::sweep::{self, Plan, Progress, RunOptions, Shard, Spec};
 use trainsweep::{store, Params};
 
@@ -198,12 +197,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         format!("{}\nsummary: {}\n", summary.table(), summary_file.display())
     };
-    // A closed pipe (`| head`) is not an error: the data are on disk already.
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-            return Err(e).context("writing the summary to stdout")
-        }
-        _ => {}
-    }
+    super::print_stdout(&text)?;
     Ok(ExitCode::SUCCESS)
 }

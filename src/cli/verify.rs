@@ -10,7 +10,6 @@
 //! chunk's counts, whatever rows the files keep), writes `DIR.summary.json` when the dataset
 //! is complete, and exits 1 when it is not.
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -96,19 +95,12 @@ fn chunk_name(plan: &Plan, id: u64) -> String {
     format!("material={}/part-{:05}.parquet", c.material.name(), c.part)
 }
 
-fn print(text: &str) -> anyhow::Result<()> {
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("writing to stdout"),
-        _ => Ok(()),
-    }
-}
-
 pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
     let dir = &args.dataset.dir;
     let plan =
         plan("verify", &args.dataset).with_context(|| format!("verify {}", dir.display()))?;
     if args.print_spec {
-        print(&plan.spec.to_toml(&plan.params.bounds))?;
+        super::print_stdout(&plan.spec.to_toml(&plan.params.bounds))?;
         return Ok(ExitCode::SUCCESS);
     }
     let deep = !args.quick;
@@ -139,7 +131,7 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
             "data_checked": deep,
             "complete": complete,
         });
-        print(&format!("{}\n", serde_json::to_string_pretty(&v)?))?;
+        super::print_stdout(&format!("{}\n", serde_json::to_string_pretty(&v)?))?;
     } else {
         let mut t = format!(
             "dataset {}: sweep {:?} (spec hash {hash}), {} chunk files\n  valid    {valid}{}\n  \
@@ -177,7 +169,7 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
             "incomplete: run the sweep again with --resume to write the missing and corrupt \
              chunks (`trainsweep verify DIR --print-spec > spec.toml` gives its spec)\n"
         });
-        print(&t)?;
+        super::print_stdout(&t)?;
     }
     Ok(if complete {
         ExitCode::SUCCESS
@@ -209,7 +201,7 @@ pub fn summary(args: SummaryArgs) -> anyhow::Result<ExitCode> {
         }
         t
     };
-    print(&text)?;
+    super::print_stdout(&text)?;
     if !complete {
         let (valid, missing, corrupt) = s.counts();
         eprintln!(

@@ -729,6 +729,9 @@ pub struct Prepared {
     pub todo: Vec<u64>,
     /// Own chunks whose file is corrupt and will be written again: id, path, why.
     pub corrupt: Vec<(u64, PathBuf, String)>,
+    /// Temporary files of the run's chunks found in the directory (removed before the run when
+    /// their writer is gone).
+    pub stale: Vec<PathBuf>,
     /// What the run is expected to write.
     pub estimate: Estimate,
     /// Free bytes on the target's file system, and the directory measured.
@@ -883,6 +886,12 @@ pub fn prepare(plan: &Plan, opts: &RunOptions) -> Result<Prepared> {
         .copied()
         .filter(|&c| !survey.states[c as usize].is_valid())
         .collect();
+    let stale = survey
+        .stale
+        .iter()
+        .filter(|(id, _)| owns(*id))
+        .map(|(_, p)| p.clone())
+        .collect();
     let corrupt = todo
         .iter()
         .filter_map(|&c| match &survey.states[c as usize] {
@@ -916,6 +925,7 @@ pub fn prepare(plan: &Plan, opts: &RunOptions) -> Result<Prepared> {
         own,
         todo,
         corrupt,
+        stale,
         estimate,
         free,
     })
@@ -939,15 +949,8 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
     // Temporary files of this run's chunks whose writer is gone (a run that was stopped or
     // killed) are removed; one that a live process holds locked (another run of the same
     // chunks) is left alone.
-    let owns = |id: u64| opts.shard.map_or(true, |s| s.owns(id));
-    let per = plan.chunks_per_material();
-    for (m, part, path) in store::list(&dir).map(|l| l.stale).unwrap_or_default() {
-        let Some(mi) = plan.spec.materials.iter().position(|&x| x == m) else {
-            continue;
-        };
-        if part < per && owns(mi as u64 * per + part) {
-            store::writer::remove_if_stale(&path)?;
-        }
+    for path in &prepared.stale {
+        store::writer::remove_if_stale(path)?;
     }
 
     let schedule = Schedule::new(plan, prepared.todo.clone());
@@ -955,13 +958,6 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
     if schedule.batches() > 0 {
         pipeline(plan, &schedule, threads, opts).map_err(|e| match e {
             Error::Interrupted { .. } => interrupted(plan, &prepared.own, opts),
-            Error::Input(m) | Error::File { message: m, .. } => Error::File {
-                path: dir.clone(),
-                message: format!(
-                    "the sweep stopped: {m}; every part-*.parquet file left is complete, the \
-                     unfinished one was removed; fix the cause and run again with --resume"
-                ),
-            },
             other => Error::File {
                 path: dir.clone(),
                 message: format!(

@@ -305,6 +305,42 @@ impl Located<'_> {
             message,
         }
     }
+
+    /// A list of names (`materials`, `placements`): each known and at most once, returned in
+    /// their natural order; `all` when the key is left out.
+    fn set<T>(
+        &self,
+        list: Option<&Spanned<Vec<Spanned<String>>>>,
+        key: &str,
+        all: &[T],
+        empty: &str,
+    ) -> Result<Vec<T>>
+    where
+        T: std::str::FromStr<Err = Error> + Ord + Copy,
+    {
+        let Some(list) = list else {
+            return Ok(all.to_vec());
+        };
+        if list.get_ref().is_empty() {
+            return Err(self.err(list.span(), format!("{key} = [] {empty}")));
+        }
+        let mut out: Vec<T> = Vec::new();
+        for item in list.get_ref() {
+            let v: T = item
+                .get_ref()
+                .parse()
+                .map_err(|e: Error| self.err(item.span(), format!("{key}: {e}")))?;
+            if out.contains(&v) {
+                return Err(self.err(
+                    item.span(),
+                    format!("{key}: {:?} is listed twice", item.get_ref()),
+                ));
+            }
+            out.push(v);
+        }
+        out.sort();
+        Ok(out)
+    }
 }
 
 fn thousands(n: u128) -> String {
@@ -450,65 +486,18 @@ impl Spec {
             None => 0,
         };
 
-        let materials = match &raw.materials {
-            None => Material::ALL.to_vec(),
-            Some(list) => {
-                if list.get_ref().is_empty() {
-                    return Err(loc.err(
-                        list.span(),
-                        "materials = [] lists no material; list some or leave the key out for \
-                         all seven"
-                            .into(),
-                    ));
-                }
-                let mut out: Vec<Material> = Vec::new();
-                for item in list.get_ref() {
-                    let m: Material = item
-                        .get_ref()
-                        .parse()
-                        .map_err(|e: Error| loc.err(item.span(), format!("materials: {e}")))?;
-                    if out.contains(&m) {
-                        return Err(loc.err(
-                            item.span(),
-                            format!("materials: {:?} is listed twice", item.get_ref()),
-                        ));
-                    }
-                    out.push(m);
-                }
-                out.sort();
-                out
-            }
-        };
-
-        let placements = match &raw.placements {
-            None => Placement::ALL.to_vec(),
-            Some(list) => {
-                if list.get_ref().is_empty() {
-                    return Err(loc.err(
-                        list.span(),
-                        "placements = [] lists no placement; list some or leave the key out \
-                         for both"
-                            .into(),
-                    ));
-                }
-                let mut out: Vec<Placement> = Vec::new();
-                for item in list.get_ref() {
-                    let p: Placement = item
-                        .get_ref()
-                        .parse()
-                        .map_err(|e: Error| loc.err(item.span(), format!("placements: {e}")))?;
-                    if out.contains(&p) {
-                        return Err(loc.err(
-                            item.span(),
-                            format!("placements: {:?} is listed twice", item.get_ref()),
-                        ));
-                    }
-                    out.push(p);
-                }
-                out.sort();
-                out
-            }
-        };
+        let materials = loc.set(
+            raw.materials.as_ref(),
+            "materials",
+            &Material::ALL,
+            "lists no material; list some or leave the key out for all seven",
+        )?;
+        let placements = loc.set(
+            raw.placements.as_ref(),
+            "placements",
+            &Placement::ALL,
+            "lists no placement; list some or leave the key out for both",
+        )?;
 
         let dt_s = match &raw.dt_s {
             Some(d) => {

@@ -16,8 +16,10 @@
 #
 #     SHARDS=8 sbatch --array=3,5 sweeps/cluster/sweep-array.sbatch      # shards 3/8 and 5/8
 #
-# Memory: about 25 MB plus 10 MB per thread. Time: rows / (1.3 M rows/s per core with
-# keep = "all", 2.6 M with keep = "feasible") / number of shards.
+# Memory (measured on 2 threads): about 22 MB with keep = "feasible", about 210 MB with
+# keep = "all" (one row group of compressed pages). Time: rows / rate / number of shards, where
+# the rate measured on 2 cores is 1.4 to 1.7 M rows/s with keep = "all" and 2.6 to 3.7 M with
+# keep = "feasible"; it grows with the cores per task.
 #SBATCH --job-name=trainsweep
 #SBATCH --array=0-7
 #SBATCH --cpus-per-task=8
