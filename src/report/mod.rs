@@ -12,7 +12,7 @@
 //! - [`json`]: one flat JSON object per evaluation ([`json::evaluation_json`]); units are in
 //!   the key names (`t_finish_s`, `p0_gauge_max_pa`).
 //! - [`plot`]: x(t) and v(t) on one figure with twin y axes, PNG and SVG
-//!   ([`plot::plot_trajectory`]).
+//!   ([`plot::plot_trajectory`]); every PNG is its SVG rasterised by [`plot::svg_to_png`].
 //!
 //! Files are written atomically ([`write_atomic`]): to a hidden temporary name in the same
 //! directory, then renamed, so a reader never sees half a file.
@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, Result};
 
 pub use json::evaluation_json;
-pub use plot::plot_trajectory;
+pub use plot::{plot_trajectory, svg_to_png};
 pub use table::{
     constraint_table, fmt_sig, full_report, race_table, results_table, violation_notes, Table,
 };

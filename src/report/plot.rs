@@ -3,12 +3,15 @@
 //! the end of the track (x = track end) and the end of thrust (t = t_thrust_end), a dot where
 //! the train crosses the finish line, and a legend.
 //!
-//! Written as PNG (bitmap backend) and SVG. Text uses the embedded DejaVu Sans font
-//! (registered once as `sans-serif`), so no system fonts or fontconfig are needed.
+//! Every figure is drawn once, as SVG; the PNG is that SVG rasterised by resvg
+//! ([`svg_to_png`]), anti-aliased, so the two files are the same picture. Text uses the
+//! embedded DejaVu Sans font: registered as `sans-serif` for plotters' text layout and loaded
+//! into resvg's font database as its `sans-serif` family, so no system fonts or fontconfig are
+//! needed and the PNG's text has the metrics the layout assumed.
 
 use std::ops::Range;
 use std::path::Path;
-use std::sync::Once;
+use std::sync::{Arc, Once, OnceLock};
 
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
@@ -25,6 +28,21 @@ pub const FIGURE_SIZE: (u32, u32) = (1000, 600);
 const FONT: &str = "sans-serif";
 /// Most points drawn per curve: a segment every few pixels is smooth for these curves.
 const MAX_POINTS: usize = 250;
+/// Plotters works in whole pixels, so the figure is drawn on a canvas `SCALE` times
+/// [`FIGURE_SIZE`] (every length below is multiplied by it) and the SVG's `viewBox` maps it
+/// back onto [`FIGURE_SIZE`]: curve points land on a quarter-pixel grid instead of whole
+/// pixels, so the anti-aliased lines are smooth rather than stepped.
+const SCALE: i32 = 4;
+
+/// A length in figure pixels on the drawing canvas.
+const fn px(n: i32) -> i32 {
+    n * SCALE
+}
+
+/// A stroke of `n` figure pixels.
+fn stroke(c: RGBColor, n: u32) -> ShapeStyle {
+    c.stroke_width(n * SCALE as u32)
+}
 const X_COLOR: RGBColor = RGBColor(31, 119, 180);
 const V_COLOR: RGBColor = RGBColor(214, 39, 40);
 const FINISH_COLOR: RGBColor = RGBColor(44, 160, 44);
@@ -67,27 +85,90 @@ pub fn plot_trajectory(
 ) -> Result<()> {
     register_fonts();
     let fig = Figure::new(traj, eval, params, title);
-
-    let tmp = super::temp_path(png);
-    let drawn = {
-        let root = BitMapBackend::new(&tmp, FIGURE_SIZE).into_drawing_area();
-        fig.draw(&root)
-            .and_then(|()| root.present().map_err(|e| e.to_string()))
-    };
-    if let Err(msg) = drawn {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(plot_error(png, msg));
-    }
-    super::commit_temp(&tmp, png)?;
-
+    let canvas = (FIGURE_SIZE.0 * SCALE as u32, FIGURE_SIZE.1 * SCALE as u32);
     let mut text = String::new();
     {
-        let root = SVGBackend::with_string(&mut text, FIGURE_SIZE).into_drawing_area();
+        let root = SVGBackend::with_string(&mut text, canvas).into_drawing_area();
         fig.draw(&root)
             .and_then(|()| root.present().map_err(|e| e.to_string()))
             .map_err(|msg| plot_error(svg, msg))?;
     }
+    // The canvas keeps its coordinates (the viewBox); the document has the figure's size.
+    let drawn = format!("<svg width=\"{}\" height=\"{}\" ", canvas.0, canvas.1);
+    let shown = format!(
+        "<svg width=\"{}\" height=\"{}\" ",
+        FIGURE_SIZE.0, FIGURE_SIZE.1
+    );
+    if !text.starts_with(&drawn) {
+        return Err(plot_error(
+            svg,
+            "unexpected SVG header from plotters".into(),
+        ));
+    }
+    let text = text.replacen(&drawn, &shown, 1);
+    svg_to_png(&text, png)?;
     super::write_atomic(svg, text.as_bytes())
+}
+
+/// resvg's font database: the embedded DejaVu Sans (regular and bold) as every generic
+/// family, loaded once per process. Nothing is read from the system.
+fn font_db() -> Arc<resvg::usvg::fontdb::Database> {
+    static DB: OnceLock<Arc<resvg::usvg::fontdb::Database>> = OnceLock::new();
+    DB.get_or_init(|| {
+        let mut db = resvg::usvg::fontdb::Database::new();
+        db.load_font_data(dejavu::sans::regular().to_vec());
+        db.load_font_data(dejavu::sans::bold().to_vec());
+        let family = "DejaVu Sans";
+        db.set_sans_serif_family(family);
+        db.set_serif_family(family);
+        db.set_monospace_family(family);
+        db.set_cursive_family(family);
+        db.set_fantasy_family(family);
+        Arc::new(db)
+    })
+    .clone()
+}
+
+/// Rasterises an SVG document (as drawn by plotters' SVG backend, or any SVG) to the PNG file
+/// `png`, at the document's own size in pixels, anti-aliased, with text in the embedded DejaVu
+/// Sans. Every plot's PNG comes from here, so a PNG is always the picture of its SVG. The file
+/// is written under a temporary name and renamed, so a failure leaves no partial file; the
+/// directory must exist.
+///
+/// ```
+/// let dir = std::env::temp_dir().join(format!("trainsweep-svg-doc-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// let png = dir.join("dot.png");
+/// let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="40" height="20">
+///   <circle cx="10" cy="10" r="8" fill="red"/>
+///   <text x="22" y="15" font-family="sans-serif" font-size="12">x</text></svg>"#;
+/// trainsweep::report::plot::svg_to_png(svg, &png).unwrap();
+/// let bytes = std::fs::read(&png).unwrap();
+/// assert!(bytes.starts_with(b"\x89PNG"));
+/// assert_eq!(&bytes[16..24], &[0, 0, 0, 40, 0, 0, 0, 20]); // width, height
+/// std::fs::remove_dir_all(&dir).unwrap();
+/// ```
+pub fn svg_to_png(svg: &str, png: &Path) -> Result<()> {
+    use resvg::{tiny_skia, usvg};
+    let options = usvg::Options {
+        font_family: "DejaVu Sans".into(),
+        fontdb: font_db(),
+        ..usvg::Options::default()
+    };
+    let tree = usvg::Tree::from_str(svg, &options)
+        .map_err(|e| plot_error(png, format!("the SVG does not parse: {e}")))?;
+    let size = tree.size().to_int_size();
+    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or_else(|| {
+        plot_error(
+            png,
+            format!("the SVG's size {}x{} is empty", size.width(), size.height()),
+        )
+    })?;
+    resvg::render(&tree, tiny_skia::Transform::default(), &mut pixmap.as_mut());
+    let bytes = pixmap
+        .encode_png()
+        .map_err(|e| plot_error(png, format!("cannot encode the PNG: {e}")))?;
+    super::write_atomic(png, &bytes)
 }
 
 fn plot_error(path: &Path, msg: String) -> Error {
@@ -216,16 +297,19 @@ impl<'a> Figure<'a> {
     ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
         root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(root)
-            .caption(self.title, (FONT, 24).into_font().style(FontStyle::Bold))
-            .margin(16)
-            .x_label_area_size(52)
-            .y_label_area_size(68)
-            .right_y_label_area_size(68)
+            .caption(
+                self.title,
+                (FONT, px(24)).into_font().style(FontStyle::Bold),
+            )
+            .margin(px(16))
+            .x_label_area_size(px(52))
+            .y_label_area_size(px(68))
+            .right_y_label_area_size(px(68))
             .build_cartesian_2d(self.t_range.clone(), self.x_range.clone())?
             .set_secondary_coord(self.t_range.clone(), self.v_range.clone());
 
-        let label_font = (FONT, 19).into_font();
-        let tick_font = (FONT, 15).into_font();
+        let label_font = (FONT, px(19)).into_font();
+        let tick_font = (FONT, px(15)).into_font();
         chart
             .configure_mesh()
             .x_desc("time t (s)")
@@ -233,8 +317,10 @@ impl<'a> Figure<'a> {
             .axis_desc_style(label_font.clone())
             .label_style(tick_font.clone())
             .y_label_style(tick_font.clone().color(&X_COLOR))
-            .light_line_style(RGBColor(244, 244, 244))
-            .bold_line_style(RGBColor(215, 215, 215))
+            .axis_style(stroke(BLACK, 1))
+            .set_all_tick_mark_size(px(5))
+            .light_line_style(stroke(RGBColor(244, 244, 244), 1))
+            .bold_line_style(stroke(RGBColor(215, 215, 215), 1))
             .x_labels(12)
             .y_labels(10)
             .draw()?;
@@ -243,6 +329,8 @@ impl<'a> Figure<'a> {
             .y_desc("speed v (m/s)")
             .axis_desc_style(label_font)
             .label_style(tick_font.color(&V_COLOR))
+            .axis_style(stroke(BLACK, 1))
+            .set_all_tick_mark_size(px(5))
             .y_labels(10)
             .draw()?;
 
@@ -250,8 +338,8 @@ impl<'a> Figure<'a> {
         chart
             .draw_series(DashedLineSeries::new(
                 [(t0, self.finish_m), (t1, self.finish_m)],
-                10,
-                6,
+                px(10),
+                px(6),
                 dashed(FINISH_COLOR),
             ))?
             .label(format!("finish line, x = {} m", trim(self.finish_m)))
@@ -259,8 +347,8 @@ impl<'a> Figure<'a> {
         chart
             .draw_series(DashedLineSeries::new(
                 [(t0, self.track_end_m), (t1, self.track_end_m)],
-                10,
-                6,
+                px(10),
+                px(6),
                 dashed(TRACK_END_COLOR),
             ))?
             .label(format!("end of track, x = {} m", trim(self.track_end_m)))
@@ -269,8 +357,8 @@ impl<'a> Figure<'a> {
             chart
                 .draw_series(DashedLineSeries::new(
                     [(te, self.x_range.start), (te, self.x_range.end)],
-                    10,
-                    6,
+                    px(10),
+                    px(6),
                     dashed(THRUST_COLOR),
                 ))?
                 .label(format!("end of thrust, t = {te:.3} s"))
@@ -280,37 +368,37 @@ impl<'a> Figure<'a> {
         chart
             .draw_series(LineSeries::new(
                 self.points(&self.traj.x_m),
-                X_COLOR.stroke_width(3),
+                stroke(X_COLOR, 3),
             ))?
             .label("position x(t), left axis")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 24, y)], X_COLOR.stroke_width(3)));
+            .legend(|(x, y)| PathElement::new([(x, y), (x + px(24), y)], stroke(X_COLOR, 3)));
         chart
             .draw_secondary_series(LineSeries::new(
                 self.points(&self.traj.v_m_s),
-                V_COLOR.stroke_width(3),
+                stroke(V_COLOR, 3),
             ))?
             .label("speed v(t), right axis")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 24, y)], V_COLOR.stroke_width(3)));
+            .legend(|(x, y)| PathElement::new([(x, y), (x + px(24), y)], stroke(V_COLOR, 3)));
 
         if let Some(tf) = self.t_finish_s {
             chart
                 .draw_series(std::iter::once(Circle::new(
                     (tf, self.finish_m),
-                    6,
+                    px(6),
                     FINISH_COLOR.filled(),
                 )))?
                 .label(format!("crosses the finish at t = {tf:.3} s"))
-                .legend(|(x, y)| Circle::new((x + 12, y), 5, FINISH_COLOR.filled()));
+                .legend(|(x, y)| Circle::new((x + px(12), y), px(5), FINISH_COLOR.filled()));
         }
 
         chart
             .configure_series_labels()
             .position(self.legend_position())
-            .margin(14)
-            .legend_area_size(34)
-            .label_font((FONT, 16).into_font())
+            .margin(px(14))
+            .legend_area_size(px(34))
+            .label_font((FONT, px(16)).into_font())
             .background_style(WHITE.mix(0.9))
-            .border_style(RGBColor(160, 160, 160))
+            .border_style(stroke(RGBColor(160, 160, 160), 1))
             .draw()?;
         Ok(())
     }
@@ -322,15 +410,79 @@ fn dash_glyph(
     y: i32,
     c: RGBColor,
 ) -> DashedPathElement<std::array::IntoIter<(i32, i32), 2>, i32> {
-    DashedPathElement::new([(x, y), (x + 26, y)], 7, 4, dashed(c))
+    DashedPathElement::new([(x, y), (x + px(26), y)], px(7), px(4), dashed(c))
 }
 
 /// The style of a marker line.
 fn dashed(c: RGBColor) -> ShapeStyle {
-    c.stroke_width(2)
+    stroke(c, 2)
 }
 
 /// A number for a legend label: up to 4 significant digits, no trailing zeros.
 fn trim(v: f64) -> String {
     super::fmt_sig(v, 4)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{record, Design, SimOptions};
+
+    #[test]
+    fn the_png_is_the_svg_rasterised_at_the_figure_size_with_sub_pixel_curves() {
+        let p = Params::default();
+        let (e, traj) = record(&p, &Design::TABLE4, &SimOptions::default());
+        let dir = tempfile::tempdir().unwrap();
+        let (png, svg) = (dir.path().join("t.png"), dir.path().join("t.svg"));
+        plot_trajectory(&traj, &e, &p, "Table 4", &png, &svg).unwrap();
+
+        let bytes = std::fs::read(&png).unwrap();
+        let pixmap = resvg::tiny_skia::Pixmap::decode_png(&bytes).unwrap();
+        assert_eq!((pixmap.width(), pixmap.height()), FIGURE_SIZE);
+        // Rasterising the SVG file again gives the same PNG, byte for byte.
+        let text = std::fs::read_to_string(&svg).unwrap();
+        let again = dir.path().join("again.png");
+        svg_to_png(&text, &again).unwrap();
+        assert_eq!(std::fs::read(&again).unwrap(), bytes);
+
+        // The x(t) curve's points sit between whole figure pixels (a stepped line would not).
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("<polyline") && l.contains("stroke=\"#1F77B4\""))
+            .expect("the x(t) polyline");
+        let points = line.split("points=\"").nth(1).unwrap();
+        let coords: Vec<f64> = points
+            .split(['"', ' ', ','])
+            .map_while(|c| c.parse().ok())
+            .collect();
+        assert!(coords.len() > 100, "{} coordinates", coords.len());
+        let fractional = coords.iter().filter(|c| *c % SCALE as f64 != 0.0).count();
+        assert!(
+            fractional > coords.len() / 2,
+            "{fractional} of {} coordinates between whole pixels",
+            coords.len()
+        );
+        // Anti-aliased: the curve's edges blend into the white background.
+        let blended = pixmap
+            .pixels()
+            .iter()
+            .filter(|c| {
+                let (r, g, b) = (c.red(), c.green(), c.blue());
+                b > r && b > 180 && r > 31 && r < 250 && (r, g, b) != (31, 119, 180)
+            })
+            .count();
+        assert!(blended > 500, "{blended} blended pixels");
+    }
+
+    #[test]
+    fn an_svg_that_does_not_parse_is_an_error_naming_the_png_and_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let png = dir.path().join("bad.png");
+        let err = svg_to_png("<svg", &png).unwrap_err().to_string();
+        assert!(
+            err.contains("bad.png") && err.contains("the SVG does not parse"),
+            "{err}"
+        );
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
 }
