@@ -132,7 +132,11 @@ fn writer(c: &mut Criterion) {
         ("zstd_-1", Compression::Zstd(-1)),
         ("uncompressed", Compression::None),
     ] {
-        let props = store::properties(compression, vec![]).unwrap();
+        let config = store::WriterConfig {
+            compression,
+            row_group_rows: 1 << 20,
+        };
+        let props = store::properties(&config, vec![]).unwrap();
         let mut buf = Vec::new();
         encode(&props, &mut buf);
         eprintln!("{label}: {:.1} bytes per row", buf.len() as f64 / n as f64);

@@ -24,7 +24,6 @@ use parquet::file::reader::{FileReader, SerializedFileReader};
 use super::writer;
 use crate::error::{Error, Result};
 use crate::model::Material;
-use crate::sweep::spec::{toml_differences, KEYS_THAT_DO_NOT_CHANGE_DATA};
 
 /// Footer key: the engine version.
 pub const META_VERSION: &str = "trainsweep.version";
@@ -47,6 +46,55 @@ pub const META_INDEX_RANGE: &str = "trainsweep.index_range";
 /// Footer key: the chunk's counts per placement (JSON), see `sweep::summary`.
 pub const META_GROUPS: &str = "trainsweep.groups";
 pub use super::writer::{META_CRC32, META_DATA_BYTES, META_DATA_CRC32};
+
+/// Keys of a spec that may differ between runs writing into one directory (ignored when
+/// deciding whether a directory holds "the same sweep"). Only the output directory: every
+/// other key is written into each file's footer, so a resumed run with another `name` or
+/// `confirm_large` would write chunk files that differ, byte for byte, from the rest.
+pub const KEYS_THAT_DO_NOT_CHANGE_DATA: [&str; 1] = ["output.dir"];
+
+/// The keys (dotted) whose values differ between two TOML documents, with both values, as
+/// `key: a -> b`. Keys in `ignore` are skipped. Unparseable input is one difference.
+pub fn toml_differences(a: &str, b: &str, ignore: &[&str]) -> Vec<String> {
+    fn flatten(prefix: &str, v: &toml::Value, out: &mut Vec<(String, String)>) {
+        match v {
+            toml::Value::Table(t) => {
+                for (k, v) in t {
+                    let key = if prefix.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{prefix}.{k}")
+                    };
+                    flatten(&key, v, out);
+                }
+            }
+            other => out.push((prefix.to_string(), other.to_string())),
+        }
+    }
+    let parse = |s: &str| s.parse::<toml::Table>().map(toml::Value::Table);
+    let (Ok(ta), Ok(tb)) = (parse(a), parse(b)) else {
+        return vec!["(a spec that does not parse)".into()];
+    };
+    let (mut fa, mut fb) = (Vec::new(), Vec::new());
+    flatten("", &ta, &mut fa);
+    flatten("", &tb, &mut fb);
+    let mut keys: Vec<&String> = fa.iter().chain(fb.iter()).map(|(k, _)| k).collect();
+    keys.sort();
+    keys.dedup();
+    let find = |f: &[(String, String)], k: &str| {
+        f.iter()
+            .find(|(key, _)| key == k)
+            .map(|(_, v)| v.clone())
+            .unwrap_or_else(|| "(absent)".into())
+    };
+    keys.into_iter()
+        .filter(|k| !ignore.contains(&k.as_str()))
+        .filter_map(|k| {
+            let (va, vb) = (find(&fa, k), find(&fb, k));
+            (va != vb).then(|| format!("{k}: {va} -> {vb}"))
+        })
+        .collect()
+}
 
 /// The directory of one material: `DIR/material=<name>`.
 pub fn partition_dir(dir: &Path, material: Material) -> PathBuf {

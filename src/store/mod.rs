@@ -22,4 +22,4 @@ pub use dataset::{
     read_dataset, read_footer, summary_path, Footer, Identity, Listing,
 };
 pub use schema::{columns, record_batch, schema, ColumnDoc};
-pub use writer::{properties, ChunkWriter, Encoders, PendingFile};
+pub use writer::{properties, ChunkWriter, Compression, Encoders, PendingFile, WriterConfig};

@@ -39,7 +39,24 @@ use parquet::schema::types::{ColumnPath, SchemaDescriptor};
 
 use super::schema::schema;
 use crate::error::{Error, Result};
-use crate::sweep::spec::Compression;
+
+/// Page compression of the Parquet files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Compression {
+    /// zstd at a level in 1 ..= 22.
+    Zstd(i32),
+    /// No compression.
+    None,
+}
+
+/// The writer's configuration (a sweep spec's `[output]` table converts into it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WriterConfig {
+    /// Page compression.
+    pub compression: Compression,
+    /// Rows per Parquet row group.
+    pub row_group_rows: u64,
+}
 
 /// The `created_by` string of every file (no timestamps: files are reproducible byte for byte).
 pub fn created_by() -> String {
@@ -60,8 +77,8 @@ pub const DATA_PAGE_BYTES: usize = 256 << 10;
 /// Writer properties for a dataset: Parquet 2 data pages, compression, dictionary encoding
 /// only for the text columns (floats do not repeat), chunk-level statistics for
 /// [`COLUMNS_WITH_STATISTICS`], and the footer metadata shared by every file.
-pub fn properties(compression: Compression, metadata: Vec<KeyValue>) -> Result<WriterProperties> {
-    let compression = match compression {
+pub fn properties(config: &WriterConfig, metadata: Vec<KeyValue>) -> Result<WriterProperties> {
+    let compression = match config.compression {
         Compression::Zstd(level) => PqCompression::ZSTD(
             ZstdLevel::try_new(level).map_err(|e| Error::Input(format!("zstd level: {e}")))?,
         ),
@@ -710,7 +727,16 @@ mod tests {
 
     fn write(dir: &Path, encoders: usize, rg: u64) -> Vec<u8> {
         let pool = Encoders::new(encoders).unwrap();
-        let props = Arc::new(properties(Compression::Zstd(1), vec![]).unwrap());
+        let props = Arc::new(
+            properties(
+                &WriterConfig {
+                    compression: Compression::Zstd(1),
+                    row_group_rows: 0,
+                },
+                vec![],
+            )
+            .unwrap(),
+        );
         let path = dir.join(format!("f{encoders}-{rg}.parquet"));
         let mut w = ChunkWriter::create(&path, props, vec![], rg, &pool).unwrap();
         let b = batch(700);
@@ -736,7 +762,16 @@ mod tests {
     fn an_unfinished_file_removes_itself() {
         let dir = tempfile::tempdir().unwrap();
         let pool = Encoders::new(2).unwrap();
-        let props = Arc::new(properties(Compression::None, vec![]).unwrap());
+        let props = Arc::new(
+            properties(
+                &WriterConfig {
+                    compression: Compression::None,
+                    row_group_rows: 0,
+                },
+                vec![],
+            )
+            .unwrap(),
+        );
         let path = dir.path().join("x.parquet");
         let mut w = ChunkWriter::create(&path, props, vec![], 100, &pool).unwrap();
         w.write(&batch(150)).unwrap();

@@ -23,6 +23,8 @@
 //! keep = "feasible"        # or "all", or "top" (with top_k = 100)
 //! ```
 
+pub use crate::store::dataset::{toml_differences, KEYS_THAT_DO_NOT_CHANGE_DATA};
+pub use crate::store::Compression;
 use std::ops::Range as Span;
 use std::path::{Path, PathBuf};
 
@@ -104,15 +106,6 @@ impl Keep {
     }
 }
 
-/// Page compression of the Parquet files.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Compression {
-    /// zstd at a level in 1 ..= 22.
-    Zstd(i32),
-    /// No compression.
-    None,
-}
-
 /// The `[output]` table, resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OutputSpec {
@@ -127,6 +120,17 @@ pub struct OutputSpec {
     pub chunk_rows: u64,
     /// Page compression.
     pub compression: Compression,
+}
+
+impl OutputSpec {
+    /// What the Parquet writer needs of it: the spec converts into the store's configuration,
+    /// so `store/` depends on nothing above it.
+    pub fn writer_config(&self) -> crate::store::WriterConfig {
+        crate::store::WriterConfig {
+            compression: self.compression,
+            row_group_rows: self.row_group_rows,
+        }
+    }
 }
 
 /// A validated sweep spec.
@@ -278,12 +282,6 @@ struct CanonicalOutput {
     #[serde(skip_serializing_if = "Option::is_none")]
     zstd_level: Option<i32>,
 }
-
-/// Keys of a spec that may differ between runs writing into one directory (ignored when
-/// deciding whether a directory holds "the same sweep"). Only the output directory: every
-/// other key is written into each file's footer, so a resumed run with another `name` or
-/// `confirm_large` would write chunk files that differ, byte for byte, from the rest.
-pub const KEYS_THAT_DO_NOT_CHANGE_DATA: [&str; 1] = ["output.dir"];
 
 /// Builds validation errors that point at a value in the spec text.
 struct Located<'a> {
@@ -811,49 +809,6 @@ impl Spec {
         };
         toml::to_string(&c).expect("a spec always serialises")
     }
-}
-
-/// The keys (dotted) whose values differ between two TOML documents, with both values, as
-/// `key: a -> b`. Keys in `ignore` are skipped. Unparseable input is one difference.
-pub fn toml_differences(a: &str, b: &str, ignore: &[&str]) -> Vec<String> {
-    fn flatten(prefix: &str, v: &toml::Value, out: &mut Vec<(String, String)>) {
-        match v {
-            toml::Value::Table(t) => {
-                for (k, v) in t {
-                    let key = if prefix.is_empty() {
-                        k.clone()
-                    } else {
-                        format!("{prefix}.{k}")
-                    };
-                    flatten(&key, v, out);
-                }
-            }
-            other => out.push((prefix.to_string(), other.to_string())),
-        }
-    }
-    let parse = |s: &str| s.parse::<toml::Table>().map(toml::Value::Table);
-    let (Ok(ta), Ok(tb)) = (parse(a), parse(b)) else {
-        return vec!["(a spec that does not parse)".into()];
-    };
-    let (mut fa, mut fb) = (Vec::new(), Vec::new());
-    flatten("", &ta, &mut fa);
-    flatten("", &tb, &mut fb);
-    let mut keys: Vec<&String> = fa.iter().chain(fb.iter()).map(|(k, _)| k).collect();
-    keys.sort();
-    keys.dedup();
-    let find = |f: &[(String, String)], k: &str| {
-        f.iter()
-            .find(|(key, _)| key == k)
-            .map(|(_, v)| v.clone())
-            .unwrap_or_else(|| "(absent)".into())
-    };
-    keys.into_iter()
-        .filter(|k| !ignore.contains(&k.as_str()))
-        .filter_map(|k| {
-            let (va, vb) = (find(&fa, k), find(&fb, k));
-            (va != vb).then(|| format!("{k}: {va} -> {vb}"))
-        })
-        .collect()
 }
 
 #[cfg(test)]

@@ -6,13 +6,18 @@
 //! any number of threads.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use serde::ser::{SerializeMap, Serializer};
 use serde::{Deserialize, Serialize};
 
+use super::plan::Plan;
+use super::shard::Shard;
+use super::survey::{ChunkState, Survey};
+use crate::error::{Error, Result};
 use crate::model::{Constraint, Design, Material, Placement, Var};
 use crate::sim::Evaluation;
+use crate::store;
 
 /// The fastest feasible design of a group.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -445,6 +450,80 @@ impl Summary {
             }
         }
         s
+    }
+}
+
+/// Writes `text` to `path` through a temporary file (named after this process, so that shards
+/// finishing at once do not share it) and a rename.
+pub fn write_atomically(path: &Path, text: &str) -> Result<()> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::io(path, e)
+    })
+}
+
+/// Where a shard's summary goes: `DIR.shard-I-of-N.summary.json`, beside the directory.
+pub fn shard_summary_path(dir: &Path, shard: Shard) -> PathBuf {
+    let whole = store::summary_path(dir);
+    let name = whole
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let stem = name.strip_suffix(".summary.json").unwrap_or(&name);
+    whole.with_file_name(format!(
+        "{stem}.shard-{}-of-{}.summary.json",
+        shard.index, shard.count
+    ))
+}
+
+/// The summary of `chunks` of `plan` from the footers `survey` read: counts merged in chunk
+/// order. Chunks that are not valid are left out (the caller says whether that is complete).
+pub fn summarize(plan: &Plan, survey: &Survey, chunks: &[u64]) -> Summary {
+    let mut groups: Vec<Group> = plan
+        .spec
+        .materials
+        .iter()
+        .flat_map(|&m| plan.spec.placements.iter().map(move |&p| Group::new(m, p)))
+        .collect();
+    let np = plan.spec.placements.len();
+    let per = plan.chunks_per_material();
+    let (mut rows, mut rows_written, mut files) = (0, 0, 0);
+    for &c in chunks {
+        if let ChunkState::Valid(info) = &survey.states[c as usize] {
+            let m = (c / per) as usize;
+            for (p, g) in info.groups.iter().enumerate() {
+                groups[m * np + p].merge(g);
+            }
+            rows += info.groups.iter().map(|g| g.designs).sum::<u64>();
+            rows_written += info.rows;
+            files += 1;
+        }
+    }
+    Summary {
+        name: plan.spec.name.clone(),
+        sampler: plan.sampler.name(),
+        seed: plan.spec.seed,
+        dir: plan.spec.output.dir.clone(),
+        keep: plan.spec.output.keep.name(),
+        top_k: plan.spec.output.keep.top_k(),
+        shard: None,
+        source: "files",
+        designs_per_group: plan.designs(),
+        rows,
+        rows_written,
+        files,
+        files_resumed: 0,
+        rows_evaluated: 0,
+        threads: 0,
+        elapsed_s: 0.0,
+        rows_per_s: 0.0,
+        groups,
     }
 }
 

@@ -1,0 +1,193 @@
+//! The writer thread: takes the workers' evaluated batches, puts them back in batch order,
+//! merges each chunk's counts and `keep = "top"` rows, and streams the rows into the chunk's
+//! file through [`store::ChunkWriter`] (which encodes columns in parallel and owns the file:
+//! temporary name, footer, checksums, sync, rename). It lives here rather than in `store/`
+//! because what it aggregates (groups, top rows, footer counts) is the sweep's; `store/`
+//! stays free of sweep types.
+
+use std::collections::BTreeMap;
+use std::sync::mpsc::Receiver;
+use std::sync::Arc;
+
+use arrow_array::RecordBatch;
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+
+use super::driver::RunOptions;
+use super::plan::{Chunk, Plan};
+use super::progress::Reporter;
+use super::schedule::{Gate, Schedule};
+use super::spec::Keep;
+use super::summary::{self, Group};
+use super::worker::{keep_best, Done, Ranked};
+use crate::error::{Error, Result};
+use crate::sim::Evaluation;
+use crate::store::{self, dataset, ChunkWriter, Encoders, PendingFile};
+
+fn chunk_metadata(plan: &Plan, chunk: &Chunk) -> Vec<KeyValue> {
+    vec![
+        KeyValue::new(
+            dataset::META_MATERIAL.into(),
+            chunk.material.name().to_string(),
+        ),
+        KeyValue::new(dataset::META_CHUNK.into(), chunk.part.to_string()),
+        KeyValue::new(
+            dataset::META_INDEX_RANGE.into(),
+            format!("{}..{}", chunk.index.start, chunk.index.end),
+        ),
+        KeyValue::new(
+            "trainsweep.rows_evaluated".into(),
+            (chunk.index.end - chunk.index.start).to_string(),
+        ),
+        KeyValue::new(
+            "trainsweep.block_points".into(),
+            plan.block_points().to_string(),
+        ),
+        KeyValue::new(
+            "trainsweep.placements".into(),
+            plan.spec
+                .placements
+                .iter()
+                .map(|p| p.name())
+                .collect::<Vec<_>>()
+                .join(","),
+        ),
+    ]
+}
+
+/// The rows of chunk `chunk`'s best `k` per placement, in row order.
+fn top_rows(top: &mut [Vec<Ranked>], k: u64) -> Option<RecordBatch> {
+    let mut all: Vec<Ranked> = Vec::new();
+    for t in top.iter_mut() {
+        keep_best(t, k as usize);
+        all.append(t);
+    }
+    all.sort_unstable_by_key(|r| r.r);
+    let evals: Vec<Evaluation> = all.iter().map(|r| r.e).collect();
+    let ids: Vec<u64> = all.iter().map(|r| r.j).collect();
+    (!evals.is_empty()).then(|| store::record_batch(&evals, &ids))
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn writer(
+    plan: &Plan,
+    schedule: &Schedule,
+    rx: Receiver<Done>,
+    gate: &Gate,
+    props: &Arc<WriterProperties>,
+    encoders: usize,
+    reporter: &mut Reporter,
+    opts: &RunOptions,
+) -> Result<()> {
+    let encoders = Encoders::new(encoders)?;
+    let encoders = &encoders;
+    let dir = &plan.spec.output.dir;
+    let placements = &plan.spec.placements;
+    let mut pending: BTreeMap<u64, Done> = BTreeMap::new();
+    let mut next = 0u64;
+    let mut file: Option<ChunkWriter> = None;
+    let mut pending_file: Option<PendingFile> = None;
+    let mut chunk_groups: Vec<Group> = Vec::new();
+    let mut chunk_top: Vec<Vec<Ranked>> = vec![Vec::new(); placements.len()];
+    let mut run = || -> Result<()> {
+        while let Ok(done) = rx.recv() {
+            pending.insert(done.batch.id, done);
+            while let Some(done) = pending.remove(&next) {
+                if opts.stop_signal().is_some() {
+                    return Ok(());
+                }
+                let batch = &done.batch;
+                if file.is_none() {
+                    let chunk = plan.chunk(batch.chunk);
+                    let path = store::chunk_path(dir, chunk.material, chunk.part);
+                    file = Some(ChunkWriter::create(
+                        &path,
+                        props.clone(),
+                        chunk_metadata(plan, &chunk),
+                        plan.spec.output.writer_config().row_group_rows,
+                        encoders,
+                    )?);
+                    chunk_groups = placements
+                        .iter()
+                        .map(|&p| Group::new(chunk.material, p))
+                        .collect();
+                }
+                let w = file.as_mut().expect("opened above");
+                if let Some(rows) = &done.rows {
+                    w.write(rows)?;
+                }
+                for (g, d) in chunk_groups.iter_mut().zip(&done.groups) {
+                    g.merge(d);
+                }
+                if let Keep::Top(k) = plan.spec.output.keep {
+                    for (t, d) in chunk_top.iter_mut().zip(done.top) {
+                        t.extend(d);
+                        if t.len() > 2 * k as usize {
+                            keep_best(t, k as usize);
+                        }
+                    }
+                    if batch.last_in_chunk {
+                        if let Some(rows) = top_rows(&mut chunk_top, k) {
+                            w.write(&rows)?;
+                        }
+                    }
+                }
+                if batch.last_in_chunk {
+                    // Footer, sync and rename go on in the background; at most one file at
+                    // a time is pending.
+                    let counts = KeyValue::new(
+                        dataset::META_GROUPS.into(),
+                        summary::groups_to_footer(&chunk_groups),
+                    );
+                    let finished = file.take().expect("open").finish(vec![counts])?;
+                    if let Some(previous) = pending_file.replace(finished) {
+                        previous.wait()?;
+                    }
+                }
+                reporter.inc(batch.rows.end - batch.rows.start);
+                next += 1;
+                gate.advance(next);
+            }
+        }
+        Ok(())
+    };
+    let result = run();
+    // An unfinished file removes itself; the last finished one still gets its final name.
+    drop(file);
+    let last = pending_file.take().map(PendingFile::wait);
+    gate.abort();
+    result?;
+    if let Some(last) = last {
+        last?;
+    }
+    if next != schedule.batches() {
+        if let Some(signal) = opts.stop_signal() {
+            return Err(Error::Interrupted {
+                signal,
+                done: 0,
+                total: 0,
+            });
+        }
+        return Err(Error::Input(format!(
+            "the sweep stopped after {next} of {} batches",
+            schedule.batches()
+        )));
+    }
+    Ok(())
+}
+
+/// The footer metadata every file of the sweep shares.
+pub(crate) fn shared_metadata(plan: &Plan) -> Vec<KeyValue> {
+    let id = plan.identity();
+    vec![
+        KeyValue::new(dataset::META_VERSION.into(), id.version.clone()),
+        KeyValue::new(dataset::META_SPEC_HASH.into(), id.hash()),
+        KeyValue::new(
+            dataset::META_SAMPLER.into(),
+            plan.sampler.name().to_string(),
+        ),
+        KeyValue::new(dataset::META_SEED.into(), plan.spec.seed.to_string()),
+        KeyValue::new(dataset::META_SPEC.into(), id.spec),
+        KeyValue::new(dataset::META_MODEL.into(), id.model),
+    ]
+}

@@ -1,0 +1,236 @@
+//! A worker: claims batches in order, samples their design points, runs them through the batch
+//! kernel once per point, derives the other placement's rows, counts them per group and turns
+//! the kept rows into Arrow columns for the writer.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::SyncSender;
+
+use arrow_array::RecordBatch;
+
+use super::driver::RunOptions;
+use super::plan::{Batch, Plan};
+use super::schedule::{Gate, Schedule};
+use super::spec::Keep;
+use super::summary::Group;
+use crate::model::{Derived, Design, Margins, Params, Placement};
+use crate::sim::{evaluate, evaluate_many, Evaluation, Status};
+use crate::store;
+
+/// A kept row of `keep = "top"`, ranked by (finish time, design point).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Ranked {
+    pub(crate) t: f64,
+    pub(crate) j: u64,
+    /// Its row in the material's index space (files list rows in this order).
+    pub(crate) r: u64,
+    pub(crate) e: Evaluation,
+}
+
+impl Ranked {
+    pub(crate) fn cmp(a: &Ranked, b: &Ranked) -> std::cmp::Ordering {
+        a.t.total_cmp(&b.t).then(a.j.cmp(&b.j))
+    }
+}
+
+/// Keeps the `k` best of `v`.
+pub(crate) fn keep_best(v: &mut Vec<Ranked>, k: usize) {
+    if v.len() > k {
+        v.select_nth_unstable_by(k, Ranked::cmp);
+        v.truncate(k);
+    }
+}
+
+/// One evaluated batch, on its way to the writer.
+pub(crate) struct Done {
+    pub(crate) batch: Batch,
+    /// The kept rows (none when nothing is kept).
+    pub(crate) rows: Option<RecordBatch>,
+    /// `keep = "top"`: the batch's best feasible rows per placement.
+    pub(crate) top: Vec<Vec<Ranked>>,
+    /// Counts per placement (index into the spec's placements).
+    pub(crate) groups: Vec<Group>,
+}
+
+/// A worker's reusable buffers.
+struct Scratch {
+    /// The batch's rows: (design point, placement index).
+    rows: Vec<(u64, usize)>,
+    /// Where each design point of the batch's range sits in `points` (`u32::MAX`: absent).
+    slot: Vec<u32>,
+    /// The batch's distinct design points, with the first placement of the sweep.
+    points: Vec<Design>,
+    /// Their evaluations.
+    point_evals: Vec<Evaluation>,
+    /// One evaluation per row.
+    evals: Vec<Evaluation>,
+    /// One design point index per row.
+    ids: Vec<u64>,
+    filler: Evaluation,
+}
+
+/// The evaluation of `e`'s design with another piston placement.
+///
+/// The placement changes the train's height and length and nothing else: mass, areas, volumes
+/// and so the whole run are the same. So each design point is simulated once, and the other
+/// placement only redoes the geometry and the constraints, exactly as [`evaluate`] would
+/// (a test checks they agree bit for bit).
+#[inline]
+pub fn with_placement(params: &Params, e: &Evaluation, placement: Placement) -> Evaluation {
+    if e.design.placement == placement {
+        return *e;
+    }
+    let mut design = e.design;
+    design.placement = placement;
+    let derived = Derived::new(params, &design);
+    let o = e.outcome;
+    let margins = Margins::new(params, &design, &derived, o.max_traction_n, o.x_stop_m);
+    Evaluation {
+        design,
+        derived,
+        outcome: o,
+        margins,
+        violations: margins.violations(o.status == Status::Ok),
+    }
+}
+
+impl Scratch {
+    fn new(plan: &Plan) -> Self {
+        let n = plan.batch_rows() as usize;
+        Scratch {
+            rows: Vec::with_capacity(n),
+            slot: Vec::with_capacity(2 * n),
+            points: Vec::with_capacity(n),
+            point_evals: Vec::with_capacity(n),
+            evals: Vec::with_capacity(n),
+            ids: Vec::with_capacity(n),
+            filler: evaluate(&plan.params, &Design::TABLE4, &plan.sim),
+        }
+    }
+
+    fn run(&mut self, plan: &Plan, batch: Batch) -> Done {
+        let placements = &plan.spec.placements;
+        // The batch's rows, as (design point, placement index); their design points lie in a
+        // range of at most two blocks.
+        self.rows.clear();
+        self.rows
+            .extend(batch.rows.clone().map(|r| plan.row_index(r)));
+        let jmin = self.rows.iter().map(|r| r.0).min().unwrap_or(0);
+        let jmax = self.rows.iter().map(|r| r.0).max().unwrap_or(0);
+        self.slot.clear();
+        self.slot.resize((jmax - jmin + 1) as usize, u32::MAX);
+        self.points.clear();
+        for &(j, _) in &self.rows {
+            let s = &mut self.slot[(j - jmin) as usize];
+            if *s == u32::MAX {
+                *s = self.points.len() as u32;
+                self.points.push(Design::from_array(
+                    plan.sampler.point(j),
+                    batch.material,
+                    placements[0],
+                ));
+            }
+        }
+        self.point_evals.resize(self.points.len(), self.filler);
+        evaluate_many(&plan.params, &self.points, &plan.sim, &mut self.point_evals);
+
+        let keep = plan.spec.output.keep;
+        let mut groups: Vec<Group> = placements
+            .iter()
+            .map(|&p| Group::new(batch.material, p))
+            .collect();
+        let mut top: Vec<Vec<Ranked>> = Vec::new();
+        if let Keep::Top(_) = keep {
+            top.resize(placements.len(), Vec::new());
+        }
+        self.evals.clear();
+        self.ids.clear();
+        for (i, &(j, p)) in self.rows.iter().enumerate() {
+            let point = &self.point_evals[self.slot[(j - jmin) as usize] as usize];
+            let e = with_placement(&plan.params, point, placements[p]);
+            groups[p].add(&e, j);
+            match keep {
+                Keep::All => {
+                    self.evals.push(e);
+                    self.ids.push(j);
+                }
+                Keep::Feasible if e.feasible() => {
+                    self.evals.push(e);
+                    self.ids.push(j);
+                }
+                Keep::Top(_) if e.feasible() => top[p].push(Ranked {
+                    t: e.outcome.t_finish_s.unwrap_or(f64::INFINITY),
+                    j,
+                    r: batch.rows.start + i as u64,
+                    e,
+                }),
+                _ => {}
+            }
+        }
+        if let Keep::Top(k) = keep {
+            for t in &mut top {
+                keep_best(t, k as usize);
+            }
+        }
+        let rows = (!self.evals.is_empty()).then(|| store::record_batch(&self.evals, &self.ids));
+        Done {
+            batch,
+            rows,
+            top,
+            groups,
+        }
+    }
+}
+
+pub(crate) fn worker(
+    plan: &Plan,
+    schedule: &Schedule,
+    next: &AtomicU64,
+    gate: &Gate,
+    tx: &SyncSender<Done>,
+    opts: &RunOptions,
+) {
+    let mut scratch = Scratch::new(plan);
+    let total = schedule.batches();
+    loop {
+        if opts.stop_signal().is_some() {
+            return;
+        }
+        let b = next.fetch_add(1, Ordering::Relaxed);
+        if b >= total || !gate.enter(b) {
+            return;
+        }
+        let done = scratch.run(plan, schedule.batch(plan, b));
+        if tx.send(done).is_err() {
+            gate.abort();
+            return;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Bounds, Material};
+    use crate::sample::Lhs;
+    use crate::sim::SimOptions;
+
+    #[test]
+    fn switching_the_placement_gives_exactly_what_evaluate_gives() {
+        let params = Params::default();
+        let opts = SimOptions::default();
+        let lhs = Lhs::new(3000, 5, &Bounds::default());
+        for j in 0..3000 {
+            let m = Material::ALL[j as usize % 7];
+            let d = Design::from_array(lhs.point(j), m, Placement::Behind);
+            let behind = evaluate(&params, &d, &opts);
+            for p in Placement::ALL {
+                let mut dp = d;
+                dp.placement = p;
+                assert_eq!(
+                    with_placement(&params, &behind, p),
+                    evaluate(&params, &dp, &opts)
+                );
+            }
+        }
+    }
+}
