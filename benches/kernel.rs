@@ -7,7 +7,7 @@
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use std::hint::black_box;
 use trainsweep::sim::study::box_designs;
-use trainsweep::{evaluate, evaluate_many, Params, SimOptions};
+use trainsweep::{evaluate, evaluate_many, evaluate_many_with, KernelPath, Params, SimOptions};
 
 fn kernel(c: &mut Criterion) {
     let p = Params::default();
@@ -32,6 +32,16 @@ fn kernel(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
+    // Every path this CPU can run (evaluate_many above is the widest of them).
+    for path in KernelPath::available() {
+        group.bench_function(format!("evaluate_many_{path}"), |b| {
+            b.iter_batched_ref(
+                || vec![evaluate(&p, &designs[0], &opts); designs.len()],
+                |out| evaluate_many_with(path, &p, black_box(&designs), &opts, out),
+                BatchSize::LargeInput,
+            )
+        });
+    }
     group.finish();
 }
 

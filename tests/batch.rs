@@ -64,3 +64,32 @@ proptest! {
         check_agreement(&p, &designs, &SimOptions::default());
     }
 }
+
+#[test]
+fn every_kernel_path_this_cpu_has_matches_the_scalar_kernel_field_for_field() {
+    use trainsweep::{evaluate_many_with, KernelPath};
+    let p = Params::default();
+    let mut designs = box_designs(&p, 400);
+    // Beyond the box as well: no-starts, stalls, absurd sizes and non-finite numbers.
+    let lhs = box_designs(&p, 60);
+    for (k, d) in lhs.iter().enumerate() {
+        let mut x = d.to_array();
+        x[k % 6] *= [0.01, 3.0, 40.0, 1e6][k % 4];
+        designs.push(Design::from_array(x, d.material, d.placement));
+    }
+    let paths = KernelPath::available();
+    assert!(paths.contains(&KernelPath::Portable));
+    #[cfg(target_arch = "x86_64")]
+    assert!(paths.contains(&KernelPath::Sse2));
+    for opts in [SimOptions::default(), SimOptions::with_dt(0.02)] {
+        let scalar: Vec<Evaluation> = designs.iter().map(|d| evaluate(&p, d, &opts)).collect();
+        for &path in &paths {
+            let mut out = vec![scalar[0]; designs.len()];
+            evaluate_many_with(path, &p, &designs, &opts, &mut out);
+            for (i, (a, b)) in scalar.iter().zip(&out).enumerate() {
+                assert_eq!(a, b, "path {path}, design {i}: {:?}", designs[i]);
+            }
+        }
+    }
+    assert_eq!(KernelPath::best(), *paths.last().unwrap());
+}

@@ -450,7 +450,7 @@ fn scan(ctx: &Ctx<'_>, a: &Assembly) -> ScanResult {
     for (i, lt) in linspace(lo, hi, n).enumerate() {
         match ctx.best_pressure(a, lt, &mut runs) {
             Ok(pt) => {
-                if best.as_ref().map_or(true, |b| better(&pt, b)) {
+                if best.as_ref().is_none_or(|b| better(&pt, b)) {
                     best = Some(pt);
                 }
             }
@@ -482,7 +482,7 @@ fn polish(ctx: &Ctx<'_>, a: &Assembly, start: Point) -> (Option<Point>, u64) {
     golden(
         |lt| match ctx.best_pressure(a, lt, &mut runs) {
             Ok(pt) => {
-                if best.as_ref().map_or(true, |b| better(&pt, b)) {
+                if best.as_ref().is_none_or(|b| better(&pt, b)) {
                     best = Some(pt);
                 }
                 pt.t_finish_s
@@ -760,7 +760,7 @@ pub fn search(
             for (ri, r) in catalogue.racks.iter().enumerate() {
                 if r.meshes_with(g) && r.length_m >= stroke {
                     let price = price_or_inf(g.price_usd) + price_or_inf(r.price_usd);
-                    if best.map_or(true, |b| price < b.2) {
+                    if best.is_none_or(|b| price < b.2) {
                         best = Some((gi, ri, price));
                     }
                 }

@@ -213,7 +213,7 @@ fn scan(
             for (j, ev) in out.iter().enumerate() {
                 if let (true, Some(t)) = (ev.feasible(), ev.outcome.t_finish_s) {
                     feasible += 1;
-                    if best.map_or(true, |b| t < b.0) {
+                    if best.is_none_or(|b| t < b.0) {
                         best = Some((t, s + j, *ev));
                     }
                 }

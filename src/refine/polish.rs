@@ -222,7 +222,7 @@ fn pick_basic(jac: &[Vec<f64>], rows: usize, cols: usize) -> Vec<(usize, usize)>
                 continue;
             }
             for (c, &v) in row.iter().enumerate() {
-                if !used_c[c] && best.map_or(true, |b| v.abs() > b.2) {
+                if !used_c[c] && best.is_none_or(|b| v.abs() > b.2) {
                     best = Some((r, c, v.abs()));
                 }
             }

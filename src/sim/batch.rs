@@ -1,22 +1,114 @@
-//! The lane-interleaved batch kernel: `LANES` designs stepped side by side.
+//! The batch kernel: many designs stepped side by side in explicit SIMD registers.
 //!
-//! One RK4 step of one design is a chain of four dependent divisions and a few dozen dependent
-//! multiply-adds, so a single design leaves most of the CPU idle waiting on latency. Here the
-//! arithmetic of one step runs for `LANES` designs at once from struct-of-arrays state (a
-//! branch-free loop the compiler turns into SIMD and overlapping chains); then each lane's step
-//! goes through the same [`Thrust::advance`] as the scalar kernel, which commits it or handles
-//! the event inside it. A lane whose design finished its thrust stage gets its coast (closed
-//! form) and constraints, and is refilled with the next design at once.
+//! One RK4 step of one design is a chain of four dependent divisions (the pressure term
+//! `q / (b + x)` at the three inner stages and at the step's end) and a few dozen dependent
+//! multiplies and adds, so a single design leaves the CPU waiting on latency. Here the lanes'
+//! state is held as struct-of-arrays and each step runs over `U` vectors of [`Simd::W`] lanes
+//! (AVX-512: 4 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2), enough independent chains to keep the
+//! divider busy. The bookkeeping is vectorised too: a plain step (no event inside it) is
+//! committed through masks, with the step count, the traction maximum, the speed maximum and
+//! the clock updated in the registers. Only a lane whose step holds something (the end of
+//! thrust, a stall, the speed peak, the time limit, a number leaving f64's range) leaves the
+//! vector path: it goes through the scalar kernel's own [`Thrust::advance`], which handles the
+//! event inside the step exactly as [`evaluate`](super::evaluate) does. A lane whose design
+//! finished its thrust stage gets its coast (closed form) and constraints, and is refilled
+//! with the next design at once.
 //!
-//! Every floating-point operation is the scalar kernel's, in the same order, so results are
-//! bit-identical to [`evaluate`](super::evaluate) on each design (`tests/batch.rs` checks every
-//! field of every design).
+//! Every floating-point operation is the scalar kernel's, in the same order, with no fused
+//! multiply-add and no approximate reciprocal ([`super::simd`]), so the results are
+//! bit-identical to [`evaluate`](super::evaluate) on each design, on every code path
+//! (`tests/batch.rs` checks every field of every design on each path this CPU can run).
+//!
+//! The path is chosen at run time ([`KernelPath::best`]): the widest instruction set the CPU
+//! has, so one binary runs on any x86-64 (and, through the portable path, anywhere else).
 
+#[cfg(target_arch = "x86_64")]
+use super::simd::{Avx2, Avx512, Sse2};
+use super::simd::{Portable, Simd};
 use super::{coast_after, finish_evaluation, CoastMethod, Evaluation, SimOptions, Thrust, Train};
 use crate::model::{Derived, Design, Params};
 
-/// Designs stepped side by side.
-pub const LANES: usize = 8;
+/// Most lanes any path keeps in flight.
+pub const LANES: usize = 32;
+
+/// An implementation of the batch kernel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum KernelPath {
+    /// Plain arrays, 4 x 4 lanes: any CPU.
+    Portable,
+    /// SSE2, 8 x 2 lanes: every x86-64.
+    Sse2,
+    /// AVX2, 4 x 4 lanes.
+    Avx2,
+    /// AVX-512F, 4 x 8 lanes.
+    Avx512,
+}
+
+impl KernelPath {
+    /// Every path, narrowest first.
+    pub const ALL: [KernelPath; 4] = [
+        KernelPath::Portable,
+        KernelPath::Sse2,
+        KernelPath::Avx2,
+        KernelPath::Avx512,
+    ];
+
+    /// The name used in benchmarks and messages.
+    pub const fn name(self) -> &'static str {
+        match self {
+            KernelPath::Portable => "portable",
+            KernelPath::Sse2 => "sse2",
+            KernelPath::Avx2 => "avx2",
+            KernelPath::Avx512 => "avx512",
+        }
+    }
+
+    /// Lanes in flight.
+    pub const fn lanes(self) -> usize {
+        match self {
+            KernelPath::Portable => 16,
+            KernelPath::Sse2 => 16,
+            KernelPath::Avx2 => 16,
+            KernelPath::Avx512 => 32,
+        }
+    }
+
+    /// Whether this CPU can run the path.
+    pub fn is_available(self) -> bool {
+        match self {
+            KernelPath::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            KernelPath::Sse2 => true,
+            #[cfg(target_arch = "x86_64")]
+            KernelPath::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            KernelPath::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The paths this CPU can run, narrowest first.
+    pub fn available() -> Vec<KernelPath> {
+        Self::ALL.into_iter().filter(|p| p.is_available()).collect()
+    }
+
+    /// The widest path this CPU can run: what [`evaluate_many`] uses.
+    pub fn best() -> KernelPath {
+        static BEST: std::sync::OnceLock<KernelPath> = std::sync::OnceLock::new();
+        *BEST.get_or_init(|| {
+            *Self::available()
+                .last()
+                .expect("the portable path is always available")
+        })
+    }
+}
+
+impl std::fmt::Display for KernelPath {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
 
 /// What a busy lane carries besides its vector state.
 struct Slot {
@@ -26,49 +118,80 @@ struct Slot {
     thrust: Thrust,
 }
 
-/// The lanes as arrays: the per-design constants the step needs and the integration state.
+/// One value per lane, aligned for vector loads.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct Col([f64; LANES]);
+
+/// The lanes as arrays: the per-design constants the step needs, the integration state and the
+/// thrust stage's running results (clock, steps, traction and speed maxima).
 struct Lanes {
-    q: [f64; LANES],
-    b: [f64; LANES],
-    s: [f64; LANES],
-    kk: [f64; LANES],
-    big_m: [f64; LANES],
-    apg_patm: [f64; LANES],
-    x: [f64; LANES],
-    v: [f64; LANES],
-    a: [f64; LANES],
+    q: Col,
+    b: Col,
+    s: Col,
+    kk: Col,
+    big_m: Col,
+    apg_patm: Col,
+    la: Col,
+    x: Col,
+    v: Col,
+    a: Col,
+    t: Col,
+    steps: Col,
+    max_traction: Col,
+    v_max: Col,
+    /// Bit `i`: lane `i` holds a design.
+    active: u64,
     slots: [Option<Slot>; LANES],
 }
 
 impl Lanes {
     fn idle() -> Self {
+        let z = Col([0.0; LANES]);
         Lanes {
-            q: [0.0; LANES],
-            b: [1.0; LANES],
-            s: [0.0; LANES],
-            kk: [0.0; LANES],
-            big_m: [0.0; LANES],
-            apg_patm: [0.0; LANES],
-            x: [0.0; LANES],
-            v: [0.0; LANES],
-            a: [0.0; LANES],
+            q: z,
+            b: Col([1.0; LANES]),
+            s: z,
+            kk: z,
+            big_m: z,
+            apg_patm: z,
+            la: Col([1.0; LANES]),
+            x: z,
+            v: z,
+            a: z,
+            t: z,
+            steps: z,
+            max_traction: z,
+            v_max: z,
+            active: 0,
             slots: Default::default(),
         }
     }
 
     fn load(&mut self, i: usize, slot: Slot, a0: f64) {
         let tr = &slot.train;
-        (self.q[i], self.b[i], self.s[i], self.kk[i]) = (tr.q, tr.b, tr.s, tr.kk);
-        (self.big_m[i], self.apg_patm[i]) = (tr.big_m, tr.apg_patm);
-        (self.x[i], self.v[i], self.a[i]) = (0.0, 0.0, a0);
+        (self.q.0[i], self.b.0[i], self.s.0[i], self.kk.0[i]) = (tr.q, tr.b, tr.s, tr.kk);
+        (self.big_m.0[i], self.apg_patm.0[i], self.la.0[i]) = (tr.big_m, tr.apg_patm, tr.la);
+        (self.x.0[i], self.v.0[i], self.a.0[i]) = (0.0, 0.0, a0);
+        self.sync_from(i, &slot.thrust);
         self.slots[i] = Some(slot);
+        self.active |= 1 << i;
     }
 
     /// Parks an empty lane on harmless numbers.
     fn park(&mut self, i: usize) {
         self.slots[i] = None;
-        (self.q[i], self.b[i], self.s[i], self.kk[i]) = (0.0, 1.0, 0.0, 0.0);
-        (self.x[i], self.v[i], self.a[i]) = (0.0, 0.0, 0.0);
+        self.active &= !(1 << i);
+        (self.q.0[i], self.b.0[i], self.s.0[i], self.kk.0[i]) = (0.0, 1.0, 0.0, 0.0);
+        (self.x.0[i], self.v.0[i], self.a.0[i]) = (0.0, 0.0, 0.0);
+    }
+
+    /// The lane's running results from its thrust state.
+    fn sync_from(&mut self, i: usize, th: &Thrust) {
+        self.t.0[i] = th.t;
+        self.steps.0[i] = f64::from(th.out.steps);
+        self.max_traction.0[i] = th.out.max_traction_n;
+        self.v_max.0[i] = th.out.v_max_m_s;
     }
 }
 
@@ -109,8 +232,9 @@ impl Feeder<'_> {
     }
 }
 
-/// Evaluates many designs into `out` (same length). The sweep's entry point to the kernel:
-/// results are identical to calling [`evaluate`](super::evaluate) on each design.
+/// Evaluates many designs into `out` (same length) on the widest path this CPU has. The
+/// sweep's entry point to the kernel: results are identical to calling
+/// [`evaluate`](super::evaluate) on each design.
 ///
 /// ```
 /// use trainsweep::{evaluate, evaluate_many, Design, Params, SimOptions};
@@ -122,15 +246,72 @@ impl Feeder<'_> {
 /// assert_eq!(out[2], evaluate(&p, &Design::TABLE4, &opts));
 /// ```
 pub fn evaluate_many(p: &Params, designs: &[Design], opts: &SimOptions, out: &mut [Evaluation]) {
+    evaluate_many_with(KernelPath::best(), p, designs, opts, out);
+}
+
+/// [`evaluate_many`] on a given path (for tests and benchmarks).
+///
+/// # Panics
+/// When `path` is not available on this CPU, or `out` is not as long as `designs`.
+pub fn evaluate_many_with(
+    path: KernelPath,
+    p: &Params,
+    designs: &[Design],
+    opts: &SimOptions,
+    out: &mut [Evaluation],
+) {
     assert_eq!(designs.len(), out.len(), "one output slot per design");
+    assert!(path.is_available(), "the {path} kernel needs a CPU with it");
     if opts.coast != CoastMethod::ClosedForm {
         for (d, o) in designs.iter().zip(out.iter_mut()) {
             *o = super::evaluate(p, d, opts);
         }
         return;
     }
+    match path {
+        KernelPath::Portable => run::<Portable<4>, 4>(p, designs, opts, out),
+        // SAFETY: `is_available` checked that the CPU has the instruction set.
+        #[cfg(target_arch = "x86_64")]
+        KernelPath::Sse2 => unsafe { run_sse2(p, designs, opts, out) },
+        #[cfg(target_arch = "x86_64")]
+        KernelPath::Avx2 => unsafe { run_avx2(p, designs, opts, out) },
+        #[cfg(target_arch = "x86_64")]
+        KernelPath::Avx512 => unsafe { run_avx512(p, designs, opts, out) },
+        #[cfg(not(target_arch = "x86_64"))]
+        _ => unreachable!("only the portable path is available here"),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "sse2")]
+unsafe fn run_sse2(p: &Params, designs: &[Design], opts: &SimOptions, out: &mut [Evaluation]) {
+    run::<Sse2, 8>(p, designs, opts, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_avx2(p: &Params, designs: &[Design], opts: &SimOptions, out: &mut [Evaluation]) {
+    run::<Avx2, 4>(p, designs, opts, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn run_avx512(p: &Params, designs: &[Design], opts: &SimOptions, out: &mut [Evaluation]) {
+    run::<Avx512, 4>(p, designs, opts, out)
+}
+
+/// The kernel over `U` vectors of `V::W` lanes (inlined into each path's function, so it is
+/// compiled for that path's instruction set).
+#[inline(always)]
+fn run<V: Simd, const U: usize>(
+    p: &Params,
+    designs: &[Design],
+    opts: &SimOptions,
+    out: &mut [Evaluation],
+) {
+    let n = V::W * U;
+    debug_assert!(n <= LANES);
     let dt = opts.dt_s;
-    let mw = p.wheel_mass_kg;
     let mut lanes = Lanes::idle();
     let mut feeder = Feeder {
         p,
@@ -138,46 +319,116 @@ pub fn evaluate_many(p: &Params, designs: &[Design], opts: &SimOptions, out: &mu
         opts,
         next: 0,
     };
-    for lane in 0..LANES {
+    for lane in 0..n {
         feeder.refill(&mut lanes, lane, out);
     }
+    let (vdt, h2, h6) = (V::splat(dt), V::splat(0.5 * dt), V::splat(dt / 6.0));
+    let (two, zero, mw) = (V::splat(2.0), V::splat(0.0), V::splat(p.wheel_mass_kg));
+    let (finish, max_time) = (V::splat(p.finish_line_m), V::splat(p.max_time_s));
+    let lane_bits = (1u64 << V::W) - 1;
+    // A step's end, kept only for the lanes that leave the vector path.
+    let (mut x1s, mut v1s, mut a1s, mut ft1s) = (
+        Col([0.0; LANES]),
+        Col([0.0; LANES]),
+        Col([0.0; LANES]),
+        Col([0.0; LANES]),
+    );
 
-    let (mut x1, mut v1, mut a1, mut ft1) =
-        ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
-    while lanes.slots.iter().any(Option::is_some) {
-        // One step for every lane at once: the operations of `rk4_step`, `Train::accel_from`
-        // and `Train::traction_from`, in the same order.
-        let h2 = 0.5 * dt;
-        let l = &lanes;
-        for i in 0..LANES {
-            let (q, b, s, kk) = (l.q[i], l.b[i], l.s[i], l.kk[i]);
-            let f = |x: f64, v: f64| q / (b + x) - s - kk * v * v;
-            let (x, v, a) = (l.x[i], l.v[i], l.a[i]);
-            let v2 = v + h2 * a;
-            let a2 = f(x + h2 * v, v2);
-            let v3 = v + h2 * a2;
-            let a3 = f(x + h2 * v2, v3);
-            let v4 = v + dt * a3;
-            let a4 = f(x + dt * v3, v4);
-            x1[i] = x + dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
-            v1[i] = v + dt / 6.0 * (a + 2.0 * a2 + 2.0 * a3 + a4);
-            let p1 = q / (b + x1[i]);
-            a1[i] = p1 - s - kk * v1[i] * v1[i];
-            ft1[i] = l.big_m[i] * p1 - l.apg_patm[i] - mw * a1[i];
-        }
-        // Each lane's step through the scalar kernel's bookkeeping and event handling.
-        for i in 0..LANES {
-            let Some(slot) = lanes.slots[i].as_mut() else {
+    while lanes.active != 0 {
+        for k in 0..U {
+            let o = k * V::W;
+            let busy = (lanes.active >> o) & lane_bits;
+            if busy == 0 {
                 continue;
-            };
-            let state = (&mut lanes.x[i], &mut lanes.v[i], &mut lanes.a[i]);
-            let done =
-                slot.thrust
-                    .advance(&slot.train, dt, state, x1[i], v1[i], a1[i], ft1[i], &mut ());
-            if let Some(done) = done {
-                let outcome = coast_after(&slot.train, opts, done, &mut ());
-                out[slot.index] = finish_evaluation(p, &designs[slot.index], slot.derived, outcome);
-                feeder.refill(&mut lanes, i, out);
+            }
+            let l = &mut lanes;
+            let (q, b, s, kk) = (
+                V::load(&l.q.0[o..]),
+                V::load(&l.b.0[o..]),
+                V::load(&l.s.0[o..]),
+                V::load(&l.kk.0[o..]),
+            );
+            let (x, v, a) = (
+                V::load(&l.x.0[o..]),
+                V::load(&l.v.0[o..]),
+                V::load(&l.a.0[o..]),
+            );
+            // The operations of `rk4_step`, `Train::accel_from` and `Train::traction_from`, in
+            // the same order.
+            let f = |x: V, v: V| q.div(b.add(x)).sub(s).sub(kk.mul(v).mul(v));
+            let v2 = v.add(h2.mul(a));
+            let a2 = f(x.add(h2.mul(v)), v2);
+            let v3 = v.add(h2.mul(a2));
+            let a3 = f(x.add(h2.mul(v2)), v3);
+            let v4 = v.add(vdt.mul(a3));
+            let a4 = f(x.add(vdt.mul(v3)), v4);
+            let x1 = x.add(h6.mul(v.add(two.mul(v2)).add(two.mul(v3)).add(v4)));
+            let v1 = v.add(h6.mul(a.add(two.mul(a2)).add(two.mul(a3)).add(a4)));
+            let p1 = q.div(b.add(x1));
+            let a1 = p1.sub(s).sub(kk.mul(v1).mul(v1));
+            let big_m = V::load(&l.big_m.0[o..]);
+            let apg_patm = V::load(&l.apg_patm.0[o..]);
+            let ft1 = big_m.mul(p1).sub(apg_patm).sub(mw.mul(a1));
+            let t = V::load(&l.t.0[o..]);
+            let t1 = t.add(vdt);
+
+            // A plain step: still moving forward, inside the thrust stage and the time limit,
+            // every number finite, and no speed peak inside it (`peak` would be 0 there).
+            let la = V::load(&l.la.0[o..]);
+            let mut plain = V::and(v1.gt(zero), x1.finite());
+            plain = V::and(plain, V::and(x1.lt(la), x1.lt(finish)));
+            plain = V::and(
+                plain,
+                V::and(max_time.ge(t1), V::and(a1.finite(), ft1.finite())),
+            );
+            plain = V::and_not(plain, V::and(a.gt(zero), a1.lt(zero)));
+
+            // Commit the plain lanes; the others keep the step's start for the scalar path.
+            V::select(plain, x1, x).store(&mut l.x.0[o..]);
+            V::select(plain, v1, v).store(&mut l.v.0[o..]);
+            V::select(plain, a1, a).store(&mut l.a.0[o..]);
+            V::select(plain, t1, t).store(&mut l.t.0[o..]);
+            let steps = V::load(&l.steps.0[o..]);
+            V::select(plain, steps.add(V::splat(1.0)), steps).store(&mut l.steps.0[o..]);
+            let mt = V::load(&l.max_traction.0[o..]);
+            V::select(plain, mt.max(ft1), mt).store(&mut l.max_traction.0[o..]);
+            let vm = V::load(&l.v_max.0[o..]);
+            V::select(plain, vm.max(v1), vm).store(&mut l.v_max.0[o..]);
+
+            let mut events = busy & !u64::from(V::bits(plain));
+            if events == 0 {
+                continue;
+            }
+            x1.store(&mut x1s.0[o..]);
+            v1.store(&mut v1s.0[o..]);
+            a1.store(&mut a1s.0[o..]);
+            ft1.store(&mut ft1s.0[o..]);
+            while events != 0 {
+                let i = o + events.trailing_zeros() as usize;
+                events &= events - 1;
+                let l = &mut lanes;
+                let slot = l.slots[i].as_mut().expect("a busy lane holds a design");
+                let th = &mut slot.thrust;
+                th.t = l.t.0[i];
+                th.out.steps = l.steps.0[i] as u32;
+                th.out.max_traction_n = l.max_traction.0[i];
+                th.out.v_max_m_s = l.v_max.0[i];
+                let state = (&mut l.x.0[i], &mut l.v.0[i], &mut l.a.0[i]);
+                let (x1, v1, a1, ft1) = (x1s.0[i], v1s.0[i], a1s.0[i], ft1s.0[i]);
+                match th.advance(&slot.train, dt, state, x1, v1, a1, ft1, &mut ()) {
+                    None => {
+                        let th = &slot.thrust;
+                        (l.t.0[i], l.steps.0[i]) = (th.t, f64::from(th.out.steps));
+                        l.max_traction.0[i] = th.out.max_traction_n;
+                        l.v_max.0[i] = th.out.v_max_m_s;
+                    }
+                    Some(done) => {
+                        let outcome = coast_after(&slot.train, opts, done, &mut ());
+                        let index = slot.index;
+                        out[index] = finish_evaluation(p, &designs[index], slot.derived, outcome);
+                        feeder.refill(&mut lanes, i, out);
+                    }
+                }
             }
         }
     }

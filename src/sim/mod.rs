@@ -24,9 +24,10 @@
 
 pub mod batch;
 pub mod coast;
+mod simd;
 pub mod study;
 
-pub use batch::evaluate_many;
+pub use batch::{evaluate_many, evaluate_many_with, KernelPath};
 
 use crate::model::{Derived, Design, Margins, Params, Violations};
 

@@ -191,7 +191,7 @@ fn thread_count(opts: &RunOptions) -> Result<usize> {
 pub fn prepare(plan: &Plan, opts: &RunOptions) -> Result<Prepared> {
     let threads = thread_count(opts)?;
     let dir = &plan.spec.output.dir;
-    let owns = |id: u64| opts.shard.map_or(true, |s| s.owns(id));
+    let owns = |id: u64| opts.shard.is_none_or(|s| s.owns(id));
     let own: Vec<u64> = match opts.shard {
         Some(s) => s.chunks(plan),
         None => (0..plan.chunks()).collect(),
