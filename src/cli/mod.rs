@@ -65,6 +65,17 @@ pub(crate) fn create_out_dir(dir: &std::path::Path) -> anyhow::Result<()> {
     })
 }
 
+/// A `--dt` value: any number. Its range is checked with the model by
+/// [`trainsweep::SimOptions::check`], the one check of a step that every path shares.
+pub(crate) fn parse_dt(s: &str) -> Result<f64, String> {
+    s.trim().parse::<f64>().map_err(|_| {
+        format!(
+            "not a number; pass a step in seconds in 1e-5 ..= 0.1, e.g. {}",
+            trainsweep::DEFAULT_DT_S
+        )
+    })
+}
+
 /// Runs the chosen subcommand.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {

@@ -50,8 +50,9 @@ pub struct Args {
     /// realistic train's gap to the one of the same material and placement.
     #[arg(long, value_name = "FILE.toml")]
     ideal: Vec<PathBuf>,
-    /// RK4 step, s.
-    #[arg(long, value_name = "S", default_value_t = DEFAULT_DT_S, value_parser = parse_dt)]
+    /// RK4 step, s [1e-5 .. 0.1; at most 10^8 steps up to the model's max_time_s].
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_DT_S, allow_negative_numbers = true,
+          value_parser = super::parse_dt)]
     dt: f64,
     /// Output directory (created).
     #[arg(long, value_name = "DIR", default_value = "out/parts")]
@@ -70,15 +71,6 @@ fn parse_material(s: &str) -> Result<Material, String> {
 
 fn parse_placement(s: &str) -> Result<Placement, String> {
     s.parse().map_err(|e: Error| e.to_string())
-}
-
-fn parse_dt(s: &str) -> Result<f64, String> {
-    match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v <= 0.1 => Ok(v),
-        _ => Err(format!(
-            "pass a step in seconds with 0 < dt <= 0.1, e.g. {DEFAULT_DT_S}"
-        )),
-    }
 }
 
 /// The winner of one material with its analyses.
@@ -116,6 +108,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         sim: SimOptions::with_dt(args.dt),
         ..SearchOptions::default()
     };
+    opts.sim.check(&params, "--dt")?;
     if !args.quiet {
         eprintln!(
             "parts: catalogue {}: {}",

@@ -104,8 +104,8 @@ pub struct Args {
     #[arg(long, value_name = "FILE.toml")]
     pub model: Option<PathBuf>,
 
-    /// RK4 step, s [default: the sweep's].
-    #[arg(long, value_name = "S", value_parser = parse_dt)]
+    /// RK4 step, s [default: the sweep's; 1e-5 .. 0.1, at most 10^8 steps up to max_time_s].
+    #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = super::parse_dt)]
     pub dt: Option<f64>,
 
     /// No progress lines on stderr.
@@ -131,15 +131,6 @@ fn parse_on_off(s: &str) -> Result<bool, String> {
     }
 }
 
-fn parse_dt(s: &str) -> Result<f64, String> {
-    let fix = "pass a step in seconds with 0 < dt <= 0.1, e.g. 0.006";
-    match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v <= 0.1 => Ok(v),
-        Ok(v) => Err(format!("{v} s is outside 0 < dt <= 0.1 s; {fix}")),
-        Err(_) => Err(format!("not a number; {fix}")),
-    }
-}
-
 /// Runs `trainsweep refine`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
@@ -150,6 +141,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         None => info.params.clone(),
     };
     let sim = SimOptions::with_dt(args.dt.unwrap_or(info.dt_s));
+    let field = match (args.dt, &args.model) {
+        (Some(_), None) => "--dt".to_string(),
+        (Some(_), Some(m)) => format!("--dt (with --model {})", m.display()),
+        (None, _) => format!("{}: the sweep's dt_s", info.file.display()),
+    };
+    sim.check(&params, &field)?;
     let method = match args.method {
         Method::Reduced => LibMethod::Reduced,
         Method::Penalty => LibMethod::Penalty,

@@ -18,9 +18,6 @@ use trainsweep::{
     record, CoastMethod, Design, Error, Material, Params, Placement, SimOptions, Var, DEFAULT_DT_S,
 };
 
-/// Largest accepted `--dt` (s): coarser steps stop resolving the thrust stage.
-const MAX_DT_S: f64 = 0.1;
-
 /// A built-in design.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Preset {
@@ -80,9 +77,9 @@ pub struct Args {
     /// A built-in design.
     #[arg(long, value_enum, value_name = "NAME")]
     preset: Option<Preset>,
-    /// RK4 step, s (finite, > 0, at most 0.1).
+    /// RK4 step, s [1e-5 .. 0.1; at most 10^8 steps up to the model's max_time_s].
     #[arg(long, value_name = "S", default_value_t = DEFAULT_DT_S, allow_negative_numbers = true,
-          value_parser = parse_dt)]
+          value_parser = super::parse_dt)]
     dt: f64,
     /// Model file (TOML) overriding fixed parameters, bounds or densities.
     #[arg(long, value_name = "FILE.toml")]
@@ -111,16 +108,6 @@ fn positive(example: &'static str) -> impl Fn(&str) -> Result<f64, String> + Clo
             Ok(_) => Err(format!("not a finite number; {fix}")),
             Err(_) => Err(format!("not a number; {fix}")),
         }
-    }
-}
-
-fn parse_dt(s: &str) -> Result<f64, String> {
-    let fix = format!("pass a step in seconds with 0 < dt <= {MAX_DT_S}, e.g. {DEFAULT_DT_S}");
-    match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v <= MAX_DT_S => Ok(v),
-        Ok(v) if v.is_finite() => Err(format!("{v} s is outside 0 < dt <= {MAX_DT_S} s; {fix}")),
-        Ok(_) => Err(format!("not a finite number; {fix}")),
-        Err(_) => Err(format!("not a number; {fix}")),
     }
 }
 
@@ -269,6 +256,11 @@ impl Args {
                 Coast::Rk4 => CoastMethod::Rk4,
             },
         };
+        let field = match &self.model {
+            Some(path) => format!("--dt (with --model {})", path.display()),
+            None => "--dt".to_string(),
+        };
+        opts.check(&params, &field)?;
         let mut title = format!(
             "{}: {}, piston {}",
             source,

@@ -130,13 +130,6 @@ impl SearchOptions {
         let bad = |what: &str, v: f64, need: &str| {
             Err(Error::Input(format!("search option {what} = {v}: {need}")))
         };
-        if !(self.sim.dt_s > 0.0 && self.sim.dt_s.is_finite()) {
-            return bad(
-                "dt_s",
-                self.sim.dt_s,
-                "must be a finite step greater than 0",
-            );
-        }
         if !(self.max_gauge_pa > 0.0) {
             return bad("max_gauge_pa", self.max_gauge_pa, "must be greater than 0");
         }
@@ -707,6 +700,7 @@ pub fn search(
     opts: &SearchOptions,
 ) -> Result<SearchReport> {
     opts.validate()?;
+    opts.sim.check(p, "search option sim.dt_s")?;
     let start = Instant::now();
     let origin = &catalogue.origin;
     let tubes: Vec<usize> = (0..catalogue.tubes.len())

@@ -215,9 +215,6 @@ impl RefineOptions {
                 "must be finite and >= 0 (s)",
             );
         }
-        if !(self.sim.dt_s > 0.0 && self.sim.dt_s.is_finite()) {
-            return bad("time step", self.sim.dt_s, "must be finite and > 0 (s)");
-        }
         Ok(())
     }
 }
@@ -809,6 +806,7 @@ pub fn exploration_starts(
 /// inside a pool to choose the thread count), deterministic for any number of threads.
 pub fn refine(p: &Params, candidates: &CandidateSet, opts: &RefineOptions) -> Result<RefineReport> {
     opts.validate()?;
+    opts.sim.check(p, "refine option sim.dt_s")?;
     let (explore, mut setup_evals): (Vec<Vec<Candidate>>, Vec<u64>) = candidates
         .groups
         .par_iter()

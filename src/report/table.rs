@@ -441,6 +441,12 @@ pub fn violation_notes(e: &Evaluation, p: &Params) -> Vec<String> {
                     o.x_stop_m,
                     m(dv.thrust_length_m)
                 ),
+                Status::StepLimit => format!(
+                    "finish: the run hit the kernel's cap of {} RK4 steps at x = {:.6} m; \
+                     use a larger step",
+                    crate::sim::MAX_STEPS,
+                    o.x_stop_m
+                ),
                 Status::Ok => format!(
                     "finish: the train stops at x = {:.6} m, {} m short of the finish line at \
                      {} m",

@@ -325,6 +325,8 @@ fn run<V: Simd, const U: usize>(
     let (vdt, h2, h6) = (V::splat(dt), V::splat(0.5 * dt), V::splat(dt / 6.0));
     let (two, zero, mw) = (V::splat(2.0), V::splat(0.0), V::splat(p.wheel_mass_kg));
     let (finish, max_time) = (V::splat(p.finish_line_m), V::splat(p.max_time_s));
+    // A plain step must leave the count below the kernel's cap (`Thrust::advance` stops there).
+    let last_free_step = V::splat(f64::from(super::MAX_STEPS - 1));
     let lane_bits = (1u64 << V::W) - 1;
     // A step's end, kept only for the lanes that leave the vector path.
     let (mut x1s, mut v1s, mut a1s, mut ft1s) = (
@@ -382,13 +384,15 @@ fn run<V: Simd, const U: usize>(
                 V::and(max_time.ge(t1), V::and(a1.finite(), ft1.finite())),
             );
             plain = V::and_not(plain, V::and(a.gt(zero), a1.lt(zero)));
+            // The step that reaches the kernel's step cap goes through the scalar path too.
+            let steps = V::load(&l.steps.0[o..]);
+            plain = V::and(plain, last_free_step.gt(steps));
 
             // Commit the plain lanes; the others keep the step's start for the scalar path.
             V::select(plain, x1, x).store(&mut l.x.0[o..]);
             V::select(plain, v1, v).store(&mut l.v.0[o..]);
             V::select(plain, a1, a).store(&mut l.a.0[o..]);
             V::select(plain, t1, t).store(&mut l.t.0[o..]);
-            let steps = V::load(&l.steps.0[o..]);
             V::select(plain, steps.add(V::splat(1.0)), steps).store(&mut l.steps.0[o..]);
             let mt = V::load(&l.max_traction.0[o..]);
             V::select(plain, mt.max(ft1), mt).store(&mut l.max_traction.0[o..]);

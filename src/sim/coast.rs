@@ -114,6 +114,14 @@ pub(crate) fn rk4<S: Sink>(
         v = vn;
         a = f(x, v);
         sink.point(t, x, v, a);
+        if *steps >= super::MAX_STEPS {
+            // The kernel's hard cap (the caller marks the run `StepLimit`): stop where it is.
+            return CoastEnd {
+                t_finish,
+                x_stop: x,
+                t_stop: t,
+            };
+        }
     }
 }
 
@@ -146,7 +154,11 @@ pub(crate) fn sample<S: Sink>(
         }
     };
     let span = outcome.t_stop_s - t1;
-    let n = (span / dt).ceil().max(1.0) as usize;
+    // Every dt, but never more samples than a recording keeps (a very long coast).
+    let n = (span / dt)
+        .ceil()
+        .min(super::MAX_TRAJECTORY_POINTS as f64)
+        .max(1.0) as usize;
     let h = span / n as f64;
     let finish = outcome.t_finish_s.filter(|&tf| tf > t1);
     let mut finish_pending = finish.is_some();
@@ -155,7 +167,7 @@ pub(crate) fn sample<S: Sink>(
         if let Some(tf) = finish {
             if finish_pending && tf <= t {
                 let (x, v) = at(tf - t1);
-                sink.point(tf, x, v, tr.coast_accel(v));
+                sink.event(tf, x, v, tr.coast_accel(v));
                 finish_pending = false;
             }
         }

@@ -35,6 +35,62 @@ use crate::model::{Derived, Design, Margins, Params, Violations};
 /// a few thousand designs spread over the Table 2 box (see the README and `tests/step.rs`).
 pub const DEFAULT_DT_S: f64 = 0.006;
 
+/// Smallest accepted RK4 step (s). The step study (README) puts the worst finish-time error at
+/// 1.9e-7 s for a 4 ms step, falling as dt^4: below 1e-5 s rounding, not the step, limits the
+/// accuracy, and a race takes more than 10^6 steps.
+pub const MIN_DT_S: f64 = 1e-5;
+
+/// Largest accepted RK4 step (s): coarser steps stop resolving the thrust stage (which lasts
+/// about 0.2 to 1 s).
+pub const MAX_DT_S: f64 = 0.1;
+
+/// The most RK4 steps the kernel takes for one design (thrust, plus the coast when it is
+/// integrated). Inputs are checked against it up front ([`SimOptions::check`]: the time limit
+/// `max_time_s` over the step may not exceed it); inside the kernel it is a hard stop
+/// ([`Status::StepLimit`]), so no input can make [`evaluate`] or [`record`] loop for ever.
+/// The default time limit of 1000 s over the smallest step, 1e-5 s, is exactly this cap.
+pub const MAX_STEPS: u32 = 100_000_000;
+
+/// Most points a recorded [`Trajectory`] holds: a longer run is decimated evenly, keeping its
+/// first and last points and its events (the end of thrust, the finish, the stop).
+pub const MAX_TRAJECTORY_POINTS: usize = 20_000;
+
+/// A step as written in messages: plain decimals from 1 ms up, else scientific (`1e-300`, not
+/// three hundred zeros).
+pub fn fmt_step(dt_s: f64) -> String {
+    if dt_s.abs() >= 1e-3 || dt_s == 0.0 || !dt_s.is_finite() {
+        dt_s.to_string()
+    } else {
+        format!("{dt_s:e}")
+    }
+}
+
+/// Checks a step on its own: finite and within [`MIN_DT_S`] ..= [`MAX_DT_S`]. Returns the
+/// reason and the fix when it is not. [`SimOptions::check`] adds the steps-per-design cap.
+///
+/// ```
+/// assert!(trainsweep::sim::check_dt(0.006).is_ok());
+/// let why = trainsweep::sim::check_dt(1e-7).unwrap_err();
+/// assert!(why.contains("1e-5 ..= 0.1 s"), "{why}");
+/// ```
+pub fn check_dt(dt_s: f64) -> std::result::Result<(), String> {
+    if dt_s.is_finite() && (MIN_DT_S..=MAX_DT_S).contains(&dt_s) {
+        return Ok(());
+    }
+    let what = if !dt_s.is_finite() {
+        "not a finite step"
+    } else if dt_s <= 0.0 {
+        "not a step greater than 0"
+    } else if dt_s < MIN_DT_S {
+        "too fine a step: below 1e-5 s rounding, not the step, limits the accuracy, and the work per race grows as 1 / dt"
+    } else {
+        "too coarse a step to resolve the thrust stage"
+    };
+    Err(format!(
+        "{what}; the RK4 step must lie in 1e-5 ..= 0.1 s; pass a step in that range, e.g. \
+         {DEFAULT_DT_S} (the default, finish-time error at most 1e-6 s)"
+    ))
+}
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Status {
@@ -44,6 +100,9 @@ pub enum Status {
     NoStart,
     /// v fell to 0 during the thrust stage (or the thrust lasted past `max_time_s`).
     Stall,
+    /// The run hit the kernel's hard cap of [`MAX_STEPS`] RK4 steps; `x_stop_m` and
+    /// `t_stop_s` are where it was then. Checked inputs never get here.
+    StepLimit,
 }
 
 impl Status {
@@ -53,6 +112,7 @@ impl Status {
             Status::Ok => "ok",
             Status::NoStart => "no_start",
             Status::Stall => "stall",
+            Status::StepLimit => "step_limit",
         }
     }
 }
@@ -102,6 +162,41 @@ impl Default for SimOptions {
 }
 
 impl SimOptions {
+    /// The one check of a step, shared by every path that takes one (simulate and parts
+    /// flags, sweep specs, refine, the main run): the step alone ([`check_dt`]), then the
+    /// work per design it implies with `p`'s time limit, `max_time_s / dt_s`, against
+    /// [`MAX_STEPS`]. `field` names where the step came from (`--dt`, `spec.toml: dt_s`).
+    ///
+    /// ```
+    /// use trainsweep::{Params, SimOptions};
+    /// let p = Params::default();
+    /// assert!(SimOptions::with_dt(0.006).check(&p, "--dt").is_ok());
+    /// let err = SimOptions::with_dt(1e-12).check(&p, "--dt").unwrap_err().to_string();
+    /// assert!(err.starts_with("--dt = 1e-12:"), "{err}");
+    /// let slow = Params { max_time_s: 5000.0, ..Params::default() };
+    /// let err = SimOptions::with_dt(1e-5).check(&slow, "--dt").unwrap_err().to_string();
+    /// assert!(err.contains("max_time_s = 5000"), "{err}");
+    /// ```
+    pub fn check(&self, p: &Params, field: &str) -> crate::Result<()> {
+        let bad = |reason: String| crate::Error::InvalidValue {
+            what: field.to_string(),
+            value: fmt_step(self.dt_s),
+            reason,
+        };
+        check_dt(self.dt_s).map_err(bad)?;
+        let steps = p.max_time_s / self.dt_s;
+        if !(steps <= f64::from(MAX_STEPS)) {
+            return Err(bad(format!(
+                "with the model's time limit max_time_s = {} s this step allows up to {steps:.3e} \
+                 RK4 steps per design, more than the cap of {MAX_STEPS}; pass a step of at \
+                 least {:.3e} s, or lower max_time_s in the model file",
+                p.max_time_s,
+                p.max_time_s / f64::from(MAX_STEPS)
+            )));
+        }
+        Ok(())
+    }
+
     /// Options with a given step and the closed-form coast.
     pub fn with_dt(dt_s: f64) -> Self {
         SimOptions {
@@ -333,11 +428,49 @@ fn hermite_fraction(x0: f64, v0: f64, x1: f64, v1: f64, h: f64, target: f64) -> 
 /// Receives the points of a run. The sweep path uses `()`, which compiles to nothing.
 pub(crate) trait Sink {
     fn point(&mut self, t: f64, x: f64, v: f64, a: f64);
+
+    /// A point a decimated recording must keep (the end of thrust, a stall, the finish).
+    #[inline(always)]
+    fn event(&mut self, t: f64, x: f64, v: f64, a: f64) {
+        self.point(t, x, v, a);
+    }
 }
 
 impl Sink for () {
     #[inline(always)]
     fn point(&mut self, _: f64, _: f64, _: f64, _: f64) {}
+}
+
+/// Counts the points of a run (the first pass of a decimated recording).
+struct Counter(usize);
+
+impl Sink for Counter {
+    fn point(&mut self, _: f64, _: f64, _: f64, _: f64) {
+        self.0 += 1;
+    }
+}
+
+/// Records every `stride`-th point of a run of `total` points, plus its last point and every
+/// event, so a recording holds at most [`MAX_TRAJECTORY_POINTS`] points however long the run.
+struct Decimator {
+    traj: Trajectory,
+    stride: usize,
+    total: usize,
+    seen: usize,
+}
+
+impl Sink for Decimator {
+    fn point(&mut self, t: f64, x: f64, v: f64, a: f64) {
+        if self.seen % self.stride == 0 || self.seen + 1 == self.total {
+            self.traj.point(t, x, v, a);
+        }
+        self.seen += 1;
+    }
+
+    fn event(&mut self, t: f64, x: f64, v: f64, a: f64) {
+        self.traj.point(t, x, v, a);
+        self.seen += 1;
+    }
 }
 
 /// What the thrust stage hands to the coast.
@@ -429,8 +562,12 @@ impl Thrust {
         *state.1 = v1;
         *state.2 = a1;
         sink.point(self.t, x1, v1, a1);
-        if self.t > tr.max_time {
-            self.out.status = Status::Stall;
+        if self.t > tr.max_time || self.out.steps >= MAX_STEPS {
+            self.out.status = if self.t > tr.max_time {
+                Status::Stall
+            } else {
+                Status::StepLimit
+            };
             self.out.x_stop_m = x1;
             self.out.t_stop_s = self.t;
             return Some(ThrustResult {
@@ -478,7 +615,7 @@ impl Thrust {
                 }
                 let ae = f(tr.la, ve);
                 let te = t + hs;
-                sink.point(te, tr.la, ve, ae);
+                sink.event(te, tr.la, ve, ae);
                 out.max_traction_n = out.max_traction_n.max(tr.traction(tr.la, ae));
                 out.v_max_m_s = out.v_max_m_s.max(ve).max(peak(v, a, ae, hs));
                 out.t_thrust_end_s = Some(te);
@@ -510,7 +647,7 @@ impl Thrust {
                     guess,
                 );
                 let (xs, _) = rk4_step(f, x, v, a, hs);
-                sink.point(t + hs, xs, 0.0, 0.0);
+                sink.event(t + hs, xs, 0.0, 0.0);
                 out.x_stop_m = xs.max(0.0);
                 out.t_stop_s = t + hs;
                 if tr.finish < xs && x < tr.finish {
@@ -610,6 +747,9 @@ pub(crate) fn coast_after<S: Sink>(
             CoastMethod::ClosedForm => coast::closed_form(tr, t1, x1, v1),
             CoastMethod::Rk4 => coast::rk4(tr, t1, x1, v1, opts.dt_s, &mut outcome.steps, sink),
         };
+        if outcome.steps >= MAX_STEPS {
+            outcome.status = Status::StepLimit;
+        }
         outcome.x_stop_m = c.x_stop;
         outcome.t_stop_s = c.t_stop;
         if outcome.t_finish_s.is_none() {
@@ -666,7 +806,9 @@ pub(crate) fn finish_evaluation(
 }
 
 /// A recorded run: one row per RK4 step in the thrust stage, then the coast sampled every
-/// `dt` from its closed form (or its RK4 steps), ending at the stop.
+/// `dt` from its closed form (or its RK4 steps), ending at the stop. A run of more than
+/// [`MAX_TRAJECTORY_POINTS`] points is decimated evenly to at most that many, keeping the
+/// first and last points and the events (end of thrust, stall, finish).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Trajectory {
     pub t_s: Vec<f64>,
@@ -708,8 +850,9 @@ impl Trajectory {
     }
 }
 
-/// Simulates one design and records its trajectory (for plots and CSV). The evaluation is the
-/// same as [`evaluate`]'s, bit for bit: the same loop runs, with a recorder attached.
+/// Simulates one design and records its trajectory (for plots and CSV), decimated to at most
+/// [`MAX_TRAJECTORY_POINTS`] points. The evaluation is the same as [`evaluate`]'s, bit for
+/// bit: the same loop runs, with a recorder attached.
 pub fn record(p: &Params, d: &Design, opts: &SimOptions) -> (Evaluation, Trajectory) {
     record_derived(p, d, Derived::new(p, d), opts)
 }
@@ -722,10 +865,23 @@ pub fn record_derived(
     opts: &SimOptions,
 ) -> (Evaluation, Trajectory) {
     let tr = Train::new(p, d, &derived);
-    let mut traj = Trajectory::default();
-    let (outcome, coast_from) = run(&tr, opts, &mut traj);
+    // Pass 1 counts the points (no memory), pass 2 keeps an even selection of them.
+    let mut counter = Counter(0);
+    let (outcome, coast_from) = run(&tr, opts, &mut counter);
     if let (Some((t1, x1, v1)), CoastMethod::ClosedForm) = (coast_from, opts.coast) {
-        coast::sample(&tr, t1, x1, v1, &outcome, opts.dt_s, &mut traj);
+        coast::sample(&tr, t1, x1, v1, &outcome, opts.dt_s, &mut counter);
     }
-    (finish_evaluation(p, d, derived, outcome), traj)
+    // Room for the events and the last point beside the regular picks.
+    let total = counter.0;
+    let mut rec = Decimator {
+        traj: Trajectory::default(),
+        stride: total.div_ceil(MAX_TRAJECTORY_POINTS - 8).max(1),
+        total,
+        seen: 0,
+    };
+    let (outcome, coast_from) = run(&tr, opts, &mut rec);
+    if let (Some((t1, x1, v1)), CoastMethod::ClosedForm) = (coast_from, opts.coast) {
+        coast::sample(&tr, t1, x1, v1, &outcome, opts.dt_s, &mut rec);
+    }
+    (finish_evaluation(p, d, derived, outcome), rec.traj)
 }

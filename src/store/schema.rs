@@ -21,7 +21,12 @@ use crate::model::{Constraint, Placement, Var};
 use crate::sim::{Evaluation, Status};
 
 /// Statuses in dictionary order.
-const STATUSES: [Status; 3] = [Status::Ok, Status::NoStart, Status::Stall];
+const STATUSES: [Status; 4] = [
+    Status::Ok,
+    Status::NoStart,
+    Status::Stall,
+    Status::StepLimit,
+];
 
 /// One column of the dataset: name, unit and meaning (for docs and `--help`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -52,7 +57,7 @@ pub fn columns() -> Vec<ColumnDoc> {
     }
     cols.extend([
         c("feasible", "-", "every constraint holds"),
-        c("status", "-", "ok, no_start or stall"),
+        c("status", "-", "ok, no_start, stall or step_limit"),
         c("violations", "-", "names of every violated constraint"),
     ]);
     for con in Constraint::ALL {
@@ -213,6 +218,7 @@ pub fn record_batch(evals: &[Evaluation], sample_ids: &[u64]) -> RecordBatch {
                 Status::Ok => 0,
                 Status::NoStart => 1,
                 Status::Stall => 2,
+                Status::StepLimit => 3,
             })
             .collect(),
         &d.status,

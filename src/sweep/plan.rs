@@ -111,6 +111,7 @@ impl Plan {
             });
         }
         let sim = SimOptions::with_dt(spec.dt_s);
+        sim.check(&params, &format!("{}: dt_s", spec.path.display()))?;
         Ok(Plan {
             spec,
             params,

@@ -500,10 +500,11 @@ impl Spec {
         let dt_s = match &raw.dt_s {
             Some(d) => {
                 let v = *d.get_ref();
-                if !(v.is_finite() && v > 0.0) {
+                // The step alone here; `Plan::new` checks it with the model's time limit.
+                if let Err(why) = crate::sim::check_dt(v) {
                     return Err(loc.err(
                         d.span(),
-                        format!("dt_s = {v} must be a finite step greater than 0 s"),
+                        format!("dt_s = {}: {why}", crate::sim::fmt_step(v)),
                     ));
                 }
                 v

@@ -107,7 +107,10 @@ impl Scratch {
         }
     }
 
-    fn run(&mut self, plan: &Plan, batch: Batch) -> Done {
+    /// Evaluates one batch, or returns `None` when `stop()` turns true between two of its
+    /// slices of [`SLICE`] design points, so a stop request is seen within one slice's work
+    /// (a fraction of a second even at the smallest step) rather than one batch's.
+    fn run(&mut self, plan: &Plan, batch: Batch, stop: impl Fn() -> bool) -> Option<Done> {
         let placements = &plan.spec.placements;
         // The batch's rows, as (design point, placement index); their design points lie in a
         // range of at most two blocks.
@@ -131,7 +134,16 @@ impl Scratch {
             }
         }
         self.point_evals.resize(self.points.len(), self.filler);
-        evaluate_many(&plan.params, &self.points, &plan.sim, &mut self.point_evals);
+        for (designs, out) in self
+            .points
+            .chunks(SLICE)
+            .zip(self.point_evals.chunks_mut(SLICE))
+        {
+            if stop() {
+                return None;
+            }
+            evaluate_many(&plan.params, designs, &plan.sim, out);
+        }
 
         let keep = plan.spec.output.keep;
         let mut groups: Vec<Group> = placements
@@ -172,14 +184,19 @@ impl Scratch {
             }
         }
         let rows = (!self.evals.is_empty()).then(|| store::record_batch(&self.evals, &self.ids));
-        Done {
+        Some(Done {
             batch,
             rows,
             top,
             groups,
-        }
+        })
     }
 }
+
+/// Design points evaluated between two looks at the stop flag: about a millisecond of work
+/// at the default step, a few tenths of a second at the smallest (the results do not depend
+/// on it: the kernel's result for a design does not depend on its neighbours).
+const SLICE: usize = 1024;
 
 pub(crate) fn worker(
     plan: &Plan,
@@ -199,7 +216,11 @@ pub(crate) fn worker(
         if b >= total || !gate.enter(b) {
             return;
         }
-        let done = scratch.run(plan, schedule.batch(plan, b));
+        let Some(done) = scratch.run(plan, schedule.batch(plan, b), || {
+            opts.stop_signal().is_some()
+        }) else {
+            return;
+        };
         if tx.send(done).is_err() {
             gate.abort();
             return;
