@@ -461,7 +461,7 @@ struct Decimator {
 
 impl Sink for Decimator {
     fn point(&mut self, t: f64, x: f64, v: f64, a: f64) {
-        if self.seen % self.stride == 0 || self.seen + 1 == self.total {
+        if self.seen.is_multiple_of(self.stride) || self.seen + 1 == self.total {
             self.traj.point(t, x, v, a);
         }
         self.seen += 1;
