@@ -226,6 +226,40 @@ fn bounds_margin(bounds: &Bounds, d: &Design) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The scale `s_c` of one constraint's margin: the tunnel height and width, the set-up track,
+/// r_w, the design's traction limit `traction_limit_n` (mu_s m g / 2), the run-out (track end
+/// minus finish line), and 1 for the bounds margin. See `refine::objective` for the method.
+pub fn margin_scale(p: &Params, c: Constraint, traction_limit_n: f64) -> f64 {
+    let s = match c {
+        Constraint::Height => p.tunnel_height_m,
+        Constraint::Width => p.tunnel_width_m,
+        Constraint::Length => p.setup_track_m,
+        Constraint::Gear => p.wheel_radius_m,
+        Constraint::WheelSlip => traction_limit_n,
+        Constraint::Finish | Constraint::TrackEnd => p.track_end_m - p.finish_line_m,
+        Constraint::Bounds => 1.0,
+    };
+    if s.is_finite() && s > 0.0 {
+        s
+    } else {
+        1.0
+    }
+}
+
+/// The normalised violation `V` of a set of margins. `run_ok` is false for a train that never
+/// starts or stalls.
+pub fn violation_of(p: &Params, m: &Margins, traction_limit_n: f64, run_ok: bool) -> f64 {
+    let mut v = 0.0;
+    for c in Constraint::ALL {
+        let x = m.get(c) / margin_scale(p, c, traction_limit_n);
+        v += if x.is_nan() { 1.0 } else { (-x).max(0.0) };
+    }
+    if !run_ok {
+        v += 1.0;
+    }
+    v
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,7 +12,7 @@ mod constraints;
 mod design;
 mod params;
 
-pub use constraints::{Constraint, Margins, Violations};
+pub use constraints::{margin_scale, violation_of, Constraint, Margins, Violations};
 pub use design::{Design, Material, Placement, Var};
 pub use params::{Bounds, Densities, Params, Range};
 

@@ -34,44 +34,15 @@
 //! ([`nelder_mead`](super::nelder_mead)): the cost is continuous, the tunnel roof is reached
 //! exactly, and no lopsided penalty V slows the simplex down there.
 
-use crate::model::{Bounds, Constraint, Design, Margins, Material, Params, Placement, Var};
+use crate::model::{Bounds, Design, Margins, Material, Params, Placement, Var};
 use crate::sim::{Evaluation, Status};
 
 /// Default penalty weight `W`, seconds per unit of normalised violation.
 pub const DEFAULT_PENALTY_WEIGHT: f64 = 100.0;
 
-/// The scale `s_c` of one constraint's margin (see the module docs); `traction_limit_n` is the
-/// design's `mu_s m g / 2`.
-pub fn margin_scale(p: &Params, c: Constraint, traction_limit_n: f64) -> f64 {
-    let s = match c {
-        Constraint::Height => p.tunnel_height_m,
-        Constraint::Width => p.tunnel_width_m,
-        Constraint::Length => p.setup_track_m,
-        Constraint::Gear => p.wheel_radius_m,
-        Constraint::WheelSlip => traction_limit_n,
-        Constraint::Finish | Constraint::TrackEnd => p.track_end_m - p.finish_line_m,
-        Constraint::Bounds => 1.0,
-    };
-    if s.is_finite() && s > 0.0 {
-        s
-    } else {
-        1.0
-    }
-}
-
-/// The normalised violation `V` of a set of margins. `run_ok` is false for a train that never
-/// starts or stalls.
-pub fn violation_of(p: &Params, m: &Margins, traction_limit_n: f64, run_ok: bool) -> f64 {
-    let mut v = 0.0;
-    for c in Constraint::ALL {
-        let x = m.get(c) / margin_scale(p, c, traction_limit_n);
-        v += if x.is_nan() { 1.0 } else { (-x).max(0.0) };
-    }
-    if !run_ok {
-        v += 1.0;
-    }
-    v
-}
+// The scales and the violation live with the constraints (the sweep's `keep = "top"` ranks
+// its least infeasible rows with them too); re-exported here, where the method needs them.
+pub use crate::model::{margin_scale, violation_of};
 
 /// The normalised violation `V` of an evaluation: 0 when it is feasible.
 ///

@@ -107,7 +107,13 @@ pub fn estimate(plan: &Plan, chunks: &[u64]) -> Estimate {
         rows += match keep {
             Keep::All => n,
             Keep::Feasible => rates[m].iter().map(|r| r * n / np).sum(),
-            Keep::Top(k) => rates[m].iter().map(|r| (r * n / np).min(k as f64)).sum(),
+            Keep::Top(k) => {
+                let ki = plan.spec.output.infeasible_k as f64;
+                rates[m]
+                    .iter()
+                    .map(|r| (r * n / np).min(k as f64) + ((1.0 - r) * n / np).min(ki))
+                    .sum()
+            }
         };
     }
     let feasible_rate = if rates.is_empty() {

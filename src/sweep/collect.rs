@@ -19,7 +19,7 @@ use super::progress::Reporter;
 use super::schedule::{Gate, Schedule};
 use super::spec::Keep;
 use super::summary::{self, Group};
-use super::worker::{keep_best, Done, Ranked};
+use super::worker::{keep_best, top_limit, Done, Ranked};
 use crate::error::{Error, Result};
 use crate::sim::Evaluation;
 use crate::store::{self, dataset, ChunkWriter, Encoders, PendingFile};
@@ -55,11 +55,12 @@ fn chunk_metadata(plan: &Plan, chunk: &Chunk) -> Vec<KeyValue> {
     ]
 }
 
-/// The rows of chunk `chunk`'s best `k` per placement, in row order.
-fn top_rows(top: &mut [Vec<Ranked>], k: u64) -> Option<RecordBatch> {
+/// The rows a chunk keeps with `keep = "top"` (its best per placement, and its least
+/// infeasible ones when `infeasible_k` is set), in row order.
+fn top_rows(plan: &Plan, top: &mut [Vec<Ranked>]) -> Option<RecordBatch> {
     let mut all: Vec<Ranked> = Vec::new();
-    for t in top.iter_mut() {
-        keep_best(t, k as usize);
+    for (i, t) in top.iter_mut().enumerate() {
+        keep_best(t, top_limit(plan, i));
         all.append(t);
     }
     all.sort_unstable_by_key(|r| r.r);
@@ -88,7 +89,7 @@ pub(crate) fn writer(
     let mut file: Option<ChunkWriter> = None;
     let mut pending_file: Option<PendingFile> = None;
     let mut chunk_groups: Vec<Group> = Vec::new();
-    let mut chunk_top: Vec<Vec<Ranked>> = vec![Vec::new(); placements.len()];
+    let mut chunk_top: Vec<Vec<Ranked>> = vec![Vec::new(); 2 * placements.len()];
     let mut run = || -> Result<()> {
         while let Ok(done) = rx.recv() {
             pending.insert(done.batch.id, done);
@@ -119,15 +120,16 @@ pub(crate) fn writer(
                 for (g, d) in chunk_groups.iter_mut().zip(&done.groups) {
                     g.merge(d);
                 }
-                if let Keep::Top(k) = plan.spec.output.keep {
-                    for (t, d) in chunk_top.iter_mut().zip(done.top) {
+                if let Keep::Top(_) = plan.spec.output.keep {
+                    for (i, (t, d)) in chunk_top.iter_mut().zip(done.top).enumerate() {
                         t.extend(d);
-                        if t.len() > 2 * k as usize {
-                            keep_best(t, k as usize);
+                        let k = top_limit(plan, i);
+                        if t.len() > 2 * k.max(1) {
+                            keep_best(t, k);
                         }
                     }
                     if batch.last_in_chunk {
-                        if let Some(rows) = top_rows(&mut chunk_top, k) {
+                        if let Some(rows) = top_rows(plan, &mut chunk_top) {
                             w.write(&rows)?;
                         }
                     }

@@ -20,7 +20,7 @@
 //! p0_gauge_pa = [150000, 200000]
 //! [output]
 //! dir = "out/example"
-//! keep = "feasible"        # or "all", or "top" (with top_k = 100)
+//! keep = "feasible"        # or "all", or "top" (with top_k = 100, and infeasible_k = 0)
 //! ```
 
 pub use crate::store::dataset::{toml_differences, KEYS_THAT_DO_NOT_CHANGE_DATA};
@@ -113,6 +113,11 @@ pub struct OutputSpec {
     pub dir: PathBuf,
     /// Which rows to write.
     pub keep: Keep,
+    /// `keep = "top"` only: also the `infeasible_k` least infeasible designs of each placement
+    /// in each chunk (by the normalised violation that ranks refinement's fallback candidates,
+    /// ties by sample id), so that a group with no feasible sample still has its closest
+    /// misses. 0 (the default): none.
+    pub infeasible_k: u64,
     /// Rows per Parquet row group.
     pub row_group_rows: u64,
     /// Designs evaluated per chunk (one file per chunk; with `keep = "feasible"` the file holds
@@ -235,6 +240,7 @@ struct RawOutput {
     dir: Option<Spanned<String>>,
     keep: Option<Spanned<String>>,
     top_k: Option<Spanned<i64>>,
+    infeasible_k: Option<Spanned<i64>>,
     row_group_rows: Option<Spanned<i64>>,
     chunk_rows: Option<Spanned<i64>>,
     compression: Option<Spanned<String>>,
@@ -276,6 +282,8 @@ struct CanonicalOutput {
     keep: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     top_k: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    infeasible_k: Option<u64>,
     row_group_rows: u64,
     chunk_rows: u64,
     compression: String,
@@ -585,6 +593,7 @@ impl Spec {
         let mut out = OutputSpec {
             dir: PathBuf::from("out").join(name),
             keep: Keep::All,
+            infeasible_k: 0,
             row_group_rows: DEFAULT_ROW_GROUP_ROWS,
             chunk_rows: DEFAULT_CHUNK_ROWS,
             compression: Compression::Zstd(DEFAULT_ZSTD_LEVEL),
@@ -632,6 +641,28 @@ impl Spec {
                 ));
             }
             out.keep = Keep::Top(v as u64);
+        }
+        if let Some(t) = &raw.infeasible_k {
+            let v = *t.get_ref();
+            if !matches!(out.keep, Keep::Top(_)) {
+                return Err(loc.err(
+                    t.span(),
+                    format!(
+                        "output.infeasible_k = {v} only applies to keep = \"top\"; set keep = \
+                         \"top\" or remove infeasible_k"
+                    ),
+                ));
+            }
+            if !(0..=1_000_000).contains(&v) {
+                return Err(loc.err(
+                    t.span(),
+                    format!(
+                        "output.infeasible_k = {v} must be in 0 ..= 1000000 (least infeasible \
+                         designs kept per chunk, material and placement)"
+                    ),
+                ));
+            }
+            out.infeasible_k = v as u64;
         }
         let positive = |v: &Option<Spanned<i64>>, key: &str, what: &str| -> Result<Option<u64>> {
             match v {
@@ -802,6 +833,7 @@ impl Spec {
             output: CanonicalOutput {
                 keep: self.output.keep.name().into(),
                 top_k: self.output.keep.top_k(),
+                infeasible_k: (self.output.infeasible_k > 0).then_some(self.output.infeasible_k),
                 row_group_rows: self.output.row_group_rows,
                 chunk_rows: self.output.chunk_rows,
                 compression,

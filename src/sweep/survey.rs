@@ -121,7 +121,13 @@ fn check_footer(
     let kept = match plan.spec.output.keep {
         Keep::All => rows,
         Keep::Feasible => groups.iter().map(|g| g.feasible).sum(),
-        Keep::Top(k) => groups.iter().map(|g| g.feasible.min(k)).sum(),
+        Keep::Top(k) => {
+            let ki = plan.spec.output.infeasible_k;
+            groups
+                .iter()
+                .map(|g| g.feasible.min(k) + (g.designs - g.feasible).min(ki))
+                .sum()
+        }
     };
     if footer.rows != kept {
         return Err(format!(

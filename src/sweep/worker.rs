@@ -12,11 +12,12 @@ use super::plan::{Batch, Plan};
 use super::schedule::{Gate, Schedule};
 use super::spec::Keep;
 use super::summary::Group;
-use crate::model::{Derived, Design, Margins, Params, Placement};
+use crate::model::{violation_of, Derived, Design, Margins, Params, Placement};
 use crate::sim::{evaluate, evaluate_many, Evaluation, Status};
 use crate::store;
 
-/// A kept row of `keep = "top"`, ranked by (finish time, design point).
+/// A kept row of `keep = "top"`, ranked by (finish time, design point), or for the least
+/// infeasible rows by (normalised violation, design point).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Ranked {
     pub(crate) t: f64,
@@ -32,6 +33,26 @@ impl Ranked {
     }
 }
 
+/// How many rows list `i` of [`Done::top`] keeps: lists `0..P` are each placement's fastest
+/// feasible rows (`top_k`), lists `P..2P` its least infeasible ones (`infeasible_k`).
+pub(crate) fn top_limit(plan: &Plan, i: usize) -> usize {
+    let k = plan.spec.output.keep.top_k().unwrap_or(0);
+    let limit = if i < plan.spec.placements.len() {
+        k
+    } else {
+        plan.spec.output.infeasible_k
+    };
+    limit as usize
+}
+
+/// The ranking key of an infeasible row: exactly the one refinement computes from the stored
+/// columns when it picks its least infeasible candidates (the margins, the traction limit
+/// from `mass_kg`, whether the run ended normally), so each chunk keeps what it would pick.
+fn infeasibility(p: &Params, e: &Evaluation) -> f64 {
+    let limit = p.static_friction * e.derived.mass_kg * p.gravity_m_s2 / 2.0;
+    violation_of(p, &e.margins, limit, e.outcome.status == Status::Ok).max(f64::MIN_POSITIVE)
+}
+
 /// Keeps the `k` best of `v`.
 pub(crate) fn keep_best(v: &mut Vec<Ranked>, k: usize) {
     if v.len() > k {
@@ -45,7 +66,8 @@ pub(crate) struct Done {
     pub(crate) batch: Batch,
     /// The kept rows (none when nothing is kept).
     pub(crate) rows: Option<RecordBatch>,
-    /// `keep = "top"`: the batch's best feasible rows per placement.
+    /// `keep = "top"`: the batch's best feasible rows per placement, then its least
+    /// infeasible rows per placement ([`top_limit`]).
     pub(crate) top: Vec<Vec<Ranked>>,
     /// Counts per placement (index into the spec's placements).
     pub(crate) groups: Vec<Group>,
@@ -151,8 +173,10 @@ impl Scratch {
             .map(|&p| Group::new(batch.material, p))
             .collect();
         let mut top: Vec<Vec<Ranked>> = Vec::new();
+        let np = placements.len();
+        let least_infeasible = plan.spec.output.infeasible_k > 0;
         if let Keep::Top(_) = keep {
-            top.resize(placements.len(), Vec::new());
+            top.resize(2 * np, Vec::new());
         }
         self.evals.clear();
         self.ids.clear();
@@ -175,13 +199,17 @@ impl Scratch {
                     r: batch.rows.start + i as u64,
                     e,
                 }),
+                Keep::Top(_) if least_infeasible => top[np + p].push(Ranked {
+                    t: infeasibility(&plan.params, &e),
+                    j,
+                    r: batch.rows.start + i as u64,
+                    e,
+                }),
                 _ => {}
             }
         }
-        if let Keep::Top(k) = keep {
-            for t in &mut top {
-                keep_best(t, k as usize);
-            }
+        for (i, t) in top.iter_mut().enumerate() {
+            keep_best(t, top_limit(plan, i));
         }
         let rows = (!self.evals.is_empty()).then(|| store::record_batch(&self.evals, &self.ids));
         Some(Done {
