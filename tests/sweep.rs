@@ -296,6 +296,77 @@ fn keep_feasible_writes_only_feasible_rows_but_counts_every_design() {
 }
 
 #[test]
+fn screening_writes_exactly_the_rows_of_an_unscreened_run_and_says_what_it_skipped() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases = [
+        ("lhs", 3, "keep = \"feasible\"", "samples = 6000"),
+        ("lhs", 8, "keep = \"top\"\ntop_k = 7", "samples = 6000"),
+        ("grid", 1, "keep = \"feasible\"", "[grid]\ntank_length_m = 4\ntank_radius_m = 4\np0_gauge_pa = 5\ngear_radius_m = 4\nstroke_m = 4\npiston_radius_m = 4"),
+    ];
+    for (k, (sampler, seed, keep, size)) in cases.into_iter().enumerate() {
+        let (top, grid) = if sampler == "grid" {
+            ("", size)
+        } else {
+            (size, "")
+        };
+        let run = |screen: bool| {
+            let text = format!(
+                "sampler = \"{sampler}\"\n{top}\nseed = {seed}\n\
+                 materials = [\"aluminum\", \"galvanized_steel\", \"titanium\"]\n\
+                 {grid}\n[output]\n{keep}\nchunk_rows = 2500\nscreen = {screen}\n"
+            );
+            let name = format!("case{k}-{screen}");
+            let spec = write_spec(tmp.path(), &name, &text);
+            let out = tmp.path().join(&name);
+            let summary = sweep(&spec, &out, &[]);
+            (summary, read_dataset(&out).unwrap())
+        };
+        let (on, rows_on) = run(true);
+        let (off, rows_off) = run(false);
+        // The same rows, value for value, in the same files and order.
+        assert_eq!(rows_on.len(), rows_off.len());
+        for ((m1, b1), (m2, b2)) in rows_on.iter().zip(&rows_off) {
+            assert_eq!(m1, m2);
+            assert_eq!(b1, b2, "case {k}: the kept rows of {m1:?} differ");
+        }
+        let (g_on, g_off) = (
+            on["groups"].as_array().unwrap(),
+            off["groups"].as_array().unwrap(),
+        );
+        let mut screened = 0;
+        for (a, b) in g_on.iter().zip(g_off) {
+            assert_eq!(a["designs"], b["designs"]);
+            assert_eq!(a["feasible"], b["feasible"]);
+            assert_eq!(a["fastest"], b["fastest"]);
+            assert_eq!(b["screened"], 0);
+            let s = a["screened"].as_u64().unwrap();
+            screened += s;
+            assert_eq!(
+                a["integrated"].as_u64().unwrap() + s,
+                a["designs"].as_u64().unwrap()
+            );
+            // Geometry and ranges are known exactly without a run; wheel slip is known for
+            // screened designs only when they slip at the start line; finish and track_end
+            // count the integrated designs only.
+            for c in ["height", "width", "length", "gear", "bounds"] {
+                assert_eq!(a["violations"][c], b["violations"][c], "case {k}: {c}");
+            }
+            for c in ["wheel_slip", "finish", "track_end"] {
+                let (x, y) = (
+                    a["violations"][c].as_u64().unwrap(),
+                    b["violations"][c].as_u64().unwrap(),
+                );
+                assert!(x <= y, "case {k}: {c} {x} > {y}");
+            }
+        }
+        assert!(
+            screened > 0,
+            "case {k}: the default box screens most designs out"
+        );
+    }
+}
+
+#[test]
 fn a_grid_sweep_covers_every_level_with_its_end_points() {
     let tmp = tempfile::tempdir().unwrap();
     let text = "sampler = \"grid\"\nmaterials = [\"pvc\"]\nplacements = [\"behind\"]\n\

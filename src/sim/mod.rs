@@ -619,6 +619,19 @@ pub(crate) fn coast_after<S: Sink>(
     outcome
 }
 
+/// What the kernel knows of a design at the start line, before any step: whether the train
+/// starts (the net force at rest is positive), and the traction there (N). A run's traction
+/// maximum is at least this, so a design that slips here slips in its run; one that does not
+/// start has exactly this traction (the static drive) and never finishes. Exactly the numbers
+/// [`evaluate`] starts from.
+pub fn start_line(p: &Params, d: &Design, derived: &Derived, dt: f64) -> (bool, f64) {
+    let tr = Train::new(p, d, derived);
+    match Thrust::start(&tr, dt, &mut ()) {
+        Ok((th, _)) => (true, th.out.max_traction_n),
+        Err(done) => (false, done.outcome.max_traction_n),
+    }
+}
+
 /// Simulates one design: the kernel alone, no constraints. Allocates nothing.
 pub fn simulate(p: &Params, d: &Design, opts: &SimOptions) -> Outcome {
     let derived = Derived::new(p, d);

@@ -42,6 +42,7 @@ pub mod driver;
 pub mod plan;
 mod progress;
 pub mod schedule;
+pub mod screen;
 pub mod shard;
 pub mod spec;
 pub mod summary;

@@ -120,6 +120,10 @@ pub struct OutputSpec {
     pub chunk_rows: u64,
     /// Page compression.
     pub compression: Compression,
+    /// With `keep = "feasible"` or `"top"`: do not integrate designs known to be infeasible
+    /// before their run (exact screening; default on). Off, every design is integrated, so
+    /// the `finish` and `track_end` counts cover every design.
+    pub screen: bool,
 }
 
 impl OutputSpec {
@@ -239,6 +243,7 @@ struct RawOutput {
     chunk_rows: Option<Spanned<i64>>,
     compression: Option<Spanned<String>>,
     zstd_level: Option<Spanned<i64>>,
+    screen: Option<bool>,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -281,6 +286,9 @@ struct CanonicalOutput {
     compression: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     zstd_level: Option<i32>,
+    /// Written only when off (the default is on).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    screen: Option<bool>,
 }
 
 /// Builds validation errors that point at a value in the spec text.
@@ -587,8 +595,10 @@ impl Spec {
             row_group_rows: DEFAULT_ROW_GROUP_ROWS,
             chunk_rows: DEFAULT_CHUNK_ROWS,
             compression: Compression::Zstd(DEFAULT_ZSTD_LEVEL),
+            screen: true,
         };
         let Some(raw) = raw else { return Ok(out) };
+        out.screen = raw.screen.unwrap_or(true);
         if let Some(d) = &raw.dir {
             if d.get_ref().trim().is_empty() {
                 return Err(loc.err(d.span(), "output.dir = \"\" must not be empty".into()));
@@ -805,6 +815,7 @@ impl Spec {
                 chunk_rows: self.output.chunk_rows,
                 compression,
                 zstd_level,
+                screen: (!self.output.screen).then_some(false),
             },
         };
         toml::to_string(&c).expect("a spec always serialises")

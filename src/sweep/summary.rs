@@ -15,7 +15,7 @@ use super::plan::Plan;
 use super::shard::Shard;
 use super::survey::{ChunkState, Survey};
 use crate::error::{Error, Result};
-use crate::model::{Constraint, Design, Material, Placement, Var};
+use crate::model::{Constraint, Design, Material, Placement, Var, Violations};
 use crate::sim::Evaluation;
 use crate::store;
 
@@ -75,6 +75,12 @@ pub struct Group {
     pub violated: [u64; 8],
     /// The fastest feasible design, if any.
     pub fastest: Option<Fastest>,
+    /// Designs screened out before their run (`keep = "feasible"` or `"top"`; see
+    /// [`super::screen`]): infeasible by a check that needs no integration. Their `finish` and
+    /// `track_end` are unknown and not counted, so those two counts are among the
+    /// `designs - screened` integrated designs; `wheel_slip` counts the integrated designs that
+    /// slip and the screened ones that slip at the start line.
+    pub screened: u64,
 }
 
 impl Group {
@@ -87,7 +93,29 @@ impl Group {
             feasible: 0,
             violated: [0; 8],
             fastest: None,
+            screened: 0,
         }
+    }
+
+    /// Counts one screened-out design with the violations known without its run.
+    #[inline]
+    pub fn add_screened(&mut self, known: Violations) {
+        self.designs += 1;
+        self.screened += 1;
+        self.count_violations(known.bits());
+    }
+
+    #[inline]
+    fn count_violations(&mut self, mut b: u8) {
+        while b != 0 {
+            self.violated[b.trailing_zeros() as usize] += 1;
+            b &= b - 1;
+        }
+    }
+
+    /// Designs that were integrated (not screened out).
+    pub fn integrated(&self) -> u64 {
+        self.designs - self.screened
     }
 
     /// Counts one evaluation (design point `sample_id`).
@@ -108,11 +136,7 @@ impl Group {
                 self.fastest = Fastest::better(self.fastest, Some(f));
             }
         } else {
-            let mut b = bits;
-            while b != 0 {
-                self.violated[b.trailing_zeros() as usize] += 1;
-                b &= b - 1;
-            }
+            self.count_violations(bits);
         }
     }
 
@@ -128,6 +152,7 @@ impl Group {
             *a += b;
         }
         self.fastest = Fastest::better(self.fastest, other.fastest);
+        self.screened += other.screened;
     }
 
     /// Feasible share of the designs (0 when there are none).
@@ -149,6 +174,13 @@ struct FooterGroup {
     feasible: u64,
     violated: [u64; 8],
     fastest: Option<FooterFastest>,
+    /// Absent when zero (every `keep = "all"` chunk).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    screened: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -177,6 +209,7 @@ pub fn groups_to_footer(groups: &[Group]) -> String {
                 mass_kg: f.mass_kg,
                 design: Var::ALL.map(|v| f.design.get(v)),
             }),
+            screened: g.screened,
         })
         .collect();
     serde_json::to_string(&v).expect("groups always serialise")
@@ -201,6 +234,7 @@ pub fn groups_from_footer(material: Material, text: &str) -> Result<Vec<Group>, 
                     x_stop_m: f.x_stop_m,
                     mass_kg: f.mass_kg,
                 }),
+                screened: g.screened,
             })
         })
         .collect()
@@ -220,10 +254,12 @@ impl Serialize for Violated<'_> {
 
 impl Serialize for Group {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let mut m = s.serialize_map(Some(7))?;
+        let mut m = s.serialize_map(Some(9))?;
         m.serialize_entry("material", self.material.name())?;
         m.serialize_entry("placement", self.placement.name())?;
         m.serialize_entry("designs", &self.designs)?;
+        m.serialize_entry("screened", &self.screened)?;
+        m.serialize_entry("integrated", &self.integrated())?;
         m.serialize_entry("feasible", &self.feasible)?;
         m.serialize_entry("feasible_rate", &self.feasible_rate())?;
         m.serialize_entry("violations", &Violated(&self.violated))?;
@@ -383,16 +419,25 @@ impl Summary {
             );
         }
         s.push('\n');
+        let screened: u64 = self.groups.iter().map(|g| g.screened).sum();
         let _ = write!(
             s,
             "{:<17} {:<10} {:>12} {:>10} {:>8}",
             "material", "placement", "designs", "feasible", "rate"
         );
+        if screened > 0 {
+            let _ = write!(s, " {:>12}", "screened");
+        }
         for c in Constraint::ALL {
-            let _ = write!(s, " {:>10}", heading(c));
+            let mark = match c {
+                Constraint::Finish | Constraint::TrackEnd if screened > 0 => "*",
+                Constraint::WheelSlip if screened > 0 => "**",
+                _ => "",
+            };
+            let _ = write!(s, " {:>10}", format!("{}{mark}", heading(c)));
         }
         s.push('\n');
-        let row = |s: &mut String, m: &str, p: &str, d: u64, f: u64, v: &[u64; 8]| {
+        let row = |s: &mut String, m: &str, p: &str, d: u64, f: u64, v: &[u64; 8], sc: u64| {
             let rate = if d == 0 { 0.0 } else { f as f64 / d as f64 };
             let _ = write!(
                 s,
@@ -403,6 +448,9 @@ impl Summary {
                 thousands(f),
                 100.0 * rate
             );
+            if screened > 0 {
+                let _ = write!(s, " {:>12}", thousands(sc));
+            }
             for n in v {
                 let _ = write!(s, " {:>10}", thousands(*n));
             }
@@ -416,10 +464,21 @@ impl Summary {
                 g.designs,
                 g.feasible,
                 &g.violated,
+                g.screened,
             );
         }
         let (d, f, v) = self.total();
-        row(&mut s, "all", "", d, f, &v);
+        row(&mut s, "all", "", d, f, &v, screened);
+        if screened > 0 {
+            let _ = writeln!(
+                s,
+                "screened: infeasible before the run (geometry, ranges, no start or wheel slip \
+                 at the start line on every placement), not integrated\n\
+                 * among the {} integrated designs only\n\
+                 ** integrated designs that slip, and screened ones that slip at the start line",
+                thousands(d - screened)
+            );
+        }
 
         s.push_str("\nfastest feasible design per material and placement:\n");
         let _ = write!(

@@ -10,9 +10,10 @@ use arrow_array::RecordBatch;
 use super::driver::RunOptions;
 use super::plan::{Batch, Plan};
 use super::schedule::{Gate, Schedule};
+use super::screen::{screen, MAX_PLACEMENTS};
 use super::spec::Keep;
 use super::summary::Group;
-use crate::model::{Derived, Design, Margins, Params, Placement};
+use crate::model::{Derived, Design, Margins, Params, Placement, Violations};
 use crate::sim::{evaluate, evaluate_many, Evaluation, Status};
 use crate::store;
 
@@ -40,6 +41,9 @@ pub(crate) fn keep_best(v: &mut Vec<Ranked>, k: usize) {
     }
 }
 
+/// The flag of a [`Scratch::slot`] entry that points into [`Scratch::screened`].
+const SCREENED: u32 = 1 << 31;
+
 /// One evaluated batch, on its way to the writer.
 pub(crate) struct Done {
     pub(crate) batch: Batch,
@@ -59,6 +63,8 @@ struct Scratch {
     slot: Vec<u32>,
     /// The batch's distinct design points, with the first placement of the sweep.
     points: Vec<Design>,
+    /// What is known of the screened-out points, per placement (slots with [`SCREENED`]).
+    screened: Vec<[Violations; MAX_PLACEMENTS]>,
     /// Their evaluations.
     point_evals: Vec<Evaluation>,
     /// One evaluation per row.
@@ -100,6 +106,7 @@ impl Scratch {
             rows: Vec::with_capacity(n),
             slot: Vec::with_capacity(2 * n),
             points: Vec::with_capacity(n),
+            screened: Vec::with_capacity(n),
             point_evals: Vec::with_capacity(n),
             evals: Vec::with_capacity(n),
             ids: Vec::with_capacity(n),
@@ -119,21 +126,31 @@ impl Scratch {
         self.slot.clear();
         self.slot.resize((jmax - jmin + 1) as usize, u32::MAX);
         self.points.clear();
+        self.screened.clear();
+        let keep = plan.spec.output.keep;
+        // Rows of infeasible designs are not written with these keep modes, so designs known
+        // to be infeasible before their run are not integrated (exact screening).
+        let screening = plan.spec.output.screen && matches!(keep, Keep::Feasible | Keep::Top(_));
         for &(j, _) in &self.rows {
             let s = &mut self.slot[(j - jmin) as usize];
             if *s == u32::MAX {
+                let x = plan.sampler.point(j);
+                if screening {
+                    let dt = plan.sim.dt_s;
+                    if let Some(known) = screen(&plan.params, x, batch.material, placements, dt) {
+                        *s = SCREENED | self.screened.len() as u32;
+                        self.screened.push(known);
+                        continue;
+                    }
+                }
                 *s = self.points.len() as u32;
-                self.points.push(Design::from_array(
-                    plan.sampler.point(j),
-                    batch.material,
-                    placements[0],
-                ));
+                self.points
+                    .push(Design::from_array(x, batch.material, placements[0]));
             }
         }
         self.point_evals.resize(self.points.len(), self.filler);
         evaluate_many(&plan.params, &self.points, &plan.sim, &mut self.point_evals);
 
-        let keep = plan.spec.output.keep;
         let mut groups: Vec<Group> = placements
             .iter()
             .map(|&p| Group::new(batch.material, p))
@@ -145,7 +162,12 @@ impl Scratch {
         self.evals.clear();
         self.ids.clear();
         for (i, &(j, p)) in self.rows.iter().enumerate() {
-            let point = &self.point_evals[self.slot[(j - jmin) as usize] as usize];
+            let slot = self.slot[(j - jmin) as usize];
+            if slot & SCREENED != 0 {
+                groups[p].add_screened(self.screened[(slot & !SCREENED) as usize][p]);
+                continue;
+            }
+            let point = &self.point_evals[slot as usize];
             let e = with_placement(&plan.params, point, placements[p]);
             groups[p].add(&e, j);
             match keep {
