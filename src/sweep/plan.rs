@@ -227,6 +227,32 @@ impl Plan {
         (first + o % qk, (o / qk) as usize)
     }
 
+    /// [`Plan::row_index`] of every row of `rows`, in order, computed incrementally (no
+    /// division per row).
+    pub fn row_indices(&self, rows: std::ops::Range<u64>) -> impl Iterator<Item = (u64, usize)> {
+        let p = self.spec.placements.len() as u64;
+        let q = self.block_points();
+        let designs = self.designs;
+        let start = rows.start;
+        let (mut block, mut o) = (start / (q * p), start % (q * p));
+        let mut qk = q.min(designs - (block * q).min(designs)).max(1);
+        let (mut j, mut k) = (block * q + o % qk, o / qk);
+        rows.map(move |_| {
+            let here = (j, k as usize);
+            o += 1;
+            if o == q * p {
+                (block, o) = (block + 1, 0);
+                qk = q.min(designs - (block * q).min(designs)).max(1);
+                (j, k) = (block * q, 0);
+            } else if o % qk == 0 {
+                (j, k) = (block * q, k + 1);
+            } else {
+                j += 1;
+            }
+            here
+        })
+    }
+
     /// Design point and placement of row `r` of a material's index space.
     #[inline]
     pub fn row(&self, r: u64) -> (u64, Placement) {
@@ -316,5 +342,30 @@ mod tests {
         }
         let one = plan("sampler = \"lhs\"\nsamples = 9000\nplacements = [\"underneath\"]\n");
         assert_eq!(one.row(8999), (8999, Placement::Underneath));
+    }
+
+    #[test]
+    fn row_indices_walk_the_rows_exactly_as_row_index_says() {
+        for (samples, placements, chunk) in [
+            (20_000u64, "[\"behind\", \"underneath\"]", 15_000u64),
+            (5_000, "[\"underneath\"]", 3_000),
+            (4_097, "[\"behind\", \"underneath\"]", 8_192),
+        ] {
+            let spec = Spec::from_toml(
+                std::path::Path::new("s.toml"),
+                &format!(
+                    "sampler = \"lhs\"\nsamples = {samples}\nplacements = {placements}\n\
+                     [output]\nchunk_rows = {chunk}\n"
+                ),
+            )
+            .unwrap();
+            let plan = Plan::new(spec, Params::default(), false).unwrap();
+            let rows = samples * plan.spec.placements.len() as u64;
+            for range in [0..rows, 1..rows, 4095..9000.min(rows), rows - 3..rows] {
+                let want: Vec<_> = range.clone().map(|r| plan.row_index(r)).collect();
+                let got: Vec<_> = plan.row_indices(range).collect();
+                assert_eq!(got, want);
+            }
+        }
     }
 }

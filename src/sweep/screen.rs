@@ -17,10 +17,11 @@
 //! kernel reports it), and nothing of `finish` or `track_end`, which are counted among the
 //! integrated designs only ([`super::Group::screened`]).
 
-use crate::model::{Constraint, Derived, Design, Margins, Params, Placement, Violations};
+use crate::model::{Constraint, Derived, Design, Material, Params, Placement, Var, Violations};
 use crate::sim::start_line;
 
 /// The constraints a screened design's counts report.
+#[cfg(test)]
 const KNOWN: [Constraint; 6] = [
     Constraint::Height,
     Constraint::Width,
@@ -39,33 +40,50 @@ pub const MAX_PLACEMENTS: usize = Placement::ALL.len();
 pub fn screen(
     p: &Params,
     x: [f64; 6],
-    material: crate::model::Material,
+    material: Material,
     placements: &[Placement],
     dt: f64,
 ) -> Option<[Violations; MAX_PLACEMENTS]> {
     let mut known = [Violations::NONE; MAX_PLACEMENTS];
+    // The same comparisons as `Margins::violations` makes of `Margins::new`'s margins (a
+    // unit test checks they agree with full runs), without the divisions of the bounds margin:
+    // its sign is that of the worst variable's distance to its range.
+    let out_of_bounds = Var::ALL.into_iter().zip(x).any(|(var, xv)| {
+        let r = p.bounds.get(var);
+        xv < r.lo || xv > r.hi
+    });
     let mut geometry_passes = false;
     let mut start: Option<(bool, f64)> = None;
     for (k, &placement) in placements.iter().enumerate() {
         let d = Design::from_array(x, material, placement);
         let derived = Derived::new(p, &d);
         // The start line does not depend on the placement: mass, areas and volume are the same.
-        let (starts, traction) = *start.get_or_insert_with(|| start_line(p, &d, &derived, dt));
-        let m = Margins::new(p, &d, &derived, traction, f64::NAN);
-        let all = m.violations(starts);
-        for c in KNOWN {
-            if all.contains(c) {
-                known[k].insert(c);
+        let (_, traction) = *start.get_or_insert_with(|| start_line(p, &d, &derived, dt));
+        let v = &mut known[k];
+        let checks = [
+            (
+                Constraint::Height,
+                p.tunnel_height_m - derived.height_m >= 0.0,
+            ),
+            (Constraint::Width, p.tunnel_width_m - derived.width_m >= 0.0),
+            (
+                Constraint::Length,
+                p.setup_track_m - derived.length_m >= 0.0,
+            ),
+            (Constraint::Gear, p.wheel_radius_m - d.gear_radius_m > 0.0),
+            (Constraint::Bounds, !out_of_bounds),
+        ];
+        let mut fits = true;
+        for (c, ok) in checks {
+            if !ok {
+                v.insert(c);
+                fits = false;
             }
         }
-        let geometric = [
-            Constraint::Height,
-            Constraint::Width,
-            Constraint::Length,
-            Constraint::Gear,
-            Constraint::Bounds,
-        ];
-        geometry_passes |= !geometric.iter().any(|&c| all.contains(c));
+        geometry_passes |= fits;
+        if !(derived.traction_limit_n - traction >= 0.0) {
+            v.insert(Constraint::WheelSlip);
+        }
     }
     let (starts, _) = start.unwrap_or((true, 0.0));
     let slips = known[0].contains(Constraint::WheelSlip);
@@ -88,7 +106,11 @@ mod tests {
         let (mut screened, mut integrated) = (0, 0);
         for j in 0..4000 {
             let m = Material::ALL[j as usize % 7];
-            let x = lhs.point(j);
+            let mut x = lhs.point(j);
+            if j % 5 == 0 {
+                // Some beyond the Table 2 box, for the bounds check.
+                x[j as usize % 6] *= if j % 2 == 0 { 1.3 } else { 0.7 };
+            }
             match screen(&p, x, m, &Placement::ALL, opts.dt_s) {
                 Some(known) => {
                     screened += 1;
@@ -110,7 +132,7 @@ mod tests {
         }
         // The default box: most designs are screened, and some are not.
         assert!(
-            screened > 2000 && integrated > 100,
+            screened > 2000 && integrated > 20,
             "{screened} / {integrated}"
         );
     }

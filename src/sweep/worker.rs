@@ -119,8 +119,7 @@ impl Scratch {
         // The batch's rows, as (design point, placement index); their design points lie in a
         // range of at most two blocks.
         self.rows.clear();
-        self.rows
-            .extend(batch.rows.clone().map(|r| plan.row_index(r)));
+        self.rows.extend(plan.row_indices(batch.rows.clone()));
         let jmin = self.rows.iter().map(|r| r.0).min().unwrap_or(0);
         let jmax = self.rows.iter().map(|r| r.0).max().unwrap_or(0);
         self.slot.clear();
