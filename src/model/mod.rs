@@ -100,16 +100,7 @@ impl Derived {
             .unwrap_or(p.piston_density_kg_m3 * piston_area * piston_length);
         let mass = tube_mass + piston_mass + p.wheel_mass_kg;
         let gear_ratio = b.gear_radius_m / p.wheel_radius_m;
-        let (height, length) = match b.placement {
-            Placement::Behind => (
-                2.0 * p.wheel_radius_m + b.envelope_m,
-                b.tank_length_m + piston_length,
-            ),
-            Placement::Underneath => (
-                2.0 * p.wheel_radius_m + b.piston_height_m + 2.0 * r_o,
-                b.tank_length_m.max(piston_length),
-            ),
-        };
+        let (height, length) = outline(p, b, piston_length);
         let g = p.gravity_m_s2;
         let mw = p.wheel_mass_kg;
         Derived {
@@ -132,6 +123,49 @@ impl Derived {
                 * (p.static_friction * (mass + mw) / 2.0 - mw * p.rolling_resistance)
                 / (piston_area * gear_ratio),
         }
+    }
+}
+
+impl Derived {
+    /// The derived quantities of `d` (a model design, as [`Derived::new`] takes it) when
+    /// `self` are those of the same design with another placement: the placement changes only
+    /// the height and the length, so only those are computed again, exactly as
+    /// [`Derived::new`] would compute them.
+    pub fn placed(&self, p: &Params, d: &Design) -> Derived {
+        let b = Physical {
+            material: d.material,
+            placement: d.placement,
+            tank_length_m: d.tank_length_m,
+            outer_radius_m: d.tank_radius_m,
+            inner_radius_m: self.inner_radius_m,
+            piston_radius_m: d.piston_radius_m,
+            piston_length_m: self.piston_length_m,
+            piston_mass_kg: Some(self.piston_mass_kg),
+            piston_height_m: 2.0 * d.piston_radius_m,
+            envelope_m: 2.0 * d.tank_radius_m,
+            gear_radius_m: d.gear_radius_m,
+            stroke_m: d.stroke_m,
+            p0_gauge_pa: d.p0_gauge_pa,
+        };
+        let mut out = *self;
+        (out.height_m, out.length_m) = outline(p, &b, self.piston_length_m);
+        out
+    }
+}
+
+/// Height and length of the train: behind, H = 2 r_w + envelope, L = L_t + L_p; underneath,
+/// H = 2 r_w + piston height + 2 r_o, L = max(L_t, L_p).
+#[inline]
+fn outline(p: &Params, b: &Physical, piston_length: f64) -> (f64, f64) {
+    match b.placement {
+        Placement::Behind => (
+            2.0 * p.wheel_radius_m + b.envelope_m,
+            b.tank_length_m + piston_length,
+        ),
+        Placement::Underneath => (
+            2.0 * p.wheel_radius_m + b.piston_height_m + 2.0 * b.outer_radius_m,
+            b.tank_length_m.max(piston_length),
+        ),
     }
 }
 

@@ -54,9 +54,13 @@ pub fn screen(
     });
     let mut geometry_passes = false;
     let mut start: Option<(bool, f64)> = None;
+    let mut first: Option<Derived> = None;
     for (k, &placement) in placements.iter().enumerate() {
         let d = Design::from_array(x, material, placement);
-        let derived = Derived::new(p, &d);
+        let derived = match &first {
+            None => *first.insert(Derived::new(p, &d)),
+            Some(f) => f.placed(p, &d),
+        };
         // The start line does not depend on the placement: mass, areas and volume are the same.
         let (_, traction) = *start.get_or_insert_with(|| start_line(p, &d, &derived, dt));
         let v = &mut known[k];

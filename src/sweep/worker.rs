@@ -13,7 +13,7 @@ use super::schedule::{Gate, Schedule};
 use super::screen::{screen, MAX_PLACEMENTS};
 use super::spec::Keep;
 use super::summary::Group;
-use crate::model::{Derived, Design, Margins, Params, Placement, Violations};
+use crate::model::{Design, Margins, Params, Placement, Violations};
 use crate::sim::{evaluate, evaluate_many, Evaluation, Status};
 use crate::store;
 
@@ -87,7 +87,7 @@ pub fn with_placement(params: &Params, e: &Evaluation, placement: Placement) -> 
     }
     let mut design = e.design;
     design.placement = placement;
-    let derived = Derived::new(params, &design);
+    let derived = e.derived.placed(params, &design);
     let o = e.outcome;
     let margins = Margins::new(params, &design, &derived, o.max_traction_n, o.x_stop_m);
     Evaluation {
