@@ -19,6 +19,7 @@
 
 mod perm;
 
+mod batch;
 pub use perm::Permutation;
 
 use crate::model::{Bounds, Range, Var};
@@ -26,6 +27,9 @@ use perm::{mix64, splitmix};
 
 /// 2^-53: turns the top 53 bits of a hash into a number in [0, 1).
 const UNIT: f64 = 1.0 / (1u64 << 53) as f64;
+
+/// The multiplier of the jitter hash.
+const JITTER_MUL: u64 = 0xd1b5_4a32_d192_ed03;
 
 /// A mixed-radix grid with inclusive end points.
 ///
@@ -176,7 +180,7 @@ impl Lhs {
         let inv_n = 1.0 / self.n as f64;
         std::array::from_fn(|v| {
             let s = self.perms[v].apply(j);
-            let h = (j ^ self.jitter_keys[v]).wrapping_mul(0xd1b5_4a32_d192_ed03);
+            let h = (j ^ self.jitter_keys[v]).wrapping_mul(JITTER_MUL);
             let jitter = ((h >> 11) as f64 * UNIT).clamp(JITTER_GUARD, 1.0 - JITTER_GUARD);
             (s as f64 + jitter) * inv_n
         })

@@ -47,10 +47,10 @@ pub(crate) fn splitmix(seed: u64, i: u64) -> u64 {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Permutation {
-    n: u64,
-    half_bits: u32,
-    mask: u64,
-    keys: [u64; ROUNDS],
+    pub(super) n: u64,
+    pub(super) half_bits: u32,
+    pub(super) mask: u64,
+    pub(super) keys: [u64; ROUNDS],
 }
 
 impl Permutation {

@@ -61,7 +61,11 @@ struct Scratch {
     rows: Vec<(u64, usize)>,
     /// Where each design point of the batch's range sits in `points` (`u32::MAX`: absent).
     slot: Vec<u32>,
-    /// The batch's distinct design points, with the first placement of the sweep.
+    /// The batch's distinct design point indices, in order of first appearance, and their
+    /// coordinates.
+    js: Vec<u64>,
+    xs: Vec<[f64; 6]>,
+    /// The batch's design points to integrate, with the first placement of the sweep.
     points: Vec<Design>,
     /// What is known of the screened-out points, per placement (slots with [`SCREENED`]).
     screened: Vec<[Violations; MAX_PLACEMENTS]>,
@@ -105,6 +109,8 @@ impl Scratch {
         Scratch {
             rows: Vec::with_capacity(n),
             slot: Vec::with_capacity(2 * n),
+            js: Vec::with_capacity(n),
+            xs: Vec::with_capacity(n),
             points: Vec::with_capacity(n),
             screened: Vec::with_capacity(n),
             point_evals: Vec::with_capacity(n),
@@ -130,22 +136,30 @@ impl Scratch {
         // Rows of infeasible designs are not written with these keep modes, so designs known
         // to be infeasible before their run are not integrated (exact screening).
         let screening = plan.spec.output.screen && matches!(keep, Keep::Feasible | Keep::Top(_));
+        // The distinct design points, in order of first appearance, sampled in one go.
+        self.js.clear();
         for &(j, _) in &self.rows {
             let s = &mut self.slot[(j - jmin) as usize];
             if *s == u32::MAX {
-                let x = plan.sampler.point(j);
-                if screening {
-                    let dt = plan.sim.dt_s;
-                    if let Some(known) = screen(&plan.params, x, batch.material, placements, dt) {
-                        *s = SCREENED | self.screened.len() as u32;
-                        self.screened.push(known);
-                        continue;
-                    }
-                }
-                *s = self.points.len() as u32;
-                self.points
-                    .push(Design::from_array(x, batch.material, placements[0]));
+                *s = 0;
+                self.js.push(j);
             }
+        }
+        self.xs.resize(self.js.len(), [0.0; 6]);
+        plan.sampler.points(&self.js, &mut self.xs);
+        for (&j, &x) in self.js.iter().zip(&self.xs) {
+            let s = &mut self.slot[(j - jmin) as usize];
+            if screening {
+                let dt = plan.sim.dt_s;
+                if let Some(known) = screen(&plan.params, x, batch.material, placements, dt) {
+                    *s = SCREENED | self.screened.len() as u32;
+                    self.screened.push(known);
+                    continue;
+                }
+            }
+            *s = self.points.len() as u32;
+            self.points
+                .push(Design::from_array(x, batch.material, placements[0]));
         }
         self.point_evals.resize(self.points.len(), self.filler);
         evaluate_many(&plan.params, &self.points, &plan.sim, &mut self.point_evals);
