@@ -96,9 +96,12 @@ impl KernelPath {
     /// The widest path this CPU can run: what [`evaluate_many`] uses.
     pub fn best() -> KernelPath {
         static BEST: std::sync::OnceLock<KernelPath> = std::sync::OnceLock::new();
+        // Without a Vec: the first call happens inside allocation-free code (tests/alloc.rs).
         *BEST.get_or_init(|| {
-            *Self::available()
-                .last()
+            Self::ALL
+                .into_iter()
+                .rev()
+                .find(|p| p.is_available())
                 .expect("the portable path is always available")
         })
     }
