@@ -690,3 +690,68 @@ fn a_changed_footer_is_corrupt_and_a_renamed_spec_is_a_different_sweep() {
         stderr(&out)
     );
 }
+
+#[test]
+fn keep_top_with_infeasible_k_holds_every_candidate_refinement_reads_and_resumes_verifies_and_summarises(
+) {
+    // pvc and copper have no feasible sample here: their candidates are all near misses.
+    let spec = SMALL.replace("samples = 6000", "samples = 20000");
+    let all = reference(&format!("{spec}keep = \"all\"\n"));
+    let k = 6;
+    let top = Work::new(&format!(
+        "{spec}keep = \"top\"\ntop_k = {k}\ninfeasible_k = {k}\n"
+    ));
+    let summary = top.sweep(&[]);
+    assert_eq!(summary["keep"], "top");
+    assert_eq!(summary["top_k"], k);
+    assert_eq!(summary["infeasible_k"], k);
+    let p = trainsweep::Params::default();
+    let want = trainsweep::refine::read_candidates(&p, &all.dir(), k).unwrap();
+    let got = trainsweep::refine::read_candidates(&p, &top.dir(), k).unwrap();
+    assert_eq!(got.groups.len(), want.groups.len());
+    let mut without_feasible = 0;
+    for (g, w) in got.groups.iter().zip(&want.groups) {
+        assert_eq!(g.candidates, w.candidates, "{} {}", w.material, w.placement);
+        assert_eq!(g.best_sample, w.best_sample);
+        assert_eq!(g.closest_miss, w.closest_miss);
+        assert_eq!(g.candidates.len(), k);
+        without_feasible += usize::from(w.feasible_rows == 0);
+    }
+    assert!(
+        without_feasible >= 2,
+        "{without_feasible} groups without a feasible sample"
+    );
+    // Each file keeps at most k fastest and k least infeasible rows per placement.
+    for (_, batch) in trainsweep::store::read_dataset(&top.dir()).unwrap() {
+        assert!(batch.num_rows() <= 2 * 2 * k);
+    }
+    assert_eq!(top.verify(&[]).0, Some(0));
+
+    // Resume: a lost and a corrupt chunk are rewritten byte for byte.
+    let before = top.root.join("before");
+    copy_dir(&top.dir(), &before);
+    std::fs::remove_file(top.dir().join("material=pvc/part-00001.parquet")).unwrap();
+    let copper = top.dir().join("material=copper/part-00000.parquet");
+    let mut bytes = std::fs::read(&copper).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0xff;
+    std::fs::write(&copper, bytes).unwrap();
+    assert_eq!(top.verify(&[]).0, Some(1));
+    top.sweep(&["--resume"]);
+    assert_same_dataset(&top.dir(), &before);
+
+    // The summary rebuilt from the footers says what the run said.
+    let out = top.cmd(&["summary", "d", "--json"]).output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let rebuilt: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(rebuilt["infeasible_k"], k);
+    assert_eq!(rebuilt["groups"], summary["groups"]);
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    for (rel, bytes) in files(from) {
+        let dst = to.join(rel);
+        std::fs::create_dir_all(dst.parent().unwrap()).unwrap();
+        std::fs::write(dst, bytes).unwrap();
+    }
+}

@@ -1,7 +1,10 @@
 //! `trainsweep run [SPEC]`: the main job, from nothing to the report in one command.
 //!
 //! Stages, each reporting progress on stderr:
-//! 1. **sweep** the spec (default: the embedded `sweeps/default.toml`) into `OUT/sweep`;
+//! 1. **sweep** the spec (default: the embedded `sweeps/default.toml`) into `OUT/sweep`,
+//!    keeping by default only what the later stages read (`--keep top`: per chunk the fastest
+//!    feasible and the least infeasible designs of each placement); `--keep all` keeps every
+//!    row;
 //! 2. **refine** the best `--top` candidates of every material and placement (`OUT/refine`);
 //! 3. **parts**: the fastest train buildable from the catalogue, per material and placement;
 //! 4. **report**: `OUT/report.md` with the optimum table, the plots of the optimum and of the
@@ -28,6 +31,18 @@ use trainsweep::{record, Material, Params, Placement, SimOptions};
 /// The main job's sweep, built in.
 const DEFAULT_SPEC: &str = include_str!("../../sweeps/default.toml");
 
+/// Which sweep rows the run keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum KeepArg {
+    /// Every row (the full dataset: 2.9 GB for the default spec).
+    All,
+    /// The feasible rows.
+    Feasible,
+    /// Per chunk file, material and placement, the max(100, --top) fastest feasible and as
+    /// many least infeasible designs: everything refinement reads.
+    Top,
+}
+
 /// Flags of `trainsweep run`.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "\
@@ -42,6 +57,10 @@ pub struct Args {
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out/run")]
     pub out: PathBuf,
+    /// Sweep rows to keep [default: top for the built-in spec, the spec's own `output.keep`
+    /// for a spec file].
+    #[arg(long, value_enum, value_name = "MODE")]
+    pub keep: Option<KeepArg>,
     /// Candidates refined per material and placement.
     #[arg(long, value_name = "K", default_value_t = 20,
           value_parser = clap::value_parser!(u32).range(1..=10_000))]
@@ -102,6 +121,21 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     };
     let sweep_dir = args.out.join("sweep");
     spec.output.dir = sweep_dir.clone();
+    let keep = match (args.keep, &args.spec) {
+        (Some(k), _) => Some(k),
+        (None, None) => Some(KeepArg::Top),
+        (None, Some(_)) => None,
+    };
+    if let Some(k) = keep {
+        let top = sweep::spec::DEFAULT_TOP_K.max(u64::from(args.top));
+        (spec.output.keep, spec.output.infeasible_k) = match k {
+            KeepArg::All => (sweep::Keep::All, 0),
+            KeepArg::Feasible => (sweep::Keep::Feasible, 0),
+            // Refinement takes the `--top` fastest feasible rows of each group and fills up
+            // with its least infeasible ones: each chunk keeps at least that many of both.
+            KeepArg::Top => (sweep::Keep::Top(top), top),
+        };
+    }
     let sim = SimOptions::with_dt(spec.dt_s);
     let plan = Plan::new(spec, params.clone(), args.yes)?;
     let pool = rayon::ThreadPoolBuilder::new()

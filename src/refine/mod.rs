@@ -320,7 +320,8 @@ pub fn active_constraints(p: &Params, e: &Evaluation) -> Vec<Active> {
 pub struct GroupResult {
     pub material: Material,
     pub placement: Placement,
-    /// Sweep rows of this group and how many were feasible.
+    /// Rows of this group read from the dataset and how many were feasible (every row of the
+    /// sweep only with `keep = "all"`; the summary counts the whole sweep).
     pub rows: u64,
     pub feasible_rows: u64,
     /// The fastest feasible sweep sample.

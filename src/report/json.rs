@@ -5,7 +5,7 @@
 //!
 //! | key | meaning |
 //! |---|---|
-//! | `feasible`, `status`, `violations` | verdict, how the run ended (`ok`, `no_start`, `stall`), violated constraint names in report order |
+//! | `feasible`, `status`, `violations` | verdict, how the run ended (`ok`, `no_start`, `stall`, `step_limit`), violated constraint names in report order |
 //! | `margins` | every constraint's margin by name (positive or zero = satisfied) |
 //! | `t_finish_s`, `x_stop_m`, `t_stop_s`, `v_max_m_s`, `t_thrust_end_s`, `v_thrust_end_m_s` | the race |
 //! | `mass_kg`, `tank_volume_m3`, `train_height_m`, `train_width_m`, `train_length_m`, ... | derived quantities |

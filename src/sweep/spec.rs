@@ -868,6 +868,27 @@ mod tests {
     }
 
     #[test]
+    fn infeasible_k_needs_keep_top_and_a_range_and_enters_the_canonical_form() {
+        let base = "sampler = \"lhs\"\nsamples = 10\n[output]\n";
+        let e = err(&format!("{base}infeasible_k = 5\n"));
+        assert!(
+            e.contains("output.infeasible_k = 5 only applies to keep = \"top\""),
+            "{e}"
+        );
+        let e = err(&format!("{base}keep = \"top\"\ninfeasible_k = -1\n"));
+        assert!(
+            e.contains("output.infeasible_k = -1 must be in 0 ..= 1000000"),
+            "{e}"
+        );
+        let s = parse(&format!("{base}keep = \"top\"\ninfeasible_k = 7\n")).unwrap();
+        assert_eq!(s.output.infeasible_k, 7);
+        let canon = s.to_toml(&Bounds::default());
+        assert!(canon.contains("infeasible_k = 7"), "{canon}");
+        let plain = parse(&format!("{base}keep = \"top\"\n")).unwrap();
+        assert!(!plain.to_toml(&Bounds::default()).contains("infeasible_k"));
+    }
+
+    #[test]
     fn a_minimal_lhs_spec_fills_in_every_default() {
         let s = parse("sampler = \"lhs\"\nsamples = 10\n").unwrap();
         assert_eq!(s.name, "s");

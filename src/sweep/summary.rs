@@ -283,8 +283,8 @@ pub struct Summary {
     pub keep: &'static str,
     /// `top_k` of `keep = "top"`.
     pub top_k: Option<u64>,
-    /// `infeasible_k` of `keep = "top"` (0: none kept).
-    pub infeasible_k: u64,
+    /// `infeasible_k` of `keep = "top"` (0: no least infeasible rows kept).
+    pub infeasible_k: Option<u64>,
     /// The shard this summary covers (`i/N`), or none for the whole sweep.
     pub shard: Option<String>,
     /// `run` (made by the sweep that wrote the files) or `files` (rebuilt from the files'
@@ -388,8 +388,10 @@ impl Summary {
             );
         }
         let keep = match (self.top_k, self.infeasible_k) {
-            (Some(k), 0) => format!("{} (top_k = {k})", self.keep),
-            (Some(k), ki) => format!("{} (top_k = {k}, infeasible_k = {ki})", self.keep),
+            (Some(k), Some(ki)) if ki > 0 => {
+                format!("{} (top_k = {k}, infeasible_k = {ki})", self.keep)
+            }
+            (Some(k), _) => format!("{} (top_k = {k})", self.keep),
             (None, _) => self.keep.to_string(),
         };
         if self.source == "files" {
@@ -574,7 +576,12 @@ pub fn summarize(plan: &Plan, survey: &Survey, chunks: &[u64]) -> Summary {
         dir: plan.spec.output.dir.clone(),
         keep: plan.spec.output.keep.name(),
         top_k: plan.spec.output.keep.top_k(),
-        infeasible_k: plan.spec.output.infeasible_k,
+        infeasible_k: plan
+            .spec
+            .output
+            .keep
+            .top_k()
+            .map(|_| plan.spec.output.infeasible_k),
         shard: None,
         source: "files",
         designs_per_group: plan.designs(),
