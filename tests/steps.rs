@@ -57,7 +57,7 @@ fn absurd_steps_are_refused_by_simulate_parts_sweep_and_run() {
         ("1e-300", "--dt = 1e-300"),
         ("0", "--dt = 0"),
         ("-0.006", "--dt = -0.006"),
-        ("nan", "--dt = NaN"),
+        ("nan", "--dt = nan"),
         ("0.5", "--dt = 0.5"),
     ] {
         refused(

@@ -58,7 +58,9 @@ pub const MAX_TRAJECTORY_POINTS: usize = 20_000;
 /// A step as written in messages: plain decimals from 1 ms up, else scientific (`1e-300`, not
 /// three hundred zeros).
 pub fn fmt_step(dt_s: f64) -> String {
-    if dt_s.abs() >= 1e-3 || dt_s == 0.0 || !dt_s.is_finite() {
+    if dt_s.is_nan() {
+        "nan".into() // as TOML and the flags spell it
+    } else if dt_s.abs() >= 1e-3 || dt_s == 0.0 || dt_s.is_infinite() {
         dt_s.to_string()
     } else {
         format!("{dt_s:e}")
