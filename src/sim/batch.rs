@@ -97,9 +97,11 @@ impl KernelPath {
     pub fn best() -> KernelPath {
         static BEST: std::sync::OnceLock<KernelPath> = std::sync::OnceLock::new();
         *BEST.get_or_init(|| {
-            *Self::available()
-                .last()
-                .expect("the portable path is always available")
+            Self::ALL
+                .into_iter()
+                .rev()
+                .find(|p| p.is_available())
+                .unwrap_or(KernelPath::Portable)
         })
     }
 }
