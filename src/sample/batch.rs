@@ -59,33 +59,44 @@ mod avx512 {
         _mm512_set1_epi64(x as i64)
     }
 
-    /// `Permutation::apply` on eight indices.
+    /// One Feistel network of `p` on eight values.
     #[inline(always)]
-    unsafe fn apply(p: &Permutation, j: __m512i) -> __m512i {
-        if p.n == 1 {
-            return _mm512_setzero_si512();
-        }
-        let n = splat(p.n);
+    unsafe fn network(p: &Permutation, x: __m512i) -> __m512i {
         let half = splat(u64::from(p.half_bits));
         let low = splat(64 - u64::from(p.half_bits));
         let mask = splat(p.mask);
-        let (mul, keys) = (splat(TOP_MUL), p.keys.map(|k| splat(k)));
-        let network = |x: __m512i| {
-            let (mut l, mut r) = (_mm512_srlv_epi64(x, half), _mm512_and_si512(x, mask));
-            for k in keys {
-                let top = _mm512_srlv_epi64(_mm512_mullo_epi64(_mm512_xor_si512(r, k), mul), low);
-                let t = _mm512_xor_si512(l, top);
-                l = r;
-                r = t;
+        let mul = splat(TOP_MUL);
+        let (mut l, mut r) = (_mm512_srlv_epi64(x, half), _mm512_and_si512(x, mask));
+        for k in p.keys {
+            let top =
+                _mm512_srlv_epi64(_mm512_mullo_epi64(_mm512_xor_si512(r, splat(k)), mul), low);
+            let t = _mm512_xor_si512(l, top);
+            l = r;
+            r = t;
+        }
+        _mm512_or_si512(_mm512_sllv_epi64(l, half), r)
+    }
+
+    /// `Permutation::apply` of all six permutations on eight indices. The six networks are
+    /// independent chains of 64-bit multiplies (whose latency is long), so they are stepped
+    /// together; cycle walking goes on, through masks, for the lanes still outside 0..n.
+    #[inline(always)]
+    unsafe fn apply_all(perms: &[Permutation; 6], j: __m512i) -> [__m512i; 6] {
+        let mut x = [j; 6];
+        let mut todo: [__mmask8; 6] = perms.map(|p| if p.n == 1 { 0 } else { 0xff });
+        while todo.iter().any(|&t| t != 0) {
+            for v in 0..6 {
+                if todo[v] != 0 {
+                    let p = &perms[v];
+                    x[v] = _mm512_mask_blend_epi64(todo[v], x[v], network(p, x[v]));
+                    todo[v] &= _mm512_cmpge_epu64_mask(x[v], splat(p.n));
+                }
             }
-            _mm512_or_si512(_mm512_sllv_epi64(l, half), r)
-        };
-        // Cycle walking: every lane takes one step, then the lanes still outside 0..n more.
-        let mut x = j;
-        let mut todo: __mmask8 = 0xff;
-        while todo != 0 {
-            x = _mm512_mask_blend_epi64(todo, x, network(x));
-            todo &= _mm512_cmpge_epu64_mask(x, n);
+        }
+        for v in 0..6 {
+            if perms[v].n == 1 {
+                x[v] = _mm512_setzero_si512();
+            }
         }
         x
     }
@@ -99,9 +110,10 @@ mod avx512 {
             _mm512_set1_pd(JITTER_GUARD),
             _mm512_set1_pd(1.0 - JITTER_GUARD),
         );
+        let strata = apply_all(&l.perms, j);
         let mut cols = [[0.0f64; 8]; 6];
         for (v, col) in cols.iter_mut().enumerate() {
-            let s = apply(&l.perms[v], j);
+            let s = strata[v];
             let h = _mm512_mullo_epi64(
                 _mm512_xor_si512(j, splat(l.jitter_keys[v])),
                 splat(JITTER_MUL),
