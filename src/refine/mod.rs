@@ -215,9 +215,6 @@ impl RefineOptions {
                 "must be finite and >= 0 (s)",
             );
         }
-        if !(self.sim.dt_s > 0.0 && self.sim.dt_s.is_finite()) {
-            return bad("time step", self.sim.dt_s, "must be finite and > 0 (s)");
-        }
         Ok(())
     }
 }
@@ -323,7 +320,8 @@ pub fn active_constraints(p: &Params, e: &Evaluation) -> Vec<Active> {
 pub struct GroupResult {
     pub material: Material,
     pub placement: Placement,
-    /// Sweep rows of this group and how many were feasible.
+    /// Rows of this group read from the dataset and how many were feasible (every row of the
+    /// sweep only with `keep = "all"`; the summary counts the whole sweep).
     pub rows: u64,
     pub feasible_rows: u64,
     /// The fastest feasible sweep sample.
@@ -809,6 +807,7 @@ pub fn exploration_starts(
 /// inside a pool to choose the thread count), deterministic for any number of threads.
 pub fn refine(p: &Params, candidates: &CandidateSet, opts: &RefineOptions) -> Result<RefineReport> {
     opts.validate()?;
+    opts.sim.check(p, "refine option sim.dt_s")?;
     let (explore, mut setup_evals): (Vec<Vec<Candidate>>, Vec<u64>) = candidates
         .groups
         .par_iter()

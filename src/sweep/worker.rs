@@ -13,11 +13,12 @@ use super::schedule::{Gate, Schedule};
 use super::screen::{screen, MAX_PLACEMENTS};
 use super::spec::Keep;
 use super::summary::Group;
-use crate::model::{Design, Margins, Params, Placement, Violations};
+use crate::model::{violation_of, Design, Margins, Params, Placement, Violations};
 use crate::sim::{evaluate, evaluate_many, Evaluation, Status};
 use crate::store;
 
-/// A kept row of `keep = "top"`, ranked by (finish time, design point).
+/// A kept row of `keep = "top"`, ranked by (finish time, design point), or for the least
+/// infeasible rows by (normalised violation, design point).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Ranked {
     pub(crate) t: f64,
@@ -31,6 +32,26 @@ impl Ranked {
     pub(crate) fn cmp(a: &Ranked, b: &Ranked) -> std::cmp::Ordering {
         a.t.total_cmp(&b.t).then(a.j.cmp(&b.j))
     }
+}
+
+/// How many rows list `i` of [`Done::top`] keeps: lists `0..P` are each placement's fastest
+/// feasible rows (`top_k`), lists `P..2P` its least infeasible ones (`infeasible_k`).
+pub(crate) fn top_limit(plan: &Plan, i: usize) -> usize {
+    let k = plan.spec.output.keep.top_k().unwrap_or(0);
+    let limit = if i < plan.spec.placements.len() {
+        k
+    } else {
+        plan.spec.output.infeasible_k
+    };
+    limit as usize
+}
+
+/// The ranking key of an infeasible row: exactly the one refinement computes from the stored
+/// columns when it picks its least infeasible candidates (the margins, the traction limit
+/// from `mass_kg`, whether the run ended normally), so each chunk keeps what it would pick.
+fn infeasibility(p: &Params, e: &Evaluation) -> f64 {
+    let limit = p.static_friction * e.derived.mass_kg * p.gravity_m_s2 / 2.0;
+    violation_of(p, &e.margins, limit, e.outcome.status == Status::Ok).max(f64::MIN_POSITIVE)
 }
 
 /// Keeps the `k` best of `v`.
@@ -49,7 +70,8 @@ pub(crate) struct Done {
     pub(crate) batch: Batch,
     /// The kept rows (none when nothing is kept).
     pub(crate) rows: Option<RecordBatch>,
-    /// `keep = "top"`: the batch's best feasible rows per placement.
+    /// `keep = "top"`: the batch's best feasible rows per placement, then its least
+    /// infeasible rows per placement ([`top_limit`]).
     pub(crate) top: Vec<Vec<Ranked>>,
     /// Counts per placement (index into the spec's placements).
     pub(crate) groups: Vec<Group>,
@@ -120,7 +142,10 @@ impl Scratch {
         }
     }
 
-    fn run(&mut self, plan: &Plan, batch: Batch) -> Done {
+    /// Evaluates one batch, or returns `None` when `stop()` turns true between two of its
+    /// slices of [`SLICE`] design points, so a stop request is seen within one slice's work
+    /// (a fraction of a second even at the smallest step) rather than one batch's.
+    fn run(&mut self, plan: &Plan, batch: Batch, stop: impl Fn() -> bool) -> Option<Done> {
         let placements = &plan.spec.placements;
         // The batch's rows, as (design point, placement index); their design points lie in a
         // range of at most two blocks.
@@ -135,7 +160,11 @@ impl Scratch {
         let keep = plan.spec.output.keep;
         // Rows of infeasible designs are not written with these keep modes, so designs known
         // to be infeasible before their run are not integrated (exact screening).
-        let screening = plan.spec.output.screen && matches!(keep, Keep::Feasible | Keep::Top(_));
+        // Not with `infeasible_k`: its least infeasible rows need every infeasible design's
+        // margins (a design screened out for a hair's breadth of height may be the closest).
+        let screening = plan.spec.output.screen
+            && matches!(keep, Keep::Feasible | Keep::Top(_))
+            && plan.spec.output.infeasible_k == 0;
         // The distinct design points, in order of first appearance, sampled in one go.
         self.js.clear();
         for &(j, _) in &self.rows {
@@ -162,15 +191,26 @@ impl Scratch {
                 .push(Design::from_array(x, batch.material, placements[0]));
         }
         self.point_evals.resize(self.points.len(), self.filler);
-        evaluate_many(&plan.params, &self.points, &plan.sim, &mut self.point_evals);
+        for (designs, out) in self
+            .points
+            .chunks(SLICE)
+            .zip(self.point_evals.chunks_mut(SLICE))
+        {
+            if stop() {
+                return None;
+            }
+            evaluate_many(&plan.params, designs, &plan.sim, out);
+        }
 
         let mut groups: Vec<Group> = placements
             .iter()
             .map(|&p| Group::new(batch.material, p))
             .collect();
         let mut top: Vec<Vec<Ranked>> = Vec::new();
+        let np = placements.len();
+        let least_infeasible = plan.spec.output.infeasible_k > 0;
         if let Keep::Top(_) = keep {
-            top.resize(placements.len(), Vec::new());
+            top.resize(2 * np, Vec::new());
         }
         self.evals.clear();
         self.ids.clear();
@@ -198,23 +238,32 @@ impl Scratch {
                     r: batch.rows.start + i as u64,
                     e,
                 }),
+                Keep::Top(_) if least_infeasible => top[np + p].push(Ranked {
+                    t: infeasibility(&plan.params, &e),
+                    j,
+                    r: batch.rows.start + i as u64,
+                    e,
+                }),
                 _ => {}
             }
         }
-        if let Keep::Top(k) = keep {
-            for t in &mut top {
-                keep_best(t, k as usize);
-            }
+        for (i, t) in top.iter_mut().enumerate() {
+            keep_best(t, top_limit(plan, i));
         }
         let rows = (!self.evals.is_empty()).then(|| store::record_batch(&self.evals, &self.ids));
-        Done {
+        Some(Done {
             batch,
             rows,
             top,
             groups,
-        }
+        })
     }
 }
+
+/// Design points evaluated between two looks at the stop flag: about a millisecond of work
+/// at the default step, a few tenths of a second at the smallest (the results do not depend
+/// on it: the kernel's result for a design does not depend on its neighbours).
+const SLICE: usize = 1024;
 
 pub(crate) fn worker(
     plan: &Plan,
@@ -234,7 +283,11 @@ pub(crate) fn worker(
         if b >= total || !gate.enter(b) {
             return;
         }
-        let done = scratch.run(plan, schedule.batch(plan, b));
+        let Some(done) = scratch.run(plan, schedule.batch(plan, b), || {
+            opts.stop_signal().is_some()
+        }) else {
+            return;
+        };
         if tx.send(done).is_err() {
             gate.abort();
             return;
