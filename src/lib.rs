@@ -6,6 +6,8 @@
 //!
 //! - [`model`]: fixed parameters, design variables, materials, derived quantities, constraints.
 //! - [`sim`]: the allocation-free fixed-step RK4 kernel with in-step event location.
+//! - [`refine`]: the constrained optimum of every material and placement.
+//! - [`robust`]: the fastest train that survives the gauge, friction and drag being off.
 //!
 //! ```
 //! use trainsweep::{evaluate, Design, Params, SimOptions};
@@ -32,6 +34,7 @@ pub use sim::{
 };
 pub mod parts;
 pub mod refine;
+pub mod robust;
 pub mod sample;
 pub mod store;
 pub mod sweep;

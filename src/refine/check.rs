@@ -20,9 +20,10 @@ use rayon::prelude::*;
 
 use crate::model::{Design, Params, Var};
 use crate::sim::study::halton;
-use crate::sim::{evaluate_many, Evaluation, SimOptions};
+use crate::sim::{Evaluation, SimOptions};
 
-use super::pressure::best_pressure;
+use super::model::{Model, Nominal};
+use super::pressure::best_pressure_for;
 
 /// Designs per parallel chunk.
 const CHUNK: usize = 4096;
@@ -132,20 +133,31 @@ pub fn local_check(
     sim: &SimOptions,
     opts: &CheckOptions,
 ) -> LocalCheck {
+    local_check_for(&Nominal(p), optimum, sim, opts)
+}
+
+/// [`local_check`] for any [`Model`] (its bounds clip the box, its batch evaluation runs the
+/// samples).
+pub fn local_check_for<M: Model + ?Sized>(
+    model: &M,
+    optimum: &Evaluation,
+    sim: &SimOptions,
+    opts: &CheckOptions,
+) -> LocalCheck {
     let center = optimum.design;
-    let b = check_box(p, &center, opts.half_width);
+    let b = check_box(model.params(), &center, opts.half_width);
     let seed = opts.seed;
     scan(optimum, opts.samples.max(77), opts, |s, e| {
         let designs: Vec<Design> = (s..e).map(|i| sample(&center, &b, i, seed)).collect();
         let mut out = vec![*optimum; designs.len()];
-        evaluate_many(p, &designs, sim, &mut out);
-        let n = out.len() as u64;
+        model.evaluate_many(&designs, sim, &mut out);
+        let n = out.len() as u64 * u64::from(model.runs_per_eval());
         (out, n)
     })
 }
 
 /// The reduced local check: the same box and sample sequence, but every sample's pressure is
-/// replaced by its best pressure ([`best_pressure`]), so every sample lies on the boundary
+/// replaced by its best pressure ([`best_pressure`](super::pressure::best_pressure)), so every sample lies on the boundary
 /// where the optimum lives. Far more of them are feasible, and a design that a plain
 /// Nelder-Mead left short of the end of a ridge (slightly faster designs exist along it, but
 /// the feasible set around it is a thin sliver that uniform samples rarely hit) fails this
@@ -168,14 +180,24 @@ pub fn reduced_check(
     sim: &SimOptions,
     opts: &CheckOptions,
 ) -> LocalCheck {
+    reduced_check_for(&Nominal(p), optimum, sim, opts)
+}
+
+/// [`reduced_check`] for any [`Model`].
+pub fn reduced_check_for<M: Model + ?Sized>(
+    model: &M,
+    optimum: &Evaluation,
+    sim: &SimOptions,
+    opts: &CheckOptions,
+) -> LocalCheck {
     let center = optimum.design;
-    let b = check_box(p, &center, opts.half_width);
+    let b = check_box(model.params(), &center, opts.half_width);
     let seed = opts.seed;
     scan(optimum, opts.reduced_samples.max(77), opts, |s, e| {
         let mut evals = 0u64;
         let out = (s..e)
             .map(|i| {
-                let ch = best_pressure(p, &sample(&center, &b, i, seed), sim);
+                let ch = best_pressure_for(model, &sample(&center, &b, i, seed), sim);
                 evals += u64::from(ch.evals);
                 ch.eval
             })

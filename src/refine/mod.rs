@@ -54,6 +54,7 @@
 pub mod candidates;
 pub mod check;
 pub mod handout;
+pub mod model;
 pub mod nelder_mead;
 pub mod objective;
 pub mod output;
@@ -67,13 +68,14 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::model::{Constraint, Design, Material, Params, Placement, Range, Var};
-use crate::sim::{evaluate, Evaluation, SimOptions};
+use crate::sim::{Evaluation, SimOptions};
 
 pub use candidates::{read_candidates, Candidate, CandidateSet, GroupCandidates, Source};
 pub use check::{local_check, reduced_check, CheckOptions, LocalCheck};
 pub use handout::{handout_recipe, HandoutRun};
+pub use model::{Model, Nominal};
 pub use nelder_mead::{minimize_unit_box, NmOptions, NmResult};
-pub use pressure::{best_pressure, PressureChoice, PressureLimit};
+pub use pressure::{best_pressure, best_pressure_for, PressureChoice, PressureLimit};
 
 use objective::{base_time, penalised, retract, violation, Space};
 
@@ -446,14 +448,15 @@ fn reduced_design(p: &Params, space: &Space, u5: &[f64]) -> (Design, f64) {
 }
 
 /// The default method's cost at reduced coordinates, with its pressure choice.
-fn reduced_cost(
-    p: &Params,
+fn reduced_cost<M: Model + ?Sized>(
+    m: &M,
     space: &Space,
     u5: &[f64],
     opts: &RefineOptions,
 ) -> (f64, PressureChoice) {
+    let p = m.params();
     let (d, _) = reduced_design(p, space, u5);
-    let ch = best_pressure(p, &d, &opts.sim);
+    let ch = best_pressure_for(m, &d, &opts.sim);
     let cost = base_time(&ch.eval) + opts.penalty_weight * violation(p, &ch.eval);
     (cost, ch)
 }
@@ -461,12 +464,18 @@ fn reduced_cost(
 /// Steps a design back inside the feasible set: tunnel geometry retracted, then the pressure
 /// lowered to the largest admissible one at or below its own.
 pub fn step_inside(p: &Params, d: &Design, sim: &SimOptions) -> PressureChoice {
+    step_inside_for(&Nominal(p), d, sim)
+}
+
+/// [`step_inside`] for any [`Model`].
+pub fn step_inside_for<M: Model + ?Sized>(m: &M, d: &Design, sim: &SimOptions) -> PressureChoice {
+    let p = m.params();
     let mut d = *d;
     retract(p, &mut d);
     let r = p.bounds.p0_gauge_pa;
     let top = d.p0_gauge_pa.clamp(r.lo, r.hi);
-    let p_slip = crate::model::Derived::new(p, &d).p0_gauge_max_pa;
-    let mut ch = pressure::best_pressure_in(p, &d, sim, Range::new(r.lo, top), p_slip);
+    let p_slip = m.slip_limit(&d);
+    let mut ch = pressure::best_pressure_in_for(m, &d, sim, Range::new(r.lo, top), p_slip);
     if !matches!(ch.limit, PressureLimit::Inadmissible(_)) {
         // Say what binds in the Table 2 range, not in the capped one.
         let run_out = p.track_end_m - p.finish_line_m;
@@ -478,37 +487,47 @@ pub fn step_inside(p: &Params, d: &Design, sim: &SimOptions) -> PressureChoice {
 /// Searches from one candidate with the chosen method: Nelder-Mead with restarts, the result
 /// stepped inside the feasible set, no polish yet.
 pub fn search_one(p: &Params, start: &Candidate, opts: &RefineOptions) -> Result<Refined> {
+    search_one_for(&Nominal(p), start, opts)
+}
+
+/// [`search_one`] for any [`Model`].
+pub fn search_one_for<M: Model + ?Sized>(
+    m: &M,
+    start: &Candidate,
+    opts: &RefineOptions,
+) -> Result<Refined> {
+    let p = m.params();
     let space = Space::new(p, start.design.material, start.design.placement);
     let kernel = Cell::new(0u64);
-    let start_eval = evaluate(p, &start.design, &opts.sim);
-    kernel.set(1);
+    let start_eval = m.evaluate(&start.design, &opts.sim);
+    kernel.set(u64::from(m.runs_per_eval()));
     let (nm, ch) = match opts.method {
         Method::Reduced => {
             let u0 = reduced_coords(&space, &start.design);
             let f = |u: &[f64]| {
-                let (c, ch) = reduced_cost(p, &space, u, opts);
+                let (c, ch) = reduced_cost(m, &space, u, opts);
                 kernel.set(kernel.get() + u64::from(ch.evals));
                 c
             };
             let nm = minimize_unit_box(f, &u0, &opts.nm)?;
             let (d, _) = reduced_design(p, &space, &nm.x);
-            let ch = best_pressure(p, &d, &opts.sim);
+            let ch = best_pressure_for(m, &d, &opts.sim);
             (nm, ch)
         }
         Method::Penalty => {
             let u0 = space.coords(&start.design);
             let f = |u: &[f64]| {
                 let u6: [f64; 6] = std::array::from_fn(|k| u[k]);
-                kernel.set(kernel.get() + 1);
+                kernel.set(kernel.get() + u64::from(m.runs_per_eval()));
                 penalised(
                     p,
-                    &evaluate(p, &space.design(&u6), &opts.sim),
+                    &m.evaluate(&space.design(&u6), &opts.sim),
                     opts.penalty_weight,
                 )
             };
             let nm = minimize_unit_box(f, &u0, &opts.nm)?;
             let u6: [f64; 6] = std::array::from_fn(|k| nm.x[k]);
-            let ch = step_inside(p, &space.design(&u6), &opts.sim);
+            let ch = step_inside_for(m, &space.design(&u6), &opts.sim);
             (nm, ch)
         }
     };
@@ -532,9 +551,14 @@ pub fn search_one(p: &Params, start: &Candidate, opts: &RefineOptions) -> Result
 /// Polishes a search result on its active set ([`polish`]), again while each polish gains
 /// (a polish may bring a new constraint into the active set).
 pub fn polish_refined(p: &Params, r: &mut Refined, opts: &RefineOptions) {
+    polish_refined_for(&Nominal(p), r, opts);
+}
+
+/// [`polish_refined`] for any [`Model`].
+pub fn polish_refined_for<M: Model + ?Sized>(m: &M, r: &mut Refined, opts: &RefineOptions) {
     r.polished = true;
     for _ in 0..MAX_POLISHES {
-        let Some(pol) = polish::polish(p, &r.eval, opts) else {
+        let Some(pol) = polish::polish_for(m, &r.eval, opts) else {
             break;
         };
         r.kernel_evals += pol.kernel_evals;
@@ -550,9 +574,18 @@ pub fn polish_refined(p: &Params, r: &mut Refined, opts: &RefineOptions) {
 
 /// Searches and polishes one candidate.
 pub fn refine_one(p: &Params, start: &Candidate, opts: &RefineOptions) -> Result<Refined> {
-    let mut r = search_one(p, start, opts)?;
+    refine_one_for(&Nominal(p), start, opts)
+}
+
+/// [`refine_one`] for any [`Model`].
+pub fn refine_one_for<M: Model + ?Sized>(
+    m: &M,
+    start: &Candidate,
+    opts: &RefineOptions,
+) -> Result<Refined> {
+    let mut r = search_one_for(m, start, opts)?;
     if opts.polish {
-        polish_refined(p, &mut r, opts);
+        polish_refined_for(m, &mut r, opts);
     }
     Ok(r)
 }
@@ -606,15 +639,15 @@ fn pick(p: &Params, refined: &[Refined]) -> (Option<usize>, Option<usize>) {
 }
 
 /// Searches every `(group, candidate)` task in parallel; results per group, in task order.
-fn search_all(
-    p: &Params,
+fn search_all<M: Model + ?Sized>(
+    m: &M,
     tasks: &[(usize, &Candidate)],
     groups: usize,
     opts: &RefineOptions,
 ) -> Result<Vec<Vec<Refined>>> {
     let done: Vec<(usize, Refined)> = tasks
         .par_iter()
-        .map(|&(g, c)| search_one(p, c, opts).map(|r| (g, r)))
+        .map(|&(g, c)| search_one_for(m, c, opts).map(|r| (g, r)))
         .collect::<Result<_>>()?;
     let mut per_group: Vec<Vec<Refined>> = vec![Vec::new(); groups];
     for (g, r) in done {
@@ -624,8 +657,8 @@ fn search_all(
 }
 
 /// Polishes the `(group, index)` results in parallel, in place.
-fn polish_jobs(
-    p: &Params,
+fn polish_jobs<M: Model + ?Sized>(
+    m: &M,
     per_group: &mut [Vec<Refined>],
     jobs: &[(usize, usize)],
     opts: &RefineOptions,
@@ -634,7 +667,7 @@ fn polish_jobs(
         .par_iter()
         .map(|&(g, i)| {
             let mut r = per_group[g][i].clone();
-            polish_refined(p, &mut r, opts);
+            polish_refined_for(m, &mut r, opts);
             r
         })
         .collect();
@@ -649,12 +682,13 @@ fn polish_jobs(
 /// already within [`SEED_DISTANCE`] (unit coordinates, largest difference) of one of the
 /// group's results are dropped; of the rest, the `opts.cross_seeds` with the lowest reduced
 /// cost at the seed itself are searched.
-fn cross_seeds(
-    p: &Params,
+fn cross_seeds<M: Model + ?Sized>(
+    m: &M,
     candidates: &CandidateSet,
     per_group: &[Vec<Refined>],
     opts: &RefineOptions,
 ) -> (Vec<(usize, Candidate)>, Vec<u64>) {
+    let p = m.params();
     let bests: Vec<Option<&Refined>> = per_group
         .iter()
         .map(|rs| pick(p, rs).0.map(|i| &rs[i]))
@@ -683,7 +717,7 @@ fn cross_seeds(
             if near {
                 return None;
             }
-            let (cost, ch) = reduced_cost(p, &space, &u, opts);
+            let (cost, ch) = reduced_cost(m, &space, &u, opts);
             let source = Source::Seed {
                 material: candidates.groups[h].material,
                 placement: candidates.groups[h].placement,
@@ -747,6 +781,17 @@ pub fn exploration_starts(
     placement: Placement,
     opts: &RefineOptions,
 ) -> (Vec<Candidate>, u64) {
+    exploration_starts_for(&Nominal(p), material, placement, opts)
+}
+
+/// [`exploration_starts`] for any [`Model`].
+pub fn exploration_starts_for<M: Model + ?Sized>(
+    m: &M,
+    material: Material,
+    placement: Placement,
+    opts: &RefineOptions,
+) -> (Vec<Candidate>, u64) {
+    let p = m.params();
     if opts.explore == 0 || opts.method != Method::Reduced {
         return (Vec::new(), 0);
     }
@@ -768,7 +813,7 @@ pub fn exploration_starts(
             });
             let evals = Cell::new(0u64);
             let f = |u: &[f64]| {
-                let (c, ch) = reduced_cost(p, &space, u, opts);
+                let (c, ch) = reduced_cost(m, &space, u, opts);
                 evals.set(evals.get() + u64::from(ch.evals));
                 c
             };
@@ -792,7 +837,7 @@ pub fn exploration_starts(
             continue;
         }
         kept.push(u);
-        let (_, ch) = reduced_cost(p, &space, u, opts);
+        let (_, ch) = reduced_cost(m, &space, u, opts);
         evals += u64::from(ch.evals);
         out.push(Candidate::from_evaluation(
             p,
@@ -808,11 +853,45 @@ pub fn exploration_starts(
 /// finds), and runs the handout's recipe beside it. Parallel over candidates (rayon; run it
 /// inside a pool to choose the thread count), deterministic for any number of threads.
 pub fn refine(p: &Params, candidates: &CandidateSet, opts: &RefineOptions) -> Result<RefineReport> {
+    let mut report = refine_with(&Nominal(p), candidates, opts)?;
+    let mut handout = Vec::new();
+    if opts.handout {
+        handout.push(handout_recipe(
+            p,
+            &Design::TABLE4,
+            "Table 4 guess",
+            &opts.sim,
+        )?);
+        let ss = report
+            .groups
+            .iter()
+            .find(|g| g.material == Material::StainlessSteel && g.placement == Placement::Behind);
+        if let Some(c) = ss.and_then(|g| g.best_sample) {
+            handout.push(handout_recipe(
+                p,
+                &c.design,
+                &format!("best sweep sample ({})", c.source.label()),
+                &opts.sim,
+            )?);
+        }
+    }
+    report.handout = handout;
+    Ok(report)
+}
+
+/// [`refine`] for any [`Model`], without the handout's recipe (its `handout` is empty): the
+/// same starts, searches, polish, cross-seeding and local checks, every evaluation made by
+/// `m`.
+pub fn refine_with<M: Model + ?Sized>(
+    m: &M,
+    candidates: &CandidateSet,
+    opts: &RefineOptions,
+) -> Result<RefineReport> {
     opts.validate()?;
     let (explore, mut setup_evals): (Vec<Vec<Candidate>>, Vec<u64>) = candidates
         .groups
         .par_iter()
-        .map(|g| exploration_starts(p, g.material, g.placement, opts))
+        .map(|g| exploration_starts_for(m, g.material, g.placement, opts))
         .unzip();
     let tasks: Vec<(usize, &Candidate)> = candidates
         .groups
@@ -827,7 +906,7 @@ pub fn refine(p: &Params, candidates: &CandidateSet, opts: &RefineOptions) -> Re
                 .map(move |c| (g, c))
         })
         .collect();
-    let mut per_group = search_all(p, &tasks, candidates.groups.len(), opts)?;
+    let mut per_group = search_all(m, &tasks, candidates.groups.len(), opts)?;
     if opts.polish {
         let jobs: Vec<(usize, usize)> = per_group
             .iter()
@@ -838,15 +917,15 @@ pub fn refine(p: &Params, candidates: &CandidateSet, opts: &RefineOptions) -> Re
                     .map(move |i| (g, i))
             })
             .collect();
-        polish_jobs(p, &mut per_group, &jobs, opts);
+        polish_jobs(m, &mut per_group, &jobs, opts);
     }
     if opts.cross_seeds > 0 {
-        let (seeds, seed_evals) = cross_seeds(p, candidates, &per_group, opts);
+        let (seeds, seed_evals) = cross_seeds(m, candidates, &per_group, opts);
         for (total, e) in setup_evals.iter_mut().zip(seed_evals) {
             *total += e;
         }
         let tasks: Vec<(usize, &Candidate)> = seeds.iter().map(|(g, c)| (*g, c)).collect();
-        let extra = search_all(p, &tasks, candidates.groups.len(), opts)?;
+        let extra = search_all(m, &tasks, candidates.groups.len(), opts)?;
         let mut jobs = Vec::new();
         for (g, rs) in extra.into_iter().enumerate() {
             for r in rs {
@@ -856,14 +935,14 @@ pub fn refine(p: &Params, candidates: &CandidateSet, opts: &RefineOptions) -> Re
                 per_group[g].push(r);
             }
         }
-        polish_jobs(p, &mut per_group, &jobs, opts);
+        polish_jobs(m, &mut per_group, &jobs, opts);
     }
     let groups: Vec<GroupResult> = candidates
         .groups
         .par_iter()
         .zip(per_group)
         .zip(setup_evals)
-        .map(|((gc, refined), setup)| finish_group(p, gc, refined, setup, opts))
+        .map(|((gc, refined), setup)| finish_group(m, gc, refined, setup, opts))
         .collect::<Result<_>>()?;
     let winner = groups
         .iter()
@@ -871,51 +950,32 @@ pub fn refine(p: &Params, candidates: &CandidateSet, opts: &RefineOptions) -> Re
         .filter_map(|(i, g)| g.t_finish_s().map(|t| (t, i)))
         .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
         .map(|(_, i)| i);
-    let mut handout = Vec::new();
-    if opts.handout {
-        handout.push(handout_recipe(
-            p,
-            &Design::TABLE4,
-            "Table 4 guess",
-            &opts.sim,
-        )?);
-        let ss = groups
-            .iter()
-            .find(|g| g.material == Material::StainlessSteel && g.placement == Placement::Behind);
-        if let Some(c) = ss.and_then(|g| g.best_sample) {
-            handout.push(handout_recipe(
-                p,
-                &c.design,
-                &format!("best sweep sample ({})", c.source.label()),
-                &opts.sim,
-            )?);
-        }
-    }
     Ok(RefineReport {
         method: opts.method,
         top_k: candidates.top_k,
         groups,
         winner,
-        handout,
+        handout: Vec::new(),
         options: opts.clone(),
     })
 }
 
 /// Picks a group's optimum and proves it, restarting from faster designs the check finds.
-fn finish_group(
-    p: &Params,
+fn finish_group<M: Model + ?Sized>(
+    m: &M,
     gc: &GroupCandidates,
     mut refined: Vec<Refined>,
     setup_evals: u64,
     opts: &RefineOptions,
 ) -> Result<GroupResult> {
+    let p = m.params();
     let (mut best, mut closest_miss) = pick(p, &refined);
     let mut check = None;
     let mut check_restarts = 0;
     let mut reduced = None;
     while let Some(i) = best {
-        let c = local_check(p, &refined[i].eval, &opts.sim, &opts.check);
-        let r = check::reduced_check(p, &refined[i].eval, &opts.sim, &opts.check);
+        let c = check::local_check_for(m, &refined[i].eval, &opts.sim, &opts.check);
+        let r = check::reduced_check_for(m, &refined[i].eval, &opts.sim, &opts.check);
         (check, reduced) = (Some(c), Some(r));
         if (c.passed && r.passed) || check_restarts >= opts.max_check_restarts {
             break;
@@ -935,7 +995,7 @@ fn finish_group(
         };
         check_restarts += 1;
         let start = Candidate::from_evaluation(p, &faster, Source::CheckRestart);
-        refined.push(refine_one(p, &start, opts)?);
+        refined.push(refine_one_for(m, &start, opts)?);
         (best, closest_miss) = pick(p, &refined);
     }
     let active = best.map_or_else(Vec::new, |i| active_constraints(p, &refined[i].eval));

@@ -26,11 +26,12 @@
 use std::cell::{Cell, RefCell};
 
 use crate::model::{Constraint, Design, Params, Var};
-use crate::sim::{evaluate, Evaluation};
+use crate::sim::Evaluation;
 
+use super::model::{Model, Nominal};
 use super::nelder_mead::{minimize_unit_box, NmOptions};
 use super::objective::{base_time, margin_scale, Space};
-use super::{active_constraints, step_inside, Active, RefineOptions};
+use super::{active_constraints, step_inside_for, Active, RefineOptions};
 
 /// Newton iterations per solve.
 const NEWTON_ITERS: usize = 12;
@@ -102,7 +103,8 @@ fn solve(a: &mut [Vec<f64>], b: &mut [f64]) -> bool {
 }
 
 /// The manifold problem: fixed, basic and superbasic variables in unit coordinates.
-struct Manifold<'a> {
+struct Manifold<'a, M: Model + ?Sized> {
+    model: &'a M,
     p: &'a Params,
     opts: &'a RefineOptions,
     space: Space,
@@ -116,10 +118,11 @@ struct Manifold<'a> {
     evals: Cell<u64>,
 }
 
-impl Manifold<'_> {
+impl<M: Model + ?Sized> Manifold<'_, M> {
     fn eval(&self, u: &[f64; 6]) -> Evaluation {
-        self.evals.set(self.evals.get() + 1);
-        evaluate(self.p, &self.space.design(u), &self.opts.sim)
+        self.evals
+            .set(self.evals.get() + u64::from(self.model.runs_per_eval()));
+        self.model.evaluate(&self.space.design(u), &self.opts.sim)
     }
 
     fn residuals(&self, e: &Evaluation) -> Vec<f64> {
@@ -251,6 +254,16 @@ fn pick_basic(jac: &[Vec<f64>], rows: usize, cols: usize) -> Vec<(usize, usize)>
 /// Polishes a feasible refinement result on its active set (see the module docs). `None` when
 /// there is nothing to polish or the polish does not find a faster feasible design.
 pub fn polish(p: &Params, start: &Evaluation, opts: &RefineOptions) -> Option<Polished> {
+    polish_for(&Nominal(p), start, opts)
+}
+
+/// [`polish`] for any [`Model`].
+pub fn polish_for<M: Model + ?Sized>(
+    model: &M,
+    start: &Evaluation,
+    opts: &RefineOptions,
+) -> Option<Polished> {
+    let p = model.params();
     let t0 = start.outcome.t_finish_s.filter(|_| start.feasible())?;
     let space = Space::new(p, start.design.material, start.design.placement);
     let base = space.coords(&start.design);
@@ -271,8 +284,8 @@ pub fn polish(p: &Params, start: &Evaluation, opts: &RefineOptions) -> Option<Po
     let evals = Cell::new(0u64);
     // Jacobian of the active margins with respect to the free variables.
     let eval = |u: &[f64; 6]| {
-        evals.set(evals.get() + 1);
-        evaluate(p, &space.design(u), &opts.sim)
+        evals.set(evals.get() + u64::from(model.runs_per_eval()));
+        model.evaluate(&space.design(u), &opts.sim)
     };
     let g0: Vec<f64> = candidates
         .iter()
@@ -301,6 +314,7 @@ pub fn polish(p: &Params, start: &Evaluation, opts: &RefineOptions) -> Option<Po
         .filter(|i| !basic.contains(i))
         .collect();
     let m = Manifold {
+        model,
         p,
         opts,
         space,
@@ -328,7 +342,7 @@ pub fn polish(p: &Params, start: &Evaluation, opts: &RefineOptions) -> Option<Po
         m.solve(&r.x).0
     };
     let candidate: Design = space.design(&u_final);
-    let ch = step_inside(p, &candidate, &opts.sim);
+    let ch = step_inside_for(model, &candidate, &opts.sim);
     let kernel_evals = evals.get() + m.evals.get() + u64::from(ch.evals);
     let t1 = ch.eval.outcome.t_finish_s.filter(|_| ch.eval.feasible())?;
     (t1 < t0).then_some(Polished {

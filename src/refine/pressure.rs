@@ -32,7 +32,9 @@
 //! ```
 
 use crate::model::{Constraint, Design, Params, Range};
-use crate::sim::{evaluate, Evaluation, SimOptions};
+use crate::sim::{Evaluation, SimOptions};
+
+use super::model::{Model, Nominal};
 
 use super::root::largest_admissible;
 
@@ -200,14 +202,18 @@ pub fn largest_admissible_pressure(
 
 /// The best pressure of `design` (its own `p0_gauge_pa` is ignored) with the crate's kernel.
 pub fn best_pressure(p: &Params, design: &Design, sim: &SimOptions) -> PressureChoice {
-    let derived = crate::model::Derived::new(p, design);
-    best_pressure_in(
-        p,
-        design,
-        sim,
-        p.bounds.p0_gauge_pa,
-        derived.p0_gauge_max_pa,
-    )
+    best_pressure_for(&Nominal(p), design, sim)
+}
+
+/// [`best_pressure`] for any [`Model`]: the largest admissible pressure inside the model's
+/// pressure bounds, with the model's closed-form slip limit as the first guess.
+pub fn best_pressure_for<M: Model + ?Sized>(
+    model: &M,
+    design: &Design,
+    sim: &SimOptions,
+) -> PressureChoice {
+    let range = model.params().bounds.p0_gauge_pa;
+    best_pressure_in_for(model, design, sim, range, model.slip_limit(design))
 }
 
 /// [`best_pressure`] inside `range` instead of the Table 2 range (e.g. capped at a design's
@@ -219,11 +225,24 @@ pub fn best_pressure_in(
     range: Range,
     p_slip: f64,
 ) -> PressureChoice {
+    best_pressure_in_for(&Nominal(p), design, sim, range, p_slip)
+}
+
+/// [`best_pressure_in`] for any [`Model`]. `evals` counts kernel runs.
+pub fn best_pressure_in_for<M: Model + ?Sized>(
+    model: &M,
+    design: &Design,
+    sim: &SimOptions,
+    range: Range,
+    p_slip: f64,
+) -> PressureChoice {
     let mut d = *design;
-    largest_admissible_pressure(range, p_slip, |p0| {
+    let mut ch = largest_admissible_pressure(range, p_slip, |p0| {
         d.p0_gauge_pa = p0;
-        evaluate(p, &d, sim)
-    })
+        model.evaluate(&d, sim)
+    });
+    ch.evals *= model.runs_per_eval();
+    ch
 }
 
 #[cfg(test)]

@@ -21,6 +21,7 @@ pub mod json;
 pub mod plot;
 pub mod run;
 pub mod table;
+pub mod tradeoff_plot;
 
 use std::path::{Path, PathBuf};
 
@@ -31,6 +32,7 @@ pub use plot::plot_trajectory;
 pub use table::{
     constraint_table, fmt_sig, full_report, race_table, results_table, violation_notes, Table,
 };
+pub use tradeoff_plot::plot_tradeoff;
 
 /// A hidden temporary name next to `path` that keeps its extension (image encoders choose the
 /// format from it): `dir/trajectory.png` becomes `dir/.trajectory.tmp-<pid>.png`.

@@ -22,7 +22,7 @@ use crate::sim::{Evaluation, Trajectory};
 /// Figure size in pixels (width, height).
 pub const FIGURE_SIZE: (u32, u32) = (1000, 600);
 
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 /// Most points drawn per curve: a segment every few pixels is smooth for these curves.
 const MAX_POINTS: usize = 250;
 const X_COLOR: RGBColor = RGBColor(31, 119, 180);
@@ -32,7 +32,7 @@ const TRACK_END_COLOR: RGBColor = RGBColor(90, 90, 90);
 const THRUST_COLOR: RGBColor = RGBColor(255, 127, 14);
 
 /// Registers the embedded DejaVu Sans as `sans-serif` (once per process).
-fn register_fonts() {
+pub(crate) fn register_fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The embedded font always parses; if it did not, text would be missing, not wrong.
@@ -65,9 +65,19 @@ pub fn plot_trajectory(
     png: &Path,
     svg: &Path,
 ) -> Result<()> {
-    register_fonts();
     let fig = Figure::new(traj, eval, params, title);
+    write_figure(&fig, png, svg)
+}
 
+/// A figure that can draw itself on any plotters backend.
+pub(crate) trait Drawing {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+}
+
+/// Writes a figure to `png` and `svg`, both [`FIGURE_SIZE`], each under a temporary name and
+/// renamed into place (every plot of the crate goes through here).
+pub(crate) fn write_figure(fig: &impl Drawing, png: &Path, svg: &Path) -> Result<()> {
+    register_fonts();
     let tmp = super::temp_path(png);
     let drawn = {
         let root = BitMapBackend::new(&tmp, FIGURE_SIZE).into_drawing_area();
@@ -90,7 +100,7 @@ pub fn plot_trajectory(
     super::write_atomic(svg, text.as_bytes())
 }
 
-fn plot_error(path: &Path, msg: String) -> Error {
+pub(crate) fn plot_error(path: &Path, msg: String) -> Error {
     Error::io(
         path,
         std::io::Error::other(format!("cannot draw the plot: {msg}")),
@@ -206,10 +216,6 @@ impl<'a> Figure<'a> {
             .map_or(SeriesLabelPosition::MiddleRight, |(_, pos)| pos)
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        self.draw_inner(root).map_err(|e| e.to_string())
-    }
-
     fn draw_inner<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
@@ -316,8 +322,14 @@ impl<'a> Figure<'a> {
     }
 }
 
+impl Drawing for Figure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        self.draw_inner(root).map_err(|e| e.to_string())
+    }
+}
+
 /// A short dashed line for a marker's legend entry.
-fn dash_glyph(
+pub(crate) fn dash_glyph(
     x: i32,
     y: i32,
     c: RGBColor,
@@ -326,7 +338,7 @@ fn dash_glyph(
 }
 
 /// The style of a marker line.
-fn dashed(c: RGBColor) -> ShapeStyle {
+pub(crate) fn dashed(c: RGBColor) -> ShapeStyle {
     c.stroke_width(2)
 }
 

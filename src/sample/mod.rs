@@ -17,7 +17,7 @@
 //! Every material and placement of a sweep uses the same sampler, so they see the same design
 //! points and compare like for like.
 
-mod perm;
+pub(crate) mod perm;
 
 pub use perm::Permutation;
 

@@ -1,0 +1,80 @@
+//! What the optimiser sees of the train: one small trait, a design in and an evaluation out.
+//!
+//! The refinement ([`refine_with`](super::refine_with)), its pressure root find
+//! ([`best_pressure_for`](super::pressure::best_pressure_for)), its active-set polish and its
+//! local checks only ever ask a [`Model`] four things:
+//!
+//! - the parameters whose bounds and scales define the search space ([`Model::params`]): the
+//!   unit box, the active bounds, the margin scales of the penalty;
+//! - the evaluation of one design ([`Model::evaluate`]) and of many ([`Model::evaluate_many`],
+//!   the sweep kernel's batch entry point for the local check);
+//! - the closed-form wheel-slip limit on the design's pressure ([`Model::slip_limit`]), the
+//!   first guess of the pressure root find;
+//! - how many kernel runs one evaluation costs ([`Model::runs_per_eval`]), for the counters.
+//!
+//! An evaluation must keep the meaning the optimiser relies on: margins positive or zero when
+//! satisfied, `outcome.t_finish_s` the time to minimise, and, for fixed other variables, the
+//! wheel-slip and track-end margins falling and the finish margin rising with
+//! `design.p0_gauge_pa`. [`Nominal`] is the model of `spec/model.md` with fixed coefficients
+//! (what `trainsweep refine` optimises); `robust::RobustModel` evaluates the worst corners of an
+//! uncertainty box and merges them into one such evaluation.
+
+use crate::model::{Derived, Design, Params};
+use crate::sim::{evaluate, evaluate_many, Evaluation, SimOptions};
+
+/// The train as an optimiser sees it (see the module docs).
+pub trait Model: Sync {
+    /// Bounds (the search space) and the scales of the margins.
+    fn params(&self) -> &Params;
+
+    /// Evaluates one design; `design.p0_gauge_pa` is the pressure the optimiser chose.
+    fn evaluate(&self, design: &Design, sim: &SimOptions) -> Evaluation;
+
+    /// Evaluates many designs into `out` (same length); the same results as
+    /// [`Model::evaluate`] on each.
+    fn evaluate_many(&self, designs: &[Design], sim: &SimOptions, out: &mut [Evaluation]) {
+        for (d, o) in designs.iter().zip(out.iter_mut()) {
+            *o = self.evaluate(d, sim);
+        }
+    }
+
+    /// The closed-form largest pressure of `design` that does not slip at the start (Pa).
+    fn slip_limit(&self, design: &Design) -> f64;
+
+    /// Kernel runs per evaluation.
+    fn runs_per_eval(&self) -> u32 {
+        1
+    }
+}
+
+/// The model of `spec/model.md` with the coefficients of `params`.
+///
+/// ```
+/// use trainsweep::{evaluate, Design, Params, SimOptions};
+/// use trainsweep::refine::model::{Model, Nominal};
+/// let p = Params::default();
+/// let sim = SimOptions::default();
+/// let m = Nominal(&p);
+/// assert_eq!(m.evaluate(&Design::TABLE4, &sim), evaluate(&p, &Design::TABLE4, &sim));
+/// assert!((m.slip_limit(&Design::TABLE4) - 95_050.7).abs() < 0.05);
+/// ```
+#[derive(Debug, Clone, Copy)]
+pub struct Nominal<'a>(pub &'a Params);
+
+impl Model for Nominal<'_> {
+    fn params(&self) -> &Params {
+        self.0
+    }
+
+    fn evaluate(&self, design: &Design, sim: &SimOptions) -> Evaluation {
+        evaluate(self.0, design, sim)
+    }
+
+    fn evaluate_many(&self, designs: &[Design], sim: &SimOptions, out: &mut [Evaluation]) {
+        evaluate_many(self.0, designs, sim, out);
+    }
+
+    fn slip_limit(&self, design: &Design) -> f64 {
+        Derived::new(self.0, design).p0_gauge_max_pa
+    }
+}
