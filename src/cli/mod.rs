@@ -2,6 +2,7 @@
 
 mod parts;
 mod refine;
+mod robust;
 mod run;
 mod signals;
 mod simulate;
@@ -41,6 +42,9 @@ pub enum Command {
     /// Polish a sweep's best candidates with Nelder-Mead to the fastest feasible train of
     /// every material and placement, and prove each optimum locally.
     Refine(refine::Args),
+    /// The fastest train of every material and placement that survives a gauge error and
+    /// uncertain C_r, C_d and mu_s: robust optima, trade-off, Monte Carlo validation.
+    Robust(robust::Args),
 }
 
 /// Writes `text` to stdout. A closed pipe (`| head`) is not an error: whatever the command
@@ -75,5 +79,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Summary(args) => verify::summary(args),
         Command::Parts(args) => parts::run(args),
         Command::Refine(args) => refine::run(args),
+        Command::Robust(args) => robust::run(args),
     }
 }

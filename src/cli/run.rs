@@ -4,9 +4,12 @@
 //! 1. **sweep** the spec (default: the embedded `sweeps/default.toml`) into `OUT/sweep`;
 //! 2. **refine** the best `--top` candidates of every material and placement (`OUT/refine`);
 //! 3. **parts**: the fastest train buildable from the catalogue, per material and placement;
-//! 4. **report**: `OUT/report.md` with the optimum table, the plots of the optimum and of the
-//!    realistic train, the parts list, its finish time and its robustness (`OUT/report.json`
-//!    holds the same numbers).
+//! 4. **robust**: the robust optimum of every material and placement under the default
+//!    uncertainty box (gauge ±1 psi), the trade-off of the winner's group, the Monte Carlo
+//!    check, and the robust realistic train (`OUT/robust`);
+//! 5. **report**: `OUT/report.md` with the optimum table, the plots of the optimum and of the
+//!    realistic train, the parts list, its finish time and its robustness, and the section "A
+//!    train that survives race day" (`OUT/report.json` holds the same numbers).
 //!
 //! Exit codes: 0 a feasible realistic train was found, 1 the job ran but found none (the report
 //! says why), 2 bad input or an I/O error.
@@ -22,6 +25,7 @@ use trainsweep::parts::{
 };
 use trainsweep::refine::{self, output, RefineOptions};
 use trainsweep::report::{self, run::RealisticSection, run::RunReport};
+use trainsweep::robust::{self, RobustModel, StudyOptions, Uncertainty};
 use trainsweep::sweep::{self, Plan, RunOptions, Spec};
 use trainsweep::{record, Material, Params, Placement, SimOptions};
 
@@ -227,11 +231,56 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         None => progress.say("parts: no feasible realistic train in the catalogue"),
     }
 
-    // 4. Report: plots, data, report.md.
+    // 4. Robust design: the default box, the trade-off, Monte Carlo, the robust catalogue train.
     let t = Instant::now();
     let out = &args.out;
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create the output directory {}", out.display()))?;
+    let unc = Uncertainty::default();
+    let robust_model = RobustModel::new(&params, unc)?;
+    let study = pool.install(|| {
+        robust::study(
+            &params,
+            &set,
+            unc,
+            &robust::default_options(sim),
+            &refined,
+            &StudyOptions::default(),
+        )
+    })?;
+    let robust_searches = super::robust::robust_parts(&params, &catalogue, unc, sim, &pool)?;
+    let robust_train = super::robust::fastest(&robust_searches);
+    let robust_list = robust_train.map(PartsList::from_train);
+    let robust_dir = out.join("robust");
+    super::create_out_dir(&robust_dir)?;
+    report::write_atomic(
+        &robust_dir.join("report.txt"),
+        super::robust::text_report(&study, &params).as_bytes(),
+    )?;
+    let mut rj = serde_json::to_string_pretty(&super::robust::study_json(&study, &refined))?;
+    rj.push('\n');
+    report::write_atomic(&robust_dir.join("study.json"), rj.as_bytes())?;
+    super::robust::write_tradeoff(out, &study)?;
+    stages.push(("robust", t.elapsed().as_secs_f64()));
+    match (study.robust.winner(), robust_train) {
+        (Some(w), r) => progress.say(&format!(
+            "robust: winner {} piston {} at {:.6} s worst case ({}); robust catalogue train {}",
+            w.material,
+            w.placement,
+            w.worst_t_finish_s().unwrap_or(f64::NAN),
+            unc.describe(),
+            r.map_or("none".into(), |r| format!(
+                "{} piston {} at {:.6} s worst case",
+                r.material,
+                r.placement,
+                r.objective_t_finish_s()
+            ))
+        )),
+        (None, _) => progress.say("robust: no robust design for any material"),
+    }
+
+    // 5. Report: plots, data, report.md.
+    let t = Instant::now();
     let optimum = refined.winner().map(|w| {
         let (eval, traj) = record(&params, &w.design, &sim);
         (eval, traj)
@@ -305,6 +354,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 plot_svg: "realistic.svg",
             }),
         stages: &stages,
+        robust: Some(report::robust_section::RobustSection {
+            study: &study,
+            nominal: refined.winner(),
+            model: &robust_model,
+            tradeoff_png: "tradeoff.png",
+            tradeoff_svg: "tradeoff.svg",
+            realistic: robust_train.zip(robust_list.as_ref()),
+        }),
     };
     report::write_atomic(&out.join("report.md"), memo.to_markdown().as_bytes())?;
     let data = json!({
@@ -316,6 +373,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "parts": list.to_json(),
             "robustness": serde_json::to_value(rob).unwrap_or_default(),
         })),
+        "robust": super::robust::study_json(&study, &refined),
+        "robust_realistic": robust_train.map(|t| t.to_json()),
         "stages_s": stages.iter().map(|(n, t)| json!({"stage": n, "seconds": t})).collect::<Vec<_>>(),
     });
     let mut text = serde_json::to_string_pretty(&data)?;

@@ -38,6 +38,7 @@ use serde::Serialize;
 use super::{Assembly, Catalogue, Cylinder, Parts, Reject, Tube, RULE_MAX_GAUGE_PA};
 use crate::error::{Error, Result};
 use crate::model::{Constraint, Design, Material, Params, Placement};
+use crate::robust::{Corner, Uncertainty};
 use crate::sim::{evaluate, Evaluation, SimOptions, Status};
 
 /// What set the train's pressure (or an edge of its pressure window).
@@ -106,6 +107,11 @@ pub struct SearchOptions {
     pub scan_dt_factor: f64,
     /// Pressure tolerance of the track-end root during the scan (Pa).
     pub scan_pressure_tol_pa: f64,
+    /// The robust objective: when set, the pressure is a gauge setting whose whole band
+    /// `[P_set - E, P_set + E]` lies inside Table 2 and under the 30 psig rule, every
+    /// constraint holds at the worst corners of the box (docs/robust.md), and the time to
+    /// minimise is the worst-case finish time (the slow corner's).
+    pub uncertainty: Option<Uncertainty>,
 }
 
 impl Default for SearchOptions {
@@ -121,6 +127,7 @@ impl Default for SearchOptions {
             scan_dt_factor: 2.0,
             scan_pressure_tol_pa: 1.0,
             keep_top: 5,
+            uncertainty: None,
         }
     }
 }
@@ -166,6 +173,15 @@ impl SearchOptions {
         }
         if !(self.polish_window_s >= 0.0) {
             return bad("polish_window_s", self.polish_window_s, "must be 0 or more");
+        }
+        if let Some(u) = &self.uncertainty {
+            if !(2.0 * u.gauge_error_pa < self.max_gauge_pa) {
+                return bad(
+                    "uncertainty.gauge_error_pa",
+                    u.gauge_error_pa,
+                    "the band 2 E must fit under the pressure rule",
+                );
+            }
         }
         Ok(())
     }
@@ -234,16 +250,128 @@ struct Ctx<'a> {
     opts: &'a SearchOptions,
     sim: SimOptions,
     pressure_tol_pa: f64,
+    /// The robust objective's box and its corner parameters (slow, far, slip).
+    robust: Option<(Uncertainty, [Params; 3])>,
 }
 
-impl Ctx<'_> {
+impl<'a> Ctx<'a> {
+    fn new(p: &'a Params, opts: &'a SearchOptions, sim: SimOptions, tol: f64) -> Self {
+        let robust = opts
+            .uncertainty
+            .map(|u| (u, Corner::ALL.map(|c| u.corner_params(p, c))));
+        Ctx {
+            p,
+            opts,
+            sim,
+            pressure_tol_pa: tol,
+            robust,
+        }
+    }
+
     fn eval(&self, a: &Assembly, lt: f64, p0: f64, runs: &mut u64) -> Evaluation {
         *runs += 1;
         a.evaluate(self.p, lt, p0, &self.sim)
     }
 
-    /// The largest admissible pressure at length `lt`, and the finish time there.
+    /// The best pressure at length `lt` under the search's objective.
     fn best_pressure(&self, a: &Assembly, lt: f64, runs: &mut u64) -> Result<Point, Fail> {
+        match &self.robust {
+            None => self.nominal_best_pressure(a, lt, runs),
+            Some((u, q)) => self.robust_best_pressure(a, lt, u, q, runs),
+        }
+    }
+
+    /// The largest robust gauge setting at length `lt` and its worst-case finish time: the
+    /// band top is the largest pressure that neither slips at the slip corner nor runs off at
+    /// the far corner (under Table 2's top and the pressure rule), the band bottom (top - 2 E)
+    /// must stay inside Table 2 and reach the finish at the slow corner.
+    fn robust_best_pressure(
+        &self,
+        a: &Assembly,
+        lt: f64,
+        u: &Uncertainty,
+        q: &[Params; 3],
+        runs: &mut u64,
+    ) -> Result<Point, Fail> {
+        let [slow, far, slip] = q;
+        let run = |params: &Params, p0: f64, runs: &mut u64| {
+            *runs += 1;
+            a.evaluate(params, lt, p0, &self.sim)
+        };
+        let range = self.p.bounds.p0_gauge_pa;
+        let two_e = 2.0 * u.gauge_error_pa;
+        let floor = range.lo + two_e;
+        let (mut cap, mut limit) = if self.opts.max_gauge_pa < range.hi {
+            (self.opts.max_gauge_pa, Limit::PressureRule)
+        } else {
+            (range.hi, Limit::TableBound)
+        };
+        let p_slip = a.derived(slip, lt, range.lo).p0_gauge_max_pa;
+        if p_slip < cap {
+            cap = p_slip;
+            limit = Limit::WheelSlip;
+        }
+        if !(cap >= floor) {
+            return Err(Fail::SlipsAtLowestPressure);
+        }
+        let slips = |e: &Evaluation| e.violations.contains(Constraint::WheelSlip);
+        let mut e_slip = run(slip, cap, runs);
+        if slips(&e_slip) {
+            let lo = run(slip, floor, runs);
+            if slips(&lo) {
+                return Err(Fail::SlipsAtLowestPressure);
+            }
+            let (pp, ee) = bisect_largest(floor, lo, cap, self.pressure_tol_pa, |x| {
+                let e = run(slip, x, runs);
+                (!slips(&e), e)
+            });
+            (cap, e_slip, limit) = (pp, ee, Limit::WheelSlip);
+        }
+        let target = self.p.track_end_m;
+        let mut e_far = if far == slip {
+            e_slip
+        } else {
+            run(far, cap, runs)
+        };
+        if e_far.outcome.x_stop_m > target {
+            let lo = run(far, floor, runs);
+            if lo.outcome.x_stop_m > target {
+                return Err(Fail::OvershootsAtLowestPressure);
+            }
+            let (pp, ee) = illinois(
+                (floor, lo.outcome.x_stop_m - target, lo),
+                (cap, e_far.outcome.x_stop_m - target),
+                self.pressure_tol_pa,
+                |x| {
+                    let e = run(far, x, runs);
+                    (e.outcome.x_stop_m - target, e)
+                },
+            );
+            (cap, e_far, limit) = (pp, ee, Limit::TrackEnd);
+        }
+        let e_slow = run(slow, cap - two_e, runs);
+        if e_slow.outcome.status != Status::Ok || e_slow.outcome.x_stop_m < self.p.finish_line_m {
+            return Err(Fail::NoFinish);
+        }
+        let ok = |e: &Evaluation| e.violations.is_empty();
+        let e_slip = if far == slip {
+            e_far
+        } else {
+            run(slip, cap, runs)
+        };
+        match (ok(&e_slow) && ok(&e_far) && ok(&e_slip), e_slow.outcome.t_finish_s) {
+            (true, Some(t)) => Ok(Point {
+                tank_length_m: lt,
+                p0_gauge_pa: cap - u.gauge_error_pa,
+                t_finish_s: t,
+                limit,
+            }),
+            _ => Err(Fail::Other),
+        }
+    }
+
+    /// The largest admissible pressure at length `lt`, and the finish time there.
+    fn nominal_best_pressure(&self, a: &Assembly, lt: f64, runs: &mut u64) -> Result<Point, Fail> {
         let range = self.p.bounds.p0_gauge_pa;
         let (mut cap, mut limit) = if self.opts.max_gauge_pa < range.hi {
             (self.opts.max_gauge_pa, Limit::PressureRule)
@@ -538,8 +666,13 @@ pub struct RealisticTrain {
     pub p0_gauge_pa: f64,
     /// What sets that pressure.
     pub pressure_limit: Limit,
-    /// The re-simulated run at (tank_length_m, p0_gauge_pa).
+    /// The re-simulated run at (tank_length_m, p0_gauge_pa), nominal coefficients.
     pub evaluation: Evaluation,
+    /// Under the robust objective: the run at the slow corner of the box (the lowest true
+    /// pressure, the highest C_r and C_d), whose finish time is the worst case.
+    pub worst_case: Option<Evaluation>,
+    /// The box of the robust objective, if it was used.
+    pub uncertainty: Option<Uncertainty>,
     /// Comparison with the ideal optimum, when one was given.
     pub ideal: Option<IdealGap>,
     /// Kernel options of the search (the robustness analysis reuses them).
@@ -552,6 +685,13 @@ impl RealisticTrain {
     /// The finish time (s).
     pub fn t_finish_s(&self) -> f64 {
         self.evaluation.outcome.t_finish_s.unwrap_or(f64::NAN)
+    }
+
+    /// The finish time the search minimised (s): the worst case under the robust objective,
+    /// else the nominal finish time.
+    pub fn objective_t_finish_s(&self) -> f64 {
+        self.worst_case
+            .map_or(self.t_finish_s(), |e| e.outcome.t_finish_s.unwrap_or(f64::NAN))
     }
 
     /// Re-simulates at another pressure (and parameters), same parts and length.
@@ -587,6 +727,12 @@ impl RealisticTrain {
             "assembly": self.assembly,
             "evaluation": crate::report::evaluation_json(&self.evaluation, &self.sim),
             "ideal": self.ideal,
+            "uncertainty": self.uncertainty.map(|u| u.to_json()),
+            "worst_t_finish_s": self.worst_case.and_then(|e| e.outcome.t_finish_s),
+            "p0_band_pa": self.uncertainty.map(|u| {
+                let b = u.band(self.p0_gauge_pa);
+                [b.lo, b.hi]
+            }),
             "catalogue": self.catalogue,
         })
     }
@@ -800,21 +946,16 @@ pub fn search(
     }
     stats.simulated = combos.len();
 
-    let scan_ctx = Ctx {
+    let scan_ctx = Ctx::new(
         p,
         opts,
-        sim: SimOptions {
+        SimOptions {
             dt_s: opts.sim.dt_s * opts.scan_dt_factor,
             ..opts.sim
         },
-        pressure_tol_pa: opts.scan_pressure_tol_pa,
-    };
-    let ctx = Ctx {
-        p,
-        opts,
-        sim: opts.sim,
-        pressure_tol_pa: opts.pressure_tol_pa,
-    };
+        opts.scan_pressure_tol_pa,
+    );
+    let ctx = Ctx::new(p, opts, opts.sim, opts.pressure_tol_pa);
     let scans: Vec<ScanResult> = combos
         .par_iter()
         .map(|c| scan(&scan_ctx, &c.assembly))
@@ -895,6 +1036,13 @@ pub fn search(
             .assembly
             .evaluate(p, pt.tank_length_m, pt.p0_gauge_pa, &opts.sim);
         let ideal = ideal.map(|d| ideal_gap(p, d, &evaluation, &opts.sim));
+        let worst_case = opts.uncertainty.map(|u| {
+            stats.kernel_runs += 1;
+            let slow = u.corner_params(p, Corner::Slow);
+            let setting = u.corner_pressure(Corner::Slow, pt.p0_gauge_pa);
+            c.assembly
+                .evaluate(&slow, pt.tank_length_m, setting, &opts.sim)
+        });
         RealisticTrain {
             material,
             placement,
@@ -909,6 +1057,8 @@ pub fn search(
             p0_gauge_pa: pt.p0_gauge_pa,
             pressure_limit: pt.limit,
             evaluation,
+            worst_case,
+            uncertainty: opts.uncertainty,
             ideal,
             sim: opts.sim,
             catalogue: catalogue.origin.clone(),

@@ -19,6 +19,7 @@
 
 pub mod json;
 pub mod plot;
+pub mod robust_section;
 pub mod run;
 pub mod table;
 pub mod tradeoff_plot;

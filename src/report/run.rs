@@ -45,6 +45,8 @@ pub struct RunReport<'a> {
     pub realistic: Option<RealisticSection<'a>>,
     /// Wall time of each stage (name, seconds).
     pub stages: &'a [(&'static str, f64)],
+    /// The section "A train that survives race day", when robust design ran.
+    pub robust: Option<super::robust_section::RobustSection<'a>>,
 }
 
 fn secs(t: Option<f64>) -> String {
@@ -153,6 +155,9 @@ impl RunReport<'_> {
         let _ = writeln!(s, "### The realistic train of every material\n");
         let _ = writeln!(s, "{}", summary_markdown(self.parts));
 
+        if let Some(r) = &self.robust {
+            s.push_str(&r.to_markdown());
+        }
         let _ = writeln!(s, "## The sweep\n");
         let _ = writeln!(s, "```text\n{}```\n", self.sweep.table());
         s

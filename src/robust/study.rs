@@ -44,6 +44,15 @@ pub struct Study {
     pub mc_nominal: Option<MonteCarlo>,
 }
 
+impl Study {
+    /// `100.0 % of 100000` for the robust winner's draws, `-` without them.
+    pub fn robust_share_label(&self) -> String {
+        self.mc_robust.as_ref().map_or("-".into(), |m| {
+            format!("{:.1} % of {}", 100.0 * m.share, m.draws)
+        })
+    }
+}
+
 /// Runs the study (see the module docs). `nominal` is a nominal refinement of the same
 /// candidates: its optima seed the robust search and its winner is the nominal optimum of the
 /// Monte Carlo comparison.
