@@ -43,19 +43,39 @@ pub struct Args {
 
     /// Gauge reading error E, psi: the true initial pressure is anywhere in
     /// [setting - E, setting + E], and that band must lie inside Table 2's pressure range.
-    #[arg(long, value_name = "E", default_value_t = 1.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "E",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
     pub gauge_psi: f64,
 
     /// Relative error of the rolling resistance C_r (0.2 = ±20 %).
-    #[arg(long, value_name = "F", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "F",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub cr_rel: f64,
 
     /// Relative error of the drag coefficient C_d.
-    #[arg(long, value_name = "F", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "F",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub cd_rel: f64,
 
     /// Relative error of the static friction coefficient mu_s.
-    #[arg(long, value_name = "F", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "F",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub mu_rel: f64,
 
     /// Candidates per material and placement read from the dataset: the fastest feasible
@@ -219,7 +239,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         ))
     ));
 
-    write_outputs(&args.out, &st, &nominal, &params, &sim, (train, args.no_parts))?;
+    write_outputs(
+        &args.out,
+        &st,
+        &nominal,
+        &params,
+        &sim,
+        (train, args.no_parts),
+    )?;
 
     if args.json {
         super::print_stdout(&format!(
@@ -448,5 +475,8 @@ pub(crate) fn fastest(
     reports
         .iter()
         .filter_map(|r| r.best.as_ref())
-        .min_by(|a, b| a.objective_t_finish_s().total_cmp(&b.objective_t_finish_s()))
+        .min_by(|a, b| {
+            a.objective_t_finish_s()
+                .total_cmp(&b.objective_t_finish_s())
+        })
 }

@@ -359,7 +359,10 @@ impl<'a> Ctx<'a> {
         } else {
             run(slip, cap, runs)
         };
-        match (ok(&e_slow) && ok(&e_far) && ok(&e_slip), e_slow.outcome.t_finish_s) {
+        match (
+            ok(&e_slow) && ok(&e_far) && ok(&e_slip),
+            e_slow.outcome.t_finish_s,
+        ) {
             (true, Some(t)) => Ok(Point {
                 tank_length_m: lt,
                 p0_gauge_pa: cap - u.gauge_error_pa,
@@ -690,8 +693,9 @@ impl RealisticTrain {
     /// The finish time the search minimised (s): the worst case under the robust objective,
     /// else the nominal finish time.
     pub fn objective_t_finish_s(&self) -> f64 {
-        self.worst_case
-            .map_or(self.t_finish_s(), |e| e.outcome.t_finish_s.unwrap_or(f64::NAN))
+        self.worst_case.map_or(self.t_finish_s(), |e| {
+            e.outcome.t_finish_s.unwrap_or(f64::NAN)
+        })
     }
 
     /// Re-simulates at another pressure (and parameters), same parts and length.
