@@ -178,18 +178,26 @@ fn a_train_with_pinned_geometry_is_set_one_gauge_error_below_its_best_pressure()
     // band top is the nominal best pressure p* (exact coefficients: the far and slip corners are
     // nominal), so the setting is p* - E and the worst case is the run at p* - 2 E.
     let mut p = Params::default();
-    let mut d = Design::TABLE4;
-    (d.tank_radius_m, d.gear_radius_m, d.stroke_m) = (0.095, 0.003, 0.3);
+    let sim = SimOptions::default();
+    let unc = Uncertainty::default();
+    let e = unc.gauge_error_pa;
+    // A short stroke keeps the best pressure well above the band's width.
+    let d = [0.3, 0.2, 0.15, 0.12, 0.1]
+        .into_iter()
+        .map(|stroke| {
+            let mut d = Design::TABLE4;
+            (d.tank_radius_m, d.gear_radius_m, d.stroke_m) = (0.095, 0.003, stroke);
+            d
+        })
+        .find(|d| best_pressure(&p, d, &sim).p0_gauge_pa > p.bounds.p0_gauge_pa.lo + 3.0 * e)
+        .expect("a short enough stroke");
     for var in Var::ALL {
         if var != Var::P0Gauge {
             let x = d.get(var);
             *p.bounds.get_mut(var) = trainsweep::model::Range::new(x, x);
         }
     }
-    let sim = SimOptions::default();
     let best = best_pressure(&p, &d, &sim);
-    let unc = Uncertainty::default();
-    let e = unc.gauge_error_pa;
     assert!(
         best.p0_gauge_pa - 2.0 * e > p.bounds.p0_gauge_pa.lo,
         "{best:?}"
@@ -265,7 +273,9 @@ fn every_robust_optimum_holds_at_its_corners_and_in_every_monte_carlo_draw() {
     assert_eq!(robust_found, 2);
     // The nominal optimum of the same group is not robust: some draws break a rule.
     let nominal = refine::refine_with(&refine::Nominal(&p), &set, &light(2_000)).unwrap();
-    let n = nominal.groups[0].optimum().unwrap().design;
+    let galvanized = |g: &&refine::GroupResult| g.material == Material::GalvanizedSteel;
+    let n = nominal.groups.iter().find(galvanized).unwrap();
+    let n = n.optimum().unwrap().design;
     let mc = monte_carlo(&p, &n, &unc, 20_000, 3, &sim);
     assert!(mc.share < 0.9, "{mc:?}");
 }

@@ -61,6 +61,11 @@ fn run_goes_from_a_spec_to_a_report_with_every_table_and_valid_images() {
         "### Robustness",
         "](optimum.png)",
         "](realistic.png)",
+        "## A train that survives race day",
+        "### The price of robustness",
+        "### Monte Carlo check",
+        "### The robust realistic train",
+        "](tradeoff.png)",
         "## The sweep",
     ] {
         assert!(report.contains(needle), "report.md lacks {needle:?}");
@@ -80,6 +85,7 @@ fn run_goes_from_a_spec_to_a_report_with_every_table_and_valid_images() {
         );
     }
     // Every linked image exists next to the report and is valid.
+    assert!(is_png(&out.join("tradeoff.png")) && is_svg(&out.join("tradeoff.svg")));
     for name in ["optimum", "realistic"] {
         assert!(is_png(&out.join(format!("{name}.png"))), "{name}.png");
         assert!(is_svg(&out.join(format!("{name}.svg"))), "{name}.svg");
@@ -96,6 +102,10 @@ fn run_goes_from_a_spec_to_a_report_with_every_table_and_valid_images() {
         "report shows {t:.6}"
     );
     assert!(out.join("sweep").join("material=pvc").is_dir());
+    // The robust winner's draws are all legal runs, and the memo says so.
+    let share = &data["robust"]["monte_carlo"]["robust_winner"];
+    assert_eq!(share["legal"], share["draws"], "{share}");
+    assert!(report.contains("100.0 % of 100000"), "robust share missing");
 }
 
 #[test]
@@ -135,7 +145,7 @@ fn run_stopped_in_its_sweep_resumes_with_the_same_command() {
     let args = |c: &mut std::process::Command| {
         c.arg("run")
             .arg(&spec)
-            .args(["--top", "2", "--quiet", "--out"])
+            .args(["--top", "2", "--no-robust", "--quiet", "--out"])
             .arg(&out);
     };
     let mut cmd = std::process::Command::new(&bin);

@@ -65,6 +65,17 @@ pub struct Args {
     /// Start the sweep even when its expected output is larger than the free space.
     #[arg(long)]
     pub force: bool,
+    /// Gauge reading error of the robust-design stage, psi (docs/robust.md).
+    #[arg(
+        long,
+        value_name = "E",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
+    pub gauge_psi: f64,
+    /// Skip the robust-design stage and its report section.
+    #[arg(long)]
+    pub no_robust: bool,
     /// No progress on stderr.
     #[arg(long, short)]
     pub quiet: bool,
@@ -104,6 +115,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         Some(path) => Catalogue::from_file(path)?,
         None => Catalogue::embedded(),
     };
+    let unc = Uncertainty {
+        gauge_error_pa: args.gauge_psi * robust::PSI_PA,
+        ..Uncertainty::default()
+    };
+    let robust_model = RobustModel::new(&params, unc)?;
     let sweep_dir = args.out.join("sweep");
     spec.output.dir = sweep_dir.clone();
     let sim = SimOptions::with_dt(spec.dt_s);
@@ -236,34 +252,42 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let out = &args.out;
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create the output directory {}", out.display()))?;
-    let unc = Uncertainty::default();
-    let robust_model = RobustModel::new(&params, unc)?;
-    let study = pool.install(|| {
-        robust::study(
-            &params,
-            &set,
-            unc,
-            &robust::default_options(sim),
-            &refined,
-            &StudyOptions::default(),
-        )
-    })?;
-    let robust_searches = super::robust::robust_parts(&params, &catalogue, unc, sim, &pool)?;
+    let study = if args.no_robust {
+        None
+    } else {
+        Some(pool.install(|| {
+            robust::study(
+                &params,
+                &set,
+                unc,
+                &robust::default_options(sim),
+                &refined,
+                &StudyOptions::default(),
+            )
+        })?)
+    };
+    let robust_searches = match &study {
+        Some(_) => super::robust::robust_parts(&params, &catalogue, unc, sim, &pool)?,
+        None => Vec::new(),
+    };
     let robust_train = super::robust::fastest(&robust_searches);
     let robust_list = robust_train.map(PartsList::from_train);
-    let robust_dir = out.join("robust");
-    super::create_out_dir(&robust_dir)?;
-    report::write_atomic(
-        &robust_dir.join("report.txt"),
-        super::robust::text_report(&study, &params).as_bytes(),
-    )?;
-    let mut rj = serde_json::to_string_pretty(&super::robust::study_json(&study, &refined))?;
-    rj.push('\n');
-    report::write_atomic(&robust_dir.join("study.json"), rj.as_bytes())?;
-    super::robust::write_tradeoff(out, &study)?;
-    stages.push(("robust", t.elapsed().as_secs_f64()));
-    match (study.robust.winner(), robust_train) {
-        (Some(w), r) => progress.say(&format!(
+    if let Some(study) = &study {
+        let robust_dir = out.join("robust");
+        super::create_out_dir(&robust_dir)?;
+        report::write_atomic(
+            &robust_dir.join("report.txt"),
+            super::robust::text_report(study, &params).as_bytes(),
+        )?;
+        let mut rj = serde_json::to_string_pretty(&super::robust::study_json(study, &refined))?;
+        rj.push('\n');
+        report::write_atomic(&robust_dir.join("study.json"), rj.as_bytes())?;
+        super::robust::write_tradeoff(out, study)?;
+        stages.push(("robust", t.elapsed().as_secs_f64()));
+    }
+    match (study.as_ref().map(|s| s.robust.winner()), robust_train) {
+        (None, _) => {}
+        (Some(Some(w)), r) => progress.say(&format!(
             "robust: winner {} piston {} at {:.6} s worst case ({}); robust catalogue train {}",
             w.material,
             w.placement,
@@ -276,7 +300,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 r.objective_t_finish_s()
             ))
         )),
-        (None, _) => progress.say("robust: no robust design for any material"),
+        (Some(None), _) => progress.say("robust: no robust design for any material"),
     }
 
     // 5. Report: plots, data, report.md.
@@ -354,14 +378,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 plot_svg: "realistic.svg",
             }),
         stages: &stages,
-        robust: Some(report::robust_section::RobustSection {
-            study: &study,
-            nominal: refined.winner(),
-            model: &robust_model,
-            tradeoff_png: "tradeoff.png",
-            tradeoff_svg: "tradeoff.svg",
-            realistic: robust_train.zip(robust_list.as_ref()),
-        }),
+        robust: study
+            .as_ref()
+            .map(|study| report::robust_section::RobustSection {
+                study,
+                nominal: refined.winner(),
+                model: &robust_model,
+                tradeoff_png: "tradeoff.png",
+                tradeoff_svg: "tradeoff.svg",
+                realistic: robust_train.zip(robust_list.as_ref()),
+            }),
     };
     report::write_atomic(&out.join("report.md"), memo.to_markdown().as_bytes())?;
     let data = json!({
@@ -373,7 +399,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "parts": list.to_json(),
             "robustness": serde_json::to_value(rob).unwrap_or_default(),
         })),
-        "robust": super::robust::study_json(&study, &refined),
+        "robust": study.as_ref().map(|s| super::robust::study_json(s, &refined)),
         "robust_realistic": robust_train.map(|t| t.to_json()),
         "stages_s": stages.iter().map(|(n, t)| json!({"stage": n, "seconds": t})).collect::<Vec<_>>(),
     });
