@@ -18,6 +18,7 @@ use crate::robust::{TradeOff, TradeOffAxis};
 
 const LINE: RGBColor = RGBColor(31, 119, 180);
 const NOMINAL: RGBColor = RGBColor(90, 90, 90);
+const NONE: RGBColor = RGBColor(214, 39, 40);
 
 struct TradeOffFigure<'a> {
     tr: &'a TradeOff,
@@ -25,23 +26,22 @@ struct TradeOffFigure<'a> {
     title: &'a str,
 }
 
-/// One panel's points `(error, worst t)` and the first error with no robust design.
-fn panel(tr: &TradeOff, axis: TradeOffAxis) -> (Vec<(f64, f64)>, Option<f64>, f64) {
+/// One panel's points `(error, worst t)`, the errors with no robust design, and the largest
+/// error.
+fn panel(tr: &TradeOff, axis: TradeOffAxis) -> (Vec<(f64, f64)>, Vec<f64>, f64) {
     let scale = match axis {
         TradeOffAxis::Gauge => 1.0,
         TradeOffAxis::RollingResistance => 100.0,
     };
     let mut pts = Vec::new();
-    let mut none = None;
+    let mut none = Vec::new();
     let mut x_max: f64 = 0.0;
     for p in tr.axis(axis) {
         let x = p.value * scale;
         x_max = x_max.max(x);
         match p.worst_t_finish_s() {
             Some(t) => pts.push((x, t)),
-            None => {
-                none.get_or_insert(x);
-            }
+            None => none.push(x),
         }
     }
     (pts, none, x_max)
@@ -59,16 +59,17 @@ impl TradeOffFigure<'_> {
             TradeOffAxis::Gauge => ("gauge error E (psi)", "psi"),
             TradeOffAxis::RollingResistance => ("C_r error (%)", "%"),
         };
-        let caption = match none {
+        let caption = match none.first() {
             Some(x) => format!("{desc}: no robust design from {x} {unit}"),
             None => desc.to_string(),
         };
+        let y_mark = y.end - 0.04 * (y.end - y.start);
         let mut chart = ChartBuilder::on(area)
             .caption(caption, (FONT, 18).into_font())
             .margin(14)
             .x_label_area_size(46)
             .y_label_area_size(70)
-            .build_cartesian_2d(0.0..x_max.max(1e-9), y)?;
+            .build_cartesian_2d(0.0..x_max.max(1e-9), y.clone())?;
         chart
             .configure_mesh()
             .x_desc(desc)
@@ -98,6 +99,15 @@ impl TradeOffFigure<'_> {
             pts.iter()
                 .map(|&(x, t)| Circle::new((x, t), 5, LINE.filled())),
         )?;
+        if !none.is_empty() {
+            chart
+                .draw_series(
+                    none.iter()
+                        .map(|&x| Cross::new((x, y_mark), 7, NONE.stroke_width(3))),
+                )?
+                .label("no robust design")
+                .legend(|(x, y)| Cross::new((x + 12, y), 6, NONE.stroke_width(3)));
+        }
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::UpperLeft)
