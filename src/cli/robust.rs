@@ -262,7 +262,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.out.join("report.txt").display()
         ))?;
     }
-    let mc_ok = st.mc_robust.as_ref().map_or(true, |m| m.legal == m.draws);
+    let mc_ok = st.mc_robust.as_ref().is_none_or(|m| m.legal == m.draws);
     Ok(
         if st.robust.winner.is_some() && st.robust.checks_passed() && mc_ok {
             ExitCode::SUCCESS
