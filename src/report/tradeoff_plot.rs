@@ -110,7 +110,7 @@ impl TradeOffFigure<'_> {
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(SeriesLabelPosition::LowerRight)
             .margin(10)
             .label_font((FONT, 15).into_font())
             .background_style(WHITE.mix(0.9))
