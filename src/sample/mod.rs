@@ -14,11 +14,16 @@
 //!   pseudo-random offset inside it: `u = (pi_v(j) + jitter_v(j)) / N`. Because each `pi_v` is a
 //!   bijection, the strata of one variable are all hit exactly once.
 //!
+//! - **Sobol** ([`Sobol`]): a scrambled Sobol sequence (Joe-Kuo direction numbers, Owen
+//!   scrambling keyed by the seed); see [`Sobol`] for the construction.
+//!
 //! Every material and placement of a sweep uses the same sampler, so they see the same design
 //! points and compare like for like.
 
 mod perm;
+mod sobol;
 
+pub use self::sobol::{Sobol, MAX_SOBOL_SAMPLES};
 pub use perm::Permutation;
 
 use crate::model::{Bounds, Range, Var};
@@ -193,11 +198,13 @@ impl Lhs {
     }
 }
 
-/// Either sampler, behind one call. (The hypercube is boxed: it carries six permutations.)
+/// Any sampler, behind one call. (The hypercube and the Sobol sequence are boxed: they carry
+/// six permutations or 6 x 32 direction numbers.)
 #[derive(Debug, Clone, PartialEq)]
 pub enum Sampler {
     Grid(Grid),
     Lhs(Box<Lhs>),
+    Sobol(Box<Sobol>),
 }
 
 impl Sampler {
@@ -206,6 +213,7 @@ impl Sampler {
         match self {
             Sampler::Grid(g) => g.len(),
             Sampler::Lhs(l) => l.len(),
+            Sampler::Sobol(s) => s.len(),
         }
     }
 
@@ -220,14 +228,16 @@ impl Sampler {
         match self {
             Sampler::Grid(g) => g.point(j),
             Sampler::Lhs(l) => l.point(j),
+            Sampler::Sobol(s) => s.point(j),
         }
     }
 
-    /// `grid` or `lhs`.
+    /// `grid`, `lhs` or `sobol`.
     pub fn name(&self) -> &'static str {
         match self {
             Sampler::Grid(_) => "grid",
             Sampler::Lhs(_) => "lhs",
+            Sampler::Sobol(_) => "sobol",
         }
     }
 }

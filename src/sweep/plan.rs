@@ -16,7 +16,7 @@ use std::ops::Range as Span;
 
 use crate::error::{Error, Result};
 use crate::model::{Bounds, Material, Params, Placement};
-use crate::sample::{Grid, Lhs, Sampler};
+use crate::sample::{Grid, Lhs, Sampler, Sobol};
 use crate::sim::SimOptions;
 use crate::store::Identity;
 
@@ -88,6 +88,9 @@ impl Plan {
             SamplerSpec::Grid { levels } => Sampler::Grid(Grid::new(levels, &bounds)),
             SamplerSpec::Lhs { samples } => {
                 Sampler::Lhs(Box::new(Lhs::new(samples, spec.seed, &bounds)))
+            }
+            SamplerSpec::Sobol { samples } => {
+                Sampler::Sobol(Box::new(Sobol::new(samples, spec.seed, &bounds)))
             }
         };
         let designs = sampler.len();

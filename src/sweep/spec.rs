@@ -11,8 +11,8 @@
 //!
 //! ```toml
 //! name = "example"
-//! sampler = "lhs"          # or "grid"
-//! samples = 10000          # lhs: designs per material and placement
+//! sampler = "lhs"          # or "sobol", "grid"
+//! samples = 10000          # lhs, sobol: designs per material and placement
 //! seed = 1
 //! materials = ["pvc", "aluminum_6061"]   # default: all seven
 //! placements = ["behind"]                # default: both
@@ -57,14 +57,35 @@ pub enum SamplerSpec {
     Grid { levels: [u64; 6] },
     /// A Latin hypercube of `samples` designs.
     Lhs { samples: u64 },
+    /// The first `samples` points of a scrambled Sobol sequence.
+    Sobol { samples: u64 },
 }
 
 impl SamplerSpec {
-    /// `grid` or `lhs`.
+    /// `grid`, `lhs` or `sobol`.
     pub fn name(&self) -> &'static str {
         match self {
             SamplerSpec::Grid { .. } => "grid",
             SamplerSpec::Lhs { .. } => "lhs",
+            SamplerSpec::Sobol { .. } => "sobol",
+        }
+    }
+
+    /// The `samples` key of the samplers sized by it.
+    pub fn samples(&self) -> Option<u64> {
+        match self {
+            SamplerSpec::Lhs { samples } | SamplerSpec::Sobol { samples } => Some(*samples),
+            SamplerSpec::Grid { .. } => None,
+        }
+    }
+
+    /// Design points per material and placement, without overflow.
+    fn designs_u128(&self) -> u128 {
+        match self {
+            SamplerSpec::Lhs { samples } | SamplerSpec::Sobol { samples } => *samples as u128,
+            SamplerSpec::Grid { levels } => levels
+                .iter()
+                .fold(1u128, |a, &n| a.saturating_mul(n as u128)),
         }
     }
 }
@@ -136,7 +157,7 @@ pub struct Spec {
     pub name: String,
     /// The sampler and its size.
     pub sampler: SamplerSpec,
-    /// The seed of the Latin hypercube (unused by the grid).
+    /// The seed of the Latin hypercube or of the Sobol scramble (unused by the grid).
     pub seed: u64,
     /// Materials, in Table 3 order, each once.
     pub materials: Vec<Material>,
@@ -383,25 +404,27 @@ impl Spec {
         let sampler_name = raw.sampler.as_ref().ok_or_else(|| {
             loc.err(
                 whole.clone(),
-                "sampler is missing; add sampler = \"grid\" or sampler = \"lhs\"".into(),
+                "sampler is missing; add sampler = \"lhs\", \"sobol\" or \"grid\"".into(),
             )
         })?;
         let sampler = match sampler_name.get_ref().as_str() {
-            "lhs" => {
+            kind @ ("lhs" | "sobol") => {
                 if let Some(g) = &raw.grid {
                     return Err(loc.err(
                         g.span(),
-                        "[grid] is for sampler = \"grid\"; a Latin hypercube is sized by \
-                         samples"
-                            .into(),
+                        format!(
+                            "[grid] is for sampler = \"grid\"; sampler = \"{kind}\" is sized \
+                             by samples"
+                        ),
                     ));
                 }
                 let s = raw.samples.as_ref().ok_or_else(|| {
                     loc.err(
                         sampler_name.span(),
-                        "sampler = \"lhs\" needs samples = N (designs per material and \
-                         placement)"
-                            .into(),
+                        format!(
+                            "sampler = \"{kind}\" needs samples = N (designs per material and \
+                             placement)"
+                        ),
                     )
                 })?;
                 let n = *s.get_ref();
@@ -414,15 +437,29 @@ impl Spec {
                         ),
                     ));
                 }
-                SamplerSpec::Lhs { samples: n as u64 }
+                if kind == "lhs" {
+                    SamplerSpec::Lhs { samples: n as u64 }
+                } else {
+                    if n as u64 > crate::sample::MAX_SOBOL_SAMPLES {
+                        return Err(loc.err(
+                            s.span(),
+                            format!(
+                                "samples = {n} is more than a Sobol sequence of 32-bit fractions \
+                                 serves (2^32 = 4294967296); use at most that, or \
+                                 sampler = \"lhs\""
+                            ),
+                        ));
+                    }
+                    SamplerSpec::Sobol { samples: n as u64 }
+                }
             }
             "grid" => {
                 if let Some(s) = &raw.samples {
                     return Err(loc.err(
                         s.span(),
                         format!(
-                            "samples = {} is for sampler = \"lhs\"; a grid is sized by the \
-                             levels in [grid]",
+                            "samples = {} is for sampler = \"lhs\" or \"sobol\"; a grid is \
+                             sized by the levels in [grid]",
                             s.get_ref()
                         ),
                     ));
@@ -462,7 +499,7 @@ impl Spec {
             other => {
                 return Err(loc.err(
                     sampler_name.span(),
-                    format!("sampler = {other:?} is not known; use one of: grid, lhs"),
+                    format!("sampler = {other:?} is not known; use one of: grid, lhs, sobol"),
                 ))
             }
         };
@@ -695,24 +732,13 @@ impl Spec {
 
     /// Design points per material and placement.
     pub fn designs(&self) -> u64 {
-        match self.sampler {
-            SamplerSpec::Lhs { samples } => samples,
-            SamplerSpec::Grid { levels } => levels
-                .iter()
-                .try_fold(1u64, |a, &n| a.checked_mul(n))
-                .unwrap_or(u64::MAX),
-        }
+        u64::try_from(self.sampler.designs_u128()).unwrap_or(u64::MAX)
     }
 
     /// Rows of the whole sweep: designs x materials x placements (saturating).
     pub fn rows(&self) -> u128 {
-        let designs: u128 = match self.sampler {
-            SamplerSpec::Lhs { samples } => samples as u128,
-            SamplerSpec::Grid { levels } => levels
-                .iter()
-                .fold(1u128, |a, &n| a.saturating_mul(n as u128)),
-        };
-        designs
+        self.sampler
+            .designs_u128()
             .saturating_mul(self.materials.len() as u128)
             .saturating_mul(self.placements.len() as u128)
     }
@@ -730,12 +756,7 @@ impl Spec {
         };
         let what = format!(
             "{} designs x {} materials x {} placements",
-            thousands(match self.sampler {
-                SamplerSpec::Lhs { samples } => samples as u128,
-                SamplerSpec::Grid { levels } => levels
-                    .iter()
-                    .fold(1u128, |a, &n| a.saturating_mul(n as u128)),
-            }),
+            thousands(self.sampler.designs_u128()),
             self.materials.len(),
             self.placements.len()
         );
@@ -772,7 +793,7 @@ impl Spec {
     /// same sweep (with those bounds as explicit overrides).
     pub fn to_toml(&self, model: &Bounds) -> String {
         let (samples, grid) = match self.sampler {
-            SamplerSpec::Lhs { samples } => (Some(samples), None),
+            SamplerSpec::Lhs { samples } | SamplerSpec::Sobol { samples } => (Some(samples), None),
             SamplerSpec::Grid { levels } => (
                 None,
                 Some(CanonicalGrid {
@@ -954,8 +975,28 @@ mod tests {
     #[test]
     fn an_unknown_sampler_lists_the_valid_ones() {
         assert_eq!(
+            err("sampler = \"halton\"\n"),
+            "s.toml:1:11: sampler = \"halton\" is not known; use one of: grid, lhs, sobol"
+        );
+    }
+
+    #[test]
+    fn a_sobol_spec_is_sized_by_samples_and_limited_to_two_to_the_32() {
+        let s = parse("sampler = \"sobol\"\nsamples = 1024\nseed = 3\n").unwrap();
+        assert_eq!(s.sampler, SamplerSpec::Sobol { samples: 1024 });
+        assert_eq!(s.rows(), 1024 * 14);
+        let canon = s.to_toml(&Bounds::default());
+        assert_eq!(parse(&canon).unwrap().sampler, s.sampler);
+        assert_eq!(
+            err("sampler = \"sobol\"\nsamples = 4294967297\n"),
+            "s.toml:2:11: samples = 4294967297 is more than a Sobol sequence of 32-bit \
+             fractions serves (2^32 = 4294967296); use at most that, or sampler = \"lhs\""
+        );
+        assert!(parse("sampler = \"sobol\"\nsamples = 4294967296\nconfirm_large = true\n").is_ok());
+        assert_eq!(
             err("sampler = \"sobol\"\n"),
-            "s.toml:1:11: sampler = \"sobol\" is not known; use one of: grid, lhs"
+            "s.toml:1:11: sampler = \"sobol\" needs samples = N (designs per material and \
+             placement)"
         );
     }
 
