@@ -61,6 +61,11 @@ pub struct Args {
     #[arg(long, short = 'y')]
     pub yes: bool,
 
+    /// sampler = "table": evaluate rows outside the sweep's bounds instead of refusing them
+    /// (the `bounds` constraint then flags them as infeasible)
+    #[arg(long)]
+    pub allow_out_of_bounds: bool,
+
     /// Model file (TOML) overriding the fixed parameters, bounds and densities.
     #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
@@ -145,6 +150,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if let Some(dir) = &args.out {
         spec.output.dir = dir.clone();
     }
+    spec.allow_out_of_bounds = args.allow_out_of_bounds;
     let plan = Plan::new(spec, params, args.yes)?;
     let shard = shard(args.shard.as_deref(), args.quiet)?;
     let signals = Signals::install()?;

@@ -16,15 +16,19 @@
 //!
 //! - **Sobol** ([`Sobol`]): a scrambled Sobol sequence (Joe-Kuo direction numbers, Owen
 //!   scrambling keyed by the seed); see [`Sobol`] for the construction.
+//! - **Table** ([`DesignTable`]): designs made elsewhere, one per row of a CSV or Parquet
+//!   file; design `j` is row `j`.
 //!
 //! Every material and placement of a sweep uses the same sampler, so they see the same design
 //! points and compare like for like.
 
 mod perm;
 mod sobol;
+mod table;
 
 pub use self::sobol::{Sobol, MAX_SOBOL_SAMPLES};
 pub use perm::Permutation;
+pub use table::{DesignTable, DESIGN_ID};
 
 use crate::model::{Bounds, Range, Var};
 use perm::{mix64, splitmix};
@@ -205,6 +209,7 @@ pub enum Sampler {
     Grid(Grid),
     Lhs(Box<Lhs>),
     Sobol(Box<Sobol>),
+    Table(std::sync::Arc<DesignTable>),
 }
 
 impl Sampler {
@@ -214,6 +219,7 @@ impl Sampler {
             Sampler::Grid(g) => g.len(),
             Sampler::Lhs(l) => l.len(),
             Sampler::Sobol(s) => s.len(),
+            Sampler::Table(t) => t.len(),
         }
     }
 
@@ -229,16 +235,32 @@ impl Sampler {
             Sampler::Grid(g) => g.point(j),
             Sampler::Lhs(l) => l.point(j),
             Sampler::Sobol(s) => s.point(j),
+            Sampler::Table(t) => t.point(j),
         }
     }
 
-    /// `grid`, `lhs` or `sobol`.
+    /// `grid`, `lhs`, `sobol` or `table`.
     pub fn name(&self) -> &'static str {
         match self {
             Sampler::Grid(_) => "grid",
             Sampler::Lhs(_) => "lhs",
             Sampler::Sobol(_) => "sobol",
+            Sampler::Table(_) => "table",
         }
+    }
+
+    /// The `design_id` of design `j`: only a table with that column has one.
+    #[inline]
+    pub fn design_id(&self, j: u64) -> Option<i64> {
+        match self {
+            Sampler::Table(t) => t.design_id(j),
+            _ => None,
+        }
+    }
+
+    /// Whether the rows carry a `design_id`.
+    pub fn has_design_id(&self) -> bool {
+        matches!(self, Sampler::Table(t) if t.has_design_id())
     }
 }
 

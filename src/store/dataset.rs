@@ -354,7 +354,7 @@ pub fn check_metadata(footer: &Footer) -> std::result::Result<(), String> {
 /// Whether the footer's map of the data holds together: in every row group the column chunks
 /// lie back to back, the first right after the magic number or the previous row group, and the
 /// last ends where the checksummed data end; every column has the row group's rows.
-fn check_layout(path: &Path, data_bytes: u64) -> std::result::Result<(), String> {
+fn check_layout(path: &Path, data_bytes: u64, design_id: bool) -> std::result::Result<(), String> {
     use parquet::file::metadata::ParquetMetaDataReader;
     let file = File::open(path).map_err(|e| e.to_string())?;
     let meta = ParquetMetaDataReader::new()
@@ -362,7 +362,7 @@ fn check_layout(path: &Path, data_bytes: u64) -> std::result::Result<(), String>
         .map_err(|e| format!("its footer does not decode ({e})"))?;
     // The schema, column by column: the path, physical and logical type and repetition.
     let want = parquet::arrow::ArrowSchemaConverter::new()
-        .convert(&super::schema::schema())
+        .convert(&super::schema::schema_for(design_id))
         .map_err(|e| e.to_string())?;
     let describe = |d: &parquet::schema::types::SchemaDescriptor| -> Vec<String> {
         d.columns()
@@ -453,7 +453,14 @@ pub fn check_data(path: &Path, footer: &Footer) -> std::result::Result<(), Strin
              file was changed after it was written"
         ));
     }
-    check_layout(path, bytes)
+    // A table sweep whose table has a design_id column writes that column too; the
+    // canonical spec in the footer says so (`design_id = true`).
+    let design_id = footer
+        .get(META_SPEC)
+        .and_then(|s| s.parse::<toml::Table>().ok())
+        .and_then(|t| t.get("design_id").and_then(toml::Value::as_bool))
+        .unwrap_or(false);
+    check_layout(path, bytes, design_id)
 }
 
 /// Every chunk file of a dataset, in material (Table 3) then chunk order.

@@ -12,8 +12,8 @@ use std::sync::{Arc, OnceLock};
 use arrow_array::builder::{NullBufferBuilder, OffsetBufferBuilder};
 use arrow_array::types::Int8Type;
 use arrow_array::{
-    ArrayRef, BooleanArray, DictionaryArray, Float64Array, Int8Array, ListArray, RecordBatch,
-    StringArray, UInt64Array,
+    ArrayRef, BooleanArray, DictionaryArray, Float64Array, Int64Array, Int8Array, ListArray,
+    RecordBatch, StringArray, UInt64Array,
 };
 use arrow_schema::{DataType, Field, Schema, SchemaRef};
 
@@ -90,40 +90,47 @@ fn dict_type() -> DataType {
 
 /// The Arrow schema of a dataset file.
 pub fn schema() -> SchemaRef {
-    static SCHEMA: OnceLock<SchemaRef> = OnceLock::new();
-    SCHEMA
-        .get_or_init(|| {
-            let f64_col =
-                |name: &str, nullable: bool| Field::new(name, DataType::Float64, nullable);
-            let mut fields = vec![
-                Field::new("sample_id", DataType::UInt64, false),
-                Field::new("placement", dict_type(), false),
-            ];
-            fields.extend(Var::ALL.map(|v| f64_col(v.name(), false)));
-            fields.extend([
-                Field::new("feasible", DataType::Boolean, false),
-                Field::new("status", dict_type(), false),
-                Field::new(
-                    "violations",
-                    DataType::List(Arc::new(Field::new("element", dict_type(), false))),
-                    false,
-                ),
-            ]);
-            fields.extend(Constraint::ALL.map(|c| f64_col(c.column(), false)));
-            fields.extend([
-                f64_col("t_finish_s", true),
-                f64_col("x_stop_m", false),
-                f64_col("v_max_m_s", false),
-                f64_col("t_thrust_end_s", true),
-                f64_col("mass_kg", false),
-                f64_col("tank_volume_m3", false),
-                f64_col("train_height_m", false),
-                f64_col("train_length_m", false),
-                f64_col("max_traction_n", false),
-            ]);
-            Arc::new(Schema::new(fields))
-        })
-        .clone()
+    schema_for(false)
+}
+
+/// The Arrow schema of a dataset file, with a `design_id` column (Int64, after `sample_id`)
+/// when the sweep's design table has one.
+pub fn schema_for(design_id: bool) -> SchemaRef {
+    static PLAIN: OnceLock<SchemaRef> = OnceLock::new();
+    static WITH_ID: OnceLock<SchemaRef> = OnceLock::new();
+    let cell = if design_id { &WITH_ID } else { &PLAIN };
+    cell.get_or_init(|| {
+        let f64_col = |name: &str, nullable: bool| Field::new(name, DataType::Float64, nullable);
+        let mut fields = vec![Field::new("sample_id", DataType::UInt64, false)];
+        if design_id {
+            fields.push(Field::new("design_id", DataType::Int64, false));
+        }
+        fields.push(Field::new("placement", dict_type(), false));
+        fields.extend(Var::ALL.map(|v| f64_col(v.name(), false)));
+        fields.extend([
+            Field::new("feasible", DataType::Boolean, false),
+            Field::new("status", dict_type(), false),
+            Field::new(
+                "violations",
+                DataType::List(Arc::new(Field::new("element", dict_type(), false))),
+                false,
+            ),
+        ]);
+        fields.extend(Constraint::ALL.map(|c| f64_col(c.column(), false)));
+        fields.extend([
+            f64_col("t_finish_s", true),
+            f64_col("x_stop_m", false),
+            f64_col("v_max_m_s", false),
+            f64_col("t_thrust_end_s", true),
+            f64_col("mass_kg", false),
+            f64_col("tank_volume_m3", false),
+            f64_col("train_height_m", false),
+            f64_col("train_length_m", false),
+            f64_col("max_traction_n", false),
+        ]);
+        Arc::new(Schema::new(fields))
+    })
+    .clone()
 }
 
 /// The small dictionaries, built once.
@@ -184,6 +191,16 @@ fn dict(keys: Vec<i8>, values: &ArrayRef) -> ArrayRef {
 /// assert_eq!(batch.schema(), schema());
 /// ```
 pub fn record_batch(evals: &[Evaluation], sample_ids: &[u64]) -> RecordBatch {
+    record_batch_with(evals, sample_ids, None)
+}
+
+/// [`record_batch`] with a `design_id` column when `design_ids` is given (one per row), in the
+/// schema of [`schema_for`]`(true)`.
+pub fn record_batch_with(
+    evals: &[Evaluation],
+    sample_ids: &[u64],
+    design_ids: Option<&[i64]>,
+) -> RecordBatch {
     assert_eq!(
         evals.len(),
         sample_ids.len(),
@@ -191,8 +208,12 @@ pub fn record_batch(evals: &[Evaluation], sample_ids: &[u64]) -> RecordBatch {
     );
     let d = dictionaries();
     let n = evals.len();
-    let mut cols: Vec<ArrayRef> = Vec::with_capacity(32);
+    let mut cols: Vec<ArrayRef> = Vec::with_capacity(33);
     cols.push(Arc::new(UInt64Array::from(sample_ids.to_vec())));
+    if let Some(ids) = design_ids {
+        assert_eq!(ids.len(), n, "one design id per evaluation");
+        cols.push(Arc::new(Int64Array::from(ids.to_vec())));
+    }
     cols.push(dict(
         evals.iter().map(|e| e.design.placement as i8).collect(),
         &d.placement,
@@ -252,7 +273,8 @@ pub fn record_batch(evals: &[Evaluation], sample_ids: &[u64]) -> RecordBatch {
     cols.push(f64s(evals, |e| e.derived.height_m));
     cols.push(f64s(evals, |e| e.derived.length_m));
     cols.push(f64s(evals, |e| e.outcome.max_traction_n));
-    RecordBatch::try_new(schema(), cols).expect("the columns match the schema")
+    RecordBatch::try_new(schema_for(design_ids.is_some()), cols)
+        .expect("the columns match the schema")
 }
 
 #[cfg(test)]

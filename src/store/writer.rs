@@ -229,6 +229,8 @@ fn encode_loop(schema: SchemaRef, jobs: Receiver<Job>, done: Sender<Chunks>) {
 /// A pool of threads that encode and compress columns in parallel.
 pub struct Encoders {
     encoders: Vec<Encoder>,
+    /// The Arrow schema of the files they encode.
+    schema: SchemaRef,
 }
 
 impl std::fmt::Debug for Encoders {
@@ -238,14 +240,20 @@ impl std::fmt::Debug for Encoders {
 }
 
 impl Encoders {
-    /// Starts `n >= 1` encoder threads.
+    /// Starts `n >= 1` encoder threads for the dataset [`schema`].
     pub fn new(n: usize) -> Result<Self> {
+        Self::with_schema(n, schema())
+    }
+
+    /// Starts `n >= 1` encoder threads for files of `schema` (a schema of
+    /// [`super::schema::schema_for`]).
+    pub fn with_schema(n: usize, file_schema: SchemaRef) -> Result<Self> {
         let mut encoders = Vec::with_capacity(n.max(1));
         for k in 0..n.max(1) {
             // A short queue: batches waiting here are memory the window does not count.
             let (jobs, jobs_rx) = sync_channel::<Job>(2);
             let (done_tx, done) = channel::<Chunks>();
-            let schema = schema();
+            let schema = file_schema.clone();
             let thread = std::thread::Builder::new()
                 .name(format!("trainsweep-encoder-{k}"))
                 .spawn(move || encode_loop(schema, jobs_rx, done_tx))
@@ -256,7 +264,10 @@ impl Encoders {
                 thread: Some(thread),
             });
         }
-        Ok(Encoders { encoders })
+        Ok(Encoders {
+            encoders,
+            schema: file_schema,
+        })
     }
 
     /// The number of encoder threads.
@@ -335,10 +346,10 @@ impl Drop for Encoders {
     }
 }
 
-fn parquet_schema(props: &WriterProperties) -> Result<SchemaDescriptor> {
+fn parquet_schema(props: &WriterProperties, schema: &SchemaRef) -> Result<SchemaDescriptor> {
     ArrowSchemaConverter::new()
         .with_coerce_types(props.coerce_types())
-        .convert(&schema())
+        .convert(schema)
         .map_err(|e| Error::Input(format!("the dataset schema does not convert: {e}")))
 }
 
@@ -548,7 +559,7 @@ impl<'a> ChunkWriter<'a> {
         encoders: &'a Encoders,
     ) -> Result<Self> {
         let tmp = temp_path(path);
-        let descr = parquet_schema(&props)?;
+        let descr = parquet_schema(&props, &encoders.schema)?;
         let file = std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
@@ -573,7 +584,7 @@ impl<'a> ChunkWriter<'a> {
             for kv in extra {
                 writer.append_key_value_metadata(kv);
             }
-            let factory = ArrowRowGroupWriterFactory::try_new(&writer, schema())?;
+            let factory = ArrowRowGroupWriterFactory::try_new(&writer, encoders.schema.clone())?;
             Ok((writer, factory))
         };
         let (writer, factory) = setup().map_err(|e| {

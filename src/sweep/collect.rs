@@ -56,7 +56,7 @@ fn chunk_metadata(plan: &Plan, chunk: &Chunk) -> Vec<KeyValue> {
 }
 
 /// The rows of chunk `chunk`'s best `k` per placement, in row order.
-fn top_rows(top: &mut [Vec<Ranked>], k: u64) -> Option<RecordBatch> {
+fn top_rows(plan: &Plan, top: &mut [Vec<Ranked>], k: u64) -> Option<RecordBatch> {
     let mut all: Vec<Ranked> = Vec::new();
     for t in top.iter_mut() {
         keep_best(t, k as usize);
@@ -65,7 +65,7 @@ fn top_rows(top: &mut [Vec<Ranked>], k: u64) -> Option<RecordBatch> {
     all.sort_unstable_by_key(|r| r.r);
     let evals: Vec<Evaluation> = all.iter().map(|r| r.e).collect();
     let ids: Vec<u64> = all.iter().map(|r| r.j).collect();
-    (!evals.is_empty()).then(|| store::record_batch(&evals, &ids))
+    (!evals.is_empty()).then(|| super::worker::rows_of(plan, &evals, &ids))
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -79,7 +79,8 @@ pub(crate) fn writer(
     reporter: &mut Reporter,
     opts: &RunOptions,
 ) -> Result<()> {
-    let encoders = Encoders::new(encoders)?;
+    let encoders =
+        Encoders::with_schema(encoders, store::schema_for(plan.sampler.has_design_id()))?;
     let encoders = &encoders;
     let dir = &plan.spec.output.dir;
     let placements = &plan.spec.placements;
@@ -127,7 +128,7 @@ pub(crate) fn writer(
                         }
                     }
                     if batch.last_in_chunk {
-                        if let Some(rows) = top_rows(&mut chunk_top, k) {
+                        if let Some(rows) = top_rows(plan, &mut chunk_top, k) {
                             w.write(&rows)?;
                         }
                     }

@@ -92,6 +92,12 @@ impl Plan {
             SamplerSpec::Sobol { samples } => {
                 Sampler::Sobol(Box::new(Sobol::new(samples, spec.seed, &bounds)))
             }
+            SamplerSpec::Table { ref table } => {
+                if !spec.allow_out_of_bounds {
+                    table.check_bounds(&bounds)?;
+                }
+                Sampler::Table(table.clone())
+            }
         };
         let designs = sampler.len();
         let rows_per_material = designs

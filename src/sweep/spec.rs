@@ -28,11 +28,14 @@ pub use crate::store::Compression;
 use std::ops::Range as Span;
 use std::path::{Path, PathBuf};
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
 use crate::error::{line_col, Error, Result};
 use crate::model::{Bounds, Material, Placement, Range, Var};
+use crate::sample::DesignTable;
 use crate::sim::DEFAULT_DT_S;
 
 /// Sweeps with more rows than this need `--yes` or `confirm_large = true`.
@@ -61,6 +64,8 @@ pub enum SamplerSpec {
     Lhs { samples: u64 },
     /// The first `samples` points of a scrambled Sobol sequence.
     Sobol { samples: u64 },
+    /// The rows of a design table (`designs = "PATH"`), read and checked.
+    Table { table: Arc<DesignTable> },
 }
 
 impl SamplerSpec {
@@ -70,6 +75,7 @@ impl SamplerSpec {
             SamplerSpec::Grid { .. } => "grid",
             SamplerSpec::Lhs { .. } => "lhs",
             SamplerSpec::Sobol { .. } => "sobol",
+            SamplerSpec::Table { .. } => "table",
         }
     }
 
@@ -77,7 +83,7 @@ impl SamplerSpec {
     pub fn samples(&self) -> Option<u64> {
         match self {
             SamplerSpec::Lhs { samples } | SamplerSpec::Sobol { samples } => Some(*samples),
-            SamplerSpec::Grid { .. } => None,
+            SamplerSpec::Grid { .. } | SamplerSpec::Table { .. } => None,
         }
     }
 
@@ -85,6 +91,7 @@ impl SamplerSpec {
     fn designs_u128(&self) -> u128 {
         match self {
             SamplerSpec::Lhs { samples } | SamplerSpec::Sobol { samples } => *samples as u128,
+            SamplerSpec::Table { table } => table.len() as u128,
             SamplerSpec::Grid { levels } => levels
                 .iter()
                 .fold(1u128, |a, &n| a.saturating_mul(n as u128)),
@@ -179,6 +186,9 @@ pub struct Spec {
     pub path: PathBuf,
     /// Location of the key that sizes the sweep (`samples` or `[grid]`), for the size check.
     size_at: (usize, usize),
+    /// Evaluate table rows outside the bounds (`--allow-out-of-bounds`) instead of refusing
+    /// them. A run option, not part of the spec's identity: the data do not depend on it.
+    pub allow_out_of_bounds: bool,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -195,6 +205,9 @@ struct RawSpec {
     placements: Option<Spanned<Vec<Spanned<String>>>>,
     dt_s: Option<Spanned<f64>>,
     confirm_large: Option<bool>,
+    designs: Option<Spanned<String>>,
+    designs_hash: Option<Spanned<String>>,
+    design_id: Option<Spanned<bool>>,
     grid: Option<Spanned<RawGrid>>,
     bounds: Option<RawBounds>,
     output: Option<RawOutput>,
@@ -276,6 +289,12 @@ struct Canonical {
     placements: Vec<String>,
     dt_s: f64,
     confirm_large: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    designs: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    designs_hash: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    design_id: Option<bool>,
     #[serde(skip_serializing_if = "Option::is_none")]
     grid: Option<CanonicalGrid>,
     bounds: Bounds,
@@ -402,7 +421,8 @@ impl Spec {
         let sampler_name = raw.sampler.as_ref().ok_or_else(|| {
             loc.err(
                 whole.clone(),
-                "sampler is missing; add sampler = \"lhs\", \"sobol\" or \"grid\"".into(),
+                "sampler is missing; add sampler = \"lhs\", \"sobol\", \"grid\" or \"table\""
+                    .into(),
             )
         })?;
         let sampler = match sampler_name.get_ref().as_str() {
@@ -494,13 +514,109 @@ impl Spec {
                 }
                 SamplerSpec::Grid { levels }
             }
+            "table" => {
+                if let Some(s) = &raw.samples {
+                    return Err(loc.err(
+                        s.span(),
+                        format!(
+                            "samples = {} is for sampler = \"lhs\" or \"sobol\"; a table has \
+                             one design per row of its designs file",
+                            s.get_ref()
+                        ),
+                    ));
+                }
+                if let Some(g) = &raw.grid {
+                    return Err(loc.err(
+                        g.span(),
+                        "[grid] is for sampler = \"grid\"; a table has one design per row of \
+                         its designs file"
+                            .into(),
+                    ));
+                }
+                let d = raw.designs.as_ref().ok_or_else(|| {
+                    loc.err(
+                        sampler_name.span(),
+                        "sampler = \"table\" needs designs = \"PATH\" (a CSV or Parquet file \
+                         with one design per row; a relative path is relative to the spec file)"
+                            .into(),
+                    )
+                })?;
+                let given = Path::new(d.get_ref());
+                let file = if given.is_absolute() {
+                    given.to_path_buf()
+                } else {
+                    path.parent().unwrap_or(Path::new("")).join(given)
+                };
+                if !file.is_file() {
+                    return Err(loc.err(
+                        d.span(),
+                        format!(
+                            "designs = {:?}: {} is not a file (a relative path is relative \
+                             to the spec file)",
+                            d.get_ref(),
+                            file.display()
+                        ),
+                    ));
+                }
+                let file = std::fs::canonicalize(&file).unwrap_or(file);
+                let table = DesignTable::load(&file)?;
+                if let Some(h) = &raw.designs_hash {
+                    if *h.get_ref() != table.hash_hex() {
+                        return Err(loc.err(
+                            h.span(),
+                            format!(
+                                "designs_hash = {:?}, but {} now hashes to {:?}: the table \
+                                 changed since this spec was written; restore it, or remove \
+                                 designs_hash to start a new sweep",
+                                h.get_ref(),
+                                file.display(),
+                                table.hash_hex()
+                            ),
+                        ));
+                    }
+                }
+                if let Some(d) = &raw.design_id {
+                    if *d.get_ref() != table.has_design_id() {
+                        return Err(loc.err(
+                            d.span(),
+                            format!(
+                                "design_id = {}, but {} {} a design_id column; remove the key \
+                                 (it only records what the file holds)",
+                                d.get_ref(),
+                                file.display(),
+                                if table.has_design_id() {
+                                    "has"
+                                } else {
+                                    "has no"
+                                }
+                            ),
+                        ));
+                    }
+                }
+                SamplerSpec::Table {
+                    table: Arc::new(table),
+                }
+            }
             other => {
                 return Err(loc.err(
                     sampler_name.span(),
-                    format!("sampler = {other:?} is not known; use one of: grid, lhs, sobol"),
+                    format!(
+                        "sampler = {other:?} is not known; use one of: grid, lhs, sobol, table"
+                    ),
                 ))
             }
         };
+        if !matches!(sampler, SamplerSpec::Table { .. }) {
+            let span = (raw.designs.as_ref().map(|d| d.span()))
+                .or(raw.designs_hash.as_ref().map(|d| d.span()))
+                .or(raw.design_id.as_ref().map(|d| d.span()));
+            if let Some(span) = span {
+                return Err(loc.err(
+                    span,
+                    "designs, designs_hash and design_id are for sampler = \"table\"".into(),
+                ));
+            }
+        }
         let size_at = match (&raw.samples, &raw.grid) {
             (Some(s), _) => loc.at(s.span()),
             (None, Some(g)) => loc.at(g.span()),
@@ -614,6 +730,7 @@ impl Spec {
             output,
             path: path.to_path_buf(),
             size_at,
+            allow_out_of_bounds: false,
         })
     }
 
@@ -790,8 +907,9 @@ impl Spec {
     /// moved dataset stays valid and the files do not depend on it). Parsing it gives back the
     /// same sweep (with those bounds as explicit overrides).
     pub fn to_toml(&self, model: &Bounds) -> String {
-        let (samples, grid) = match self.sampler {
-            SamplerSpec::Lhs { samples } | SamplerSpec::Sobol { samples } => (Some(samples), None),
+        let (samples, grid) = match &self.sampler {
+            SamplerSpec::Lhs { samples } | SamplerSpec::Sobol { samples } => (Some(*samples), None),
+            SamplerSpec::Table { .. } => (None, None),
             SamplerSpec::Grid { levels } => (
                 None,
                 Some(CanonicalGrid {
@@ -808,6 +926,14 @@ impl Spec {
             Compression::Zstd(l) => ("zstd".to_string(), Some(l)),
             Compression::None => ("none".to_string(), None),
         };
+        let (designs, designs_hash, design_id) = match &self.sampler {
+            SamplerSpec::Table { table } => (
+                Some(table.path().display().to_string()),
+                Some(table.hash_hex()),
+                Some(table.has_design_id()),
+            ),
+            _ => (None, None, None),
+        };
         let c = Canonical {
             name: self.name.clone(),
             sampler: self.sampler.name().into(),
@@ -817,6 +943,9 @@ impl Spec {
             placements: self.placements.iter().map(|p| p.name().into()).collect(),
             dt_s: self.dt_s,
             confirm_large: self.confirm_large,
+            designs,
+            designs_hash,
+            design_id,
             grid,
             bounds: self.resolve_bounds(model),
             output: CanonicalOutput {
@@ -931,7 +1060,7 @@ mod tests {
     fn an_unknown_sampler_lists_the_valid_ones() {
         assert_eq!(
             err("sampler = \"halton\"\n"),
-            "s.toml:1:11: sampler = \"halton\" is not known; use one of: grid, lhs, sobol"
+            "s.toml:1:11: sampler = \"halton\" is not known; use one of: grid, lhs, sobol, table"
         );
     }
 

@@ -171,13 +171,27 @@ impl Scratch {
                 keep_best(t, k as usize);
             }
         }
-        let rows = (!self.evals.is_empty()).then(|| store::record_batch(&self.evals, &self.ids));
+        let rows = (!self.evals.is_empty()).then(|| rows_of(plan, &self.evals, &self.ids));
         Done {
             batch,
             rows,
             top,
             groups,
         }
+    }
+}
+
+/// The Arrow rows of `evals` (design points `ids`), with their `design_id`s when the sweep's
+/// table has them.
+pub(crate) fn rows_of(plan: &Plan, evals: &[Evaluation], ids: &[u64]) -> RecordBatch {
+    if plan.sampler.has_design_id() {
+        let design_ids: Vec<i64> = ids
+            .iter()
+            .map(|&j| plan.sampler.design_id(j).unwrap_or_default())
+            .collect();
+        store::record_batch_with(evals, ids, Some(&design_ids))
+    } else {
+        store::record_batch(evals, ids)
     }
 }
 
