@@ -1,0 +1,330 @@
+"""Which design variables matter? Sobol sensitivity indices with SALib, evaluated by trainsweep.
+
+    python analysis/sensitivity.py                          # 1,024 base samples, all materials
+    python analysis/sensitivity.py --samples 256 --materials pvc copper --out out/sens
+
+1. A Saltelli sample (SALib's `sample.sobol`, first-order and total indices only, so
+   N x (D + 2) rows) over the Table 2 box of the six design variables.
+2. The rows become a design table (`DIR/designs.csv`, with `design_id` = row), which
+   `trainsweep sweep` evaluates through `sampler = "table"` for every material, with one piston
+   placement (`--placement`, default `behind`: the placement of the model's optimum).
+3. Per material, SALib's `analyze.sobol` gives the first-order (S1) and total (ST) indices,
+   with 95 % bootstrap confidence half-widths, of `t_finish_s`, `x_stop_m`, every constraint
+   margin and `feasible` (0 or 1).
+
+`t_finish_s` is undefined for a design that never reaches the finish line. Such a design gets
+the slowest finish time of its material in the sample (the output is censored at the slowest
+finisher): it is at least that slow, the output stays on the finishers' scale, and its
+variance is not swamped by an arbitrary penalty. (The handout's flat 100 s would be 20 times
+the spread of real finish times, and its indices would mostly repeat those of "finishes or
+not", which `margin_finish_m` and `feasible` already measure.) A material with no finisher in
+the sample, or an output that does not vary, has no indices: they are written as null.
+
+Writes:
+- `DIR/sensitivity.json`: `{material: {output: {variable: {"S1", "ST", "S1_conf", "ST_conf"}}}}`;
+- `DIR/sensitivity.png`: bars of S1 and ST for feasibility and finish time, per material;
+- `DIR/run.json`: the settings, the timing and, per material, the variable with the largest
+  total index for feasibility and for finish time (also printed as a table).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only, no display
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pyarrow.dataset as pads  # noqa: E402
+from SALib.analyze import sobol as sobol_analyze  # noqa: E402
+from SALib.sample import sobol as sobol_sample  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# Handout Table 2, the model's default box (docs/model.md).
+BOUNDS = {
+    "tank_length_m": (0.2, 0.3),
+    "tank_radius_m": (0.05, 0.2),
+    "p0_gauge_pa": (70_000.0, 200_000.0),
+    "gear_radius_m": (0.002, 0.01),
+    "stroke_m": (0.1, 0.5),
+    "piston_radius_m": (0.02, 0.04),
+}
+VARIABLES = list(BOUNDS)
+MATERIALS = [
+    "pvc",
+    "acrylic",
+    "galvanized_steel",
+    "stainless_steel",
+    "titanium",
+    "copper",
+    "aluminum_6061",
+]
+MARGINS = [
+    "margin_height_m",
+    "margin_width_m",
+    "margin_length_m",
+    "margin_gear_m",
+    "margin_wheel_slip_n",
+    "margin_finish_m",
+    "margin_track_end_m",
+    "margin_bounds",
+]
+OUTPUTS = ["t_finish_s", "x_stop_m", *MARGINS, "feasible"]
+
+
+def problem() -> dict:
+    """The SALib problem: the six variables over the Table 2 box."""
+    return {
+        "num_vars": len(VARIABLES),
+        "names": VARIABLES,
+        "bounds": [list(BOUNDS[v]) for v in VARIABLES],
+    }
+
+
+def saltelli(prob: dict, n: int, seed: int) -> np.ndarray:
+    """The Saltelli sample of `n` base samples (first and total order): n (D + 2) rows."""
+    return sobol_sample.sample(prob, n, calc_second_order=False, seed=seed)
+
+
+def indices(prob: dict, y: np.ndarray, seed: int) -> dict | None:
+    """S1, ST and their confidence half-widths per variable, or None when `y` is constant."""
+    y = np.asarray(y, dtype=float)
+    if not np.all(np.isfinite(y)) or np.ptp(y) == 0.0:
+        return None
+    si = sobol_analyze.analyze(prob, y, calc_second_order=False, seed=seed)
+    return {
+        name: {
+            "S1": float(si["S1"][i]),
+            "ST": float(si["ST"][i]),
+            "S1_conf": float(si["S1_conf"][i]),
+            "ST_conf": float(si["ST_conf"][i]),
+        }
+        for i, name in enumerate(prob["names"])
+    }
+
+
+def finish_time(t: np.ndarray) -> np.ndarray | None:
+    """t_finish_s with non-finishers (NaN) censored at the slowest finisher; None if none."""
+    t = np.asarray(t, dtype=float)
+    done = np.isfinite(t)
+    if not done.any():
+        return None
+    return np.where(done, t, t[done].max())
+
+
+def find_binary(given: str | None) -> Path:
+    for cand in (
+        given,
+        os.environ.get("TRAINSWEEP_BIN"),
+        ROOT / "target" / "release" / "trainsweep",
+        shutil.which("trainsweep"),
+    ):
+        if cand and Path(cand).is_file():
+            return Path(cand)
+    sys.exit(
+        "error: no trainsweep binary found; build it with `cargo build --release`, "
+        "or pass --trainsweep PATH (or set TRAINSWEEP_BIN)"
+    )
+
+
+def write_table(x: np.ndarray, path: Path) -> None:
+    """The design table: design_id (= row) and the six variables, exactly (repr round-trips)."""
+    with path.open("w") as f:
+        f.write("design_id," + ",".join(VARIABLES) + "\n")
+        for i, row in enumerate(x):
+            f.write(f"{i}," + ",".join(repr(float(v)) for v in row) + "\n")
+
+
+def evaluate(
+    binary: Path, x: np.ndarray, materials: list[str], placement: str, out: Path
+) -> dict[str, dict[str, np.ndarray]]:
+    """Runs the design table through `trainsweep sweep`; per material, each output by row."""
+    table = out / "designs.csv"
+    write_table(x, table)
+    spec = out / "sensitivity.toml"
+    spec.write_text(
+        'name = "sensitivity"\nsampler = "table"\ndesigns = "designs.csv"\n'
+        f"materials = {json.dumps(materials)}\nplacements = [{json.dumps(placement)}]\n"
+    )
+    data = out / "sweep"
+    if data.exists():
+        shutil.rmtree(data)
+    summary = data.with_name(data.name + ".summary.json")
+    if summary.exists():
+        summary.unlink()
+    run = subprocess.run(
+        [str(binary), "sweep", str(spec), "--out", str(data), "--quiet"],
+        capture_output=True,
+        text=True,
+    )
+    if run.returncode != 0:
+        sys.exit(f"error: trainsweep sweep failed ({run.returncode}):\n{run.stderr.strip()}")
+    cols = ["design_id", *OUTPUTS]
+    t = pads.dataset(data, format="parquet", partitioning="hive").to_table(
+        columns=[*cols, "material"]
+    )
+    res: dict[str, dict[str, np.ndarray]] = {}
+    mat = np.asarray(t.column("material").to_pylist())
+    ids = t.column("design_id").to_numpy()
+    for m in materials:
+        sel = np.flatnonzero(mat == m)
+        order = sel[np.argsort(ids[sel], kind="stable")]
+        if not np.array_equal(ids[order], np.arange(len(x))):
+            sys.exit(f"error: the dataset of {m} does not hold every design row once")
+        res[m] = {
+            c: t.column(c).to_numpy(zero_copy_only=False)[order].astype(float) for c in OUTPUTS
+        }
+    return res
+
+
+def analyse(prob: dict, outputs: dict[str, np.ndarray], seed: int) -> dict:
+    """Indices of every output of one material (None for those without)."""
+    out = {}
+    for name in OUTPUTS:
+        y = outputs[name]
+        if name == "t_finish_s":
+            y = finish_time(y)
+        out[name] = None if y is None else indices(prob, y, seed)
+    return out
+
+
+def top_variable(result: dict | None) -> tuple[str | None, bool]:
+    """The variable with the largest total index, and whether it is resolved: its confidence
+    interval lies above the runner-up's (else the sample is too small to tell them apart)."""
+    if not result:
+        return None, False
+    ranked = sorted(result, key=lambda v: result[v]["ST"], reverse=True)
+    first, second = result[ranked[0]], result[ranked[1]]
+    resolved = first["ST"] - first["ST_conf"] > second["ST"] + second["ST_conf"]
+    return ranked[0], bool(resolved)
+
+
+def bar_chart(results: dict, path: Path, n: int, placement: str) -> None:
+    """Per material (rows): S1 and ST with their confidence for feasibility and finish time."""
+    mats = list(results)
+    fig, axes = plt.subplots(
+        len(mats), 2, figsize=(11, 1.9 * len(mats) + 1.0), squeeze=False, sharex=True
+    )
+    xs = np.arange(len(VARIABLES))
+    w = 0.38
+    for r, m in enumerate(mats):
+        for c, (out, label) in enumerate((("feasible", "feasibility"), ("t_finish_s", "finish time"))):
+            ax = axes[r][c]
+            res = results[m][out]
+            ax.set_ylim(0, 1.05)
+            ax.grid(axis="y", color="0.9")
+            ax.set_title(f"{m}: {label}", fontsize=10, loc="left")
+            if res is None:
+                ax.text(0.5, 0.5, "no indices (the output does not vary)", ha="center",
+                        va="center", transform=ax.transAxes, color="0.4")
+                continue
+            s1 = [max(res[v]["S1"], 0.0) for v in VARIABLES]
+            st = [res[v]["ST"] for v in VARIABLES]
+            ax.bar(xs - w / 2, s1, w, yerr=[res[v]["S1_conf"] for v in VARIABLES],
+                   color="#1f77b4", label="first order S1", capsize=2)
+            ax.bar(xs + w / 2, st, w, yerr=[res[v]["ST_conf"] for v in VARIABLES],
+                   color="#ff7f0e", label="total ST", capsize=2)
+    for ax in axes[-1]:
+        ax.set_xticks(xs, [v.removesuffix("_m").removesuffix("_pa") for v in VARIABLES],
+                      rotation=25, ha="right")
+    axes[0][1].legend(loc="upper right", fontsize=8)
+    fig.suptitle(
+        f"Sobol indices over the Table 2 box (Saltelli, N = {n}, piston {placement}; "
+        "bars: 95 % confidence)", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def clean(obj):
+    """JSON without NaN: non-finite numbers become null."""
+    if isinstance(obj, dict):
+        return {k: clean(v) for k, v in obj.items()}
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--samples", type=int, default=1024,
+                    help="Saltelli base samples N (a power of two); rows = N x 8 (default 1024)")
+    ap.add_argument("--materials", nargs="+", default=MATERIALS, choices=MATERIALS,
+                    metavar="MATERIAL", help="materials to analyse (default: all seven)")
+    ap.add_argument("--placement", default="behind", choices=["behind", "underneath"],
+                    help="piston placement (default: behind)")
+    ap.add_argument("--out", type=Path, default=Path("out/sensitivity"),
+                    help="output directory (default: out/sensitivity)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the sample and the bootstrap")
+    ap.add_argument("--trainsweep", help="the trainsweep binary (default: target/release)")
+    args = ap.parse_args(argv)
+    n = args.samples
+    if n < 2 or n & (n - 1):
+        ap.error(f"--samples {n} must be a power of two of at least 2 (Sobol balance)")
+    materials = [m for m in MATERIALS if m in args.materials]
+    binary = find_binary(args.trainsweep)
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    t0 = time.perf_counter()
+    prob = problem()
+    x = saltelli(prob, n, args.seed)
+    t1 = time.perf_counter()
+    data = evaluate(binary, x, materials, args.placement, args.out)
+    t2 = time.perf_counter()
+    results = {m: analyse(prob, data[m], args.seed) for m in materials}
+    t3 = time.perf_counter()
+
+    (args.out / "sensitivity.json").write_text(json.dumps(clean(results), indent=1) + "\n")
+    bar_chart(results, args.out / "sensitivity.png", n, args.placement)
+    top = {}
+    for m in materials:
+        top[m] = {"feasible_designs": int(np.sum(data[m]["feasible"]))}
+        for out in ("feasible", "t_finish_s"):
+            var, resolved = top_variable(results[m][out])
+            top[m][out] = var
+            top[m][out + "_resolved"] = resolved
+    t4 = time.perf_counter()
+    run = {
+        "samples": n,
+        "rows": int(len(x)),
+        "materials": materials,
+        "placement": args.placement,
+        "seed": args.seed,
+        "t_finish_s_of_non_finishers": "the slowest finish time of the material in the sample",
+        "seconds": {"sample": t1 - t0, "trainsweep": t2 - t1, "indices": t3 - t2,
+                    "total": t4 - t0},
+        "top_total_index": top,
+    }
+    (args.out / "run.json").write_text(json.dumps(run, indent=1) + "\n")
+
+    print(f"{len(x)} designs x {len(materials)} materials, piston {args.placement}: "
+          f"{t4 - t0:.1f} s (trainsweep {t2 - t1:.1f} s, indices {t3 - t2:.1f} s)")
+    print(f"{'material':<18}{'feasible':>9}  {'largest ST, feasibility':<44}"
+          f"{'largest ST, finish time':<30}")
+    for m in materials:
+        def name(out):
+            v = top[m][out]
+            if v is None:
+                return "- (does not vary)"
+            r = results[m][out][v]
+            flag = "" if top[m][out + "_resolved"] else ", unresolved"
+            return f"{v} ({r['ST']:.2f} +- {r['ST_conf']:.2f}{flag})"
+        print(f"{m:<18}{top[m]['feasible_designs']:>9}  {name('feasible'):<44}"
+              f"{name('t_finish_s'):<30}")
+    print(f"wrote {args.out / 'sensitivity.json'}, {args.out / 'sensitivity.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,96 @@
+"""The sensitivity script: SALib's indices on Ishigami's function (known in closed form), and a
+small real run through `trainsweep sweep` with the table sampler."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sensitivity
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def ishigami(x: np.ndarray, a: float = 7.0, b: float = 0.1) -> np.ndarray:
+    return np.sin(x[:, 0]) + a * np.sin(x[:, 1]) ** 2 + b * x[:, 2] ** 4 * np.sin(x[:, 0])
+
+
+def ishigami_indices(a: float = 7.0, b: float = 0.1) -> tuple[list[float], list[float]]:
+    """Closed-form first-order and total indices (Ishigami and Homma 1990)."""
+    pi = math.pi
+    v1 = 0.5 * (1 + b * pi**4 / 5) ** 2
+    v2 = a**2 / 8
+    v13 = b**2 * pi**8 * (1 / 18 - 1 / 50)
+    var = v1 + v2 + v13
+    return [v1 / var, v2 / var, 0.0], [(v1 + v13) / var, v2 / var, v13 / var]
+
+
+def test_the_indices_of_ishigamis_function_match_the_closed_form():
+    prob = {"num_vars": 3, "names": ["x1", "x2", "x3"], "bounds": [[-math.pi, math.pi]] * 3}
+    x = sensitivity.saltelli(prob, 4096, seed=1)
+    assert x.shape == (4096 * 5, 3)
+    res = sensitivity.indices(prob, ishigami(x), seed=1)
+    s1, st = ishigami_indices()
+    for i, name in enumerate(prob["names"]):
+        assert res[name]["S1"] == pytest.approx(s1[i], abs=0.03), name
+        assert res[name]["ST"] == pytest.approx(st[i], abs=0.03), name
+        assert 0 < res[name]["ST_conf"] < 0.1
+    var, resolved = sensitivity.top_variable(res)
+    assert var == "x1" and resolved  # ST 0.558 vs 0.442
+
+
+def test_a_constant_output_has_no_indices_and_non_finishers_are_censored():
+    prob = sensitivity.problem()
+    assert sensitivity.indices(prob, np.ones(80), seed=0) is None
+    t = sensitivity.finish_time(np.array([5.5, np.nan, 6.25, np.nan]))
+    assert list(t) == [5.5, 6.25, 6.25, 6.25]
+    assert sensitivity.finish_time(np.array([np.nan, np.nan])) is None
+
+
+@pytest.fixture(scope="module")
+def binary() -> Path:
+    path = Path(os.environ.get("TRAINSWEEP_BIN", ROOT / "target" / "release" / "trainsweep"))
+    if not path.exists():
+        subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True)
+    return path
+
+
+def test_a_small_real_run_writes_the_indices_of_every_output(tmp_path, binary, capsys):
+    out = tmp_path / "sens"
+    code = sensitivity.main(
+        ["--samples", "64", "--materials", "copper", "pvc", "--out", str(out),
+         "--trainsweep", str(binary)]
+    )
+    assert code == 0
+    res = json.loads((out / "sensitivity.json").read_text())
+    assert list(res) == ["pvc", "copper"]
+    for m in res:
+        assert set(res[m]) == set(sensitivity.OUTPUTS)
+        for name in ("t_finish_s", "x_stop_m", "margin_wheel_slip_n", "margin_height_m"):
+            got = res[m][name]
+            assert set(got) == set(sensitivity.VARIABLES), (m, name)
+            for v in got.values():
+                assert set(v) == {"S1", "ST", "S1_conf", "ST_conf"}
+                assert all(isinstance(x, float) for x in v.values())
+        # the height margin depends on the tank radius alone (piston behind): the other total
+        # indices are exactly 0, and its own are 1 up to the noise of 64 base samples
+        h = res[m]["margin_height_m"]
+        assert h["tank_radius_m"]["ST"] == pytest.approx(1.0, abs=0.3)
+        assert h["tank_radius_m"]["S1"] == pytest.approx(1.0, abs=0.5)
+        assert max(abs(h[v]["ST"]) for v in sensitivity.VARIABLES if v != "tank_radius_m") < 1e-12
+    # no PVC design of this sample is feasible: no indices, written as null
+    assert res["pvc"]["feasible"] is None
+    run = json.loads((out / "run.json").read_text())
+    assert run["rows"] == 64 * 8 and run["placement"] == "behind"
+    assert run["top_total_index"]["pvc"]["feasible"] is None
+    assert (out / "sensitivity.png").read_bytes()[:4] == b"\x89PNG"
+    # the sweep's rows are exactly the design table's
+    table = (out / "designs.csv").read_text().splitlines()
+    assert len(table) == 64 * 8 + 1 and table[0].startswith("design_id,tank_length_m")
+    assert "copper" in capsys.readouterr().out
