@@ -64,7 +64,7 @@ def binary() -> Path:
 def test_a_small_real_run_writes_the_indices_of_every_output(tmp_path, binary, capsys):
     out = tmp_path / "sens"
     code = sensitivity.main(
-        ["--samples", "64", "--materials", "copper", "pvc", "--out", str(out),
+        ["--samples", "256", "--materials", "copper", "pvc", "--out", str(out),
          "--trainsweep", str(binary)]
     )
     assert code == 0
@@ -79,18 +79,18 @@ def test_a_small_real_run_writes_the_indices_of_every_output(tmp_path, binary, c
                 assert set(v) == {"S1", "ST", "S1_conf", "ST_conf"}
                 assert all(isinstance(x, float) for x in v.values())
         # the height margin depends on the tank radius alone (piston behind): the other total
-        # indices are exactly 0, and its own are 1 up to the noise of 64 base samples
+        # indices are exactly 0, and its own are 1
         h = res[m]["margin_height_m"]
-        assert h["tank_radius_m"]["ST"] == pytest.approx(1.0, abs=0.3)
-        assert h["tank_radius_m"]["S1"] == pytest.approx(1.0, abs=0.5)
+        assert h["tank_radius_m"]["ST"] == pytest.approx(1.0, abs=1e-3)
+        assert h["tank_radius_m"]["S1"] == pytest.approx(1.0, abs=1e-3)
         assert max(abs(h[v]["ST"]) for v in sensitivity.VARIABLES if v != "tank_radius_m") < 1e-12
     # no PVC design of this sample is feasible: no indices, written as null
     assert res["pvc"]["feasible"] is None
     run = json.loads((out / "run.json").read_text())
-    assert run["rows"] == 64 * 8 and run["placement"] == "behind"
+    assert run["rows"] == 256 * 8 and run["placement"] == "behind"
     assert run["top_total_index"]["pvc"]["feasible"] is None
     assert (out / "sensitivity.png").read_bytes()[:4] == b"\x89PNG"
     # the sweep's rows are exactly the design table's
     table = (out / "designs.csv").read_text().splitlines()
-    assert len(table) == 64 * 8 + 1 and table[0].startswith("design_id,tank_length_m")
+    assert len(table) == 256 * 8 + 1 and table[0].startswith("design_id,tank_length_m")
     assert "copper" in capsys.readouterr().out
