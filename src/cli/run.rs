@@ -256,6 +256,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             traj.to_csv().as_bytes(),
         )?;
     }
+    let design_maps = match &optimum {
+        Some((eval, _)) => report::design_map::design_maps(&params, &sim, &eval.design, out)?,
+        None => Vec::new(),
+    };
     let ropt = RobustnessOptions::default();
     let realistic_parts = realistic.map(|r| {
         (
@@ -305,6 +309,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 plot_svg: "realistic.svg",
             }),
         stages: &stages,
+        design_maps: &design_maps,
     };
     report::write_atomic(&out.join("report.md"), memo.to_markdown().as_bytes())?;
     let data = json!({

@@ -17,6 +17,7 @@
 //! Files are written atomically ([`write_atomic`]): to a hidden temporary name in the same
 //! directory, then renamed, so a reader never sees half a file.
 
+pub mod design_map;
 pub mod json;
 pub mod plot;
 pub mod run;

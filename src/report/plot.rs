@@ -32,7 +32,7 @@ const TRACK_END_COLOR: RGBColor = RGBColor(90, 90, 90);
 const THRUST_COLOR: RGBColor = RGBColor(255, 127, 14);
 
 /// Registers the embedded DejaVu Sans as `sans-serif` (once per process).
-fn register_fonts() {
+pub(crate) fn register_fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The embedded font always parses; if it did not, text would be missing, not wrong.

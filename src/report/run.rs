@@ -45,6 +45,8 @@ pub struct RunReport<'a> {
     pub realistic: Option<RealisticSection<'a>>,
     /// Wall time of each stage (name, seconds).
     pub stages: &'a [(&'static str, f64)],
+    /// The design maps of the optimum (none when there is no optimum).
+    pub design_maps: &'a [super::design_map::DesignMap],
 }
 
 fn secs(t: Option<f64>) -> String {
@@ -100,6 +102,8 @@ impl RunReport<'_> {
                 );
             }
         }
+
+        s.push_str(&super::design_map::section_markdown(self.design_maps));
 
         let _ = writeln!(s, "## Optimum per material and placement\n");
         let _ = writeln!(s, "{}", output::summary_table(self.refine).to_markdown());
