@@ -61,6 +61,9 @@ fn run_goes_from_a_spec_to_a_report_with_every_table_and_valid_images() {
         "### Robustness",
         "](optimum.png)",
         "](realistic.png)",
+        "## Design maps",
+        "](design_map_1.png)",
+        "](design_map_3.png)",
         "## The sweep",
     ] {
         assert!(report.contains(needle), "report.md lacks {needle:?}");
@@ -80,6 +83,16 @@ fn run_goes_from_a_spec_to_a_report_with_every_table_and_valid_images() {
         );
     }
     // Every linked image exists next to the report and is valid.
+    for name in ["design_map_1", "design_map_2", "design_map_3"] {
+        assert!(is_png(&out.join(format!("{name}.png"))), "{name}.png");
+        assert!(is_svg(&out.join(format!("{name}.svg"))), "{name}.svg");
+    }
+    // Each map's sentence names what binds at the optimum (the winner is on the wheel slip
+    // limit, whatever the slice).
+    let maps = report.split("## Design maps").nth(1).unwrap();
+    let maps = maps.split("## Optimum per material").next().unwrap();
+    assert_eq!(maps.matches("the optimum sits on the").count(), 3, "{maps}");
+    assert!(maps.contains("wheel_slip"), "{maps}");
     for name in ["optimum", "realistic"] {
         assert!(is_png(&out.join(format!("{name}.png"))), "{name}.png");
         assert!(is_svg(&out.join(format!("{name}.svg"))), "{name}.svg");

@@ -5,10 +5,13 @@
 //! the optimum (`|dt/du|`, u the variable scaled to its Table 2 range, by central differences);
 //! the three strongest give three slices, one per pair. Each slice holds the other four
 //! variables, the material and the placement at the optimum and evaluates a
-//! [`GRID`] x [`GRID`] grid over a window around it ([`WINDOW`] of each range, moved inside
-//! Table 2). Drawn on it:
+//! [`GRID`] x [`GRID`] grid over a window around it. The window is found on a coarse grid over
+//! the whole Table 2 range of the pair: the box around the feasible points and the optimum,
+//! three times as wide (at least [`MIN_WINDOW`] of each range), moved inside Table 2. The
+//! feasible region is a thin sliver of the box, so a fixed window would show it as a speck.
+//! Drawn on it:
 //! - finish-time contours (grey, labelled in seconds), from marching squares over `t_finish`
-//!   where the train finishes;
+//!   where the train finishes, and the optimum's own finish time (black);
 //! - the zero-margin curve of every constraint that changes sign in the window, in its own
 //!   colour and labelled with its name (the frame itself is the `bounds` constraint when the
 //!   window touches a Table 2 limit);
@@ -34,8 +37,10 @@ use crate::sim::{evaluate, Evaluation, SimOptions, Status};
 
 /// Grid points per axis.
 pub const GRID: usize = 161;
-/// Width of the window on each axis, as a share of the variable's Table 2 range.
-pub const WINDOW: f64 = 0.5;
+/// The narrowest window on each axis, as a share of the variable's Table 2 range.
+pub const MIN_WINDOW: f64 = 0.1;
+/// Points per axis of the coarse grid that finds the feasible region.
+const COARSE: usize = 81;
 /// Figure size in pixels.
 pub const MAP_SIZE: (u32, u32) = (960, 780);
 
@@ -115,12 +120,48 @@ pub fn ranked_variables(params: &Params, sim: &SimOptions, best: &Design) -> Vec
     out
 }
 
-/// The window of `var` around `x`: [`WINDOW`] of its range, moved inside it.
-fn window(params: &Params, var: Var, x: f64) -> Span<f64> {
+/// A window of width `w` (at least [`MIN_WINDOW`] of the range, at most all of it) centred on
+/// `c` where possible, moved inside the range of `var`.
+fn window(params: &Params, var: Var, c: f64, w: f64) -> Span<f64> {
     let r = params.bounds.get(var);
-    let w = WINDOW * (r.hi - r.lo);
-    let lo = (x - w / 2.0).clamp(r.lo, r.hi - w);
+    let w = w.clamp(MIN_WINDOW * (r.hi - r.lo), r.hi - r.lo);
+    let lo = (c - w / 2.0).clamp(r.lo, r.hi - w);
     lo..lo + w
+}
+
+/// The windows of the pair `(x, y)`: three times the box of the feasible points (found on a
+/// coarse grid over the whole range) and the optimum.
+fn windows(
+    params: &Params,
+    sim: &SimOptions,
+    best: &Design,
+    x: Var,
+    y: Var,
+) -> (Span<f64>, Span<f64>) {
+    let (rx, ry) = (params.bounds.get(x), params.bounds.get(y));
+    let at =
+        |r: crate::model::Range, i: usize| r.lo + (r.hi - r.lo) * i as f64 / (COARSE - 1) as f64;
+    let feasible: Vec<(f64, f64)> = (0..COARSE * COARSE)
+        .into_par_iter()
+        .filter_map(|k| {
+            let (px, py) = (at(rx, k % COARSE), at(ry, k / COARSE));
+            let mut d = *best;
+            d.set(x, px);
+            d.set(y, py);
+            evaluate(params, &d, sim).feasible().then_some((px, py))
+        })
+        .collect();
+    let (mut x0, mut x1, mut y0, mut y1) = (best.get(x), best.get(x), best.get(y), best.get(y));
+    for (px, py) in feasible {
+        x0 = x0.min(px);
+        x1 = x1.max(px);
+        y0 = y0.min(py);
+        y1 = y1.max(py);
+    }
+    (
+        window(params, x, (x0 + x1) / 2.0, 3.0 * (x1 - x0)),
+        window(params, y, (y0 + y1) / 2.0, 3.0 * (y1 - y0)),
+    )
 }
 
 /// The evaluated slice.
@@ -136,8 +177,7 @@ struct Slice {
 
 impl Slice {
     fn new(params: &Params, sim: &SimOptions, best: &Design, x: Var, y: Var) -> Self {
-        let wx = window(params, x, best.get(x));
-        let wy = window(params, y, best.get(y));
+        let (wx, wy) = windows(params, sim, best, x, y);
         let lin = |w: &Span<f64>| -> Vec<f64> {
             (0..GRID)
                 .map(|i| w.start + (w.end - w.start) * i as f64 / (GRID - 1) as f64)
@@ -317,6 +357,7 @@ impl Figure<'_> {
         let mut chart = ChartBuilder::on(root)
             .caption(&self.title, (FONT, 21).into_font().style(FontStyle::Bold))
             .margin(16)
+            .margin_top(24)
             .x_label_area_size(52)
             .y_label_area_size(78)
             .build_cartesian_2d(x0..x1, y0..y1)?;
@@ -387,12 +428,21 @@ impl Figure<'_> {
                 first = false;
             }
             if let Some(p) = label_at(&segs, 0.35) {
-                chart.draw_series(std::iter::once(Text::new(
-                    fmt_t(level),
-                    p,
-                    label_font.clone(),
-                )))?;
+                chart.draw_series(std::iter::once(
+                    EmptyElement::at(p) + Text::new(fmt_t(level), (3, 2), label_font.clone()),
+                ))?;
             }
+        }
+        // the optimum's finish time: the feasible region touches it only at the optimum
+        if let Some(tb) = s.best.outcome.t_finish_s {
+            let segs = contour(&xs, &ys, &t, tb);
+            chart
+                .draw_series(
+                    segs.iter()
+                        .map(|sg| PathElement::new(sg.to_vec(), BLACK.stroke_width(2))),
+                )?
+                .label(format!("t_finish = {} (the optimum's)", fmt_t(tb)))
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 22, y)], BLACK.stroke_width(2)));
         }
 
         // zero-margin curves, labelled
@@ -410,12 +460,15 @@ impl Figure<'_> {
                 )?
                 .label(format!("{} margin = 0", c.name()))
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 22, y)], col.stroke_width(3)));
-            if let Some(p) = label_at(&segs, 0.15 + 0.2 * (k % 4) as f64) {
-                chart.draw_series(std::iter::once(Text::new(
-                    c.name().to_string(),
-                    p,
-                    (FONT, 17).into_font().style(FontStyle::Bold).color(&col),
-                )))?;
+            if let Some(p) = label_at(&segs, 0.2 + 0.2 * (k % 4) as f64) {
+                chart.draw_series(std::iter::once(
+                    EmptyElement::at(p)
+                        + Text::new(
+                            c.name().to_string(),
+                            (6, -20),
+                            (FONT, 17).into_font().style(FontStyle::Bold).color(&col),
+                        ),
+                ))?;
             }
         }
 
@@ -602,9 +655,10 @@ pub fn section_markdown(maps: &[DesignMap]) -> String {
         "Slices of the design space through the optimum, over the pairs of the three variables \
          the finish time is most sensitive to there; the other variables stay at the optimum. \
          Grey: finish-time contours. Coloured: the zero-margin curve of each constraint that \
-         changes sign in the slice. Green: feasible. Black dot: the optimum. Each window spans \
-         {:.0} % of the Table 2 range of its variables.\n",
-        WINDOW * 100.0
+         changes sign in the slice. Green: feasible. Black dot: the optimum; black line: \
+         the contour of its finish time. Each window is zoomed onto the feasible region around the \
+         optimum (three times its extent, at least {:.0} % of the Table 2 range).\n",
+        MIN_WINDOW * 100.0
     );
     for m in maps {
         let _ = writeln!(
@@ -661,12 +715,16 @@ mod tests {
     #[test]
     fn the_window_stays_inside_table_2() {
         let p = Params::default();
-        let w = window(&p, Var::Stroke, 0.5);
+        let w = window(&p, Var::Stroke, 0.5, 0.2);
         assert!(
             (w.end - 0.5).abs() < 1e-12 && (w.start - 0.3).abs() < 1e-12,
             "{w:?}"
         );
-        let w = window(&p, Var::Stroke, 0.3);
+        let w = window(&p, Var::Stroke, 0.3, 0.2);
         assert!((w.start - 0.2).abs() < 1e-12, "{w:?}");
+        let w = window(&p, Var::Stroke, 0.3, 0.0); // at least a tenth of the range
+        assert!((w.end - w.start - 0.04).abs() < 1e-12, "{w:?}");
+        let w = window(&p, Var::Stroke, 0.3, 9.0); // at most all of it
+        assert_eq!(w, 0.1..0.5);
     }
 }
