@@ -169,7 +169,7 @@ fn a_table_sweep_evaluates_every_row_and_carries_its_design_id() {
         .output()
         .unwrap();
     let canon = String::from_utf8(canon.stdout).unwrap();
-    assert!(canon.contains("designs_hash = \"fnv1a64:"), "{canon}");
+    assert!(canon.contains("designs_hash = \"fnv64w:"), "{canon}");
     assert!(canon.contains("design_id = true"), "{canon}");
 }
 
@@ -258,5 +258,5 @@ fn a_changed_table_is_refused_on_resume() {
     let o = sweep(&["--resume"]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("designs_hash: \"fnv1a64:"), "{err}");
+    assert!(err.contains("designs_hash: \"fnv64w:"), "{err}");
 }

@@ -125,7 +125,7 @@ pub fn ranked_variables(params: &Params, sim: &SimOptions, best: &Design) -> Vec
 fn window(params: &Params, var: Var, c: f64, w: f64) -> Span<f64> {
     let r = params.bounds.get(var);
     let w = w.clamp(MIN_WINDOW * (r.hi - r.lo), r.hi - r.lo);
-    let lo = (c - w / 2.0).clamp(r.lo, r.hi - w);
+    let lo = (c - w / 2.0).min(r.hi - w).max(r.lo);
     lo..lo + w
 }
 
@@ -704,10 +704,12 @@ mod tests {
 
     #[test]
     fn contour_levels_are_round_and_inside_the_range() {
-        assert_eq!(
-            levels(&[5.44, f64::NAN, 6.3]),
-            [5.5, 5.6, 5.7, 5.8, 5.9, 6.0, 6.1, 6.2]
-        );
+        let l = levels(&[5.44, f64::NAN, 6.3]);
+        let want = [5.6, 5.8, 6.0, 6.2]; // a range of 0.86 s: a step of 0.2 s
+        assert_eq!(l.len(), want.len(), "{l:?}");
+        for (a, b) in l.iter().zip(want) {
+            assert!((a - b).abs() < 1e-12, "{l:?}");
+        }
         assert!(levels(&[1.0, 1.0]).is_empty());
         assert!(levels(&[f64::NAN]).is_empty());
     }

@@ -9,7 +9,7 @@
 //! - The file is read once, checked whole before anything runs, and held as six numbers per
 //!   row (48 bytes, 56 with `design_id`). A missing column, a value that is not a number, NaN
 //!   or an infinity is an error naming the file, the row and the column.
-//! - Its content hash (FNV-1a, 64 bit, over the file's bytes) is part of the sweep's identity,
+//! - Its content hash (64 bit, over the file's bytes) is part of the sweep's identity,
 //!   so a resumed sweep whose table changed is refused.
 //!
 //! The format follows the extension: `.parquet` (or `.pq`) is Parquet, anything else CSV
@@ -57,20 +57,36 @@ impl PartialEq for DesignTable {
 
 impl Eq for DesignTable {}
 
-/// FNV-1a (64 bit) of everything `r` yields.
+/// The content hash of a file: FNV-1a's step (xor, multiply by the 64-bit FNV prime) over the
+/// file's 64-bit little-endian words (the last one zero-padded), then its length, then the
+/// splitmix64 finaliser. Word by word it runs at several GB/s, so hashing never limits the read.
 fn content_hash(path: &Path) -> Result<u64> {
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
     let mut f = File::open(path).map_err(|e| Error::io(path, e))?;
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut buf = vec![0u8; 1 << 16];
+    let mut len = 0u64;
+    let mut buf = vec![0u8; 1 << 20];
+    let mut fill = 0usize;
     loop {
-        let n = f.read(&mut buf).map_err(|e| Error::io(path, e))?;
+        let n = f.read(&mut buf[fill..]).map_err(|e| Error::io(path, e))?;
+        fill += n;
+        len += n as u64;
+        if n != 0 && fill < buf.len() {
+            continue;
+        }
+        let words = fill / 8;
+        for w in buf[..words * 8].chunks_exact(8) {
+            h = (h ^ u64::from_le_bytes(w.try_into().expect("8 bytes"))).wrapping_mul(PRIME);
+        }
         if n == 0 {
-            return Ok(h);
+            if fill % 8 != 0 {
+                let mut last = [0u8; 8];
+                last[..fill % 8].copy_from_slice(&buf[words * 8..fill]);
+                h = (h ^ u64::from_le_bytes(last)).wrapping_mul(PRIME);
+            }
+            return Ok(super::perm::mix64(h ^ len));
         }
-        for &b in &buf[..n] {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
+        fill = 0;
     }
 }
 
@@ -123,9 +139,9 @@ impl DesignTable {
         self.points.is_empty()
     }
 
-    /// The content hash as written in the canonical spec: `fnv1a64:<16 hex digits>`.
+    /// The content hash as written in the canonical spec: `fnv64w:<16 hex digits>`.
     pub fn hash_hex(&self) -> String {
-        format!("fnv1a64:{:016x}", self.hash)
+        format!("fnv64w:{:016x}", self.hash)
     }
 
     /// Whether the table has a `design_id` column.
@@ -179,11 +195,14 @@ fn at(path: &Path, row: usize, col: &str, message: String) -> Error {
     }
 }
 
-/// A design value: finite, or an error naming row and column.
-fn value(path: &Path, row: usize, var: Var, x: f64, shown: &str) -> Result<f64> {
+/// A design value: finite, or an error naming row and column (`shown` formats the cell, only
+/// for the message).
+#[inline]
+fn value(path: &Path, row: usize, var: Var, x: f64, shown: impl Fn() -> String) -> Result<f64> {
     if x.is_finite() {
         Ok(x)
     } else {
+        let shown = shown();
         Err(at(
             path,
             row,
@@ -218,7 +237,6 @@ fn read_csv(path: &Path) -> Result<Columns> {
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
-        .trim(csv::Trim::All)
         .buffer_capacity(1 << 18)
         .from_reader(file);
     let csv_err = |e: csv::Error| {
@@ -237,6 +255,7 @@ fn read_csv(path: &Path) -> Result<Columns> {
         .map(|h| {
             String::from_utf8_lossy(h)
                 .trim_start_matches('\u{feff}')
+                .trim()
                 .to_string()
         })
         .collect();
@@ -252,13 +271,13 @@ fn read_csv(path: &Path) -> Result<Columns> {
     let mut row = 0usize;
     while rdr.read_byte_record(&mut rec).map_err(csv_err)? {
         let field = |c: usize| rec.get(c).unwrap_or(b"");
-        let text = |c: usize| String::from_utf8_lossy(field(c)).into_owned();
+        let text = |c: usize| String::from_utf8_lossy(field(c)).trim().to_string();
         let mut x = [0.0; 6];
         for (v, var) in Var::ALL.into_iter().enumerate() {
             let f = field(idx[v]);
             let parsed = std::str::from_utf8(f)
                 .ok()
-                .and_then(|s| s.parse::<f64>().ok());
+                .and_then(|s| s.trim().parse::<f64>().ok());
             let Some(p) = parsed else {
                 let shown = text(idx[v]);
                 return Err(at(
@@ -272,13 +291,13 @@ fn read_csv(path: &Path) -> Result<Columns> {
                     },
                 ));
             };
-            x[v] = value(path, row, var, p, &text(idx[v]))?;
+            x[v] = value(path, row, var, p, || text(idx[v]))?;
         }
         points.push(x);
         if let (Some(c), Some(ids)) = (id_col, ids.as_mut()) {
             let parsed = std::str::from_utf8(field(c))
                 .ok()
-                .and_then(|s| s.parse::<i64>().ok());
+                .and_then(|s| s.trim().parse::<i64>().ok());
             let Some(id) = parsed else {
                 return Err(at(
                     path,
@@ -420,7 +439,7 @@ fn read_parquet(path: &Path) -> Result<Columns> {
                         format!("the value is null; give a number in {}", var.unit()),
                     ));
                 };
-                x[v] = value(path, row, var, p, &p.to_string())?;
+                x[v] = value(path, row, var, p, || p.to_string())?;
             }
             points.push(x);
         }
@@ -486,7 +505,7 @@ mod tests {
         assert_eq!(t.len(), 2);
         assert_eq!(t.point(0), [0.25, 0.115, 96000.0, 0.005, 0.3, 0.03]);
         assert_eq!(t.design_id(1), Some(-2));
-        assert!(t.hash_hex().starts_with("fnv1a64:"));
+        assert!(t.hash_hex().starts_with("fnv64w:"));
         t.check_bounds(&Bounds::default()).unwrap();
     }
 
@@ -609,6 +628,26 @@ mod tests {
             m.ends_with("column stroke_m has type Utf8, which is not numeric; store it as float64"),
             "{m}"
         );
+    }
+
+    #[test]
+    fn the_hash_reads_across_buffers_and_sees_every_byte_and_the_length() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("x.bin");
+        let bytes: Vec<u8> = (0..2_500_003u32).map(|i| (i * 7 + i / 251) as u8).collect();
+        std::fs::write(&p, &bytes).unwrap();
+        let h = content_hash(&p).unwrap();
+        assert_eq!(content_hash(&p).unwrap(), h);
+        for at in [0usize, 1 << 20, 1_500_001, 2_500_002] {
+            let mut b = bytes.clone();
+            b[at] ^= 1;
+            std::fs::write(&p, &b).unwrap();
+            assert_ne!(content_hash(&p).unwrap(), h, "byte {at}");
+        }
+        let mut b = bytes.clone();
+        b.push(0);
+        std::fs::write(&p, &b).unwrap();
+        assert_ne!(content_hash(&p).unwrap(), h, "a trailing zero byte");
     }
 
     #[test]
