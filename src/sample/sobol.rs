@@ -59,13 +59,26 @@ fn direction_numbers() -> &'static [[u32; BITS]; 6] {
 /// strata.sort();
 /// assert_eq!(strata, (0..64).collect::<Vec<_>>());
 /// ```
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct Sobol {
     n: u64,
     seed: u64,
-    dirs: [[u32; BITS]; 6],
+    /// Per dimension and byte of the index, the XOR of the direction numbers of that byte's
+    /// set bits: a point is four lookups per dimension instead of one XOR per set bit.
+    bytes: Box<[[[u32; 256]; 4]; 6]>,
     scramble: [u32; 6],
     ranges: [Range; 6],
+}
+
+impl std::fmt::Debug for Sobol {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Sobol")
+            .field("n", &self.n)
+            .field("seed", &self.seed)
+            .field("scramble", &self.scramble)
+            .field("ranges", &self.ranges)
+            .finish()
+    }
 }
 
 impl Sobol {
@@ -80,10 +93,21 @@ impl Sobol {
             "a Sobol sampler serves 1 ..= 2^32 points, not {n}"
         );
         let base = mix64(seed ^ 0x534f_424f_4c53_4551); // "SOBOLSEQ"
+        let dirs = direction_numbers();
+        let mut bytes = Box::new([[[0u32; 256]; 4]; 6]);
+        for (d, table) in bytes.iter_mut().enumerate() {
+            for (b, t) in table.iter_mut().enumerate() {
+                for (v, x) in t.iter_mut().enumerate() {
+                    *x = (0..8)
+                        .filter(|k| v >> k & 1 == 1)
+                        .fold(0, |acc, k| acc ^ dirs[d][8 * b + k]);
+                }
+            }
+        }
         Sobol {
             n,
             seed,
-            dirs: *direction_numbers(),
+            bytes,
             scramble: std::array::from_fn(|d| {
                 sobol_burley::parts::hash(splitmix(base, d as u64) as u32)
             }),
@@ -110,13 +134,12 @@ impl Sobol {
     #[inline]
     pub fn bits(&self, d: usize, j: u64) -> u32 {
         debug_assert!(j < self.n);
-        let dirs = &self.dirs[d];
-        let mut rest = j as u32; // j < 2^32
-        let mut x = 0u32;
-        while rest != 0 {
-            x ^= dirs[rest.trailing_zeros() as usize];
-            rest &= rest - 1;
-        }
+        let t = &self.bytes[d];
+        let j = j as u32; // j < 2^32
+        let x = t[0][(j & 0xff) as usize]
+            ^ t[1][(j >> 8 & 0xff) as usize]
+            ^ t[2][(j >> 16 & 0xff) as usize]
+            ^ t[3][(j >> 24) as usize];
         sobol_burley::parts::owen_scramble_rev(x.reverse_bits(), self.scramble[d]).reverse_bits()
     }
 
@@ -240,6 +263,34 @@ mod tests {
         for d in 0..6 {
             let mean: f64 = (0..n).map(|j| s.unit(j)[d]).sum::<f64>() / n as f64;
             assert!((mean - 0.5).abs() < 1e-4, "dim {d}: mean {mean}");
+        }
+    }
+
+    #[test]
+    fn the_byte_tables_give_the_xor_of_the_direction_numbers() {
+        let s = Sobol::new(MAX_SOBOL_SAMPLES, 8, &Bounds::default());
+        let dirs = direction_numbers();
+        for j in [
+            0u64,
+            1,
+            2,
+            3,
+            255,
+            256,
+            65_535,
+            1 << 20,
+            123_456_789,
+            (1 << 32) - 1,
+        ] {
+            for d in 0..6 {
+                let plain = (0..32)
+                    .filter(|k| j >> k & 1 == 1)
+                    .fold(0u32, |acc, k| acc ^ dirs[d][k]);
+                let want =
+                    sobol_burley::parts::owen_scramble_rev(plain.reverse_bits(), s.scramble[d])
+                        .reverse_bits();
+                assert_eq!(s.bits(d, j), want, "j {j}, dim {d}");
+            }
         }
     }
 
