@@ -376,9 +376,17 @@ fn read_parquet(path: &Path) -> Result<Columns> {
     use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
     use parquet::arrow::ProjectionMask;
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    let pq_err = |e: &dyn std::fmt::Display| Error::File {
-        path: path.to_path_buf(),
-        message: format!("not readable as Parquet ({e})"),
+    let pq_err = |e: &dyn std::fmt::Display| {
+        let e = e.to_string();
+        let hint = if e.contains("Disabled feature") {
+            "; write the table uncompressed or with zstd or snappy compression"
+        } else {
+            ""
+        };
+        Error::File {
+            path: path.to_path_buf(),
+            message: format!("not readable as Parquet ({e}){hint}"),
+        }
     };
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| pq_err(&e))?;
     let schema = builder.schema().clone();
