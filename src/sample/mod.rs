@@ -22,6 +22,7 @@
 //! Every material and placement of a sweep uses the same sampler, so they see the same design
 //! points and compare like for like.
 
+mod batch;
 mod perm;
 mod sobol;
 mod table;
@@ -35,6 +36,9 @@ use perm::{mix64, splitmix};
 
 /// 2^-53: turns the top 53 bits of a hash into a number in [0, 1).
 const UNIT: f64 = 1.0 / (1u64 << 53) as f64;
+
+/// The multiplier of the jitter hash.
+const JITTER_MUL: u64 = 0xd1b5_4a32_d192_ed03;
 
 /// A mixed-radix grid with inclusive end points.
 ///
@@ -185,7 +189,7 @@ impl Lhs {
         let inv_n = 1.0 / self.n as f64;
         std::array::from_fn(|v| {
             let s = self.perms[v].apply(j);
-            let h = (j ^ self.jitter_keys[v]).wrapping_mul(0xd1b5_4a32_d192_ed03);
+            let h = (j ^ self.jitter_keys[v]).wrapping_mul(JITTER_MUL);
             let jitter = ((h >> 11) as f64 * UNIT).clamp(JITTER_GUARD, 1.0 - JITTER_GUARD);
             (s as f64 + jitter) * inv_n
         })

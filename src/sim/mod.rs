@@ -24,9 +24,10 @@
 
 pub mod batch;
 pub mod coast;
+mod simd;
 pub mod study;
 
-pub use batch::evaluate_many;
+pub use batch::{evaluate_many, evaluate_many_with, KernelPath};
 
 use crate::model::{Derived, Design, Margins, Params, Violations};
 
@@ -616,6 +617,19 @@ pub(crate) fn coast_after<S: Sink>(
         }
     }
     outcome
+}
+
+/// What the kernel knows of a design at the start line, before any step: whether the train
+/// starts (the net force at rest is positive), and the traction there (N). A run's traction
+/// maximum is at least this, so a design that slips here slips in its run; one that does not
+/// start has exactly this traction (the static drive) and never finishes. Exactly the numbers
+/// [`evaluate`] starts from.
+pub fn start_line(p: &Params, d: &Design, derived: &Derived, dt: f64) -> (bool, f64) {
+    let tr = Train::new(p, d, derived);
+    match Thrust::start(&tr, dt, &mut ()) {
+        Ok((th, _)) => (true, th.out.max_traction_n),
+        Err(done) => (false, done.outcome.max_traction_n),
+    }
 }
 
 /// Simulates one design: the kernel alone, no constraints. Allocates nothing.

@@ -148,6 +148,10 @@ pub struct OutputSpec {
     pub chunk_rows: u64,
     /// Page compression.
     pub compression: Compression,
+    /// With `keep = "feasible"` or `"top"`: do not integrate designs known to be infeasible
+    /// before their run (exact screening; default on). Off, every design is integrated, so
+    /// the `finish` and `track_end` counts cover every design.
+    pub screen: bool,
 }
 
 impl OutputSpec {
@@ -273,6 +277,7 @@ struct RawOutput {
     chunk_rows: Option<Spanned<i64>>,
     compression: Option<Spanned<String>>,
     zstd_level: Option<Spanned<i64>>,
+    screen: Option<bool>,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -321,6 +326,9 @@ struct CanonicalOutput {
     compression: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     zstd_level: Option<i32>,
+    /// Written only when off (the default is on).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    screen: Option<bool>,
 }
 
 /// Builds validation errors that point at a value in the spec text.
@@ -385,7 +393,7 @@ fn thousands(n: u128) -> String {
     let s = n.to_string();
     let mut out = String::with_capacity(s.len() + s.len() / 3);
     for (i, c) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i) % 3 == 0 {
+        if i > 0 && (s.len() - i).is_multiple_of(3) {
             out.push(',');
         }
         out.push(c);
@@ -741,8 +749,10 @@ impl Spec {
             row_group_rows: DEFAULT_ROW_GROUP_ROWS,
             chunk_rows: DEFAULT_CHUNK_ROWS,
             compression: Compression::Zstd(DEFAULT_ZSTD_LEVEL),
+            screen: true,
         };
         let Some(raw) = raw else { return Ok(out) };
+        out.screen = raw.screen.unwrap_or(true);
         if let Some(d) = &raw.dir {
             if d.get_ref().trim().is_empty() {
                 return Err(loc.err(d.span(), "output.dir = \"\" must not be empty".into()));
@@ -955,6 +965,7 @@ impl Spec {
                 chunk_rows: self.output.chunk_rows,
                 compression,
                 zstd_level,
+                screen: (!self.output.screen).then_some(false),
             },
         };
         toml::to_string(&c).expect("a spec always serialises")

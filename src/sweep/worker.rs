@@ -10,9 +10,10 @@ use arrow_array::RecordBatch;
 use super::driver::RunOptions;
 use super::plan::{Batch, Plan};
 use super::schedule::{Gate, Schedule};
+use super::screen::{screen, MAX_PLACEMENTS};
 use super::spec::Keep;
 use super::summary::Group;
-use crate::model::{Derived, Design, Margins, Params, Placement};
+use crate::model::{Design, Margins, Params, Placement, Violations};
 use crate::sim::{evaluate, evaluate_many, Evaluation, Status};
 use crate::store;
 
@@ -40,6 +41,9 @@ pub(crate) fn keep_best(v: &mut Vec<Ranked>, k: usize) {
     }
 }
 
+/// The flag of a [`Scratch::slot`] entry that points into [`Scratch::screened`].
+const SCREENED: u32 = 1 << 31;
+
 /// One evaluated batch, on its way to the writer.
 pub(crate) struct Done {
     pub(crate) batch: Batch,
@@ -57,8 +61,14 @@ struct Scratch {
     rows: Vec<(u64, usize)>,
     /// Where each design point of the batch's range sits in `points` (`u32::MAX`: absent).
     slot: Vec<u32>,
-    /// The batch's distinct design points, with the first placement of the sweep.
+    /// The batch's distinct design point indices, in order of first appearance, and their
+    /// coordinates.
+    js: Vec<u64>,
+    xs: Vec<[f64; 6]>,
+    /// The batch's design points to integrate, with the first placement of the sweep.
     points: Vec<Design>,
+    /// What is known of the screened-out points, per placement (slots with [`SCREENED`]).
+    screened: Vec<[Violations; MAX_PLACEMENTS]>,
     /// Their evaluations.
     point_evals: Vec<Evaluation>,
     /// One evaluation per row.
@@ -81,7 +91,7 @@ pub fn with_placement(params: &Params, e: &Evaluation, placement: Placement) -> 
     }
     let mut design = e.design;
     design.placement = placement;
-    let derived = Derived::new(params, &design);
+    let derived = e.derived.placed(params, &design);
     let o = e.outcome;
     let margins = Margins::new(params, &design, &derived, o.max_traction_n, o.x_stop_m);
     Evaluation {
@@ -99,7 +109,10 @@ impl Scratch {
         Scratch {
             rows: Vec::with_capacity(n),
             slot: Vec::with_capacity(2 * n),
+            js: Vec::with_capacity(n),
+            xs: Vec::with_capacity(n),
             points: Vec::with_capacity(n),
+            screened: Vec::with_capacity(n),
             point_evals: Vec::with_capacity(n),
             evals: Vec::with_capacity(n),
             ids: Vec::with_capacity(n),
@@ -112,28 +125,45 @@ impl Scratch {
         // The batch's rows, as (design point, placement index); their design points lie in a
         // range of at most two blocks.
         self.rows.clear();
-        self.rows
-            .extend(batch.rows.clone().map(|r| plan.row_index(r)));
+        self.rows.extend(plan.row_indices(batch.rows.clone()));
         let jmin = self.rows.iter().map(|r| r.0).min().unwrap_or(0);
         let jmax = self.rows.iter().map(|r| r.0).max().unwrap_or(0);
         self.slot.clear();
         self.slot.resize((jmax - jmin + 1) as usize, u32::MAX);
         self.points.clear();
+        self.screened.clear();
+        let keep = plan.spec.output.keep;
+        // Rows of infeasible designs are not written with these keep modes, so designs known
+        // to be infeasible before their run are not integrated (exact screening).
+        let screening = plan.spec.output.screen && matches!(keep, Keep::Feasible | Keep::Top(_));
+        // The distinct design points, in order of first appearance, sampled in one go.
+        self.js.clear();
         for &(j, _) in &self.rows {
             let s = &mut self.slot[(j - jmin) as usize];
             if *s == u32::MAX {
-                *s = self.points.len() as u32;
-                self.points.push(Design::from_array(
-                    plan.sampler.point(j),
-                    batch.material,
-                    placements[0],
-                ));
+                *s = 0;
+                self.js.push(j);
             }
+        }
+        self.xs.resize(self.js.len(), [0.0; 6]);
+        plan.sampler.points(&self.js, &mut self.xs);
+        for (&j, &x) in self.js.iter().zip(&self.xs) {
+            let s = &mut self.slot[(j - jmin) as usize];
+            if screening {
+                let dt = plan.sim.dt_s;
+                if let Some(known) = screen(&plan.params, x, batch.material, placements, dt) {
+                    *s = SCREENED | self.screened.len() as u32;
+                    self.screened.push(known);
+                    continue;
+                }
+            }
+            *s = self.points.len() as u32;
+            self.points
+                .push(Design::from_array(x, batch.material, placements[0]));
         }
         self.point_evals.resize(self.points.len(), self.filler);
         evaluate_many(&plan.params, &self.points, &plan.sim, &mut self.point_evals);
 
-        let keep = plan.spec.output.keep;
         let mut groups: Vec<Group> = placements
             .iter()
             .map(|&p| Group::new(batch.material, p))
@@ -145,7 +175,12 @@ impl Scratch {
         self.evals.clear();
         self.ids.clear();
         for (i, &(j, p)) in self.rows.iter().enumerate() {
-            let point = &self.point_evals[self.slot[(j - jmin) as usize] as usize];
+            let slot = self.slot[(j - jmin) as usize];
+            if slot & SCREENED != 0 {
+                groups[p].add_screened(self.screened[(slot & !SCREENED) as usize][p]);
+                continue;
+            }
+            let point = &self.point_evals[slot as usize];
             let e = with_placement(&plan.params, point, placements[p]);
             groups[p].add(&e, j);
             match keep {
