@@ -8,7 +8,7 @@ use arrow_array::cast::AsArray;
 use arrow_array::types::{Float64Type, Int64Type, Int8Type, UInt64Type};
 use arrow_array::{Array, RecordBatch, StringArray};
 use assert_cmd::Command;
-use trainsweep::sample::{Sobol, MAX_SOBOL_SAMPLES};
+use trainsweep::sample::Sobol;
 use trainsweep::store::read_dataset;
 use trainsweep::{evaluate, Bounds, Design, Params, SimOptions, Var};
 
@@ -107,7 +107,6 @@ fn a_sobol_sweep_of_a_power_of_two_fills_every_stratum_of_every_variable() {
     for (i, &j) in ids.iter().enumerate().take(50) {
         assert_eq!(p0[i], s.point(j)[2]);
     }
-    assert!(MAX_SOBOL_SAMPLES == 1 << 32);
 }
 
 #[test]

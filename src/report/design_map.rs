@@ -373,7 +373,7 @@ impl Figure<'_> {
         // feasible region: runs of feasible grid points, one rectangle per run and row
         let (dx, dy) = ((x1 - x0) / (GRID - 1) as f64, (y1 - y0) / (GRID - 1) as f64);
         let mut rects = Vec::new();
-        for j in 0..GRID {
+        for (j, &yj) in ys.iter().enumerate() {
             let mut i = 0;
             while i < GRID {
                 if !s.evals[j * GRID + i].feasible() {
@@ -386,8 +386,8 @@ impl Figure<'_> {
                 }
                 let xa = (xs[start] - dx / 2.0).max(x0);
                 let xb = (xs[i - 1] + dx / 2.0).min(x1);
-                let ya = (ys[j] - dy / 2.0).max(y0);
-                let yb = (ys[j] + dy / 2.0).min(y1);
+                let ya = (yj - dy / 2.0).max(y0);
+                let yb = (yj + dy / 2.0).min(y1);
                 rects.push(Rectangle::new([(xa, ya), (xb, yb)], FEASIBLE_FILL.filled()));
             }
         }

@@ -282,10 +282,10 @@ mod tests {
             123_456_789,
             (1 << 32) - 1,
         ] {
-            for d in 0..6 {
+            for (d, dir) in dirs.iter().enumerate() {
                 let plain = (0..32)
                     .filter(|k| j >> k & 1 == 1)
-                    .fold(0u32, |acc, k| acc ^ dirs[d][k]);
+                    .fold(0u32, |acc, k| acc ^ dir[k]);
                 let want =
                     sobol_burley::parts::owen_scramble_rev(plain.reverse_bits(), s.scramble[d])
                         .reverse_bits();

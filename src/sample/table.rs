@@ -79,7 +79,7 @@ fn content_hash(path: &Path) -> Result<u64> {
             h = (h ^ u64::from_le_bytes(w.try_into().expect("8 bytes"))).wrapping_mul(PRIME);
         }
         if n == 0 {
-            if fill % 8 != 0 {
+            if !fill.is_multiple_of(8) {
                 let mut last = [0u8; 8];
                 last[..fill % 8].copy_from_slice(&buf[words * 8..fill]);
                 h = (h ^ u64::from_le_bytes(last)).wrapping_mul(PRIME);
@@ -435,6 +435,7 @@ fn read_parquet(path: &Path) -> Result<Columns> {
             })?);
         }
         points.reserve(n);
+        #[allow(clippy::needless_range_loop)] // i indexes six columns at once
         for i in 0..n {
             let row = row0 + i;
             let mut x = [0.0; 6];
