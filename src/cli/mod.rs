@@ -2,6 +2,7 @@
 
 mod parts;
 mod refine;
+mod robust;
 mod run;
 mod signals;
 mod simulate;
@@ -41,6 +42,9 @@ pub enum Command {
     /// Polish a sweep's best candidates with Nelder-Mead to the fastest feasible train of
     /// every material and placement, and prove each optimum locally.
     Refine(refine::Args),
+    /// The fastest train of every material and placement that survives a gauge error and
+    /// uncertain C_r, C_d and mu_s: robust optima, trade-off, Monte Carlo validation.
+    Robust(robust::Args),
 }
 
 /// Writes `text` to stdout. A closed pipe (`| head`) is not an error: whatever the command
@@ -65,6 +69,17 @@ pub(crate) fn create_out_dir(dir: &std::path::Path) -> anyhow::Result<()> {
     })
 }
 
+/// A `--dt` value: any number. Its range is checked with the model by
+/// [`trainsweep::SimOptions::check`], the one check of a step that every path shares.
+pub(crate) fn parse_dt(s: &str) -> Result<f64, String> {
+    s.trim().parse::<f64>().map_err(|_| {
+        format!(
+            "not a number; pass a step in seconds in 1e-5 ..= 0.1, e.g. {}",
+            trainsweep::DEFAULT_DT_S
+        )
+    })
+}
+
 /// Runs the chosen subcommand.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
@@ -75,5 +90,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Summary(args) => verify::summary(args),
         Command::Parts(args) => parts::run(args),
         Command::Refine(args) => refine::run(args),
+        Command::Robust(args) => robust::run(args),
     }
 }

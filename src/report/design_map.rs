@@ -31,7 +31,7 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 use rayon::prelude::*;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::{Constraint, Design, Params, Var};
 use crate::sim::{evaluate, Evaluation, SimOptions, Status};
 
@@ -41,8 +41,6 @@ pub const GRID: usize = 161;
 pub const MIN_WINDOW: f64 = 0.1;
 /// Points per axis of the coarse grid that finds the feasible region.
 const COARSE: usize = 81;
-/// Figure size in pixels.
-pub const MAP_SIZE: (u32, u32) = (960, 780);
 
 const FONT: &str = "sans-serif";
 const FEASIBLE_FILL: RGBColor = RGBColor(198, 236, 198);
@@ -337,11 +335,13 @@ struct Figure<'a> {
     title: String,
 }
 
-impl Figure<'_> {
+impl super::plot::Drawing for Figure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         self.draw_inner(root).map_err(|e| e.to_string())
     }
+}
 
+impl Figure<'_> {
     fn draw_inner<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
@@ -496,36 +496,6 @@ impl Figure<'_> {
     }
 }
 
-/// Writes one figure as PNG and SVG (each under a temporary name, then renamed).
-fn write_figure(fig: &Figure<'_>, png: &Path, svg: &Path) -> Result<()> {
-    super::plot::register_fonts();
-    let err = |path: &Path, msg: String| {
-        Error::io(
-            path,
-            std::io::Error::other(format!("cannot draw the design map: {msg}")),
-        )
-    };
-    let tmp = super::temp_path(png);
-    let drawn = {
-        let root = BitMapBackend::new(&tmp, MAP_SIZE).into_drawing_area();
-        fig.draw(&root)
-            .and_then(|()| root.present().map_err(|e| e.to_string()))
-    };
-    if let Err(msg) = drawn {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(err(png, msg));
-    }
-    super::commit_temp(&tmp, png)?;
-    let mut text = String::new();
-    {
-        let root = SVGBackend::with_string(&mut text, MAP_SIZE).into_drawing_area();
-        fig.draw(&root)
-            .and_then(|()| root.present().map_err(|e| e.to_string()))
-            .map_err(|msg| err(svg, msg))?;
-    }
-    super::write_atomic(svg, text.as_bytes())
-}
-
 fn list(names: &[&str]) -> String {
     match names {
         [] => String::new(),
@@ -631,7 +601,7 @@ pub fn design_maps(
         };
         let png = format!("design_map_{}.png", k + 1);
         let svg = format!("design_map_{}.svg", k + 1);
-        write_figure(&fig, &dir.join(&png), &dir.join(&svg))?;
+        super::plot::write_figure(&fig, &dir.join(&png), &dir.join(&svg))?;
         maps.push(DesignMap {
             x,
             y,

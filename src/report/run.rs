@@ -47,6 +47,8 @@ pub struct RunReport<'a> {
     pub stages: &'a [(&'static str, f64)],
     /// The design maps of the optimum (none when there is no optimum).
     pub design_maps: &'a [super::design_map::DesignMap],
+    /// The section "A train that survives race day", when robust design ran.
+    pub robust: Option<super::robust_section::RobustSection<'a>>,
 }
 
 fn secs(t: Option<f64>) -> String {
@@ -157,6 +159,9 @@ impl RunReport<'_> {
         let _ = writeln!(s, "### The realistic train of every material\n");
         let _ = writeln!(s, "{}", summary_markdown(self.parts));
 
+        if let Some(r) = &self.robust {
+            s.push_str(&r.to_markdown());
+        }
         let _ = writeln!(s, "## The sweep\n");
         let _ = writeln!(s, "```text\n{}```\n", self.sweep.table());
         s

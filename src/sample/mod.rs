@@ -23,7 +23,7 @@
 //! points and compare like for like.
 
 mod batch;
-mod perm;
+pub(crate) mod perm;
 mod sobol;
 mod table;
 

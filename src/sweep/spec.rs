@@ -20,7 +20,7 @@
 //! p0_gauge_pa = [150000, 200000]
 //! [output]
 //! dir = "out/example"
-//! keep = "feasible"        # or "all", or "top" (with top_k = 100)
+//! keep = "feasible"        # or "all", or "top" (with top_k = 100, and infeasible_k = 0)
 //! ```
 
 pub use crate::store::dataset::{toml_differences, KEYS_THAT_DO_NOT_CHANGE_DATA};
@@ -141,6 +141,11 @@ pub struct OutputSpec {
     pub dir: PathBuf,
     /// Which rows to write.
     pub keep: Keep,
+    /// `keep = "top"` only: also the `infeasible_k` least infeasible designs of each placement
+    /// in each chunk (by the normalised violation that ranks refinement's fallback candidates,
+    /// ties by sample id), so that a group with no feasible sample still has its closest
+    /// misses. 0 (the default): none.
+    pub infeasible_k: u64,
     /// Rows per Parquet row group.
     pub row_group_rows: u64,
     /// Designs evaluated per chunk (one file per chunk; with `keep = "feasible"` the file holds
@@ -273,6 +278,7 @@ struct RawOutput {
     dir: Option<Spanned<String>>,
     keep: Option<Spanned<String>>,
     top_k: Option<Spanned<i64>>,
+    infeasible_k: Option<Spanned<i64>>,
     row_group_rows: Option<Spanned<i64>>,
     chunk_rows: Option<Spanned<i64>>,
     compression: Option<Spanned<String>>,
@@ -321,6 +327,8 @@ struct CanonicalOutput {
     keep: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     top_k: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    infeasible_k: Option<u64>,
     row_group_rows: u64,
     chunk_rows: u64,
     compression: String,
@@ -661,10 +669,11 @@ impl Spec {
         let dt_s = match &raw.dt_s {
             Some(d) => {
                 let v = *d.get_ref();
-                if !(v.is_finite() && v > 0.0) {
+                // The step alone here; `Plan::new` checks it with the model's time limit.
+                if let Err(why) = crate::sim::check_dt(v) {
                     return Err(loc.err(
                         d.span(),
-                        format!("dt_s = {v} must be a finite step greater than 0 s"),
+                        format!("dt_s = {}: {why}", crate::sim::fmt_step(v)),
                     ));
                 }
                 v
@@ -746,6 +755,7 @@ impl Spec {
         let mut out = OutputSpec {
             dir: PathBuf::from("out").join(name),
             keep: Keep::All,
+            infeasible_k: 0,
             row_group_rows: DEFAULT_ROW_GROUP_ROWS,
             chunk_rows: DEFAULT_CHUNK_ROWS,
             compression: Compression::Zstd(DEFAULT_ZSTD_LEVEL),
@@ -795,6 +805,28 @@ impl Spec {
                 ));
             }
             out.keep = Keep::Top(v as u64);
+        }
+        if let Some(t) = &raw.infeasible_k {
+            let v = *t.get_ref();
+            if !matches!(out.keep, Keep::Top(_)) {
+                return Err(loc.err(
+                    t.span(),
+                    format!(
+                        "output.infeasible_k = {v} only applies to keep = \"top\"; set keep = \
+                         \"top\" or remove infeasible_k"
+                    ),
+                ));
+            }
+            if !(0..=1_000_000).contains(&v) {
+                return Err(loc.err(
+                    t.span(),
+                    format!(
+                        "output.infeasible_k = {v} must be in 0 ..= 1000000 (least infeasible \
+                         designs kept per chunk, material and placement)"
+                    ),
+                ));
+            }
+            out.infeasible_k = v as u64;
         }
         let positive = |v: &Option<Spanned<i64>>, key: &str, what: &str| -> Result<Option<u64>> {
             match v {
@@ -961,6 +993,7 @@ impl Spec {
             output: CanonicalOutput {
                 keep: self.output.keep.name().into(),
                 top_k: self.output.keep.top_k(),
+                infeasible_k: (self.output.infeasible_k > 0).then_some(self.output.infeasible_k),
                 row_group_rows: self.output.row_group_rows,
                 chunk_rows: self.output.chunk_rows,
                 compression,
@@ -982,6 +1015,27 @@ mod tests {
 
     fn err(text: &str) -> String {
         parse(text).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn infeasible_k_needs_keep_top_and_a_range_and_enters_the_canonical_form() {
+        let base = "sampler = \"lhs\"\nsamples = 10\n[output]\n";
+        let e = err(&format!("{base}infeasible_k = 5\n"));
+        assert!(
+            e.contains("output.infeasible_k = 5 only applies to keep = \"top\""),
+            "{e}"
+        );
+        let e = err(&format!("{base}keep = \"top\"\ninfeasible_k = -1\n"));
+        assert!(
+            e.contains("output.infeasible_k = -1 must be in 0 ..= 1000000"),
+            "{e}"
+        );
+        let s = parse(&format!("{base}keep = \"top\"\ninfeasible_k = 7\n")).unwrap();
+        assert_eq!(s.output.infeasible_k, 7);
+        let canon = s.to_toml(&Bounds::default());
+        assert!(canon.contains("infeasible_k = 7"), "{canon}");
+        let plain = parse(&format!("{base}keep = \"top\"\n")).unwrap();
+        assert!(!plain.to_toml(&Bounds::default()).contains("infeasible_k"));
     }
 
     #[test]
