@@ -363,6 +363,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             traj.to_csv().as_bytes(),
         )?;
     }
+    let design_maps = match &optimum {
+        Some((eval, _)) => report::design_map::design_maps(&params, &sim, &eval.design, out)?,
+        None => Vec::new(),
+    };
     let ropt = RobustnessOptions::default();
     let realistic_parts = realistic.map(|r| {
         (
@@ -412,6 +416,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 plot_svg: "realistic.svg",
             }),
         stages: &stages,
+        design_maps: &design_maps,
         robust: study
             .as_ref()
             .map(|study| report::robust_section::RobustSection {

@@ -45,6 +45,8 @@ pub struct RunReport<'a> {
     pub realistic: Option<RealisticSection<'a>>,
     /// Wall time of each stage (name, seconds).
     pub stages: &'a [(&'static str, f64)],
+    /// The design maps of the optimum (none when there is no optimum).
+    pub design_maps: &'a [super::design_map::DesignMap],
     /// The section "A train that survives race day", when robust design ran.
     pub robust: Option<super::robust_section::RobustSection<'a>>,
 }
@@ -102,6 +104,8 @@ impl RunReport<'_> {
                 );
             }
         }
+
+        s.push_str(&super::design_map::section_markdown(self.design_maps));
 
         let _ = writeln!(s, "## Optimum per material and placement\n");
         let _ = writeln!(s, "{}", output::summary_table(self.refine).to_markdown());

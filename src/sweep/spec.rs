@@ -11,8 +11,8 @@
 //!
 //! ```toml
 //! name = "example"
-//! sampler = "lhs"          # or "grid"
-//! samples = 10000          # lhs: designs per material and placement
+//! sampler = "lhs"          # or "sobol", "grid"
+//! samples = 10000          # lhs, sobol: designs per material and placement
 //! seed = 1
 //! materials = ["pvc", "aluminum_6061"]   # default: all seven
 //! placements = ["behind"]                # default: both
@@ -28,11 +28,14 @@ pub use crate::store::Compression;
 use std::ops::Range as Span;
 use std::path::{Path, PathBuf};
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
 use crate::error::{line_col, Error, Result};
 use crate::model::{Bounds, Material, Placement, Range, Var};
+use crate::sample::DesignTable;
 use crate::sim::DEFAULT_DT_S;
 
 /// Sweeps with more rows than this need `--yes` or `confirm_large = true`.
@@ -59,14 +62,39 @@ pub enum SamplerSpec {
     Grid { levels: [u64; 6] },
     /// A Latin hypercube of `samples` designs.
     Lhs { samples: u64 },
+    /// The first `samples` points of a scrambled Sobol sequence.
+    Sobol { samples: u64 },
+    /// The rows of a design table (`designs = "PATH"`), read and checked.
+    Table { table: Arc<DesignTable> },
 }
 
 impl SamplerSpec {
-    /// `grid` or `lhs`.
+    /// `grid`, `lhs` or `sobol`.
     pub fn name(&self) -> &'static str {
         match self {
             SamplerSpec::Grid { .. } => "grid",
             SamplerSpec::Lhs { .. } => "lhs",
+            SamplerSpec::Sobol { .. } => "sobol",
+            SamplerSpec::Table { .. } => "table",
+        }
+    }
+
+    /// The `samples` key of the samplers sized by it.
+    pub fn samples(&self) -> Option<u64> {
+        match self {
+            SamplerSpec::Lhs { samples } | SamplerSpec::Sobol { samples } => Some(*samples),
+            SamplerSpec::Grid { .. } | SamplerSpec::Table { .. } => None,
+        }
+    }
+
+    /// Design points per material and placement, without overflow.
+    fn designs_u128(&self) -> u128 {
+        match self {
+            SamplerSpec::Lhs { samples } | SamplerSpec::Sobol { samples } => *samples as u128,
+            SamplerSpec::Table { table } => table.len() as u128,
+            SamplerSpec::Grid { levels } => levels
+                .iter()
+                .fold(1u128, |a, &n| a.saturating_mul(n as u128)),
         }
     }
 }
@@ -149,7 +177,7 @@ pub struct Spec {
     pub name: String,
     /// The sampler and its size.
     pub sampler: SamplerSpec,
-    /// The seed of the Latin hypercube (unused by the grid).
+    /// The seed of the Latin hypercube or of the Sobol scramble (unused by the grid).
     pub seed: u64,
     /// Materials, in Table 3 order, each once.
     pub materials: Vec<Material>,
@@ -167,6 +195,9 @@ pub struct Spec {
     pub path: PathBuf,
     /// Location of the key that sizes the sweep (`samples` or `[grid]`), for the size check.
     size_at: (usize, usize),
+    /// Evaluate table rows outside the bounds (`--allow-out-of-bounds`) instead of refusing
+    /// them. A run option, not part of the spec's identity: the data do not depend on it.
+    pub allow_out_of_bounds: bool,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -183,6 +214,9 @@ struct RawSpec {
     placements: Option<Spanned<Vec<Spanned<String>>>>,
     dt_s: Option<Spanned<f64>>,
     confirm_large: Option<bool>,
+    designs: Option<Spanned<String>>,
+    designs_hash: Option<Spanned<String>>,
+    design_id: Option<Spanned<bool>>,
     grid: Option<Spanned<RawGrid>>,
     bounds: Option<RawBounds>,
     output: Option<RawOutput>,
@@ -266,6 +300,12 @@ struct Canonical {
     placements: Vec<String>,
     dt_s: f64,
     confirm_large: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    designs: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    designs_hash: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    design_id: Option<bool>,
     #[serde(skip_serializing_if = "Option::is_none")]
     grid: Option<CanonicalGrid>,
     bounds: Bounds,
@@ -397,25 +437,28 @@ impl Spec {
         let sampler_name = raw.sampler.as_ref().ok_or_else(|| {
             loc.err(
                 whole.clone(),
-                "sampler is missing; add sampler = \"grid\" or sampler = \"lhs\"".into(),
+                "sampler is missing; add sampler = \"lhs\", \"sobol\", \"grid\" or \"table\""
+                    .into(),
             )
         })?;
         let sampler = match sampler_name.get_ref().as_str() {
-            "lhs" => {
+            kind @ ("lhs" | "sobol") => {
                 if let Some(g) = &raw.grid {
                     return Err(loc.err(
                         g.span(),
-                        "[grid] is for sampler = \"grid\"; a Latin hypercube is sized by \
-                         samples"
-                            .into(),
+                        format!(
+                            "[grid] is for sampler = \"grid\"; sampler = \"{kind}\" is sized \
+                             by samples"
+                        ),
                     ));
                 }
                 let s = raw.samples.as_ref().ok_or_else(|| {
                     loc.err(
                         sampler_name.span(),
-                        "sampler = \"lhs\" needs samples = N (designs per material and \
-                         placement)"
-                            .into(),
+                        format!(
+                            "sampler = \"{kind}\" needs samples = N (designs per material and \
+                             placement)"
+                        ),
                     )
                 })?;
                 let n = *s.get_ref();
@@ -428,15 +471,29 @@ impl Spec {
                         ),
                     ));
                 }
-                SamplerSpec::Lhs { samples: n as u64 }
+                if kind == "lhs" {
+                    SamplerSpec::Lhs { samples: n as u64 }
+                } else {
+                    if n as u64 > crate::sample::MAX_SOBOL_SAMPLES {
+                        return Err(loc.err(
+                            s.span(),
+                            format!(
+                                "samples = {n} is more than a Sobol sequence of 32-bit fractions \
+                                 serves (2^32 = 4294967296); use at most that, or \
+                                 sampler = \"lhs\""
+                            ),
+                        ));
+                    }
+                    SamplerSpec::Sobol { samples: n as u64 }
+                }
             }
             "grid" => {
                 if let Some(s) = &raw.samples {
                     return Err(loc.err(
                         s.span(),
                         format!(
-                            "samples = {} is for sampler = \"lhs\"; a grid is sized by the \
-                             levels in [grid]",
+                            "samples = {} is for sampler = \"lhs\" or \"sobol\"; a grid is \
+                             sized by the levels in [grid]",
                             s.get_ref()
                         ),
                     ));
@@ -473,13 +530,109 @@ impl Spec {
                 }
                 SamplerSpec::Grid { levels }
             }
+            "table" => {
+                if let Some(s) = &raw.samples {
+                    return Err(loc.err(
+                        s.span(),
+                        format!(
+                            "samples = {} is for sampler = \"lhs\" or \"sobol\"; a table has \
+                             one design per row of its designs file",
+                            s.get_ref()
+                        ),
+                    ));
+                }
+                if let Some(g) = &raw.grid {
+                    return Err(loc.err(
+                        g.span(),
+                        "[grid] is for sampler = \"grid\"; a table has one design per row of \
+                         its designs file"
+                            .into(),
+                    ));
+                }
+                let d = raw.designs.as_ref().ok_or_else(|| {
+                    loc.err(
+                        sampler_name.span(),
+                        "sampler = \"table\" needs designs = \"PATH\" (a CSV or Parquet file \
+                         with one design per row; a relative path is relative to the spec file)"
+                            .into(),
+                    )
+                })?;
+                let given = Path::new(d.get_ref());
+                let file = if given.is_absolute() {
+                    given.to_path_buf()
+                } else {
+                    path.parent().unwrap_or(Path::new("")).join(given)
+                };
+                if !file.is_file() {
+                    return Err(loc.err(
+                        d.span(),
+                        format!(
+                            "designs = {:?}: {} is not a file (a relative path is relative \
+                             to the spec file)",
+                            d.get_ref(),
+                            file.display()
+                        ),
+                    ));
+                }
+                let file = std::fs::canonicalize(&file).unwrap_or(file);
+                let table = DesignTable::load(&file)?;
+                if let Some(h) = &raw.designs_hash {
+                    if *h.get_ref() != table.hash_hex() {
+                        return Err(loc.err(
+                            h.span(),
+                            format!(
+                                "designs_hash = {:?}, but {} now hashes to {:?}: the table \
+                                 changed since this spec was written; restore it, or remove \
+                                 designs_hash to start a new sweep",
+                                h.get_ref(),
+                                file.display(),
+                                table.hash_hex()
+                            ),
+                        ));
+                    }
+                }
+                if let Some(d) = &raw.design_id {
+                    if *d.get_ref() != table.has_design_id() {
+                        return Err(loc.err(
+                            d.span(),
+                            format!(
+                                "design_id = {}, but {} {} a design_id column; remove the key \
+                                 (it only records what the file holds)",
+                                d.get_ref(),
+                                file.display(),
+                                if table.has_design_id() {
+                                    "has"
+                                } else {
+                                    "has no"
+                                }
+                            ),
+                        ));
+                    }
+                }
+                SamplerSpec::Table {
+                    table: Arc::new(table),
+                }
+            }
             other => {
                 return Err(loc.err(
                     sampler_name.span(),
-                    format!("sampler = {other:?} is not known; use one of: grid, lhs"),
+                    format!(
+                        "sampler = {other:?} is not known; use one of: grid, lhs, sobol, table"
+                    ),
                 ))
             }
         };
+        if !matches!(sampler, SamplerSpec::Table { .. }) {
+            let span = (raw.designs.as_ref().map(|d| d.span()))
+                .or(raw.designs_hash.as_ref().map(|d| d.span()))
+                .or(raw.design_id.as_ref().map(|d| d.span()));
+            if let Some(span) = span {
+                return Err(loc.err(
+                    span,
+                    "designs, designs_hash and design_id are for sampler = \"table\"".into(),
+                ));
+            }
+        }
         let size_at = match (&raw.samples, &raw.grid) {
             (Some(s), _) => loc.at(s.span()),
             (None, Some(g)) => loc.at(g.span()),
@@ -594,6 +747,7 @@ impl Spec {
             output,
             path: path.to_path_buf(),
             size_at,
+            allow_out_of_bounds: false,
         })
     }
 
@@ -735,24 +889,13 @@ impl Spec {
 
     /// Design points per material and placement.
     pub fn designs(&self) -> u64 {
-        match self.sampler {
-            SamplerSpec::Lhs { samples } => samples,
-            SamplerSpec::Grid { levels } => levels
-                .iter()
-                .try_fold(1u64, |a, &n| a.checked_mul(n))
-                .unwrap_or(u64::MAX),
-        }
+        u64::try_from(self.sampler.designs_u128()).unwrap_or(u64::MAX)
     }
 
     /// Rows of the whole sweep: designs x materials x placements (saturating).
     pub fn rows(&self) -> u128 {
-        let designs: u128 = match self.sampler {
-            SamplerSpec::Lhs { samples } => samples as u128,
-            SamplerSpec::Grid { levels } => levels
-                .iter()
-                .fold(1u128, |a, &n| a.saturating_mul(n as u128)),
-        };
-        designs
+        self.sampler
+            .designs_u128()
             .saturating_mul(self.materials.len() as u128)
             .saturating_mul(self.placements.len() as u128)
     }
@@ -770,12 +913,7 @@ impl Spec {
         };
         let what = format!(
             "{} designs x {} materials x {} placements",
-            thousands(match self.sampler {
-                SamplerSpec::Lhs { samples } => samples as u128,
-                SamplerSpec::Grid { levels } => levels
-                    .iter()
-                    .fold(1u128, |a, &n| a.saturating_mul(n as u128)),
-            }),
+            thousands(self.sampler.designs_u128()),
             self.materials.len(),
             self.placements.len()
         );
@@ -811,8 +949,9 @@ impl Spec {
     /// moved dataset stays valid and the files do not depend on it). Parsing it gives back the
     /// same sweep (with those bounds as explicit overrides).
     pub fn to_toml(&self, model: &Bounds) -> String {
-        let (samples, grid) = match self.sampler {
-            SamplerSpec::Lhs { samples } => (Some(samples), None),
+        let (samples, grid) = match &self.sampler {
+            SamplerSpec::Lhs { samples } | SamplerSpec::Sobol { samples } => (Some(*samples), None),
+            SamplerSpec::Table { .. } => (None, None),
             SamplerSpec::Grid { levels } => (
                 None,
                 Some(CanonicalGrid {
@@ -829,6 +968,14 @@ impl Spec {
             Compression::Zstd(l) => ("zstd".to_string(), Some(l)),
             Compression::None => ("none".to_string(), None),
         };
+        let (designs, designs_hash, design_id) = match &self.sampler {
+            SamplerSpec::Table { table } => (
+                Some(table.path().display().to_string()),
+                Some(table.hash_hex()),
+                Some(table.has_design_id()),
+            ),
+            _ => (None, None, None),
+        };
         let c = Canonical {
             name: self.name.clone(),
             sampler: self.sampler.name().into(),
@@ -838,6 +985,9 @@ impl Spec {
             placements: self.placements.iter().map(|p| p.name().into()).collect(),
             dt_s: self.dt_s,
             confirm_large: self.confirm_large,
+            designs,
+            designs_hash,
+            design_id,
             grid,
             bounds: self.resolve_bounds(model),
             output: CanonicalOutput {
@@ -974,8 +1124,28 @@ mod tests {
     #[test]
     fn an_unknown_sampler_lists_the_valid_ones() {
         assert_eq!(
+            err("sampler = \"halton\"\n"),
+            "s.toml:1:11: sampler = \"halton\" is not known; use one of: grid, lhs, sobol, table"
+        );
+    }
+
+    #[test]
+    fn a_sobol_spec_is_sized_by_samples_and_limited_to_two_to_the_32() {
+        let s = parse("sampler = \"sobol\"\nsamples = 1024\nseed = 3\n").unwrap();
+        assert_eq!(s.sampler, SamplerSpec::Sobol { samples: 1024 });
+        assert_eq!(s.rows(), 1024 * 14);
+        let canon = s.to_toml(&Bounds::default());
+        assert_eq!(parse(&canon).unwrap().sampler, s.sampler);
+        assert_eq!(
+            err("sampler = \"sobol\"\nsamples = 4294967297\n"),
+            "s.toml:2:11: samples = 4294967297 is more than a Sobol sequence of 32-bit \
+             fractions serves (2^32 = 4294967296); use at most that, or sampler = \"lhs\""
+        );
+        assert!(parse("sampler = \"sobol\"\nsamples = 4294967296\nconfirm_large = true\n").is_ok());
+        assert_eq!(
             err("sampler = \"sobol\"\n"),
-            "s.toml:1:11: sampler = \"sobol\" is not known; use one of: grid, lhs"
+            "s.toml:1:11: sampler = \"sobol\" needs samples = N (designs per material and \
+             placement)"
         );
     }
 
