@@ -25,7 +25,7 @@ use crate::sim::{Evaluation, Trajectory};
 /// Figure size in pixels (width, height).
 pub const FIGURE_SIZE: (u32, u32) = (1000, 600);
 
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 /// Most points drawn per curve: a segment every few pixels is smooth for these curves.
 const MAX_POINTS: usize = 250;
 /// Plotters works in whole pixels, so the figure is drawn on a canvas `SCALE` times
@@ -50,7 +50,7 @@ const TRACK_END_COLOR: RGBColor = RGBColor(90, 90, 90);
 const THRUST_COLOR: RGBColor = RGBColor(255, 127, 14);
 
 /// Registers the embedded DejaVu Sans as `sans-serif` (once per process).
-fn register_fonts() {
+pub(crate) fn register_fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The embedded font always parses; if it did not, text would be missing, not wrong.
@@ -83,9 +83,26 @@ pub fn plot_trajectory(
     png: &Path,
     svg: &Path,
 ) -> Result<()> {
-    register_fonts();
     let fig = Figure::new(traj, eval, params, title);
-    let canvas = (FIGURE_SIZE.0 * SCALE as u32, FIGURE_SIZE.1 * SCALE as u32);
+    write_figure(&fig, png, svg)
+}
+
+/// A figure that can draw itself on any plotters backend.
+pub(crate) trait Drawing {
+    /// The drawing canvas is `SCALE` times [`FIGURE_SIZE`]; the figure's lengths are in canvas
+    /// pixels. A figure drawn at 4 puts its curve points on a quarter-pixel grid.
+    const SCALE: i32 = 1;
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+}
+
+/// Writes a figure to `svg` (drawn by plotters' SVG backend on its canvas, shown at
+/// [`FIGURE_SIZE`]) and to `png` (that SVG rasterised by [`svg_to_png`], so the two are the
+/// same picture), each under a temporary name and renamed into place. Every plot of the crate
+/// goes through here.
+pub(crate) fn write_figure<F: Drawing>(fig: &F, png: &Path, svg: &Path) -> Result<()> {
+    register_fonts();
+    let scale = F::SCALE as u32;
+    let canvas = (FIGURE_SIZE.0 * scale, FIGURE_SIZE.1 * scale);
     let mut text = String::new();
     {
         let root = SVGBackend::with_string(&mut text, canvas).into_drawing_area();
@@ -171,7 +188,7 @@ pub fn svg_to_png(svg: &str, png: &Path) -> Result<()> {
     super::write_atomic(png, &bytes)
 }
 
-fn plot_error(path: &Path, msg: String) -> Error {
+pub(crate) fn plot_error(path: &Path, msg: String) -> Error {
     Error::io(
         path,
         std::io::Error::other(format!("cannot draw the plot: {msg}")),
@@ -287,10 +304,6 @@ impl<'a> Figure<'a> {
             .map_or(SeriesLabelPosition::MiddleRight, |(_, pos)| pos)
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        self.draw_inner(root).map_err(|e| e.to_string())
-    }
-
     fn draw_inner<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
@@ -340,29 +353,29 @@ impl<'a> Figure<'a> {
                 [(t0, self.finish_m), (t1, self.finish_m)],
                 px(10),
                 px(6),
-                dashed(FINISH_COLOR),
+                dashed_scaled(FINISH_COLOR),
             ))?
             .label(format!("finish line, x = {} m", trim(self.finish_m)))
-            .legend(|(x, y)| dash_glyph(x, y, FINISH_COLOR));
+            .legend(|(x, y)| dash_glyph_scaled(x, y, FINISH_COLOR));
         chart
             .draw_series(DashedLineSeries::new(
                 [(t0, self.track_end_m), (t1, self.track_end_m)],
                 px(10),
                 px(6),
-                dashed(TRACK_END_COLOR),
+                dashed_scaled(TRACK_END_COLOR),
             ))?
             .label(format!("end of track, x = {} m", trim(self.track_end_m)))
-            .legend(|(x, y)| dash_glyph(x, y, TRACK_END_COLOR));
+            .legend(|(x, y)| dash_glyph_scaled(x, y, TRACK_END_COLOR));
         if let Some(te) = self.t_thrust_end_s {
             chart
                 .draw_series(DashedLineSeries::new(
                     [(te, self.x_range.start), (te, self.x_range.end)],
                     px(10),
                     px(6),
-                    dashed(THRUST_COLOR),
+                    dashed_scaled(THRUST_COLOR),
                 ))?
                 .label(format!("end of thrust, t = {te:.3} s"))
-                .legend(|(x, y)| dash_glyph(x, y, THRUST_COLOR));
+                .legend(|(x, y)| dash_glyph_scaled(x, y, THRUST_COLOR));
         }
 
         chart
@@ -404,18 +417,39 @@ impl<'a> Figure<'a> {
     }
 }
 
+impl Drawing for Figure<'_> {
+    const SCALE: i32 = SCALE;
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        self.draw_inner(root).map_err(|e| e.to_string())
+    }
+}
+
 /// A short dashed line for a marker's legend entry.
-fn dash_glyph(
+fn dash_glyph_scaled(
     x: i32,
     y: i32,
     c: RGBColor,
 ) -> DashedPathElement<std::array::IntoIter<(i32, i32), 2>, i32> {
-    DashedPathElement::new([(x, y), (x + px(26), y)], px(7), px(4), dashed(c))
+    DashedPathElement::new([(x, y), (x + px(26), y)], px(7), px(4), dashed_scaled(c))
 }
 
-/// The style of a marker line.
-fn dashed(c: RGBColor) -> ShapeStyle {
+/// A short dashed line for a marker's legend entry, on a figure drawn at scale 1.
+pub(crate) fn dash_glyph(
+    x: i32,
+    y: i32,
+    c: RGBColor,
+) -> DashedPathElement<std::array::IntoIter<(i32, i32), 2>, i32> {
+    DashedPathElement::new([(x, y), (x + 26, y)], 7, 4, dashed(c))
+}
+
+/// The style of a marker line on a figure drawn at [`SCALE`].
+fn dashed_scaled(c: RGBColor) -> ShapeStyle {
     stroke(c, 2)
+}
+
+/// The style of a marker line on a figure drawn at scale 1.
+pub(crate) fn dashed(c: RGBColor) -> ShapeStyle {
+    c.stroke_width(2)
 }
 
 /// A number for a legend label: up to 4 significant digits, no trailing zeros.

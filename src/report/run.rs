@@ -45,6 +45,10 @@ pub struct RunReport<'a> {
     pub realistic: Option<RealisticSection<'a>>,
     /// Wall time of each stage (name, seconds).
     pub stages: &'a [(&'static str, f64)],
+    /// The design maps of the optimum (none when there is no optimum).
+    pub design_maps: &'a [super::design_map::DesignMap],
+    /// The section "A train that survives race day", when robust design ran.
+    pub robust: Option<super::robust_section::RobustSection<'a>>,
 }
 
 fn secs(t: Option<f64>) -> String {
@@ -101,6 +105,8 @@ impl RunReport<'_> {
             }
         }
 
+        s.push_str(&super::design_map::section_markdown(self.design_maps));
+
         let _ = writeln!(s, "## Optimum per material and placement\n");
         let _ = writeln!(s, "{}", output::summary_table(self.refine).to_markdown());
         if !self.refine.handout.is_empty() {
@@ -153,6 +159,9 @@ impl RunReport<'_> {
         let _ = writeln!(s, "### The realistic train of every material\n");
         let _ = writeln!(s, "{}", summary_markdown(self.parts));
 
+        if let Some(r) = &self.robust {
+            s.push_str(&r.to_markdown());
+        }
         let _ = writeln!(s, "## The sweep\n");
         let _ = writeln!(s, "```text\n{}```\n", self.sweep.table());
         s

@@ -14,13 +14,22 @@
 //!   pseudo-random offset inside it: `u = (pi_v(j) + jitter_v(j)) / N`. Because each `pi_v` is a
 //!   bijection, the strata of one variable are all hit exactly once.
 //!
+//! - **Sobol** ([`Sobol`]): a scrambled Sobol sequence (Joe-Kuo direction numbers, Owen
+//!   scrambling keyed by the seed); see [`Sobol`] for the construction.
+//! - **Table** ([`DesignTable`]): designs made elsewhere, one per row of a CSV or Parquet
+//!   file; design `j` is row `j`.
+//!
 //! Every material and placement of a sweep uses the same sampler, so they see the same design
 //! points and compare like for like.
 
-mod perm;
-
 mod batch;
+pub(crate) mod perm;
+mod sobol;
+mod table;
+
+pub use self::sobol::{Sobol, MAX_SOBOL_SAMPLES};
 pub use perm::Permutation;
+pub use table::{DesignTable, DESIGN_ID};
 
 use crate::model::{Bounds, Range, Var};
 use perm::{mix64, splitmix};
@@ -197,11 +206,14 @@ impl Lhs {
     }
 }
 
-/// Either sampler, behind one call. (The hypercube is boxed: it carries six permutations.)
+/// Any sampler, behind one call. (The hypercube and the Sobol sequence are boxed: they carry
+/// six permutations or 6 x 32 direction numbers.)
 #[derive(Debug, Clone, PartialEq)]
 pub enum Sampler {
     Grid(Grid),
     Lhs(Box<Lhs>),
+    Sobol(Box<Sobol>),
+    Table(std::sync::Arc<DesignTable>),
 }
 
 impl Sampler {
@@ -210,6 +222,8 @@ impl Sampler {
         match self {
             Sampler::Grid(g) => g.len(),
             Sampler::Lhs(l) => l.len(),
+            Sampler::Sobol(s) => s.len(),
+            Sampler::Table(t) => t.len(),
         }
     }
 
@@ -224,15 +238,33 @@ impl Sampler {
         match self {
             Sampler::Grid(g) => g.point(j),
             Sampler::Lhs(l) => l.point(j),
+            Sampler::Sobol(s) => s.point(j),
+            Sampler::Table(t) => t.point(j),
         }
     }
 
-    /// `grid` or `lhs`.
+    /// `grid`, `lhs`, `sobol` or `table`.
     pub fn name(&self) -> &'static str {
         match self {
             Sampler::Grid(_) => "grid",
             Sampler::Lhs(_) => "lhs",
+            Sampler::Sobol(_) => "sobol",
+            Sampler::Table(_) => "table",
         }
+    }
+
+    /// The `design_id` of design `j`: only a table with that column has one.
+    #[inline]
+    pub fn design_id(&self, j: u64) -> Option<i64> {
+        match self {
+            Sampler::Table(t) => t.design_id(j),
+            _ => None,
+        }
+    }
+
+    /// Whether the rows carry a `design_id`.
+    pub fn has_design_id(&self) -> bool {
+        matches!(self, Sampler::Table(t) if t.has_design_id())
     }
 }
 

@@ -66,7 +66,7 @@ fn top_rows(plan: &Plan, top: &mut [Vec<Ranked>]) -> Option<RecordBatch> {
     all.sort_unstable_by_key(|r| r.r);
     let evals: Vec<Evaluation> = all.iter().map(|r| r.e).collect();
     let ids: Vec<u64> = all.iter().map(|r| r.j).collect();
-    (!evals.is_empty()).then(|| store::record_batch(&evals, &ids))
+    (!evals.is_empty()).then(|| super::worker::rows_of(plan, &evals, &ids))
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -80,7 +80,8 @@ pub(crate) fn writer(
     reporter: &mut Reporter,
     opts: &RunOptions,
 ) -> Result<()> {
-    let encoders = Encoders::new(encoders)?;
+    let encoders =
+        Encoders::with_schema(encoders, store::schema_for(plan.sampler.has_design_id()))?;
     let encoders = &encoders;
     let dir = &plan.spec.output.dir;
     let placements = &plan.spec.placements;
