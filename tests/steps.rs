@@ -126,7 +126,7 @@ fn absurd_steps_are_refused_by_simulate_parts_sweep_and_run() {
 }
 
 #[test]
-fn refine_refuses_an_absurd_step_from_its_flag_or_its_model() {
+fn refine_and_robust_refuse_an_absurd_step_from_the_flag_or_the_model() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
     std::fs::write(
@@ -142,20 +142,22 @@ fn refine_refuses_an_absurd_step_from_its_flag_or_its_model() {
     assert!(out.status.success(), "{out:?}");
     std::fs::write(d.join("slow.toml"), "max_time_s = 5000.0\n").unwrap();
     let keep = ["spec.toml", "slow.toml", "data", "data.summary.json"];
-    refused(
-        d,
-        &["refine", "data", "--dt", "1e-9", "--out", "o"],
-        &["--dt = 1e-9", RANGE],
-        &keep,
-    );
     // The sweep's own step (6 ms) with a model whose time limit makes it too fine.
     std::fs::write(d.join("slow.toml"), "max_time_s = 1e9\n").unwrap();
-    refused(
-        d,
-        &["refine", "data", "--model", "slow.toml", "--out", "o"],
-        &["the sweep's dt_s = 0.006", "max_time_s = 1000000000"],
-        &keep,
-    );
+    for cmd in ["refine", "robust"] {
+        refused(
+            d,
+            &[cmd, "data", "--dt", "1e-9", "--out", "o"],
+            &["--dt = 1e-9", RANGE],
+            &keep,
+        );
+        refused(
+            d,
+            &[cmd, "data", "--model", "slow.toml", "--out", "o"],
+            &["the sweep's dt_s = 0.006", "max_time_s = 1000000000"],
+            &keep,
+        );
+    }
 }
 
 #[test]

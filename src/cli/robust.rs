@@ -125,22 +125,13 @@ pub struct Args {
     #[arg(long, value_name = "FILE.toml")]
     pub model: Option<PathBuf>,
 
-    /// RK4 step, s [default: the sweep's].
-    #[arg(long, value_name = "S", value_parser = parse_dt)]
+    /// RK4 step, s [default: the sweep's; 1e-5 .. 0.1, at most 10^8 steps up to max_time_s].
+    #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = super::parse_dt)]
     pub dt: Option<f64>,
 
     /// No progress lines on stderr.
     #[arg(long, short)]
     pub quiet: bool,
-}
-
-fn parse_dt(s: &str) -> Result<f64, String> {
-    let fix = "pass a step in seconds with 0 < dt <= 0.1, e.g. 0.006";
-    match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v <= 0.1 => Ok(v),
-        Ok(v) => Err(format!("{v} s is outside 0 < dt <= 0.1 s; {fix}")),
-        Err(_) => Err(format!("not a number; {fix}")),
-    }
 }
 
 impl Args {
@@ -171,6 +162,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         None => trainsweep::parts::Catalogue::embedded(),
     };
     let sim = SimOptions::with_dt(args.dt.unwrap_or(info.dt_s));
+    let field = match (args.dt, &args.model) {
+        (Some(_), None) => "--dt".to_string(),
+        (Some(_), Some(m)) => format!("--dt (with --model {})", m.display()),
+        (None, _) => format!("{}: the sweep's dt_s", info.file.display()),
+    };
+    sim.check(&params, &field)?;
     let opts = RefineOptions {
         check: CheckOptions {
             samples: args.check_samples as usize,
