@@ -84,7 +84,11 @@ fn display(var: Var) -> (f64, &'static str) {
 fn axis_label(var: Var) -> String {
     let (_, unit) = display(var);
     let name = var.name().trim_end_matches("_pa").trim_end_matches("_m");
-    format!("{name} {} ({unit})", var.symbol())
+    if name.eq_ignore_ascii_case(var.symbol()) {
+        format!("{} ({unit})", var.symbol())
+    } else {
+        format!("{name} {} ({unit})", var.symbol())
+    }
 }
 
 /// The variables ranked by `|dt_finish/du|` at the optimum (strongest first).
@@ -124,7 +128,11 @@ fn window(params: &Params, var: Var, c: f64, w: f64) -> Span<f64> {
     let r = params.bounds.get(var);
     let w = w.clamp(MIN_WINDOW * (r.hi - r.lo), r.hi - r.lo);
     let lo = (c - w / 2.0).min(r.hi - w).max(r.lo);
-    lo..lo + w
+    // 4 % of room on each side, so an optimum on a bound of the range (often: it is where
+    // the limits bind) is drawn whole, not cut by the frame. Beyond the range the designs
+    // break `bounds` and are not shaded feasible.
+    let pad = 0.04 * w;
+    lo - pad..lo + w + pad
 }
 
 /// The windows of the pair `(x, y)`: three times the box of the feasible points (found on a
@@ -685,18 +693,26 @@ mod tests {
     }
 
     #[test]
-    fn the_window_stays_inside_table_2() {
+    fn the_window_lies_inside_table_2_with_a_margin_of_4_percent_each_side() {
         let p = Params::default();
-        let w = window(&p, Var::Stroke, 0.5, 0.2);
+        // The window without its margins: width / 1.08, 4 % of it on each side.
+        let inner = |w: std::ops::Range<f64>| {
+            let pad = (w.end - w.start) / 1.08 * 0.04;
+            (w.start + pad, w.end - pad)
+        };
+        let (lo, hi) = inner(window(&p, Var::Stroke, 0.5, 0.2));
         assert!(
-            (w.end - 0.5).abs() < 1e-12 && (w.start - 0.3).abs() < 1e-12,
-            "{w:?}"
+            (hi - 0.5).abs() < 1e-12 && (lo - 0.3).abs() < 1e-12,
+            "{lo} {hi}"
         );
-        let w = window(&p, Var::Stroke, 0.3, 0.2);
-        assert!((w.start - 0.2).abs() < 1e-12, "{w:?}");
-        let w = window(&p, Var::Stroke, 0.3, 0.0); // at least a tenth of the range
-        assert!((w.end - w.start - 0.04).abs() < 1e-12, "{w:?}");
-        let w = window(&p, Var::Stroke, 0.3, 9.0); // at most all of it
-        assert_eq!(w, 0.1..0.5);
+        let (lo, _) = inner(window(&p, Var::Stroke, 0.3, 0.2));
+        assert!((lo - 0.2).abs() < 1e-12, "{lo}");
+        let (lo, hi) = inner(window(&p, Var::Stroke, 0.3, 0.0)); // at least a tenth of the range
+        assert!((hi - lo - 0.04).abs() < 1e-12, "{lo} {hi}");
+        let (lo, hi) = inner(window(&p, Var::Stroke, 0.3, 9.0)); // at most all of it
+        assert!(
+            (lo - 0.1).abs() < 1e-12 && (hi - 0.5).abs() < 1e-12,
+            "{lo} {hi}"
+        );
     }
 }

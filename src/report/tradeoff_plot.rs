@@ -69,7 +69,8 @@ impl TradeOffFigure<'_> {
             .margin(14)
             .x_label_area_size(46)
             .y_label_area_size(70)
-            .build_cartesian_2d(0.0..x_max.max(1e-9), y.clone())?;
+            // 5 % of room past the last error, so its marker is not clipped by the frame.
+            .build_cartesian_2d(0.0..x_max.max(1e-9) * 1.05, y.clone())?;
         chart
             .configure_mesh()
             .x_desc(desc)

@@ -84,7 +84,7 @@ pub fn check_dt(dt_s: f64) -> std::result::Result<(), String> {
     } else if dt_s <= 0.0 {
         "not a step greater than 0"
     } else if dt_s < MIN_DT_S {
-        "too fine a step: below 1e-5 s rounding, not the step, limits the accuracy, and the work per race grows as 1 / dt"
+        "too fine a step: below 1e-5 s the accuracy is limited by rounding rather than by the step, and the work per race grows as 1 / dt"
     } else {
         "too coarse a step to resolve the thrust stage"
     };
