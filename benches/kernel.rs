@@ -4,7 +4,7 @@
 //! each with all seven materials (7 448 designs), so the mix of no-starts, stalls and full runs
 //! is the box's own. `cargo bench --bench kernel`; criterion reports elements/s = evaluations/s.
 
-use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
 use trainsweep::sim::study::box_designs;
 use trainsweep::{evaluate, evaluate_many, evaluate_many_with, KernelPath, Params, SimOptions};
@@ -25,21 +25,15 @@ fn kernel(c: &mut Criterion) {
             feasible
         })
     });
+    // One output buffer, reused, as a sweep worker reuses its own.
+    let mut out = vec![evaluate(&p, &designs[0], &opts); designs.len()];
     group.bench_function("evaluate_many", |b| {
-        b.iter_batched_ref(
-            || vec![evaluate(&p, &designs[0], &opts); designs.len()],
-            |out| evaluate_many(&p, black_box(&designs), &opts, out),
-            BatchSize::LargeInput,
-        )
+        b.iter(|| evaluate_many(&p, black_box(&designs), &opts, &mut out))
     });
     // Every path this CPU can run (evaluate_many above is the widest of them).
     for path in KernelPath::available() {
         group.bench_function(format!("evaluate_many_{path}"), |b| {
-            b.iter_batched_ref(
-                || vec![evaluate(&p, &designs[0], &opts); designs.len()],
-                |out| evaluate_many_with(path, &p, black_box(&designs), &opts, out),
-                BatchSize::LargeInput,
-            )
+            b.iter(|| evaluate_many_with(path, &p, black_box(&designs), &opts, &mut out))
         });
     }
     group.finish();
