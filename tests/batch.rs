@@ -93,3 +93,34 @@ fn every_kernel_path_this_cpu_has_matches_the_scalar_kernel_field_for_field() {
     }
     assert_eq!(KernelPath::best(), *paths.last().unwrap());
 }
+
+#[test]
+fn every_kernel_path_agrees_when_the_finish_line_lies_inside_the_thrust_stage() {
+    // A finish line before L_a sends the end of thrust back through the scalar event code
+    // (the batch kernel's fallback from its vector cut); with the default line it never does.
+    use trainsweep::{evaluate_many_with, KernelPath};
+    for finish in [0.4, 1.0, 2.5] {
+        let p = Params {
+            finish_line_m: finish,
+            ..Params::default()
+        };
+        let designs = box_designs(&p, 300);
+        let opts = SimOptions::default();
+        let scalar: Vec<Evaluation> = designs.iter().map(|d| evaluate(&p, d, &opts)).collect();
+        let inside = scalar
+            .iter()
+            .filter(|e| e.derived.thrust_length_m > finish && e.outcome.t_thrust_end_s.is_some())
+            .count();
+        assert!(
+            inside > 100,
+            "finish {finish}: {inside} designs finish during thrust"
+        );
+        for path in KernelPath::available() {
+            let mut out = vec![scalar[0]; designs.len()];
+            evaluate_many_with(path, &p, &designs, &opts, &mut out);
+            for (i, (a, b)) in scalar.iter().zip(&out).enumerate() {
+                assert_eq!(a, b, "finish {finish}, path {path}, design {i}");
+            }
+        }
+    }
+}

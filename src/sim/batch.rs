@@ -197,6 +197,224 @@ impl Lanes {
     }
 }
 
+/// A design whose step reached the end of thrust (x1 >= L_a), waiting for the cut of that step
+/// to be located together with others, one design per vector lane ([`cut_many`]). Its lane has
+/// already been given the next design.
+struct Cut {
+    slot: Slot,
+    /// The step's start (x, v, a) and end (x1, v1, a1, traction), as `Thrust::advance` takes
+    /// them.
+    start: (f64, f64, f64),
+    end: (f64, f64, f64, f64),
+}
+
+/// The end of thrust of up to `V::W` designs at once. Locating the cut is a chain of dependent
+/// divisions (a Newton iteration on RK4 sub-steps) that a single design runs at the divider's
+/// latency; one vector runs `V::W` of them in the same time.
+///
+/// These are the operations of `Thrust::event`'s first branch (the Hermite guess, the
+/// safeguarded Newton iteration on the step length, the state at the cut), lane for lane in
+/// the same order, and each lane iterates exactly as often as the scalar loop would: a lane
+/// that is done keeps its values through the masks. A design for which the scalar code takes
+/// another branch (the train stalls inside the cut step, or the finish line lies before L_a)
+/// goes through `Thrust::advance` and the scalar loop instead. Each finished design gets its
+/// coast and constraints.
+#[inline(always)]
+fn cut_many<V: Simd>(
+    p: &Params,
+    designs: &[Design],
+    opts: &SimOptions,
+    cuts: &mut [Option<Cut>],
+    out: &mut [Evaluation],
+) {
+    let n = cuts.iter().take_while(|c| c.is_some()).count();
+    if n == 0 {
+        return;
+    }
+    let dt = opts.dt_s;
+    // Gather the lanes; unused lanes repeat the first design (their results are dropped).
+    let mut g = [[0.0f64; 8]; 12];
+    for lane in 0..V::W {
+        let c = cuts[lane.min(n - 1)].as_ref().expect("a waiting design");
+        let tr = &c.slot.train;
+        let (x, v, a) = c.start;
+        let (x1, v1, _, _) = c.end;
+        let vals = [
+            x,
+            v,
+            a,
+            x1,
+            v1,
+            tr.q,
+            tr.b,
+            tr.s,
+            tr.kk,
+            tr.la,
+            tr.big_m,
+            tr.apg_patm,
+        ];
+        for (col, val) in g.iter_mut().zip(vals) {
+            col[lane] = val;
+        }
+    }
+    let [x, v, a, x1, v1, q, b, s, kk, la, big_m, apg_patm] = g.map(|c| V::load(&c));
+    let k = V::splat;
+    let (zero, one, half) = (k(0.0), k(1.0), k(0.5));
+    let h = k(dt);
+    let ode = Ode { q, b, s, kk };
+
+    // `hermite_fraction(x, v, x1, v1, dt, la)`.
+    let span = x1.sub(x);
+    let mut th = V::select(span.gt(zero), la.sub(x).div(span).clamp(zero, one), half);
+    let mut going = V::all();
+    for _ in 0..3 {
+        let (t2, t3) = (th.mul(th), th.mul(th).mul(th));
+        let pos = k(2.0)
+            .mul(t3)
+            .sub(k(3.0).mul(t2))
+            .add(one)
+            .mul(x)
+            .add(t3.sub(k(2.0).mul(t2)).add(th).mul(h).mul(v))
+            .add(k(-2.0).mul(t3).add(k(3.0).mul(t2)).mul(x1))
+            .add(t3.sub(t2).mul(h).mul(v1));
+        let dpos = k(6.0)
+            .mul(t2)
+            .sub(k(6.0).mul(th))
+            .mul(x)
+            .add(k(3.0).mul(t2).sub(k(4.0).mul(th)).add(one).mul(h).mul(v))
+            .add(k(-6.0).mul(t2).add(k(6.0).mul(th)).mul(x1))
+            .add(k(3.0).mul(t2).sub(k(2.0).mul(th)).mul(h).mul(v1));
+        going = V::and_not(going, dpos.le(zero));
+        if V::bits(going) == 0 {
+            break;
+        }
+        let next = th.sub(pos.sub(la).div(dpos)).clamp(zero, one);
+        th = V::select(going, next, th);
+    }
+    let guess = h.mul(th);
+
+    // `root_in_step(|h| (xe - la, ve), x - la, dt, guess)`.
+    let (mut lo, mut hi) = (zero, h);
+    let neg_at_lo = x.sub(la).lt(zero);
+    let mut t = guess.clamp(zero, h);
+    let mut root = t;
+    let mut going = V::all();
+    let tol = k(4.0 * f64::EPSILON).mul(h);
+    for _ in 0..40 {
+        let (xe, ve) = ode.rk4(x, v, a, t);
+        let (val, der) = (xe.sub(la), ve);
+        let hit = V::and(going, val.eq(zero));
+        root = V::select(hit, t, root);
+        going = V::and_not(going, hit);
+        let neg = val.lt(zero);
+        let same = V::or(V::and(neg, neg_at_lo), V::and_not(V::not(neg), neg_at_lo));
+        lo = V::select(V::and(going, same), t, lo);
+        hi = V::select(V::and_not(going, same), t, hi);
+        let mut next = t.sub(val.div(der));
+        let inside = V::and(next.gt(lo), next.lt(hi));
+        next = V::select(inside, next, half.mul(lo.add(hi)));
+        let done = V::and(going, next.sub(t).abs_cmp().le(tol));
+        root = V::select(done, next, root);
+        going = V::and_not(going, done);
+        t = V::select(going, next, t);
+        if V::bits(going) == 0 {
+            break;
+        }
+    }
+    let hs = V::select(going, t, root);
+
+    // The state at the cut: speed, acceleration, traction and the speed peak inside the cut
+    // step (`peak(v, a, ae, hs)`).
+    let (_, ve) = ode.rk4(x, v, a, hs);
+    let pe = q.div(b.add(la));
+    let ae = pe.sub(s).sub(kk.mul(ve).mul(ve));
+    let ft = big_m.mul(pe).sub(apg_patm).sub(k(p.wheel_mass_kg).mul(ae));
+    let tau = a.mul(hs).div(a.sub(ae));
+    let pk = V::select(
+        V::and(a.gt(zero), ae.lt(zero)),
+        v.add(half.mul(a).mul(tau)),
+        zero,
+    );
+    let mut r = [[0.0f64; 8]; 4];
+    for (col, val) in r.iter_mut().zip([hs, ve, ft, pk]) {
+        val.store(col);
+    }
+
+    for (lane, cut) in cuts.iter_mut().take(n).enumerate() {
+        let Cut {
+            mut slot,
+            start,
+            end,
+        } = cut.take().expect("a waiting design");
+        let (hs, ve, ft, pk) = (r[0][lane], r[1][lane], r[2][lane], r[3][lane]);
+        let tr = &slot.train;
+        let th = &mut slot.thrust;
+        let done = if ve > 0.0 && !(tr.finish <= tr.la && start.0 < tr.finish) {
+            // What `Thrust::advance` and `Thrust::event` do with a step cut at L_a.
+            let o = &mut th.out;
+            o.steps += 1;
+            o.max_traction_n = o.max_traction_n.max(ft);
+            o.v_max_m_s = o.v_max_m_s.max(ve).max(pk);
+            let te = th.t + hs;
+            o.t_thrust_end_s = Some(te);
+            o.v_thrust_end_m_s = Some(ve);
+            o.status = super::Status::Ok;
+            super::ThrustResult {
+                outcome: *o,
+                coast_from: Some((te, tr.la, ve)),
+            }
+        } else {
+            let (mut x, mut v, mut a) = start;
+            let (x1, v1, a1, ft1) = end;
+            match th.advance(tr, dt, (&mut x, &mut v, &mut a), x1, v1, a1, ft1, &mut ()) {
+                Some(done) => done,
+                None => th.run(tr, dt, (x, v, a), &mut ()),
+            }
+        };
+        let outcome = coast_after(tr, opts, done, &mut ());
+        let index = slot.index;
+        out[index] = finish_evaluation(p, &designs[index], slot.derived, outcome);
+    }
+}
+
+/// The thrust stage's equation of motion on vectors of designs (no closures: a closure is not
+/// compiled for the caller's instruction set, so the intrinsics in it would not be inlined).
+#[derive(Clone, Copy)]
+struct Ode<V> {
+    q: V,
+    b: V,
+    s: V,
+    kk: V,
+}
+
+impl<V: Simd> Ode<V> {
+    /// `Train::accel`.
+    #[inline(always)]
+    fn accel(self, x: V, v: V) -> V {
+        self.q
+            .div(self.b.add(x))
+            .sub(self.s)
+            .sub(self.kk.mul(v).mul(v))
+    }
+
+    /// `rk4_step(accel, x, v, a, h)`, with a step length per lane.
+    #[inline(always)]
+    fn rk4(self, x: V, v: V, a: V, h: V) -> (V, V) {
+        let two = V::splat(2.0);
+        let h2 = V::splat(0.5).mul(h);
+        let v2 = v.add(h2.mul(a));
+        let a2 = self.accel(x.add(h2.mul(v)), v2);
+        let v3 = v.add(h2.mul(a2));
+        let a3 = self.accel(x.add(h2.mul(v2)), v3);
+        let v4 = v.add(h.mul(a3));
+        let a4 = self.accel(x.add(h.mul(v3)), v4);
+        let h6 = h.div(V::splat(6.0));
+        let xe = x.add(h6.mul(v.add(two.mul(v2)).add(two.mul(v3)).add(v4)));
+        let ve = v.add(h6.mul(a.add(two.mul(a2)).add(two.mul(a3)).add(a4)));
+        (xe, ve)
+    }
+}
+
 /// Feeds designs to lanes in index order, finishing on the spot those that never start.
 struct Feeder<'a> {
     p: &'a Params,
@@ -338,6 +556,10 @@ fn run<V: Simd, const U: usize>(
         Col([0.0; LANES]),
     );
 
+    // Designs at the end of thrust, waiting for their cut ([`cut_many`]).
+    let mut cuts: [Option<Cut>; 8] = Default::default();
+    let mut waiting = 0;
+
     while lanes.active != 0 {
         for k in 0..U {
             let o = k * V::W;
@@ -419,8 +641,25 @@ fn run<V: Simd, const U: usize>(
                 th.out.steps = l.steps.0[i] as u32;
                 th.out.max_traction_n = l.max_traction.0[i];
                 th.out.v_max_m_s = l.v_max.0[i];
-                let state = (&mut l.x.0[i], &mut l.v.0[i], &mut l.a.0[i]);
                 let (x1, v1, a1, ft1) = (x1s.0[i], v1s.0[i], a1s.0[i], ft1s.0[i]);
+                if x1 >= slot.train.la && x1.is_finite() {
+                    // The end of thrust: wait for the cut with other designs; the lane takes
+                    // the next design now.
+                    let slot = l.slots[i].take().expect("a busy lane holds a design");
+                    cuts[waiting] = Some(Cut {
+                        slot,
+                        start: (l.x.0[i], l.v.0[i], l.a.0[i]),
+                        end: (x1, v1, a1, ft1),
+                    });
+                    waiting += 1;
+                    feeder.refill(&mut lanes, i, out);
+                    if waiting == V::W {
+                        cut_many::<V>(p, designs, opts, &mut cuts, out);
+                        waiting = 0;
+                    }
+                    continue;
+                }
+                let state = (&mut l.x.0[i], &mut l.v.0[i], &mut l.a.0[i]);
                 match th.advance(&slot.train, dt, state, x1, v1, a1, ft1, &mut ()) {
                     None => {
                         let th = &slot.thrust;
@@ -438,4 +677,5 @@ fn run<V: Simd, const U: usize>(
             }
         }
     }
+    cut_many::<V>(p, designs, opts, &mut cuts[..waiting], out);
 }

@@ -677,15 +677,29 @@ fn thrust<S: Sink>(tr: &Train, dt: f64, sink: &mut S) -> ThrustResult {
         Ok(started) => started,
         Err(done) => return done,
     };
-    let f = |x: f64, v: f64| tr.accel(x, v);
-    let (mut x, mut v, mut a) = (0.0, 0.0, a0);
-    loop {
-        let (x1, v1) = rk4_step(f, x, v, a, dt);
-        let p1 = tr.q / (tr.b + x1);
-        let a1 = tr.accel_from(p1, v1);
-        let ft1 = tr.traction_from(p1, a1);
-        if let Some(done) = th.advance(tr, dt, (&mut x, &mut v, &mut a), x1, v1, a1, ft1, sink) {
-            return done;
+    th.run(tr, dt, (0.0, 0.0, a0), sink)
+}
+
+impl Thrust {
+    /// Integrates from the state `(x, v, a)` to the end of the thrust stage: the scalar loop.
+    #[inline(always)]
+    pub fn run<S: Sink>(
+        &mut self,
+        tr: &Train,
+        dt: f64,
+        (mut x, mut v, mut a): (f64, f64, f64),
+        sink: &mut S,
+    ) -> ThrustResult {
+        let f = |x: f64, v: f64| tr.accel(x, v);
+        loop {
+            let (x1, v1) = rk4_step(f, x, v, a, dt);
+            let p1 = tr.q / (tr.b + x1);
+            let a1 = tr.accel_from(p1, v1);
+            let ft1 = tr.traction_from(p1, a1);
+            let state = (&mut x, &mut v, &mut a);
+            if let Some(done) = self.advance(tr, dt, state, x1, v1, a1, ft1, sink) {
+                return done;
+            }
         }
     }
 }

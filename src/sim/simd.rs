@@ -34,6 +34,7 @@ pub(crate) trait Simd: Copy {
     /// Lanes that are neither infinite nor NaN (`x - x == 0`).
     fn finite(self) -> Self::M;
     fn and(a: Self::M, b: Self::M) -> Self::M;
+    fn or(a: Self::M, b: Self::M) -> Self::M;
     /// `a & !b`.
     fn and_not(a: Self::M, b: Self::M) -> Self::M;
     /// The mask as bits, lane 0 in bit 0.
@@ -45,6 +46,39 @@ pub(crate) trait Simd: Copy {
     #[inline(always)]
     fn max(self, o: Self) -> Self {
         Self::select(o.gt(self), o, self)
+    }
+    /// `self <= o` (false where either is NaN).
+    #[inline(always)]
+    fn le(self, o: Self) -> Self::M {
+        o.ge(self)
+    }
+    /// `self == o` (false where either is NaN; -0 equals +0).
+    #[inline(always)]
+    fn eq(self, o: Self) -> Self::M {
+        Self::and(self.ge(o), o.ge(self))
+    }
+    /// Every lane set.
+    #[inline(always)]
+    fn all() -> Self::M {
+        let z = Self::splat(0.0);
+        z.ge(z)
+    }
+    /// `!m`.
+    #[inline(always)]
+    fn not(m: Self::M) -> Self::M {
+        Self::and_not(Self::all(), m)
+    }
+    /// `|self|` for comparisons: `-0` stays `-0` (it compares as `+0`), NaN stays NaN.
+    #[inline(always)]
+    fn abs_cmp(self) -> Self {
+        let z = Self::splat(0.0);
+        Self::select(self.lt(z), z.sub(self), self)
+    }
+    /// `self.clamp(lo, hi)` as [`f64::clamp`]: NaN stays NaN.
+    #[inline(always)]
+    fn clamp(self, lo: Self, hi: Self) -> Self {
+        let x = Self::select(self.lt(lo), lo, self);
+        Self::select(x.gt(hi), hi, x)
     }
 }
 
@@ -122,6 +156,10 @@ impl<const N: usize> Simd for Portable<N> {
     #[inline(always)]
     fn and(a: u32, b: u32) -> u32 {
         a & b
+    }
+    #[inline(always)]
+    fn or(a: u32, b: u32) -> u32 {
+        a | b
     }
     #[inline(always)]
     fn and_not(a: u32, b: u32) -> u32 {
@@ -221,6 +259,10 @@ mod x86 {
             unsafe { _mm_and_pd(a, b) }
         }
         #[inline(always)]
+        fn or(a: __m128d, b: __m128d) -> __m128d {
+            unsafe { _mm_or_pd(a, b) }
+        }
+        #[inline(always)]
         fn and_not(a: __m128d, b: __m128d) -> __m128d {
             unsafe { _mm_andnot_pd(b, a) }
         }
@@ -290,6 +332,10 @@ mod x86 {
             unsafe { _mm256_and_pd(a, b) }
         }
         #[inline(always)]
+        fn or(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_or_pd(a, b) }
+        }
+        #[inline(always)]
         fn and_not(a: __m256d, b: __m256d) -> __m256d {
             unsafe { _mm256_andnot_pd(b, a) }
         }
@@ -357,6 +403,10 @@ mod x86 {
         #[inline(always)]
         fn and(a: __mmask8, b: __mmask8) -> __mmask8 {
             a & b
+        }
+        #[inline(always)]
+        fn or(a: __mmask8, b: __mmask8) -> __mmask8 {
+            a | b
         }
         #[inline(always)]
         fn and_not(a: __mmask8, b: __mmask8) -> __mmask8 {
