@@ -21,5 +21,5 @@ pub use dataset::{
     check_data, check_metadata, chunk_files, chunk_path, different_sweep, list, partition_dir,
     read_dataset, read_footer, summary_path, Footer, Identity, Listing,
 };
-pub use schema::{columns, record_batch, record_batch_with, schema, schema_for, ColumnDoc, Rows};
+pub use schema::{columns, record_batch, record_batch_with, schema, schema_for, ColumnDoc};
 pub use writer::{properties, ChunkWriter, Compression, Encoders, PendingFile, WriterConfig};

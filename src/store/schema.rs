@@ -158,6 +158,26 @@ fn dictionaries() -> &'static Dictionaries {
     })
 }
 
+fn f64s(evals: &[Evaluation], f: impl Fn(&Evaluation) -> f64) -> ArrayRef {
+    Arc::new(Float64Array::from(
+        evals.iter().map(f).collect::<Vec<f64>>(),
+    ))
+}
+
+fn opt_f64s(evals: &[Evaluation], f: impl Fn(&Evaluation) -> Option<f64>) -> ArrayRef {
+    let mut nulls = NullBufferBuilder::new(evals.len());
+    let values: Vec<f64> = evals
+        .iter()
+        .map(|e| {
+            let v = f(e);
+            nulls.append(v.is_some());
+            v.unwrap_or(0.0)
+        })
+        .collect();
+    let (_, values, _) = Float64Array::from(values).into_parts();
+    Arc::new(Float64Array::new(values, nulls.finish()))
+}
+
 fn dict(keys: Vec<i8>, values: &ArrayRef) -> ArrayRef {
     Arc::new(DictionaryArray::<Int8Type>::new(
         Int8Array::from(keys),
@@ -191,165 +211,76 @@ pub fn record_batch_with(
         sample_ids.len(),
         "one sample id per evaluation"
     );
+    let d = dictionaries();
+    let n = evals.len();
+    let mut cols: Vec<ArrayRef> = Vec::with_capacity(33);
+    cols.push(Arc::new(UInt64Array::from(sample_ids.to_vec())));
     if let Some(ids) = design_ids {
-        assert_eq!(ids.len(), evals.len(), "one design id per evaluation");
+        assert_eq!(ids.len(), n, "one design id per evaluation");
+        cols.push(Arc::new(Int64Array::from(ids.to_vec())));
     }
-    let mut rows = Rows::with_capacity(evals.len(), design_ids.is_some());
-    for (i, (e, &j)) in evals.iter().zip(sample_ids).enumerate() {
-        rows.push(e, j, design_ids.map(|ids| ids[i]));
-    }
-    rows.finish()
-}
-
-/// The float columns that are never null, in schema order (`t_finish_s` and `t_thrust_end_s`,
-/// which may be, are kept apart).
-const F64_COLUMNS: usize = 6 + Constraint::ALL.len() + 7;
-
-/// Rows appended one evaluation at a time straight into their column buffers, then handed to
-/// Arrow without a copy ([`Rows::finish`]). A sweep worker appends each row as it produces it,
-/// while the evaluation is still in cache, so no evaluation is stored and no column is gathered
-/// from an array of evaluations afterwards.
-pub struct Rows {
-    sample_id: Vec<u64>,
-    design_id: Option<Vec<i64>>,
-    placement: Vec<i8>,
-    feasible: Vec<bool>,
-    status: Vec<i8>,
-    /// `violations`: the list offsets and the constraint keys of every list.
-    offsets: OffsetBufferBuilder<i32>,
-    items: Vec<i8>,
-    floats: [Vec<f64>; F64_COLUMNS],
-    t_finish: Vec<f64>,
-    t_finish_valid: NullBufferBuilder,
-    t_thrust_end: Vec<f64>,
-    t_thrust_end_valid: NullBufferBuilder,
-}
-
-impl Rows {
-    /// Room for `n` rows; `design_id`: the rows carry a `design_id` ([`schema_for`]`(true)`).
-    pub fn with_capacity(n: usize, design_id: bool) -> Self {
-        Rows {
-            sample_id: Vec::with_capacity(n),
-            design_id: design_id.then(|| Vec::with_capacity(n)),
-            placement: Vec::with_capacity(n),
-            feasible: Vec::with_capacity(n),
-            status: Vec::with_capacity(n),
-            offsets: OffsetBufferBuilder::new(n),
-            items: Vec::with_capacity(n * 3),
-            floats: std::array::from_fn(|_| Vec::with_capacity(n)),
-            t_finish: Vec::with_capacity(n),
-            t_finish_valid: NullBufferBuilder::new(n),
-            t_thrust_end: Vec::with_capacity(n),
-            t_thrust_end_valid: NullBufferBuilder::new(n),
-        }
-    }
-
-    /// Rows so far.
-    pub fn len(&self) -> usize {
-        self.sample_id.len()
-    }
-
-    /// Whether no row was appended.
-    pub fn is_empty(&self) -> bool {
-        self.sample_id.is_empty()
-    }
-
-    /// Appends the row of `e`, design point `sample_id`, with its `design_id` when the rows
-    /// carry one.
-    ///
-    /// # Panics
-    /// When `design_id` is given for rows without the column, or missing for rows with it.
-    pub fn push(&mut self, e: &Evaluation, sample_id: u64, design_id: Option<i64>) {
-        self.sample_id.push(sample_id);
-        match (&mut self.design_id, design_id) {
-            (Some(ids), Some(id)) => ids.push(id),
-            (None, None) => {}
-            _ => panic!("a design_id for every row of a table with the column, none otherwise"),
-        }
-        self.placement.push(e.design.placement as i8);
-        self.feasible.push(e.feasible());
-        self.status.push(match e.outcome.status {
-            Status::Ok => 0,
-            Status::NoStart => 1,
-            Status::Stall => 2,
-            Status::StepLimit => 3,
-        });
+    cols.push(dict(
+        evals.iter().map(|e| e.design.placement as i8).collect(),
+        &d.placement,
+    ));
+    cols.push(f64s(evals, |e| e.design.tank_length_m));
+    cols.push(f64s(evals, |e| e.design.tank_radius_m));
+    cols.push(f64s(evals, |e| e.design.p0_gauge_pa));
+    cols.push(f64s(evals, |e| e.design.gear_radius_m));
+    cols.push(f64s(evals, |e| e.design.stroke_m));
+    cols.push(f64s(evals, |e| e.design.piston_radius_m));
+    cols.push(Arc::new(BooleanArray::from(
+        evals.iter().map(|e| e.feasible()).collect::<Vec<bool>>(),
+    )));
+    cols.push(dict(
+        evals
+            .iter()
+            .map(|e| match e.outcome.status {
+                Status::Ok => 0,
+                Status::NoStart => 1,
+                Status::Stall => 2,
+                Status::StepLimit => 3,
+            })
+            .collect(),
+        &d.status,
+    ));
+    // violations: a list per row over the constraint dictionary
+    let mut offsets = OffsetBufferBuilder::<i32>::new(n);
+    let mut items: Vec<i8> = Vec::with_capacity(n * 3);
+    for e in evals {
         let bits = e.violations.bits();
-        self.offsets.push_length(bits.count_ones() as usize);
+        offsets.push_length(bits.count_ones() as usize);
         let mut b = bits;
         while b != 0 {
-            self.items.push(b.trailing_zeros() as i8);
+            items.push(b.trailing_zeros() as i8);
             b &= b - 1;
         }
-        let (d, m, o, r) = (&e.design, &e.margins, &e.outcome, &e.derived);
-        let values: [f64; F64_COLUMNS] = [
-            d.tank_length_m,
-            d.tank_radius_m,
-            d.p0_gauge_pa,
-            d.gear_radius_m,
-            d.stroke_m,
-            d.piston_radius_m,
-            m.height_m,
-            m.width_m,
-            m.length_m,
-            m.gear_m,
-            m.wheel_slip_n,
-            m.finish_m,
-            m.track_end_m,
-            m.bounds,
-            o.x_stop_m,
-            o.v_max_m_s,
-            r.mass_kg,
-            r.tank_volume_m3,
-            r.height_m,
-            r.length_m,
-            o.max_traction_n,
-        ];
-        for (col, v) in self.floats.iter_mut().zip(values) {
-            col.push(v);
-        }
-        self.t_finish.push(o.t_finish_s.unwrap_or(0.0));
-        self.t_finish_valid.append(o.t_finish_s.is_some());
-        self.t_thrust_end.push(o.t_thrust_end_s.unwrap_or(0.0));
-        self.t_thrust_end_valid.append(o.t_thrust_end_s.is_some());
     }
-
-    /// The record batch of the rows, in [`schema_for`]'s column order.
-    pub fn finish(self) -> RecordBatch {
-        let d = dictionaries();
-        let has_id = self.design_id.is_some();
-        let mut cols: Vec<ArrayRef> = Vec::with_capacity(33);
-        cols.push(Arc::new(UInt64Array::from(self.sample_id)));
-        if let Some(ids) = self.design_id {
-            cols.push(Arc::new(Int64Array::from(ids)));
-        }
-        cols.push(dict(self.placement, &d.placement));
-        let mut floats = self
-            .floats
-            .into_iter()
-            .map(|v| -> ArrayRef { Arc::new(Float64Array::from(v)) });
-        cols.extend(floats.by_ref().take(6));
-        cols.push(Arc::new(BooleanArray::from(self.feasible)));
-        cols.push(dict(self.status, &d.status));
-        let offsets = self.offsets;
-        cols.push(Arc::new(ListArray::new(
-            d.element.clone(),
-            offsets.finish(),
-            dict(self.items, &d.constraint),
-            None,
-        )));
-        cols.extend(floats.by_ref().take(Constraint::ALL.len()));
-        let mut t_finish_valid = self.t_finish_valid;
-        let mut t_thrust_end_valid = self.t_thrust_end_valid;
-        let nullable = |v: Vec<f64>, valid: &mut NullBufferBuilder| -> ArrayRef {
-            Arc::new(Float64Array::new(v.into(), valid.finish()))
-        };
-        cols.push(nullable(self.t_finish, &mut t_finish_valid));
-        cols.extend(floats.by_ref().take(2));
-        cols.push(nullable(self.t_thrust_end, &mut t_thrust_end_valid));
-        cols.extend(floats);
-        RecordBatch::try_new(schema_for(has_id), cols).expect("the columns match the schema")
-    }
+    cols.push(Arc::new(ListArray::new(
+        d.element.clone(),
+        offsets.finish(),
+        dict(items, &d.constraint),
+        None,
+    )));
+    cols.push(f64s(evals, |e| e.margins.height_m));
+    cols.push(f64s(evals, |e| e.margins.width_m));
+    cols.push(f64s(evals, |e| e.margins.length_m));
+    cols.push(f64s(evals, |e| e.margins.gear_m));
+    cols.push(f64s(evals, |e| e.margins.wheel_slip_n));
+    cols.push(f64s(evals, |e| e.margins.finish_m));
+    cols.push(f64s(evals, |e| e.margins.track_end_m));
+    cols.push(f64s(evals, |e| e.margins.bounds));
+    cols.push(opt_f64s(evals, |e| e.outcome.t_finish_s));
+    cols.push(f64s(evals, |e| e.outcome.x_stop_m));
+    cols.push(f64s(evals, |e| e.outcome.v_max_m_s));
+    cols.push(opt_f64s(evals, |e| e.outcome.t_thrust_end_s));
+    cols.push(f64s(evals, |e| e.derived.mass_kg));
+    cols.push(f64s(evals, |e| e.derived.tank_volume_m3));
+    cols.push(f64s(evals, |e| e.derived.height_m));
+    cols.push(f64s(evals, |e| e.derived.length_m));
+    cols.push(f64s(evals, |e| e.outcome.max_traction_n));
+    RecordBatch::try_new(schema_for(design_ids.is_some()), cols)
+        .expect("the columns match the schema")
 }
 
 #[cfg(test)]

@@ -30,7 +30,7 @@ use parquet::arrow::arrow_writer::{
     compute_leaves, ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory,
 };
 use parquet::arrow::ArrowSchemaConverter;
-use parquet::basic::{Compression as PqCompression, Encoding, ZstdLevel};
+use parquet::basic::{Compression as PqCompression, ZstdLevel};
 use parquet::errors::ParquetError;
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::{EnabledStatistics, WriterProperties, WriterVersion};
@@ -75,8 +75,8 @@ pub const COLUMNS_WITH_STATISTICS: [&str; 2] = ["sample_id", "feasible"];
 pub const DATA_PAGE_BYTES: usize = 256 << 10;
 
 /// Writer properties for a dataset: Parquet 2 data pages, compression, dictionary encoding
-/// only for the text columns (floats do not repeat), byte-stream-split floats, chunk-level
-/// statistics for [`COLUMNS_WITH_STATISTICS`], and the footer metadata shared by every file.
+/// only for the text columns (floats do not repeat), chunk-level statistics for
+/// [`COLUMNS_WITH_STATISTICS`], and the footer metadata shared by every file.
 pub fn properties(config: &WriterConfig, metadata: Vec<KeyValue>) -> Result<WriterProperties> {
     let compression = match config.compression {
         Compression::Zstd(level) => PqCompression::ZSTD(
@@ -109,18 +109,6 @@ pub fn properties(config: &WriterConfig, metadata: Vec<KeyValue>) -> Result<Writ
     ] {
         let col = ColumnPath::new(path.into_iter().map(String::from).collect());
         b = b.set_column_dictionary_enabled(col, true);
-    }
-    // Floats are split into byte streams before compression: the sign, exponent and leading
-    // mantissa bytes of a column's values are alike, so zstd finds them in one stream instead
-    // of interleaved with the noisy low bytes. 8 % smaller files and 9 % less CPU per row for
-    // a `keep = "all"` sweep at zstd 1 (docs/sweeps.md); every reader we test reads it.
-    for f in super::schema::schema_for(true).fields() {
-        if f.data_type() == &arrow_schema::DataType::Float64 {
-            b = b.set_column_encoding(
-                ColumnPath::new(vec![f.name().to_string()]),
-                Encoding::BYTE_STREAM_SPLIT,
-            );
-        }
     }
     Ok(b.build())
 }
@@ -779,35 +767,6 @@ mod tests {
         assert_eq!(one, write(dir.path(), 3, 256));
         let footer = crate::store::read_footer(&dir.path().join("f1-256.parquet")).unwrap();
         assert_eq!(footer.rows, 1000);
-    }
-
-    #[test]
-    fn floats_are_byte_stream_split_and_the_rest_as_before() {
-        use parquet::file::reader::{FileReader, SerializedFileReader};
-        let dir = tempfile::tempdir().unwrap();
-        write(dir.path(), 2, 0);
-        let file = std::fs::File::open(dir.path().join("f2-0.parquet")).unwrap();
-        let reader = SerializedFileReader::new(file).unwrap();
-        let rg = reader.metadata().row_group(0);
-        let mut floats = 0;
-        for col in rg.columns() {
-            let name = col.column_path().string();
-            let encodings: Vec<Encoding> = col.encodings().collect();
-            if col.column_type() == parquet::basic::Type::DOUBLE {
-                floats += 1;
-                assert!(
-                    encodings.contains(&Encoding::BYTE_STREAM_SPLIT),
-                    "{name}: {encodings:?}"
-                );
-            } else {
-                assert!(
-                    !encodings.contains(&Encoding::BYTE_STREAM_SPLIT),
-                    "{name}: {encodings:?}"
-                );
-            }
-        }
-        // The six design variables, the constraint margins and the nine results.
-        assert!(floats >= 20, "{floats} float columns");
     }
 
     #[test]

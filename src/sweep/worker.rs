@@ -15,7 +15,7 @@ use super::spec::Keep;
 use super::summary::Group;
 use crate::model::{violation_of, Design, Margins, Params, Placement, Violations};
 use crate::sim::{evaluate, evaluate_many, Evaluation, Status};
-use crate::store::{self, Rows};
+use crate::store;
 
 /// A kept row of `keep = "top"`, ranked by (finish time, design point), or for the least
 /// infeasible rows by (normalised violation, design point).
@@ -93,6 +93,10 @@ struct Scratch {
     screened: Vec<[Violations; MAX_PLACEMENTS]>,
     /// Their evaluations.
     point_evals: Vec<Evaluation>,
+    /// One evaluation per row.
+    evals: Vec<Evaluation>,
+    /// One design point index per row.
+    ids: Vec<u64>,
     filler: Evaluation,
 }
 
@@ -132,6 +136,8 @@ impl Scratch {
             points: Vec::with_capacity(n),
             screened: Vec::with_capacity(n),
             point_evals: Vec::with_capacity(n),
+            evals: Vec::with_capacity(n),
+            ids: Vec::with_capacity(n),
             filler: evaluate(&plan.params, &Design::TABLE4, &plan.sim),
         }
     }
@@ -206,20 +212,8 @@ impl Scratch {
         if let Keep::Top(_) = keep {
             top.resize(2 * np, Vec::new());
         }
-        // Kept rows go straight into their column buffers.
-        let with_id = plan.sampler.has_design_id();
-        let mut kept = Rows::with_capacity(
-            if keep == Keep::All {
-                self.rows.len()
-            } else {
-                0
-            },
-            with_id,
-        );
-        let mut keep_row = |e: &Evaluation, j: u64| {
-            let id = with_id.then(|| plan.sampler.design_id(j).unwrap_or_default());
-            kept.push(e, j, id);
-        };
+        self.evals.clear();
+        self.ids.clear();
         for (i, &(j, p)) in self.rows.iter().enumerate() {
             let slot = self.slot[(j - jmin) as usize];
             if slot & SCREENED != 0 {
@@ -230,8 +224,14 @@ impl Scratch {
             let e = with_placement(&plan.params, point, placements[p]);
             groups[p].add(&e, j);
             match keep {
-                Keep::All => keep_row(&e, j),
-                Keep::Feasible if e.feasible() => keep_row(&e, j),
+                Keep::All => {
+                    self.evals.push(e);
+                    self.ids.push(j);
+                }
+                Keep::Feasible if e.feasible() => {
+                    self.evals.push(e);
+                    self.ids.push(j);
+                }
                 Keep::Top(_) if e.feasible() => top[p].push(Ranked {
                     t: e.outcome.t_finish_s.unwrap_or(f64::INFINITY),
                     j,
@@ -250,7 +250,7 @@ impl Scratch {
         for (i, t) in top.iter_mut().enumerate() {
             keep_best(t, top_limit(plan, i));
         }
-        let rows = (!kept.is_empty()).then(|| kept.finish());
+        let rows = (!self.evals.is_empty()).then(|| rows_of(plan, &self.evals, &self.ids));
         Some(Done {
             batch,
             rows,
