@@ -88,6 +88,12 @@ fn every_kernel_path_this_cpu_has_matches_the_scalar_kernel_field_for_field() {
             evaluate_many_with(path, &p, &designs, &opts, &mut out);
             for (i, (a, b)) in scalar.iter().zip(&out).enumerate() {
                 assert_eq!(a, b, "path {path}, design {i}: {:?}", designs[i]);
+                // Bit for bit: the shortest round-trip text tells -0 from +0 (== does not).
+                assert_eq!(
+                    format!("{a:?}"),
+                    format!("{b:?}"),
+                    "path {path}, design {i}"
+                );
             }
         }
     }
@@ -120,6 +126,11 @@ fn every_kernel_path_agrees_when_the_finish_line_lies_inside_the_thrust_stage() 
             evaluate_many_with(path, &p, &designs, &opts, &mut out);
             for (i, (a, b)) in scalar.iter().zip(&out).enumerate() {
                 assert_eq!(a, b, "finish {finish}, path {path}, design {i}");
+                assert_eq!(
+                    format!("{a:?}"),
+                    format!("{b:?}"),
+                    "finish {finish}, path {path}"
+                );
             }
         }
     }

@@ -10,9 +10,12 @@
 //! the clock updated in the registers. Only a lane whose step holds something (the end of
 //! thrust, a stall, the speed peak, the time limit, a number leaving f64's range) leaves the
 //! vector path: it goes through the scalar kernel's own [`Thrust::advance`], which handles the
-//! event inside the step exactly as [`evaluate`](super::evaluate) does. A lane whose design
-//! finished its thrust stage gets its coast (closed form) and constraints, and is refilled
-//! with the next design at once.
+//! event inside the step exactly as [`evaluate`](super::evaluate) does. The one exception is
+//! the commonest event, the end of thrust: the design waits, its lane takes the next design at
+//! once, and the cuts of `W` waiting designs are located together in one vector
+//! ([`cut_many`], a lane-for-lane copy of `Thrust::event`'s first branch that must be kept in
+//! step with it; `tests/batch.rs` compares every field on every path). A design whose thrust
+//! stage is over gets its coast (closed form) and constraints.
 //!
 //! Every floating-point operation is the scalar kernel's, in the same order, with no fused
 //! multiply-add and no approximate reciprocal ([`super::simd`]), so the results are
@@ -227,12 +230,14 @@ fn cut_many<V: Simd>(
     cuts: &mut [Option<Cut>],
     out: &mut [Evaluation],
 ) {
-    let n = cuts.iter().take_while(|c| c.is_some()).count();
+    const { assert!(V::W <= 8, "the gather arrays hold 8 lanes") };
+    let n = cuts.len();
+    debug_assert!(n <= V::W && cuts.iter().all(Option::is_some));
     if n == 0 {
         return;
     }
     let dt = opts.dt_s;
-    // Gather the lanes; unused lanes repeat the first design (their results are dropped).
+    // Gather the lanes; unused lanes repeat the last waiting design (their results are dropped).
     let mut g = [[0.0f64; 8]; 12];
     for lane in 0..V::W {
         let c = cuts[lane.min(n - 1)].as_ref().expect("a waiting design");
@@ -654,7 +659,7 @@ fn run<V: Simd, const U: usize>(
                     waiting += 1;
                     feeder.refill(&mut lanes, i, out);
                     if waiting == V::W {
-                        cut_many::<V>(p, designs, opts, &mut cuts, out);
+                        cut_many::<V>(p, designs, opts, &mut cuts[..waiting], out);
                         waiting = 0;
                     }
                     continue;

@@ -483,7 +483,8 @@ pub(crate) struct ThrustResult {
 }
 
 /// The thrust stage as a state machine, so the scalar loop ([`thrust`]) and the lane-interleaved
-/// batch kernel ([`batch`]) share every line of event handling and bookkeeping: the caller
+/// batch kernel ([`batch`]) share the event handling and bookkeeping (except the end of thrust,
+/// which the batch kernel locates for a vector of designs in `batch::cut_many`): the caller
 /// computes one RK4 step `(x1, v1)` and the acceleration `a1` there, and [`Thrust::advance`]
 /// either commits it or handles the event inside it. The integration state (x, v, a) stays with
 /// the caller (locals in the scalar loop, lane arrays in the batch kernel).
@@ -599,7 +600,8 @@ impl Thrust {
         let out = &mut self.out;
         let t = self.t;
         if x1 >= tr.la && x1.is_finite() {
-            // Cut the step at the end of thrust.
+            // Cut the step at the end of thrust. `batch::cut_many` repeats this branch lane for
+            // lane in vectors: a change here must be made there too (tests/batch.rs).
             let guess = dt * hermite_fraction(x, v, x1, v1, dt, tr.la);
             let hs = root_in_step(
                 |h| {
