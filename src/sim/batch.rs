@@ -405,15 +405,19 @@ impl<V: Simd> Ode<V> {
     /// `rk4_step(accel, x, v, a, h)`, with a step length per lane.
     #[inline(always)]
     fn rk4(self, x: V, v: V, a: V, h: V) -> (V, V) {
+        self.rk4_with(x, v, a, h, V::splat(0.5).mul(h), h.div(V::splat(6.0)))
+    }
+
+    /// [`Ode::rk4`] given `h2 = 0.5 h` and `h6 = h / 6` (the main loop's are computed once).
+    #[inline(always)]
+    fn rk4_with(self, x: V, v: V, a: V, h: V, h2: V, h6: V) -> (V, V) {
         let two = V::splat(2.0);
-        let h2 = V::splat(0.5).mul(h);
         let v2 = v.add(h2.mul(a));
         let a2 = self.accel(x.add(h2.mul(v)), v2);
         let v3 = v.add(h2.mul(a2));
         let a3 = self.accel(x.add(h2.mul(v2)), v3);
         let v4 = v.add(h.mul(a3));
         let a4 = self.accel(x.add(h.mul(v3)), v4);
-        let h6 = h.div(V::splat(6.0));
         let xe = x.add(h6.mul(v.add(two.mul(v2)).add(two.mul(v3)).add(v4)));
         let ve = v.add(h6.mul(a.add(two.mul(a2)).add(two.mul(a3)).add(a4)));
         (xe, ve)
@@ -548,7 +552,7 @@ fn run<V: Simd, const U: usize>(
         feeder.refill(&mut lanes, lane, out);
     }
     let (vdt, h2, h6) = (V::splat(dt), V::splat(0.5 * dt), V::splat(dt / 6.0));
-    let (two, zero, mw) = (V::splat(2.0), V::splat(0.0), V::splat(p.wheel_mass_kg));
+    let (zero, mw) = (V::splat(0.0), V::splat(p.wheel_mass_kg));
     let (finish, max_time) = (V::splat(p.finish_line_m), V::splat(p.max_time_s));
     // A plain step must leave the count below the kernel's cap (`Thrust::advance` stops there).
     let last_free_step = V::splat(f64::from(super::MAX_STEPS - 1));
@@ -586,15 +590,7 @@ fn run<V: Simd, const U: usize>(
             );
             // The operations of `rk4_step`, `Train::accel_from` and `Train::traction_from`, in
             // the same order.
-            let f = |x: V, v: V| q.div(b.add(x)).sub(s).sub(kk.mul(v).mul(v));
-            let v2 = v.add(h2.mul(a));
-            let a2 = f(x.add(h2.mul(v)), v2);
-            let v3 = v.add(h2.mul(a2));
-            let a3 = f(x.add(h2.mul(v2)), v3);
-            let v4 = v.add(vdt.mul(a3));
-            let a4 = f(x.add(vdt.mul(v3)), v4);
-            let x1 = x.add(h6.mul(v.add(two.mul(v2)).add(two.mul(v3)).add(v4)));
-            let v1 = v.add(h6.mul(a.add(two.mul(a2)).add(two.mul(a3)).add(a4)));
+            let (x1, v1) = Ode { q, b, s, kk }.rk4_with(x, v, a, vdt, h2, h6);
             let p1 = q.div(b.add(x1));
             let a1 = p1.sub(s).sub(kk.mul(v1).mul(v1));
             let big_m = V::load(&l.big_m.0[o..]);
