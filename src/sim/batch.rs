@@ -1,11 +1,13 @@
 //! The batch kernel: many designs stepped side by side in explicit SIMD registers.
 //!
-//! One RK4 step of one design is a chain of four dependent divisions (the pressure term
-//! `q / (b + x)` at the three inner stages and at the step's end) and a few dozen dependent
-//! multiplies and adds, so a single design leaves the CPU waiting on latency. Here the lanes'
-//! state is held as struct-of-arrays and each step runs over `U` vectors of [`Simd::W`] lanes
-//! (AVX-512: 4 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2), enough independent chains to keep the
-//! divider busy. The bookkeeping is vectorised too: a plain step (no event inside it) is
+//! One RK4 step of one design is a chain of two dependent divisions (the pressure terms
+//! `q / (b + x)` of the step, computed in pairs by [`Train::rk4`](super::Train::rk4)) and a
+//! few dozen dependent multiplies and adds, so a single design leaves the CPU waiting on
+//! latency. Here the lanes' state is held as struct-of-arrays and each step runs over `U`
+//! vectors of [`Simd::W`] lanes (AVX-512: 4 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2), written
+//! stage by stage across the vectors ([`rk4_many`]) so that their independent chains lie
+//! side by side where the out-of-order core can overlap them, enough to keep the
+//! divider busy.//! divider busy. The bookkeeping is vectorised too: a plain step (no event inside it) is
 //! committed through masks, with the step count, the traction maximum, the speed maximum and
 //! the clock updated in the registers. Only a lane whose step holds something (the end of
 //! thrust, a stall, the speed peak, the time limit, a number leaving f64's range) leaves the
@@ -169,7 +171,7 @@ impl Lanes {
             max_traction: z,
             v_max: z,
             active: 0,
-            slots: Default::default(),
+            slots: std::array::from_fn(|_| None),
         }
     }
 
@@ -306,7 +308,7 @@ fn cut_many<V: Simd>(
     let mut going = V::all();
     let tol = k(4.0 * f64::EPSILON).mul(h);
     for _ in 0..40 {
-        let (xe, ve) = ode.rk4(x, v, a, t);
+        let (xe, ve, _) = ode.rk4(x, v, a, t);
         let (val, der) = (xe.sub(la), ve);
         let hit = V::and(going, val.eq(zero));
         root = V::select(hit, t, root);
@@ -330,7 +332,7 @@ fn cut_many<V: Simd>(
 
     // The state at the cut: speed, acceleration, traction and the speed peak inside the cut
     // step (`peak(v, a, ae, hs)`).
-    let (_, ve) = ode.rk4(x, v, a, hs);
+    let (_, ve, _) = ode.rk4(x, v, a, hs);
     let pe = q.div(b.add(la));
     let ae = pe.sub(s).sub(kk.mul(ve).mul(ve));
     let ft = big_m.mul(pe).sub(apg_patm).sub(k(p.wheel_mass_kg).mul(ae));
@@ -393,35 +395,85 @@ struct Ode<V> {
 }
 
 impl<V: Simd> Ode<V> {
-    /// `Train::accel`.
+    /// `Train::accel_from`.
     #[inline(always)]
-    fn accel(self, x: V, v: V) -> V {
-        self.q
-            .div(self.b.add(x))
-            .sub(self.s)
-            .sub(self.kk.mul(v).mul(v))
+    fn accel_from(self, p: V, v: V) -> V {
+        p.sub(self.s).sub(self.kk.mul(v).mul(v))
     }
 
-    /// `rk4_step(accel, x, v, a, h)`, with a step length per lane.
+    /// `Train::rk4`, with a step length per lane.
     #[inline(always)]
-    fn rk4(self, x: V, v: V, a: V, h: V) -> (V, V) {
+    fn rk4(self, x: V, v: V, a: V, h: V) -> (V, V, V) {
         self.rk4_with(x, v, a, h, V::splat(0.5).mul(h), h.div(V::splat(6.0)))
     }
 
     /// [`Ode::rk4`] given `h2 = 0.5 h` and `h6 = h / 6` (the main loop's are computed once).
     #[inline(always)]
-    fn rk4_with(self, x: V, v: V, a: V, h: V, h2: V, h6: V) -> (V, V) {
+    fn rk4_with(self, x: V, v: V, a: V, h: V, h2: V, h6: V) -> (V, V, V) {
         let two = V::splat(2.0);
         let v2 = v.add(h2.mul(a));
-        let a2 = self.accel(x.add(h2.mul(v)), v2);
+        let b2 = self.b.add(x.add(h2.mul(v)));
+        let b3 = self.b.add(x.add(h2.mul(v2)));
+        let r = self.q.div(b2.mul(b3));
+        let a2 = self.accel_from(r.mul(b3), v2);
         let v3 = v.add(h2.mul(a2));
-        let a3 = self.accel(x.add(h2.mul(v2)), v3);
+        let a3 = self.accel_from(r.mul(b2), v3);
         let v4 = v.add(h.mul(a3));
-        let a4 = self.accel(x.add(h.mul(v3)), v4);
+        let b4 = self.b.add(x.add(h.mul(v3)));
         let xe = x.add(h6.mul(v.add(two.mul(v2)).add(two.mul(v3)).add(v4)));
+        let be = self.b.add(xe);
+        let r = self.q.div(b4.mul(be));
+        let a4 = self.accel_from(r.mul(be), v4);
         let ve = v.add(h6.mul(a.add(two.mul(a2)).add(two.mul(a3)).add(a4)));
-        (xe, ve)
+        (xe, ve, r.mul(b4))
     }
+}
+
+/// [`Ode::rk4_with`] on `U` vectors at once, stage by stage across the vectors, so that their
+/// independent chains of divisions lie side by side in the instruction stream (one vector's
+/// step is a chain of dependent divisions; written one vector after another, the out-of-order
+/// window does not reach far enough to overlap them). Each lane's operations are exactly
+/// [`Ode::rk4_with`]'s.
+#[inline(always)]
+fn rk4_many<V: Simd, const U: usize>(
+    ode: &[Ode<V>; U],
+    x: &[V; U],
+    v: &[V; U],
+    a: &[V; U],
+    (h, h2, h6): (V, V, V),
+) -> [(V, V, V); U] {
+    let two = V::splat(2.0);
+    let z = V::splat(0.0);
+    let (mut v2, mut b2, mut b3, mut r) = ([z; U], [z; U], [z; U], [z; U]);
+    let (mut a2, mut v3, mut a3, mut v4) = ([z; U], [z; U], [z; U], [z; U]);
+    let (mut b4, mut xe, mut be) = ([z; U], [z; U], [z; U]);
+    for u in 0..U {
+        v2[u] = v[u].add(h2.mul(a[u]));
+        b2[u] = ode[u].b.add(x[u].add(h2.mul(v[u])));
+        b3[u] = ode[u].b.add(x[u].add(h2.mul(v2[u])));
+    }
+    for u in 0..U {
+        r[u] = ode[u].q.div(b2[u].mul(b3[u]));
+    }
+    for u in 0..U {
+        a2[u] = ode[u].accel_from(r[u].mul(b3[u]), v2[u]);
+        v3[u] = v[u].add(h2.mul(a2[u]));
+        a3[u] = ode[u].accel_from(r[u].mul(b2[u]), v3[u]);
+        v4[u] = v[u].add(h.mul(a3[u]));
+        b4[u] = ode[u].b.add(x[u].add(h.mul(v3[u])));
+        xe[u] = x[u].add(h6.mul(v[u].add(two.mul(v2[u])).add(two.mul(v3[u])).add(v4[u])));
+        be[u] = ode[u].b.add(xe[u]);
+    }
+    for u in 0..U {
+        r[u] = ode[u].q.div(b4[u].mul(be[u]));
+    }
+    let mut out = [(z, z, z); U];
+    for u in 0..U {
+        let a4 = ode[u].accel_from(r[u].mul(be[u]), v4[u]);
+        let ve = v[u].add(h6.mul(a[u].add(two.mul(a2[u])).add(two.mul(a3[u])).add(a4)));
+        out[u] = (xe[u], ve, r[u].mul(b4[u]));
+    }
+    out
 }
 
 /// Feeds designs to lanes in index order, finishing on the spot those that never start.
@@ -570,6 +622,39 @@ fn run<V: Simd, const U: usize>(
     let mut waiting = 0;
 
     while lanes.active != 0 {
+        // Every vector's step first (idle lanes step harmless numbers), then each vector's
+        // bookkeeping: the steps only read the lanes, and a vector's bookkeeping only changes
+        // its own lanes.
+        let load = |lanes: &Lanes, k: usize| {
+            let o = k * V::W;
+            let ode = Ode {
+                q: V::load(&lanes.q.0[o..]),
+                b: V::load(&lanes.b.0[o..]),
+                s: V::load(&lanes.s.0[o..]),
+                kk: V::load(&lanes.kk.0[o..]),
+            };
+            let (x, v, a) = (
+                V::load(&lanes.x.0[o..]),
+                V::load(&lanes.v.0[o..]),
+                V::load(&lanes.a.0[o..]),
+            );
+            (ode, x, v, a)
+        };
+        let ends = if V::INTERLEAVE {
+            let mut ode = [Ode {
+                q: zero,
+                b: zero,
+                s: zero,
+                kk: zero,
+            }; U];
+            let (mut xs, mut vs, mut as_) = ([zero; U], [zero; U], [zero; U]);
+            for k in 0..U {
+                (ode[k], xs[k], vs[k], as_[k]) = load(&lanes, k);
+            }
+            rk4_many(&ode, &xs, &vs, &as_, (vdt, h2, h6))
+        } else {
+            [(zero, zero, zero); U]
+        };
         for k in 0..U {
             let o = k * V::W;
             let busy = (lanes.active >> o) & lane_bits;
@@ -577,22 +662,15 @@ fn run<V: Simd, const U: usize>(
                 continue;
             }
             let l = &mut lanes;
-            let (q, b, s, kk) = (
-                V::load(&l.q.0[o..]),
-                V::load(&l.b.0[o..]),
-                V::load(&l.s.0[o..]),
-                V::load(&l.kk.0[o..]),
-            );
-            let (x, v, a) = (
-                V::load(&l.x.0[o..]),
-                V::load(&l.v.0[o..]),
-                V::load(&l.a.0[o..]),
-            );
-            // The operations of `rk4_step`, `Train::accel_from` and `Train::traction_from`, in
-            // the same order.
-            let (x1, v1) = Ode { q, b, s, kk }.rk4_with(x, v, a, vdt, h2, h6);
-            let p1 = q.div(b.add(x1));
-            let a1 = p1.sub(s).sub(kk.mul(v1).mul(v1));
+            let (ode, x, v, a) = load(l, k);
+            // The operations of `Train::rk4`, `Train::accel_from` and `Train::traction_from`,
+            // in the same order.
+            let (x1, v1, p1) = if V::INTERLEAVE {
+                ends[k]
+            } else {
+                ode.rk4_with(x, v, a, vdt, h2, h6)
+            };
+            let a1 = ode.accel_from(p1, v1);
             let big_m = V::load(&l.big_m.0[o..]);
             let apg_patm = V::load(&l.apg_patm.0[o..]);
             let ft1 = big_m.mul(p1).sub(apg_patm).sub(mw.mul(a1));

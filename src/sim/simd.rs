@@ -14,6 +14,10 @@
 pub(crate) trait Simd: Copy {
     /// Lanes.
     const W: usize;
+    /// Whether the kernel should interleave its vectors' steps stage by stage (explicit
+    /// registers), or step one vector after another (plain arrays, which the compiler
+    /// vectorises better that way). Either order computes the same numbers.
+    const INTERLEAVE: bool = true;
     /// A comparison result, one bit per lane.
     type M: Copy;
     /// Loads `W` values from `p[..W]`.
@@ -107,6 +111,7 @@ impl<const N: usize> Portable<N> {
 }
 
 impl<const N: usize> Simd for Portable<N> {
+    const INTERLEAVE: bool = false;
     const W: usize = N;
     type M = u32;
     #[inline(always)]
