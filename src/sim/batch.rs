@@ -655,7 +655,7 @@ fn run<V: Simd, const U: usize>(
         } else {
             [(zero, zero, zero); U]
         };
-        for k in 0..U {
+        for (k, &end) in ends.iter().enumerate() {
             let o = k * V::W;
             let busy = (lanes.active >> o) & lane_bits;
             if busy == 0 {
@@ -666,7 +666,7 @@ fn run<V: Simd, const U: usize>(
             // The operations of `Train::rk4`, `Train::accel_from` and `Train::traction_from`,
             // in the same order.
             let (x1, v1, p1) = if V::INTERLEAVE {
-                ends[k]
+                end
             } else {
                 ode.rk4_with(x, v, a, vdt, h2, h6)
             };
