@@ -139,7 +139,9 @@ struct Lanes {
     kk: Col,
     big_m: Col,
     apg_patm: Col,
-    la: Col,
+    /// Where a plain step must end before: the end of thrust or the finish line, whichever
+    /// comes first.
+    x_end: Col,
     x: Col,
     v: Col,
     a: Col,
@@ -162,7 +164,7 @@ impl Lanes {
             kk: z,
             big_m: z,
             apg_patm: z,
-            la: Col([1.0; LANES]),
+            x_end: Col([1.0; LANES]),
             x: z,
             v: z,
             a: z,
@@ -178,7 +180,8 @@ impl Lanes {
     fn load(&mut self, i: usize, slot: Slot, a0: f64) {
         let tr = &slot.train;
         (self.q.0[i], self.b.0[i], self.s.0[i], self.kk.0[i]) = (tr.q, tr.b, tr.s, tr.kk);
-        (self.big_m.0[i], self.apg_patm.0[i], self.la.0[i]) = (tr.big_m, tr.apg_patm, tr.la);
+        (self.big_m.0[i], self.apg_patm.0[i]) = (tr.big_m, tr.apg_patm);
+        self.x_end.0[i] = tr.la.min(tr.finish);
         (self.x.0[i], self.v.0[i], self.a.0[i]) = (0.0, 0.0, a0);
         self.sync_from(i, &slot.thrust);
         self.slots[i] = Some(slot);
@@ -605,7 +608,7 @@ fn run<V: Simd, const U: usize>(
     }
     let (vdt, h2, h6) = (V::splat(dt), V::splat(0.5 * dt), V::splat(dt / 6.0));
     let (zero, mw) = (V::splat(0.0), V::splat(p.wheel_mass_kg));
-    let (finish, max_time) = (V::splat(p.finish_line_m), V::splat(p.max_time_s));
+    let max_time = V::splat(p.max_time_s);
     // A plain step must leave the count below the kernel's cap (`Thrust::advance` stops there).
     let last_free_step = V::splat(f64::from(super::MAX_STEPS - 1));
     let lane_bits = (1u64 << V::W) - 1;
@@ -677,30 +680,29 @@ fn run<V: Simd, const U: usize>(
             let t = V::load(&l.t.0[o..]);
             let t1 = t.add(vdt);
 
-            // A plain step: still moving forward, inside the thrust stage and the time limit,
-            // every number finite, and no speed peak inside it (`peak` would be 0 there).
-            let la = V::load(&l.la.0[o..]);
-            let mut plain = V::and(v1.gt(zero), x1.finite());
-            plain = V::and(plain, V::and(x1.lt(la), x1.lt(finish)));
-            plain = V::and(
-                plain,
-                V::and(max_time.ge(t1), V::and(a1.finite(), ft1.finite())),
-            );
+            // A plain step: still moving forward, inside the thrust stage (and before the
+            // finish line) and the time limit, every number finite (their sum is finite only
+            // if each one is), and no speed peak inside it (`peak` would be 0 there).
+            let x_end = V::load(&l.x_end.0[o..]);
+            let mut plain = V::and(v1.gt(zero), x1.lt(x_end));
+            plain = V::and(plain, V::and(max_time.ge(t1), x1.add(a1).add(ft1).finite()));
             plain = V::and_not(plain, V::and(a.gt(zero), a1.lt(zero)));
             // The step that reaches the kernel's step cap goes through the scalar path too.
             let steps = V::load(&l.steps.0[o..]);
             plain = V::and(plain, last_free_step.gt(steps));
 
             // Commit the plain lanes; the others keep the step's start for the scalar path.
-            V::select(plain, x1, x).store(&mut l.x.0[o..]);
-            V::select(plain, v1, v).store(&mut l.v.0[o..]);
-            V::select(plain, a1, a).store(&mut l.a.0[o..]);
-            V::select(plain, t1, t).store(&mut l.t.0[o..]);
-            V::select(plain, steps.add(V::splat(1.0)), steps).store(&mut l.steps.0[o..]);
+            x1.store_masked(plain, &mut l.x.0[o..]);
+            v1.store_masked(plain, &mut l.v.0[o..]);
+            a1.store_masked(plain, &mut l.a.0[o..]);
+            t1.store_masked(plain, &mut l.t.0[o..]);
+            steps
+                .add(V::splat(1.0))
+                .store_masked(plain, &mut l.steps.0[o..]);
             let mt = V::load(&l.max_traction.0[o..]);
-            V::select(plain, mt.max(ft1), mt).store(&mut l.max_traction.0[o..]);
+            ft1.store_masked(V::and(plain, ft1.gt(mt)), &mut l.max_traction.0[o..]);
             let vm = V::load(&l.v_max.0[o..]);
-            V::select(plain, vm.max(v1), vm).store(&mut l.v_max.0[o..]);
+            v1.store_masked(V::and(plain, v1.gt(vm)), &mut l.v_max.0[o..]);
 
             let mut events = busy & !u64::from(V::bits(plain));
             if events == 0 {

@@ -45,11 +45,10 @@ pub(crate) trait Simd: Copy {
     fn bits(m: Self::M) -> u32;
     /// `a` where `m` is set, else `b`.
     fn select(m: Self::M, a: Self, b: Self) -> Self;
-    /// The larger of `self` and `o` where `o > self`, else `self`: f64::max for the finite,
-    /// non-equal values the kernel's vector path sees (everything else leaves it).
+    /// Stores the lanes where `m` is set into `p[..W]`, leaving the others.
     #[inline(always)]
-    fn max(self, o: Self) -> Self {
-        Self::select(o.gt(self), o, self)
+    fn store_masked(self, m: Self::M, p: &mut [f64]) {
+        Self::select(m, self, Self::load(p)).store(p)
     }
     /// `self <= o` (false where either is NaN).
     #[inline(always)]
@@ -424,6 +423,11 @@ mod x86 {
         #[inline(always)]
         fn select(m: __mmask8, a: Self, b: Self) -> Self {
             unsafe { Avx512(_mm512_mask_blend_pd(m, b.0, a.0)) }
+        }
+        #[inline(always)]
+        fn store_masked(self, m: __mmask8, p: &mut [f64]) {
+            let p = &mut p[..8];
+            unsafe { _mm512_mask_storeu_pd(p.as_mut_ptr(), m, self.0) }
         }
     }
 }
