@@ -4,7 +4,7 @@
 //! `q / (b + x)` of the step, computed in pairs by [`Train::rk4`](super::Train::rk4)) and a
 //! few dozen dependent multiplies and adds, so a single design leaves the CPU waiting on
 //! latency. Here the lanes' state is held as struct-of-arrays and each step runs over `U`
-//! vectors of [`Simd::W`] lanes (AVX-512: 4 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2), written
+//! vectors of [`Simd::W`] lanes (AVX-512: 6 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2), written
 //! stage by stage across the vectors ([`rk4_many`]) so that their independent chains lie
 //! side by side where the out-of-order core can overlap them, enough to keep the
 //! divider busy.//! divider busy. The bookkeeping is vectorised too: a plain step (no event inside it) is
@@ -34,7 +34,7 @@ use super::{coast_after, finish_evaluation, CoastMethod, Evaluation, SimOptions,
 use crate::model::{Derived, Design, Params};
 
 /// Most lanes any path keeps in flight.
-pub const LANES: usize = 32;
+pub const LANES: usize = 48;
 
 /// An implementation of the batch kernel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -45,7 +45,7 @@ pub enum KernelPath {
     Sse2,
     /// AVX2, 4 x 4 lanes.
     Avx2,
-    /// AVX-512F, 4 x 8 lanes.
+    /// AVX-512F, 6 x 8 lanes.
     Avx512,
 }
 
@@ -74,7 +74,7 @@ impl KernelPath {
             KernelPath::Portable => 16,
             KernelPath::Sse2 => 16,
             KernelPath::Avx2 => 16,
-            KernelPath::Avx512 => 32,
+            KernelPath::Avx512 => 48,
         }
     }
 
@@ -360,17 +360,21 @@ fn cut_many<V: Simd>(
         let tr = &slot.train;
         let th = &mut slot.thrust;
         let done = if ve > 0.0 && !(tr.finish <= tr.la && start.0 < tr.finish) {
-            // What `Thrust::advance` and `Thrust::event` do with a step cut at L_a.
-            let o = &mut th.out;
-            o.steps += 1;
-            o.max_traction_n = o.max_traction_n.max(ft);
-            o.v_max_m_s = o.v_max_m_s.max(ve).max(pk);
+            // What `Thrust::advance` and `Thrust::event` do with a step cut at L_a (the
+            // outcome built whole, not written field by field and then copied: the copy's
+            // wide loads would wait for the narrow stores).
+            let o = &th.out;
             let te = th.t + hs;
-            o.t_thrust_end_s = Some(te);
-            o.v_thrust_end_m_s = Some(ve);
-            o.status = super::Status::Ok;
             super::ThrustResult {
-                outcome: *o,
+                outcome: super::Outcome {
+                    status: super::Status::Ok,
+                    t_thrust_end_s: Some(te),
+                    v_thrust_end_m_s: Some(ve),
+                    steps: o.steps + 1,
+                    max_traction_n: o.max_traction_n.max(ft),
+                    v_max_m_s: o.v_max_m_s.max(ve).max(pk),
+                    ..*o
+                },
                 coast_from: Some((te, tr.la, ve)),
             }
         } else {
@@ -581,7 +585,7 @@ unsafe fn run_avx2(p: &Params, designs: &[Design], opts: &SimOptions, out: &mut 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn run_avx512(p: &Params, designs: &[Design], opts: &SimOptions, out: &mut [Evaluation]) {
-    run::<Avx512, 4>(p, designs, opts, out)
+    run::<Avx512, 6>(p, designs, opts, out)
 }
 
 /// The kernel over `U` vectors of `V::W` lanes (inlined into each path's function, so it is
