@@ -64,6 +64,7 @@ impl Derived {
     /// assert!((d.mass_kg - 22.17283).abs() < 1e-5);
     /// assert!((d.thrust_length_m - 1.2).abs() < 1e-12);
     /// ```
+    #[inline]
     pub fn new(p: &Params, d: &Design) -> Self {
         let r_o = d.tank_radius_m;
         Derived::from_physical(
@@ -88,6 +89,7 @@ impl Derived {
 
     /// Computes every derived quantity from physical sizes: the model's rules give them in
     /// [`Derived::new`], real parts give them in `parts::Assembly::derived`.
+    #[inline]
     pub fn from_physical(p: &Params, b: &Physical) -> Self {
         let (r_o, r_i) = (b.outer_radius_m, b.inner_radius_m);
         let tank_volume = PI * r_i * r_i * b.tank_length_m;

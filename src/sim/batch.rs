@@ -611,7 +611,7 @@ fn run<V: Simd, const U: usize>(
         feeder.refill(&mut lanes, lane, out);
     }
     let (vdt, h2, h6) = (V::splat(dt), V::splat(0.5 * dt), V::splat(dt / 6.0));
-    let (zero, mw) = (V::splat(0.0), V::splat(p.wheel_mass_kg));
+    let (zero, half, mw) = (V::splat(0.0), V::splat(0.5), V::splat(p.wheel_mass_kg));
     let max_time = V::splat(p.max_time_s);
     // A plain step must leave the count below the kernel's cap (`Thrust::advance` stops there).
     let last_free_step = V::splat(f64::from(super::MAX_STEPS - 1));
@@ -647,7 +647,11 @@ fn run<V: Simd, const U: usize>(
             );
             (ode, x, v, a)
         };
-        let ends = if V::INTERLEAVE {
+        // Interleaved only while every vector holds a design: at a batch's tail (or in a
+        // batch smaller than the lanes) the vectors without one are skipped instead.
+        let interleave =
+            V::INTERLEAVE && (0..U).all(|k| (lanes.active >> (k * V::W)) & lane_bits != 0);
+        let ends = if interleave {
             let mut ode = [Ode {
                 q: zero,
                 b: zero,
@@ -672,7 +676,7 @@ fn run<V: Simd, const U: usize>(
             let (ode, x, v, a) = load(l, k);
             // The operations of `Train::rk4`, `Train::accel_from` and `Train::traction_from`,
             // in the same order.
-            let (x1, v1, p1) = if V::INTERLEAVE {
+            let (x1, v1, p1) = if interleave {
                 end
             } else {
                 ode.rk4_with(x, v, a, vdt, h2, h6)
@@ -685,12 +689,11 @@ fn run<V: Simd, const U: usize>(
             let t1 = t.add(vdt);
 
             // A plain step: still moving forward, inside the thrust stage (and before the
-            // finish line) and the time limit, every number finite (their sum is finite only
-            // if each one is), and no speed peak inside it (`peak` would be 0 there).
+            // finish line) and the time limit, and every number finite (their sum is finite
+            // only if each one is).
             let x_end = V::load(&l.x_end.0[o..]);
             let mut plain = V::and(v1.gt(zero), x1.lt(x_end));
             plain = V::and(plain, V::and(max_time.ge(t1), x1.add(a1).add(ft1).finite()));
-            plain = V::and_not(plain, V::and(a.gt(zero), a1.lt(zero)));
             // The step that reaches the kernel's step cap goes through the scalar path too.
             let steps = V::load(&l.steps.0[o..]);
             plain = V::and(plain, last_free_step.gt(steps));
@@ -705,8 +708,18 @@ fn run<V: Simd, const U: usize>(
                 .store_masked(plain, &mut l.steps.0[o..]);
             let mt = V::load(&l.max_traction.0[o..]);
             ft1.store_masked(V::and(plain, ft1.gt(mt)), &mut l.max_traction.0[o..]);
+            // The speed maximum: `max(v_max, v1, peak(v, a, a1, dt))`, where the speed peaks
+            // inside the step when the acceleration turns from + to - (rare: the division
+            // runs only when a lane has such a step).
+            let mut v_top = v1;
+            let peaks = V::and(plain, V::and(a.gt(zero), a1.lt(zero)));
+            if V::bits(peaks) != 0 {
+                let tau = a.mul(vdt).div(a.sub(a1));
+                let pk = v.add(half.mul(a).mul(tau));
+                v_top = V::select(V::and(peaks, pk.gt(v1)), pk, v1);
+            }
             let vm = V::load(&l.v_max.0[o..]);
-            v1.store_masked(V::and(plain, v1.gt(vm)), &mut l.v_max.0[o..]);
+            v_top.store_masked(V::and(plain, v_top.gt(vm)), &mut l.v_max.0[o..]);
 
             let mut events = busy & !u64::from(V::bits(plain));
             if events == 0 {
