@@ -1,13 +1,13 @@
 //! The batch kernel: many designs stepped side by side in explicit SIMD registers.
 //!
-//! One RK4 step of one design is a chain of two dependent divisions (the pressure terms
-//! `q / (b + x)` of the step, computed in pairs by [`Train::rk4`](super::Train::rk4)) and a
-//! few dozen dependent multiplies and adds, so a single design leaves the CPU waiting on
-//! latency. Here the lanes' state is held as struct-of-arrays and each step runs over `U`
-//! vectors of [`Simd::W`] lanes (AVX-512: 6 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2), written
-//! stage by stage across the vectors ([`rk4_many`]) so that their independent chains lie
-//! side by side where the out-of-order core can overlap them, enough to keep the
-//! divider busy.//! divider busy. The bookkeeping is vectorised too: a plain step (no event inside it) is
+//! One RK4 step of one design is a chain of four dependent divisions (the pressure term
+//! `q / (b + x)` at the three inner stages and at the step's end) and a few dozen dependent
+//! multiplies and adds, so a single design leaves the CPU waiting on latency. Here the lanes'
+//! state is held as struct-of-arrays and each step runs over `U` vectors of [`Simd::W`] lanes
+//! (AVX-512: 6 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2), written stage by stage across the
+//! vectors ([`rk4_many`]) so that their independent chains lie side by side where the
+//! out-of-order core can overlap them, enough to keep the
+//! divider busy. The bookkeeping is vectorised too: a plain step (no event inside it) is
 //! committed through masks, with the step count, the traction maximum, the speed maximum and
 //! the clock updated in the registers. Only a lane whose step holds something (the end of
 //! thrust, a stall, the speed peak, the time limit, a number leaving f64's range) leaves the
@@ -419,20 +419,14 @@ impl<V: Simd> Ode<V> {
     fn rk4_with(self, x: V, v: V, a: V, h: V, h2: V, h6: V) -> (V, V, V) {
         let two = V::splat(2.0);
         let v2 = v.add(h2.mul(a));
-        let b2 = self.b.add(x.add(h2.mul(v)));
-        let b3 = self.b.add(x.add(h2.mul(v2)));
-        let r = self.q.div(b2.mul(b3));
-        let a2 = self.accel_from(r.mul(b3), v2);
+        let a2 = self.accel_from(self.q.div(self.b.add(x.add(h2.mul(v)))), v2);
         let v3 = v.add(h2.mul(a2));
-        let a3 = self.accel_from(r.mul(b2), v3);
+        let a3 = self.accel_from(self.q.div(self.b.add(x.add(h2.mul(v2)))), v3);
         let v4 = v.add(h.mul(a3));
-        let b4 = self.b.add(x.add(h.mul(v3)));
+        let a4 = self.accel_from(self.q.div(self.b.add(x.add(h.mul(v3)))), v4);
         let xe = x.add(h6.mul(v.add(two.mul(v2)).add(two.mul(v3)).add(v4)));
-        let be = self.b.add(xe);
-        let r = self.q.div(b4.mul(be));
-        let a4 = self.accel_from(r.mul(be), v4);
         let ve = v.add(h6.mul(a.add(two.mul(a2)).add(two.mul(a3)).add(a4)));
-        (xe, ve, r.mul(b4))
+        (xe, ve, self.q.div(self.b.add(xe)))
     }
 }
 
@@ -451,34 +445,31 @@ fn rk4_many<V: Simd, const U: usize>(
 ) -> [(V, V, V); U] {
     let two = V::splat(2.0);
     let z = V::splat(0.0);
-    let (mut v2, mut b2, mut b3, mut r) = ([z; U], [z; U], [z; U], [z; U]);
-    let (mut a2, mut v3, mut a3, mut v4) = ([z; U], [z; U], [z; U], [z; U]);
-    let (mut b4, mut xe, mut be) = ([z; U], [z; U], [z; U]);
+    let (mut v2, mut p2, mut p3, mut a2) = ([z; U], [z; U], [z; U], [z; U]);
+    let (mut v3, mut p4, mut a3, mut v4) = ([z; U], [z; U], [z; U], [z; U]);
+    let (mut xe, mut ve) = ([z; U], [z; U]);
     for u in 0..U {
         v2[u] = v[u].add(h2.mul(a[u]));
-        b2[u] = ode[u].b.add(x[u].add(h2.mul(v[u])));
-        b3[u] = ode[u].b.add(x[u].add(h2.mul(v2[u])));
+        p2[u] = ode[u].q.div(ode[u].b.add(x[u].add(h2.mul(v[u]))));
+        p3[u] = ode[u].q.div(ode[u].b.add(x[u].add(h2.mul(v2[u]))));
     }
     for u in 0..U {
-        r[u] = ode[u].q.div(b2[u].mul(b3[u]));
-    }
-    for u in 0..U {
-        a2[u] = ode[u].accel_from(r[u].mul(b3[u]), v2[u]);
+        a2[u] = ode[u].accel_from(p2[u], v2[u]);
         v3[u] = v[u].add(h2.mul(a2[u]));
-        a3[u] = ode[u].accel_from(r[u].mul(b2[u]), v3[u]);
-        v4[u] = v[u].add(h.mul(a3[u]));
-        b4[u] = ode[u].b.add(x[u].add(h.mul(v3[u])));
-        xe[u] = x[u].add(h6.mul(v[u].add(two.mul(v2[u])).add(two.mul(v3[u])).add(v4[u])));
-        be[u] = ode[u].b.add(xe[u]);
+        p4[u] = ode[u].q.div(ode[u].b.add(x[u].add(h.mul(v3[u]))));
     }
     for u in 0..U {
-        r[u] = ode[u].q.div(b4[u].mul(be[u]));
+        a3[u] = ode[u].accel_from(p3[u], v3[u]);
+        v4[u] = v[u].add(h.mul(a3[u]));
+        xe[u] = x[u].add(h6.mul(v[u].add(two.mul(v2[u])).add(two.mul(v3[u])).add(v4[u])));
+    }
+    for u in 0..U {
+        let a4 = ode[u].accel_from(p4[u], v4[u]);
+        ve[u] = v[u].add(h6.mul(a[u].add(two.mul(a2[u])).add(two.mul(a3[u])).add(a4)));
     }
     let mut out = [(z, z, z); U];
     for u in 0..U {
-        let a4 = ode[u].accel_from(r[u].mul(be[u]), v4[u]);
-        let ve = v[u].add(h6.mul(a[u].add(two.mul(a2[u])).add(two.mul(a3[u])).add(a4)));
-        out[u] = (xe[u], ve, r[u].mul(b4[u]));
+        out[u] = (xe[u], ve[u], ode[u].q.div(ode[u].b.add(xe[u])));
     }
     out
 }

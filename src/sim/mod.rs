@@ -309,34 +309,21 @@ impl Train {
     }
 
     /// One classical RK4 step of the thrust stage from `(x, v)` with acceleration `a0`, of
-    /// length `h`: the end `(x1, v1)` and the pressure term `q / (b + x1)` there.
-    ///
-    /// The four pressure terms a step needs, `q / (b + x)` at the three inner stages and at the
-    /// end, are computed in pairs with one division each: `r = q / ((b + x2) (b + x3))` gives
-    /// `q / (b + x2) = r (b + x3)` and `q / (b + x3) = r (b + x2)`, and likewise stage 4 with
-    /// the end. Both members of a pair are known before either is needed (x3 depends on v2,
-    /// not on a2; x1 on v4, not on a4). A division costs as much as a dozen multiplies, and
-    /// the divider is what bounds the batch kernel, so this halves its work; each term is then
-    /// within a few units in the last place of the plain quotient, far below the step's
-    /// truncation error. The batch kernel repeats these operations in this order.
+    /// length `h`: the end `(x1, v1)` and the pressure term `q / (b + x1)` there (shared by
+    /// the end's acceleration and traction). The batch kernel repeats these operations in
+    /// this order.
     #[inline(always)]
     pub fn rk4(&self, x: f64, v: f64, a0: f64, h: f64) -> (f64, f64, f64) {
         let h2 = 0.5 * h;
         let v2 = v + h2 * a0;
-        let b2 = self.b + (x + h2 * v);
-        let b3 = self.b + (x + h2 * v2);
-        let r = self.q / (b2 * b3);
-        let a2 = self.accel_from(r * b3, v2);
+        let a2 = self.accel(x + h2 * v, v2);
         let v3 = v + h2 * a2;
-        let a3 = self.accel_from(r * b2, v3);
+        let a3 = self.accel(x + h2 * v2, v3);
         let v4 = v + h * a3;
-        let b4 = self.b + (x + h * v3);
+        let a4 = self.accel(x + h * v3, v4);
         let x1 = x + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
-        let b1 = self.b + x1;
-        let r = self.q / (b4 * b1);
-        let a4 = self.accel_from(r * b1, v4);
         let v1 = v + h / 6.0 * (a0 + 2.0 * a2 + 2.0 * a3 + a4);
-        (x1, v1, r * b4)
+        (x1, v1, self.q / (self.b + x1))
     }
 
     /// Thrust-stage acceleration from the pressure term `p = q / (b + x)`.
