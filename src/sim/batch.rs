@@ -4,7 +4,7 @@
 //! `q / (b + x)` at the three inner stages and at the step's end) and a few dozen dependent
 //! multiplies and adds, so a single design leaves the CPU waiting on latency. Here the lanes'
 //! state is held as struct-of-arrays and each step runs over `U` vectors of [`Simd::W`] lanes
-//! (AVX-512: 6 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2), written stage by stage across the
+//! (AVX-512: 4 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2), written stage by stage across the
 //! vectors ([`rk4_many`]) so that their independent chains lie side by side where the
 //! out-of-order core can overlap them, enough to keep the
 //! divider busy. The bookkeeping is vectorised too: a plain step (no event inside it) is
@@ -34,7 +34,7 @@ use super::{coast_after, finish_evaluation, CoastMethod, Evaluation, SimOptions,
 use crate::model::{Derived, Design, Params};
 
 /// Most lanes any path keeps in flight.
-pub const LANES: usize = 48;
+pub const LANES: usize = 32;
 
 /// An implementation of the batch kernel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -45,7 +45,7 @@ pub enum KernelPath {
     Sse2,
     /// AVX2, 4 x 4 lanes.
     Avx2,
-    /// AVX-512F, 6 x 8 lanes.
+    /// AVX-512F, 4 x 8 lanes.
     Avx512,
 }
 
@@ -74,7 +74,7 @@ impl KernelPath {
             KernelPath::Portable => 16,
             KernelPath::Sse2 => 16,
             KernelPath::Avx2 => 16,
-            KernelPath::Avx512 => 48,
+            KernelPath::Avx512 => 32,
         }
     }
 
@@ -576,7 +576,7 @@ unsafe fn run_avx2(p: &Params, designs: &[Design], opts: &SimOptions, out: &mut 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn run_avx512(p: &Params, designs: &[Design], opts: &SimOptions, out: &mut [Evaluation]) {
-    run::<Avx512, 6>(p, designs, opts, out)
+    run::<Avx512, 4>(p, designs, opts, out)
 }
 
 /// The kernel over `U` vectors of `V::W` lanes (inlined into each path's function, so it is
