@@ -408,7 +408,8 @@ impl<V: Simd> Ode<V> {
         p.sub(self.s).sub(self.kk.mul(v).mul(v))
     }
 
-    /// `Train::rk4`, with a step length per lane.
+    /// `rk4_step(Train::accel, x, v, a, h)` and the pressure term `q / (b + x1)` at its end,
+    /// with a step length per lane.
     #[inline(always)]
     fn rk4(self, x: V, v: V, a: V, h: V) -> (V, V, V) {
         self.rk4_with(x, v, a, h, V::splat(0.5).mul(h), h.div(V::splat(6.0)))
@@ -665,8 +666,8 @@ fn run<V: Simd, const U: usize>(
             }
             let l = &mut lanes;
             let (ode, x, v, a) = load(l, k);
-            // The operations of `Train::rk4`, `Train::accel_from` and `Train::traction_from`,
-            // in the same order.
+            // The operations of `rk4_step`, `Train::accel_from` and `Train::traction_from`, in
+            // the same order.
             let (x1, v1, p1) = if interleave {
                 end
             } else {

@@ -97,9 +97,7 @@ pub(crate) fn rk4<S: Sink>(
             );
             let (xs, _) = rk4_step(f, x, v, a, hs);
             if t_finish.is_none() && xs >= tr.finish {
-                t_finish = Some(
-                    t + super::locate_x(|h| rk4_step(f, x, v, a, h), x, v, hs, xs, 0.0, tr.finish),
-                );
+                t_finish = Some(t + super::locate_x(f, x, v, a, hs, xs, 0.0, tr.finish));
             }
             sink.point(t + hs, xs, 0.0, f(xs, 0.0));
             return CoastEnd {
@@ -109,8 +107,7 @@ pub(crate) fn rk4<S: Sink>(
             };
         }
         if t_finish.is_none() && xn >= tr.finish {
-            t_finish =
-                Some(t + super::locate_x(|h| rk4_step(f, x, v, a, h), x, v, dt, xn, vn, tr.finish));
+            t_finish = Some(t + super::locate_x(f, x, v, a, dt, xn, vn, tr.finish));
         }
         t += dt;
         x = xn;

@@ -308,24 +308,6 @@ impl Train {
         self.accel_from(self.q / (self.b + x), v)
     }
 
-    /// One classical RK4 step of the thrust stage from `(x, v)` with acceleration `a0`, of
-    /// length `h`: the end `(x1, v1)` and the pressure term `q / (b + x1)` there (shared by
-    /// the end's acceleration and traction). The batch kernel repeats these operations in
-    /// this order.
-    #[inline(always)]
-    pub fn rk4(&self, x: f64, v: f64, a0: f64, h: f64) -> (f64, f64, f64) {
-        let h2 = 0.5 * h;
-        let v2 = v + h2 * a0;
-        let a2 = self.accel(x + h2 * v, v2);
-        let v3 = v + h2 * a2;
-        let a3 = self.accel(x + h2 * v2, v3);
-        let v4 = v + h * a3;
-        let a4 = self.accel(x + h * v3, v4);
-        let x1 = x + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
-        let v1 = v + h / 6.0 * (a0 + 2.0 * a2 + 2.0 * a3 + a4);
-        (x1, v1, self.q / (self.b + x1))
-    }
-
     /// Thrust-stage acceleration from the pressure term `p = q / (b + x)`.
     #[inline(always)]
     pub fn accel_from(&self, p: f64, v: f64) -> f64 {
@@ -614,6 +596,7 @@ impl Thrust {
         v1: f64,
         sink: &mut S,
     ) -> Option<ThrustResult> {
+        let f = |x: f64, v: f64| tr.accel(x, v);
         let out = &mut self.out;
         let t = self.t;
         if x1 >= tr.la && x1.is_finite() {
@@ -622,21 +605,19 @@ impl Thrust {
             let guess = dt * hermite_fraction(x, v, x1, v1, dt, tr.la);
             let hs = root_in_step(
                 |h| {
-                    let (xe, ve, _) = tr.rk4(x, v, a, h);
+                    let (xe, ve) = rk4_step(f, x, v, a, h);
                     (xe - tr.la, ve)
                 },
                 x - tr.la,
                 dt,
                 guess,
             );
-            let (xe, ve, _) = tr.rk4(x, v, a, hs);
+            let (xe, ve) = rk4_step(f, x, v, a, hs);
             if ve > 0.0 {
                 if tr.finish <= tr.la && x < tr.finish {
-                    out.t_finish_s = Some(
-                        t + locate_x(|h| thrust_step(tr, x, v, a, h), x, v, hs, xe, ve, tr.finish),
-                    );
+                    out.t_finish_s = Some(t + locate_x(f, x, v, a, hs, xe, ve, tr.finish));
                 }
-                let ae = tr.accel(tr.la, ve);
+                let ae = f(tr.la, ve);
                 let te = t + hs;
                 sink.event(te, tr.la, ve, ae);
                 out.max_traction_n = out.max_traction_n.max(tr.traction(tr.la, ae));
@@ -662,29 +643,19 @@ impl Thrust {
                 let guess = if v > v1 { dt * v / (v - v1) } else { dt };
                 let hs = root_in_step(
                     |h| {
-                        let (_, ve, pe) = tr.rk4(x, v, a, h);
-                        (ve, tr.accel_from(pe, ve))
+                        let (xe, ve) = rk4_step(f, x, v, a, h);
+                        (ve, f(xe, ve))
                     },
                     v,
                     dt,
                     guess,
                 );
-                let (xs, _, _) = tr.rk4(x, v, a, hs);
+                let (xs, _) = rk4_step(f, x, v, a, hs);
                 sink.event(t + hs, xs, 0.0, 0.0);
                 out.x_stop_m = xs.max(0.0);
                 out.t_stop_s = t + hs;
                 if tr.finish < xs && x < tr.finish {
-                    out.t_finish_s = Some(
-                        t + locate_x(
-                            |h| thrust_step(tr, x, v, a, h),
-                            x,
-                            v,
-                            hs,
-                            xs,
-                            0.0,
-                            tr.finish,
-                        ),
-                    );
+                    out.t_finish_s = Some(t + locate_x(f, x, v, a, hs, xs, 0.0, tr.finish));
                 }
             }
             return Some(ThrustResult {
@@ -694,8 +665,7 @@ impl Thrust {
         }
         // The finish line is crossed during thrust (only when it lies before L_a).
         if x < tr.finish && x1 >= tr.finish {
-            out.t_finish_s =
-                Some(t + locate_x(|h| thrust_step(tr, x, v, a, h), x, v, dt, x1, v1, tr.finish));
+            out.t_finish_s = Some(t + locate_x(f, x, v, a, dt, x1, v1, tr.finish));
         }
         None
     }
@@ -722,8 +692,10 @@ impl Thrust {
         (mut x, mut v, mut a): (f64, f64, f64),
         sink: &mut S,
     ) -> ThrustResult {
+        let f = |x: f64, v: f64| tr.accel(x, v);
         loop {
-            let (x1, v1, p1) = tr.rk4(x, v, a, dt);
+            let (x1, v1) = rk4_step(f, x, v, a, dt);
+            let p1 = tr.q / (tr.b + x1);
             let a1 = tr.accel_from(p1, v1);
             let ft1 = tr.traction_from(p1, a1);
             let state = (&mut x, &mut v, &mut a);
@@ -734,21 +706,15 @@ impl Thrust {
     }
 }
 
-/// The end `(x1, v1)` of a thrust-stage RK4 step of length `h`.
-#[inline(always)]
-fn thrust_step(tr: &Train, x: f64, v: f64, a: f64, h: f64) -> (f64, f64) {
-    let (x1, v1, _) = tr.rk4(x, v, a, h);
-    (x1, v1)
-}
-
-/// Time into a step of length `h` from (x, v) at which the RK4 solution reaches `target`;
-/// `step(s)` is the end of the sub-step of length `s`, `(x1, v1)` the whole step's end.
+/// Time into a step of length `h` (from (x, v) with acceleration `a`) at which the RK4 solution
+/// reaches `target`; `(x1, v1)` is the step's end.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn locate_x(
-    step: impl Fn(f64) -> (f64, f64),
+    f: impl Fn(f64, f64) -> f64 + Copy,
     x: f64,
     v: f64,
+    a: f64,
     h: f64,
     x1: f64,
     v1: f64,
@@ -757,7 +723,7 @@ fn locate_x(
     let guess = h * hermite_fraction(x, v, x1, v1, h, target);
     root_in_step(
         |s| {
-            let (xe, ve) = step(s);
+            let (xe, ve) = rk4_step(f, x, v, a, s);
             (xe - target, ve)
         },
         x - target,
