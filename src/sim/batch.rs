@@ -665,6 +665,8 @@ fn run<V: Simd, const U: usize>(
                 continue;
             }
             let l = &mut lanes;
+            // Loaded again rather than kept from the interleaved step: keeping all `U` vectors'
+            // inputs live across the step measured slower (they spill).
             let (ode, x, v, a) = load(l, k);
             // The operations of `rk4_step`, `Train::accel_from` and `Train::traction_from`, in
             // the same order.
