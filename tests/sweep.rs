@@ -455,6 +455,53 @@ fn a_directory_holding_a_different_sweep_is_refused_with_what_differs() {
         ));
 }
 
+/// A dataset written with other compression settings (the defaults of an earlier release, say)
+/// is refused like any other sweep's, but the message says how to resume it.
+#[test]
+fn a_dataset_written_with_other_file_settings_says_how_to_resume_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("d");
+    let base = "name = \"small\"\nsampler = \"lhs\"\nsamples = 300\nseed = 7\n\
+                [output]\nchunk_rows = 250\n";
+    let old = write_spec(tmp.path(), "old", &format!("{base}zstd_level = 1\n"));
+    sweep(&old, &out, &[]);
+    let before = files(&out);
+    std::fs::remove_file(out.join("material=copper/part-00001.parquet")).unwrap();
+    let now = write_spec(tmp.path(), "now", base);
+    let err = trainsweep()
+        .arg("sweep")
+        .arg(&now)
+        .arg("--out")
+        .arg(&out)
+        .args(["--quiet", "--resume"])
+        .assert()
+        .code(2)
+        .get_output()
+        .stderr
+        .clone();
+    let err = String::from_utf8(err).unwrap();
+    assert!(err.contains("output.zstd_level: 1 -> -1"), "{err}");
+    assert!(
+        err.contains("set zstd_level = 1 in the spec's [output] table"),
+        "{err}"
+    );
+    assert!(err.contains("--print-spec"), "{err}");
+    // The spec the dataset prints resumes it, to the same files.
+    let printed = trainsweep()
+        .args(["verify"])
+        .arg(&out)
+        .arg("--print-spec")
+        .output()
+        .unwrap();
+    let printed = write_spec(
+        tmp.path(),
+        "printed",
+        &String::from_utf8(printed.stdout).unwrap(),
+    );
+    sweep(&printed, &out, &["--resume"]);
+    assert!(files(&out) == before);
+}
+
 #[test]
 fn a_directory_with_other_files_is_refused() {
     let tmp = tempfile::tempdir().unwrap();

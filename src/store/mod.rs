@@ -22,4 +22,6 @@ pub use dataset::{
     read_dataset, read_footer, summary_path, Footer, Identity, Listing,
 };
 pub use schema::{columns, record_batch, record_batch_with, schema, schema_for, ColumnDoc};
-pub use writer::{properties, ChunkWriter, Compression, Encoders, PendingFile, WriterConfig};
+pub use writer::{
+    properties, ChunkWriter, Compression, Encoders, PendingFile, WriterConfig, TRIM_AFTER_BYTES,
+};

@@ -421,6 +421,11 @@ impl<W: std::io::Write> std::io::Write for Crc32Writer<W> {
     }
 }
 
+/// The file's write buffer. A compressed data page (about 130 KB at the default page size) is
+/// larger, so pages go to the file in one `write` each without being copied into it; only the
+/// small pieces (page headers, the footer) are gathered here.
+const FILE_BUFFER_BYTES: usize = 64 << 10;
+
 type FileWriter = SerializedFileWriter<Crc32Writer<BufWriter<File>>>;
 
 /// The file thread: splices row groups into the file while the encoders go on with the next
@@ -440,6 +445,7 @@ fn file_loop(
     for job in jobs {
         match job {
             FileJob::RowGroup(chunks) => {
+                let before = writer.bytes_written();
                 let append = || -> std::result::Result<(), ParquetError> {
                     let mut rg = writer.next_row_group()?;
                     for c in chunks {
@@ -449,7 +455,9 @@ fn file_loop(
                     Ok(())
                 };
                 append().map_err(|e| fail(pq_err(&tmp, "writing Parquet", e)))?;
-                release_free_memory();
+                if writer.bytes_written() - before >= TRIM_AFTER_BYTES {
+                    release_free_memory();
+                }
             }
             FileJob::Finish(extra) => {
                 // Everything before the footer goes through the checksum; the footer then
@@ -490,12 +498,24 @@ fn file_loop(
     }))
 }
 
+/// A row group at least this large (its compressed pages) has its memory handed back to the
+/// operating system once it is in the file ([`release_free_memory`]); a smaller one leaves it
+/// to the allocator, for the next row group's pages.
+///
+/// Handing pages back is not free: the next row group's pages are then fresh pages, which the
+/// kernel faults in and zeroes one by one. On the 14,000,000-row `keep = "all"` sweep with the
+/// default row groups (about 28 MB) that was 0.6 to 0.8 s of system time, 7 to 8 % of the
+/// sweep's CPU, while keeping the freed pages raised the peak by only about 10 MB (108 against
+/// 98 MB). Row groups of 100 MB or more (a million rows) left to the allocator raise the peak
+/// by about 50 MB (250 against 200 MB), so those are still handed back.
+pub const TRIM_AFTER_BYTES: usize = 64 << 20;
+
 /// Hands the heap's free pages back to the operating system.
 ///
-/// A row group's pages (about 100 MB at a million rows) are freed as they are spliced into the
-/// file, while the next row group's pages are being allocated. glibc keeps the freed pages
-/// mapped, so without this the resident size creeps up by tens of megabytes over what is live.
-/// One call per row group costs a few milliseconds.
+/// A row group's pages are freed as they are spliced into the file, while the next row group's
+/// pages are being allocated. glibc keeps the freed pages mapped, so after a large row group
+/// (see [`TRIM_AFTER_BYTES`]) the resident size would creep up by tens of megabytes over what
+/// is live. One call costs a few milliseconds.
 fn release_free_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
@@ -577,7 +597,7 @@ impl<'a> ChunkWriter<'a> {
         meta.extend(extra.iter().cloned());
         let setup = || -> std::result::Result<_, ParquetError> {
             let mut writer = SerializedFileWriter::new(
-                Crc32Writer::new(BufWriter::with_capacity(1 << 20, file)),
+                Crc32Writer::new(BufWriter::with_capacity(FILE_BUFFER_BYTES, file)),
                 descr.root_schema_ptr(),
                 props,
             )?;

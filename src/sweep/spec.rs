@@ -41,16 +41,24 @@ use crate::sim::DEFAULT_DT_S;
 /// Sweeps with more rows than this need `--yes` or `confirm_large = true`.
 pub const LARGE_SWEEP_ROWS: u64 = 10_000_000_000;
 
-/// Default rows per Parquet row group ("about a million").
-pub const DEFAULT_ROW_GROUP_ROWS: u64 = 1 << 20;
+/// Default rows per Parquet row group: 262,144, about 28 MB of compressed pages in a
+/// `keep = "all"` file. The writer holds a row group's pages until it is closed, so this sets
+/// the memory; at this size the allocator can keep the freed pages for the next row group
+/// instead of handing them back to the operating system (see `store::TRIM_AFTER_BYTES`), which
+/// saves the page faults. Groups of a million rows took twice the memory (about 200 MB) and
+/// 8 % more CPU per row for the same data; the files are as small (the blocks of rows that
+/// repeat, see `plan`, are much shorter than a row group).
+pub const DEFAULT_ROW_GROUP_ROWS: u64 = 1 << 18;
 
 /// Default designs per chunk; each chunk is one Parquet file.
 pub const DEFAULT_CHUNK_ROWS: u64 = 1 << 22;
 
-/// Default zstd level: 1. On sweep data (blocks of rows that repeat, see `plan`) level -1 is
-/// about 1.5 times faster to encode but writes about 6 % more bytes, and higher levels are
-/// slower for little gain: random floats hardly compress (see benches/sweep.rs).
-pub const DEFAULT_ZSTD_LEVEL: i32 = 1;
+/// Default zstd level: -1, zstd's fastest mode short of dropping compression. Sweep data
+/// compress about 2:1 through the blocks of rows that repeat (see `plan`), which every level
+/// finds; what levels 1 and up add is Huffman coding of the literal bytes, the random digits
+/// of the floats, which saves about 6 % of the bytes and cost about 12 % of a `keep = "all"`
+/// sweep's CPU. Higher levels are slower still for little gain (see benches/sweep.rs).
+pub const DEFAULT_ZSTD_LEVEL: i32 = -1;
 
 /// Allowed zstd levels: zstd's fast modes (negative) up to its strongest.
 pub const ZSTD_LEVELS: std::ops::RangeInclusive<i64> = -50..=22;
@@ -1049,7 +1057,8 @@ mod tests {
         assert_eq!(s.dt_s, DEFAULT_DT_S);
         assert_eq!(s.output.dir, PathBuf::from("out/s"));
         assert_eq!(s.output.keep, Keep::All);
-        assert_eq!(s.output.compression, Compression::Zstd(1));
+        assert_eq!(s.output.compression, Compression::Zstd(-1));
+        assert_eq!(s.output.row_group_rows, 262_144);
         assert_eq!(s.rows(), 140);
     }
 
