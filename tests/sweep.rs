@@ -671,3 +671,25 @@ fn a_write_error_stops_the_sweep_and_leaves_no_file_that_looks_complete() {
     assert_eq!(footer.get("trainsweep.index_range"), Some("0..6000"));
     assert!(!tmp.path().join("full.summary.json").exists());
 }
+
+/// The storage budget's bytes per row are what a sweep with the default output settings
+/// writes (the default zstd level and row groups), within a few percent.
+#[test]
+fn the_expected_output_is_what_a_default_sweep_writes() {
+    use trainsweep::sweep::{budget, Plan, Spec};
+    let tmp = tempfile::tempdir().unwrap();
+    let text = "name = \"est\"\nsampler = \"lhs\"\nsamples = 40000\nseed = 3\n";
+    let path = write_spec(tmp.path(), "est", text);
+    let out = tmp.path().join("est");
+    sweep(&path, &out, &[]);
+    let spec = Spec::from_toml(&path, text).unwrap();
+    let plan = Plan::new(spec, Params::default(), false).unwrap();
+    let all: Vec<u64> = (0..plan.chunks()).collect();
+    let expected = budget::estimate(&plan, &all).bytes as f64;
+    let written: usize = files(&out).values().map(Vec::len).sum();
+    let ratio = written as f64 / expected;
+    assert!(
+        (0.95..=1.05).contains(&ratio),
+        "wrote {written} bytes, expected {expected} ({ratio:.3})"
+    );
+}

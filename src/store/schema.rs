@@ -158,24 +158,16 @@ fn dictionaries() -> &'static Dictionaries {
     })
 }
 
-fn f64s(evals: &[Evaluation], f: impl Fn(&Evaluation) -> f64) -> ArrayRef {
-    Arc::new(Float64Array::from(
-        evals.iter().map(f).collect::<Vec<f64>>(),
-    ))
-}
+/// Rows gathered into the columns at a time: their evaluations (about 340 bytes each) stay in
+/// the core's L2 cache while all 28 columns take their values, where one pass over a whole
+/// batch per column read every evaluation's cache lines from L3 28 times.
+const GATHER_ROWS: usize = 512;
 
-fn opt_f64s(evals: &[Evaluation], f: impl Fn(&Evaluation) -> Option<f64>) -> ArrayRef {
-    let mut nulls = NullBufferBuilder::new(evals.len());
-    let values: Vec<f64> = evals
-        .iter()
-        .map(|e| {
-            let v = f(e);
-            nulls.append(v.is_some());
-            v.unwrap_or(0.0)
-        })
-        .collect();
+/// An f64 column with nulls (`None`), from its values and validity.
+fn nullable(values: Vec<f64>, valid: NullBufferBuilder) -> ArrayRef {
+    let mut valid = valid;
     let (_, values, _) = Float64Array::from(values).into_parts();
-    Arc::new(Float64Array::new(values, nulls.finish()))
+    Arc::new(Float64Array::new(values, valid.finish()))
 }
 
 fn dict(keys: Vec<i8>, values: &ArrayRef) -> ArrayRef {
@@ -213,72 +205,118 @@ pub fn record_batch_with(
     );
     let d = dictionaries();
     let n = evals.len();
+    // Every column at once, GATHER_ROWS rows at a time (see there). `float_columns!` lists the plain
+    // f64 columns in schema order, each with the field it takes.
+    macro_rules! float_columns {
+        ($fl:ident, $gather:ident; $($name:ident: $e:ident => $get:expr),* $(,)?) => {
+            struct Floats { $($name: Vec<f64>),* }
+            let mut $fl = Floats { $($name: Vec::with_capacity(n)),* };
+            let $gather = |fl: &mut Floats, block: &[Evaluation]| {
+                $(fl.$name.extend(block.iter().map(|$e| $get));)*
+            };
+        };
+    }
+    float_columns! {
+        fl, gather;
+        tank_length: e => e.design.tank_length_m,
+        tank_radius: e => e.design.tank_radius_m,
+        p0_gauge: e => e.design.p0_gauge_pa,
+        gear_radius: e => e.design.gear_radius_m,
+        stroke: e => e.design.stroke_m,
+        piston_radius: e => e.design.piston_radius_m,
+        height_margin: e => e.margins.height_m,
+        width_margin: e => e.margins.width_m,
+        length_margin: e => e.margins.length_m,
+        gear_margin: e => e.margins.gear_m,
+        slip_margin: e => e.margins.wheel_slip_n,
+        finish_margin: e => e.margins.finish_m,
+        track_end_margin: e => e.margins.track_end_m,
+        bounds_margin: e => e.margins.bounds,
+        t_finish: e => e.outcome.t_finish_s.unwrap_or(0.0),
+        x_stop: e => e.outcome.x_stop_m,
+        v_max: e => e.outcome.v_max_m_s,
+        t_thrust_end: e => e.outcome.t_thrust_end_s.unwrap_or(0.0),
+        mass: e => e.derived.mass_kg,
+        volume: e => e.derived.tank_volume_m3,
+        height: e => e.derived.height_m,
+        length: e => e.derived.length_m,
+        max_traction: e => e.outcome.max_traction_n,
+    }
+    let mut placement: Vec<i8> = Vec::with_capacity(n);
+    let mut feasible: Vec<bool> = Vec::with_capacity(n);
+    let mut status: Vec<i8> = Vec::with_capacity(n);
+    let mut finished = NullBufferBuilder::new(n);
+    let mut thrust_ended = NullBufferBuilder::new(n);
+    // violations: a list per row over the constraint dictionary
+    let mut offsets = OffsetBufferBuilder::<i32>::new(n);
+    let mut items: Vec<i8> = Vec::with_capacity(n * 3);
+    for block in evals.chunks(GATHER_ROWS) {
+        gather(&mut fl, block);
+        placement.extend(block.iter().map(|e| e.design.placement as i8));
+        feasible.extend(block.iter().map(|e| e.feasible()));
+        status.extend(block.iter().map(|e| match e.outcome.status {
+            Status::Ok => 0,
+            Status::NoStart => 1,
+            Status::Stall => 2,
+            Status::StepLimit => 3,
+        }));
+        for e in block {
+            finished.append(e.outcome.t_finish_s.is_some());
+            thrust_ended.append(e.outcome.t_thrust_end_s.is_some());
+            let bits = e.violations.bits();
+            offsets.push_length(bits.count_ones() as usize);
+            let mut b = bits;
+            while b != 0 {
+                items.push(b.trailing_zeros() as i8);
+                b &= b - 1;
+            }
+        }
+    }
+    let float = |v: Vec<f64>| -> ArrayRef { Arc::new(Float64Array::from(v)) };
     let mut cols: Vec<ArrayRef> = Vec::with_capacity(33);
     cols.push(Arc::new(UInt64Array::from(sample_ids.to_vec())));
     if let Some(ids) = design_ids {
         assert_eq!(ids.len(), n, "one design id per evaluation");
         cols.push(Arc::new(Int64Array::from(ids.to_vec())));
     }
-    cols.push(dict(
-        evals.iter().map(|e| e.design.placement as i8).collect(),
-        &d.placement,
-    ));
-    cols.push(f64s(evals, |e| e.design.tank_length_m));
-    cols.push(f64s(evals, |e| e.design.tank_radius_m));
-    cols.push(f64s(evals, |e| e.design.p0_gauge_pa));
-    cols.push(f64s(evals, |e| e.design.gear_radius_m));
-    cols.push(f64s(evals, |e| e.design.stroke_m));
-    cols.push(f64s(evals, |e| e.design.piston_radius_m));
-    cols.push(Arc::new(BooleanArray::from(
-        evals.iter().map(|e| e.feasible()).collect::<Vec<bool>>(),
-    )));
-    cols.push(dict(
-        evals
-            .iter()
-            .map(|e| match e.outcome.status {
-                Status::Ok => 0,
-                Status::NoStart => 1,
-                Status::Stall => 2,
-                Status::StepLimit => 3,
-            })
-            .collect(),
-        &d.status,
-    ));
-    // violations: a list per row over the constraint dictionary
-    let mut offsets = OffsetBufferBuilder::<i32>::new(n);
-    let mut items: Vec<i8> = Vec::with_capacity(n * 3);
-    for e in evals {
-        let bits = e.violations.bits();
-        offsets.push_length(bits.count_ones() as usize);
-        let mut b = bits;
-        while b != 0 {
-            items.push(b.trailing_zeros() as i8);
-            b &= b - 1;
-        }
+    cols.push(dict(placement, &d.placement));
+    for v in [
+        fl.tank_length,
+        fl.tank_radius,
+        fl.p0_gauge,
+        fl.gear_radius,
+        fl.stroke,
+        fl.piston_radius,
+    ] {
+        cols.push(float(v));
     }
+    cols.push(Arc::new(BooleanArray::from(feasible)));
+    cols.push(dict(status, &d.status));
     cols.push(Arc::new(ListArray::new(
         d.element.clone(),
         offsets.finish(),
         dict(items, &d.constraint),
         None,
     )));
-    cols.push(f64s(evals, |e| e.margins.height_m));
-    cols.push(f64s(evals, |e| e.margins.width_m));
-    cols.push(f64s(evals, |e| e.margins.length_m));
-    cols.push(f64s(evals, |e| e.margins.gear_m));
-    cols.push(f64s(evals, |e| e.margins.wheel_slip_n));
-    cols.push(f64s(evals, |e| e.margins.finish_m));
-    cols.push(f64s(evals, |e| e.margins.track_end_m));
-    cols.push(f64s(evals, |e| e.margins.bounds));
-    cols.push(opt_f64s(evals, |e| e.outcome.t_finish_s));
-    cols.push(f64s(evals, |e| e.outcome.x_stop_m));
-    cols.push(f64s(evals, |e| e.outcome.v_max_m_s));
-    cols.push(opt_f64s(evals, |e| e.outcome.t_thrust_end_s));
-    cols.push(f64s(evals, |e| e.derived.mass_kg));
-    cols.push(f64s(evals, |e| e.derived.tank_volume_m3));
-    cols.push(f64s(evals, |e| e.derived.height_m));
-    cols.push(f64s(evals, |e| e.derived.length_m));
-    cols.push(f64s(evals, |e| e.outcome.max_traction_n));
+    for v in [
+        fl.height_margin,
+        fl.width_margin,
+        fl.length_margin,
+        fl.gear_margin,
+        fl.slip_margin,
+        fl.finish_margin,
+        fl.track_end_margin,
+        fl.bounds_margin,
+    ] {
+        cols.push(float(v));
+    }
+    cols.push(nullable(fl.t_finish, finished));
+    cols.push(float(fl.x_stop));
+    cols.push(float(fl.v_max));
+    cols.push(nullable(fl.t_thrust_end, thrust_ended));
+    for v in [fl.mass, fl.volume, fl.height, fl.length, fl.max_traction] {
+        cols.push(float(v));
+    }
     RecordBatch::try_new(schema_for(design_ids.is_some()), cols)
         .expect("the columns match the schema")
 }

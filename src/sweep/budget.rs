@@ -13,16 +13,26 @@ use super::with_placement;
 use crate::model::Design;
 use crate::sim::{evaluate, evaluate_many};
 
-/// Bytes per row of a file that keeps every row, zstd (level 1). Measured on this project's
-/// 2-core reference machine: `sweeps/default.toml` (28,000,000 rows, keep = all) wrote
-/// 2,857,380,000 bytes of Parquet in 7 files, 102.05 bytes per row (a 4,200,000-row LHS sweep:
-/// 102.07).
+/// Bytes per row of a file that keeps every row, zstd at a fast (negative) level, the default.
+/// Measured on this project's 2-core reference machine: `sweeps/default.toml` (28,000,000
+/// rows, keep = all, zstd -1, row groups of 262,144 rows) wrote 3,039,982,218 bytes of Parquet
+/// in 7 files, 108.57 bytes per row (the 14,000,000-row LHS sweep of docs/sweeps.md: 108.57).
+pub const BYTES_PER_ROW_ALL_ZSTD_FAST: f64 = 108.6;
+
+/// Bytes per row of a file that keeps every row, zstd at level 1 or higher (level 1 measured as
+/// above, with row groups of 1,048,576 rows: 2,857,380,000 bytes, 102.05 bytes per row; higher
+/// levels write a little less, so the estimate errs on the safe side).
 pub const BYTES_PER_ROW_ALL_ZSTD: f64 = 102.0;
 
-/// Bytes per row of a file that keeps only scattered rows (keep = feasible or top), zstd: the
-/// repetition that row blocks give (see `plan`) is gone, so they compress less. Measured:
-/// keep = feasible over 100,000,012 LHS rows kept 86,451 rows in 13,870,843 bytes (28 files),
-/// 159.6 bytes per row after the files' own overhead.
+/// Bytes per row of a file that keeps only scattered rows (keep = feasible or top), zstd at a
+/// fast level: the repetition that row blocks give (see `plan`) is gone, so they compress less.
+/// Measured: keep = feasible over 100,000,012 LHS rows (seed 7) kept 85,138 rows in 14,680,503
+/// bytes (28 files), 171.4 bytes per row after the files' own overhead.
+pub const BYTES_PER_ROW_SPARSE_ZSTD_FAST: f64 = 172.0;
+
+/// The same at zstd level 1 or higher. Measured at level 1: keep = feasible over 100,000,012
+/// LHS rows kept 86,451 rows in 13,870,843 bytes (28 files), 159.6 bytes per row after the
+/// files' own overhead.
 pub const BYTES_PER_ROW_SPARSE_ZSTD: f64 = 160.0;
 
 /// Bytes per row without compression (measured: 4,200,000 LHS rows, 773,407,795 bytes).
@@ -54,7 +64,9 @@ pub struct Estimate {
 pub fn bytes_per_row(keep: Keep, compression: Compression) -> f64 {
     match (keep, compression) {
         (_, Compression::None) => BYTES_PER_ROW_UNCOMPRESSED,
+        (Keep::All, Compression::Zstd(level)) if level < 0 => BYTES_PER_ROW_ALL_ZSTD_FAST,
         (Keep::All, Compression::Zstd(_)) => BYTES_PER_ROW_ALL_ZSTD,
+        (_, Compression::Zstd(level)) if level < 0 => BYTES_PER_ROW_SPARSE_ZSTD_FAST,
         (_, Compression::Zstd(_)) => BYTES_PER_ROW_SPARSE_ZSTD,
     }
 }
