@@ -98,7 +98,7 @@ fn stages(c: &mut Criterion) {
 }
 
 /// The Parquet encoder on one thread (`ArrowWriter` into memory) with the dataset's writer
-/// properties, at the default zstd level 1, at level -1, and uncompressed. The sweep runs the
+/// properties, at the default zstd level -1, at level 1, and uncompressed. The sweep runs the
 /// same encoding spread over its encoder threads; this is its cost per row.
 fn writer(c: &mut Criterion) {
     let tmp = tempfile::tempdir().unwrap();
@@ -128,13 +128,13 @@ fn writer(c: &mut Criterion) {
     g.sample_size(10);
     g.throughput(Throughput::Elements(n));
     for (label, compression) in [
-        ("zstd_1_default", Compression::Zstd(1)),
-        ("zstd_-1", Compression::Zstd(-1)),
+        ("zstd_-1_default", Compression::Zstd(-1)),
+        ("zstd_1", Compression::Zstd(1)),
         ("uncompressed", Compression::None),
     ] {
         let config = store::WriterConfig {
             compression,
-            row_group_rows: 1 << 20,
+            row_group_rows: trainsweep::sweep::spec::DEFAULT_ROW_GROUP_ROWS,
         };
         let props = store::properties(&config, vec![]).unwrap();
         let mut buf = Vec::new();

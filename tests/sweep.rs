@@ -455,51 +455,76 @@ fn a_directory_holding_a_different_sweep_is_refused_with_what_differs() {
         ));
 }
 
-/// A dataset written with other compression settings (the defaults of an earlier release, say)
-/// is refused like any other sweep's, but the message says how to resume it.
+/// A dataset written with other file settings (the defaults of an earlier release: zstd level
+/// 1, row groups of 1,048,576 rows) resumes with its own settings, to the same bytes as an
+/// uninterrupted run; without `--resume` the message says so.
 #[test]
-fn a_dataset_written_with_other_file_settings_says_how_to_resume_it() {
+fn a_dataset_written_with_other_file_settings_resumes_with_them() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("d");
     let base = "name = \"small\"\nsampler = \"lhs\"\nsamples = 300\nseed = 7\n\
                 [output]\nchunk_rows = 250\n";
-    let old = write_spec(tmp.path(), "old", &format!("{base}zstd_level = 1\n"));
+    let old = write_spec(
+        tmp.path(),
+        "old",
+        &format!("{base}zstd_level = 1\nrow_group_rows = 1048576\n"),
+    );
     sweep(&old, &out, &[]);
     let before = files(&out);
     std::fs::remove_file(out.join("material=copper/part-00001.parquet")).unwrap();
     let now = write_spec(tmp.path(), "now", base);
-    let err = trainsweep()
+    let refused = trainsweep()
+        .arg("sweep")
+        .arg(&now)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .assert()
+        .code(2)
+        .get_output()
+        .stderr
+        .clone();
+    let refused = String::from_utf8(refused).unwrap();
+    assert!(refused.contains("output.zstd_level: 1 -> -1"), "{refused}");
+    assert!(
+        refused.contains("output.row_group_rows: 1048576 -> 262144"),
+        "{refused}"
+    );
+    assert!(
+        refused.contains("--resume continues this dataset with its own settings"),
+        "{refused}"
+    );
+    // `verify` with the spec checks the data against the dataset's own settings.
+    std::fs::remove_dir_all(&out).unwrap();
+    sweep(&old, &out, &[]);
+    trainsweep()
+        .arg("verify")
+        .arg(&out)
+        .arg("--spec")
+        .arg(&now)
+        .assert()
+        .success();
+    std::fs::remove_file(out.join("material=copper/part-00001.parquet")).unwrap();
+    let resumed = trainsweep()
         .arg("sweep")
         .arg(&now)
         .arg("--out")
         .arg(&out)
         .args(["--quiet", "--resume"])
         .assert()
-        .code(2)
+        .success()
         .get_output()
         .stderr
         .clone();
-    let err = String::from_utf8(err).unwrap();
-    assert!(err.contains("output.zstd_level: 1 -> -1"), "{err}");
+    let resumed = String::from_utf8(resumed).unwrap();
     assert!(
-        err.contains("set zstd_level = 1 in the spec's [output] table"),
-        "{err}"
+        resumed.contains("written with other file settings"),
+        "{resumed}"
     );
-    assert!(err.contains("--print-spec"), "{err}");
-    // The spec the dataset prints resumes it, to the same files.
-    let printed = trainsweep()
-        .args(["verify"])
-        .arg(&out)
-        .arg("--print-spec")
-        .output()
-        .unwrap();
-    let printed = write_spec(
-        tmp.path(),
-        "printed",
-        &String::from_utf8(printed.stdout).unwrap(),
+    assert!(
+        files(&out) == before,
+        "the resumed dataset is the uninterrupted one"
     );
-    sweep(&printed, &out, &["--resume"]);
-    assert!(files(&out) == before);
 }
 
 #[test]

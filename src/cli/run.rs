@@ -157,7 +157,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         };
     }
     let sim = SimOptions::with_dt(spec.dt_s);
-    let plan = Plan::new(spec, params.clone(), args.yes)?;
+    let mut plan = Plan::new(spec, params.clone(), args.yes)?;
+    // The sweep resumes (below), with the file settings of what is already there.
+    if let Some(note) = sweep::adopt_file_settings(&mut plan)? {
+        eprintln!("{note}");
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.map_or(0, |n| n as usize))
         .build()

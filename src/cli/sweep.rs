@@ -151,7 +151,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         spec.output.dir = dir.clone();
     }
     spec.allow_out_of_bounds = args.allow_out_of_bounds;
-    let plan = Plan::new(spec, params, args.yes)?;
+    let mut plan = Plan::new(spec, params, args.yes)?;
+    if args.resume {
+        if let Some(note) = sweep::adopt_file_settings(&mut plan)? {
+            eprintln!("{note}");
+        }
+    }
     let shard = shard(args.shard.as_deref(), args.quiet)?;
     let signals = Signals::install()?;
     let opts = RunOptions {

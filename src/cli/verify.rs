@@ -82,7 +82,10 @@ fn plan(command: &str, d: &Dataset) -> anyhow::Result<Plan> {
             };
             let mut spec = Spec::from_file(path)?;
             spec.output.dir = dir.to_path_buf();
-            Plan::new(spec, params, true)?
+            let mut plan = Plan::new(spec, params, true)?;
+            // The file settings do not change the data: check it against the dataset's.
+            sweep::adopt_file_settings(&mut plan)?;
+            plan
         }
         None => sweep::plan_of_dataset(dir)?,
     };

@@ -234,9 +234,9 @@ pub fn read_footer(path: &Path) -> Result<Footer> {
 
 /// Spec keys that change how a file is written (its compression, its row groups) but not which
 /// rows it holds nor their values. They are part of a sweep's identity all the same, so that a
-/// dataset's files are written alike and a fresh run reproduces them byte for byte; but a
-/// difference in these keys alone is usually a changed default, and [`different_sweep`] then
-/// says how to resume with the dataset's own settings.
+/// dataset's files are written alike and a fresh run reproduces them byte for byte; a resumed
+/// run takes them over from the dataset (`sweep::adopt_file_settings`), and
+/// [`different_sweep`] says so when they are the only difference.
 pub const KEYS_THAT_CHANGE_ONLY_THE_FILES: [&str; 3] = [
     "output.compression",
     "output.zstd_level",
@@ -253,24 +253,9 @@ pub fn different_sweep(dir: &Path, file: &Path, diffs: &[String]) -> Error {
                 .any(|k| d.strip_prefix(k).is_some_and(|rest| rest.starts_with(':')))
         });
     let fix = if only_the_files {
-        // The file's values, from `key: file's -> this sweep's`.
-        let theirs: Vec<String> = diffs
-            .iter()
-            .filter_map(|d| {
-                let (key, values) = d.split_once(": ")?;
-                let (file_value, _) = values.split_once(" -> ")?;
-                let key = key.strip_prefix("output.")?;
-                (file_value != "(absent)").then(|| format!("{key} = {file_value}"))
-            })
-            .collect();
-        format!(
-            "these keys change only how the files are written, not their rows (their defaults \
-             were once zstd_level = 1 and row_group_rows = 1048576): to resume this dataset, set {} in the spec's [output] table, or run \
-             with the spec it was made with (trainsweep verify {} --print-spec > spec.toml); \
-             or choose another --out or output.dir",
-            theirs.join(" and "),
-            dir.display()
-        )
+        "these keys change only how the files are written, not their rows: --resume \
+         continues this dataset with its own settings (or choose another --out or output.dir)"
+            .to_string()
     } else {
         "a directory holds one sweep: choose another --out or output.dir, or remove the \
          directory (or that file)"

@@ -56,5 +56,5 @@ pub use schedule::Schedule;
 pub use shard::Shard;
 pub use spec::{Compression, Keep, SamplerSpec, Spec};
 pub use summary::{shard_summary_path, summarize, write_atomically, Fastest, Group, Summary};
-pub use survey::{survey, ChunkState, Survey};
+pub use survey::{adopt_file_settings, survey, ChunkState, Survey};
 pub use worker::with_placement;

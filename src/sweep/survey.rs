@@ -19,6 +19,63 @@ use super::summary::{groups_from_footer, Group};
 use crate::error::{Error, Result};
 use crate::store::{self, dataset, Footer};
 
+/// Takes over the file settings of the dataset `plan` resumes: when the first readable chunk
+/// file in the plan's directory belongs to the same sweep except for the keys that change only
+/// how files are written ([`dataset::KEYS_THAT_CHANGE_ONLY_THE_FILES`]: compression, zstd
+/// level, row group size), the plan writes the rest of the dataset with the file's settings, so
+/// that a dataset is written alike throughout and a resumed run equals an uninterrupted one
+/// byte for byte. This is what lets a dataset started with other defaults (zstd level 1 and
+/// row groups of 1,048,576 rows before this engine's writer defaults) resume.
+///
+/// Returns a note for the user when a setting was taken over; `None` when nothing changed (no
+/// dataset yet, the same settings, or a different sweep, which [`survey`] then refuses).
+pub fn adopt_file_settings(plan: &mut Plan) -> Result<Option<String>> {
+    let dir = plan.spec.output.dir.clone();
+    let listing = match store::list(&dir) {
+        Ok(l) => l,
+        // Not a dataset (or not there): the survey says so.
+        Err(_) => return Ok(None),
+    };
+    let ours = plan.identity();
+    for (_, _, path) in &listing.files {
+        let Ok(footer) = store::read_footer(path) else {
+            continue;
+        };
+        if dataset::check_metadata(&footer).is_err() {
+            continue;
+        }
+        let Some(theirs) = footer.identity() else {
+            continue;
+        };
+        let diffs = theirs.differences(&ours);
+        let only_the_files = !diffs.is_empty()
+            && diffs.iter().all(|d| {
+                dataset::KEYS_THAT_CHANGE_ONLY_THE_FILES
+                    .iter()
+                    .any(|k| d.strip_prefix(k).is_some_and(|rest| rest.starts_with(':')))
+            });
+        if !only_the_files {
+            return Ok(None);
+        }
+        let spec = super::spec::Spec::from_toml(path, &theirs.spec)?;
+        let mine = plan.spec.output.clone();
+        plan.spec.output.compression = spec.output.compression;
+        plan.spec.output.row_group_rows = spec.output.row_group_rows;
+        if !theirs.differences(&plan.identity()).is_empty() {
+            // Not reachable with today's keys; leave the refusal to the survey.
+            plan.spec.output = mine;
+            return Ok(None);
+        }
+        return Ok(Some(format!(
+            "note: {} was written with other file settings (the dataset's -> the spec's: {}); \
+             the rest of it is written with the dataset's, so that its files are alike",
+            dir.display(),
+            diffs.join("; ")
+        )));
+    }
+    Ok(None)
+}
+
 /// A valid chunk file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChunkInfo {
