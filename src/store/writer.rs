@@ -504,7 +504,7 @@ fn file_loop(
 ///
 /// Handing pages back is not free: the next row group's pages are then fresh pages, which the
 /// kernel faults in and zeroes one by one. On the 14,000,000-row `keep = "all"` sweep with the
-/// default row groups (about 28 MB) that was 0.6 to 0.8 s of system time, 7 to 8 % of the
+/// default row groups (about 28 MB) that was 0.6 to 0.9 s of system time, 6 to 9 % of the
 /// sweep's CPU, while keeping the freed pages raised the peak by only about 10 MB (108 against
 /// 98 MB). Row groups of 100 MB or more (a million rows) left to the allocator raise the peak
 /// by about 50 MB (250 against 200 MB), so those are still handed back.
