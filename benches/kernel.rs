@@ -3,9 +3,15 @@
 //! The designs are the step study's: the 64 corners and 1000 Halton points of the Table 2 box,
 //! each with all seven materials (7 448 designs), so the mix of no-starts, stalls and full runs
 //! is the box's own. `cargo bench --bench kernel`; criterion reports elements/s = evaluations/s.
+//!
+//! `kernel_lhs` runs the sweep's own designs instead: the first 1 024 points of the main job's
+//! Latin hypercube (`sweeps/default.toml`: 2 000 000 samples, seed 2450, the whole box), each
+//! material in turn, as a sweep worker evaluates one material's batch.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
+use trainsweep::model::{Design, Material, Placement};
+use trainsweep::sample::Lhs;
 use trainsweep::sim::study::box_designs;
 use trainsweep::{evaluate, evaluate_many, evaluate_many_with, KernelPath, Params, SimOptions};
 
@@ -39,5 +45,30 @@ fn kernel(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, kernel);
+fn kernel_lhs(c: &mut Criterion) {
+    let p = Params::default();
+    let lhs = Lhs::new(2_000_000, 2450, &p.bounds);
+    let designs: Vec<Design> = Material::ALL
+        .into_iter()
+        .flat_map(|m| (0..1024).map(move |j| (m, j)))
+        .map(|(m, j)| Design::from_array(lhs.point(j), m, Placement::Behind))
+        .collect();
+    let opts = SimOptions::default();
+    let mut out = vec![evaluate(&p, &designs[0], &opts); designs.len()];
+    let mut group = c.benchmark_group("kernel_lhs");
+    group.throughput(Throughput::Elements(designs.len() as u64));
+    group.sample_size(20);
+    group.bench_function("evaluate_many", |b| {
+        b.iter(|| evaluate_many(&p, black_box(&designs), &opts, &mut out))
+    });
+    group.finish();
+    let steps: f64 = out.iter().map(|e| f64::from(e.outcome.steps)).sum();
+    eprintln!(
+        "kernel_lhs: {} designs, {:.1} RK4 steps each on average",
+        designs.len(),
+        steps / designs.len() as f64
+    );
+}
+
+criterion_group!(benches, kernel, kernel_lhs);
 criterion_main!(benches);
