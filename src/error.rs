@@ -97,17 +97,112 @@ impl Error {
 
     /// Turns a `toml` deserialisation error into one that names the file, line and column.
     pub fn toml(path: impl Into<PathBuf>, text: &str, err: &toml::de::Error) -> Self {
+        Self::toml_keyed(path, text, err, &|_| None)
+    }
+
+    /// [`Error::toml`], where a value of the wrong type is described by its key: what the
+    /// value is, what the key takes and an example of it, from `takes(dotted key)` (the
+    /// allowed values and an example, where the caller knows them; otherwise the type that
+    /// was expected).
+    pub fn toml_keyed(
+        path: impl Into<PathBuf>,
+        text: &str,
+        err: &toml::de::Error,
+        takes: &dyn Fn(&str) -> Option<(&'static str, &'static str)>,
+    ) -> Self {
         let (line, column) = match err.span() {
             Some(span) => line_col(text, span.start),
             None => (1, 1),
+        };
+        let raw = err.message().trim();
+        let message = match (err.span(), wrong_type(raw)) {
+            (Some(span), Some((found, expected))) => match key_at(text, span.start) {
+                Some(key) => {
+                    let value = text.get(span.clone()).unwrap_or("").trim();
+                    let value: String = value.chars().take(40).collect();
+                    match takes(&key) {
+                        Some((what, example)) => format!(
+                            "{key} = {value} is {found}, but {key} takes {what}; write it as, \
+                             for example, {example}"
+                        ),
+                        None => format!("{key} = {value} is {found}, but {key} takes {expected}"),
+                    }
+                }
+                None => raw.to_string(),
+            },
+            _ => raw.to_string(),
         };
         Error::Toml {
             path: path.into(),
             line,
             column,
-            message: err.message().trim().to_string(),
+            message,
         }
     }
+}
+
+/// From serde's `invalid type: string "x", expected i64`: what was found and what was expected,
+/// in words.
+fn wrong_type(message: &str) -> Option<(String, String)> {
+    let rest = message.strip_prefix("invalid type: ")?;
+    let (found, expected) = rest.split_once(", expected ")?;
+    let found = [
+        ("string", "a string"),
+        ("floating point", "a number with a fraction"),
+        ("integer", "an integer"),
+        ("boolean", "true or false"),
+        ("sequence", "a list"),
+        ("map", "a table"),
+    ]
+    .iter()
+    .find(|(k, _)| found.starts_with(k))
+    .map_or_else(|| found.to_string(), |(_, w)| w.to_string());
+    let expected = match expected.trim() {
+        "i64" | "u64" | "i32" | "u32" | "usize" => "an integer".to_string(),
+        "f64" | "f32" => "a number".to_string(),
+        "a boolean" => "true or false".to_string(),
+        e => e.to_string(),
+    };
+    Some((found, expected))
+}
+
+/// The dotted key (`output.zstd_level`) whose value holds byte `offset` of a TOML text: the
+/// `key =` on that line or the nearest one above it (a list over several lines), under the
+/// last `[table]` header before it.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(text.len());
+    let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let before: Vec<&str> = text[..line_start].lines().collect();
+    let this = &text[line_start..offset];
+    let key_of = |l: &str| -> Option<String> {
+        let l = l.trim_start();
+        if l.starts_with('#') || l.starts_with('[') {
+            return None;
+        }
+        let (k, _) = l.split_once('=')?;
+        let k = k.trim().trim_matches('"');
+        (!k.is_empty() && !k.contains(char::is_whitespace)).then(|| k.to_string())
+    };
+    let mut key = key_of(this);
+    let mut rest = before.as_slice();
+    while key.is_none() {
+        let (last, init) = rest.split_last()?;
+        if last.trim_start().starts_with('[') {
+            return None;
+        }
+        key = key_of(last);
+        rest = init;
+    }
+    let table = rest.iter().rev().find_map(|l| {
+        let l = l.trim();
+        let inner = l.strip_prefix('[')?.strip_suffix(']')?;
+        (!inner.starts_with('[')).then(|| inner.trim().to_string())
+    });
+    let key = key?;
+    Some(match table {
+        Some(t) => format!("{t}.{key}"),
+        None => key,
+    })
 }
 
 /// 1-based line and column of a byte offset in `text`.
@@ -122,6 +217,31 @@ pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_value_of_the_wrong_type_is_named_by_its_key() {
+        let text = "name = \"x\"\nsamples = \"lots\"\n[output]\n# c\nzstd_level = 1.5\n";
+        let err = |t: &str| toml::from_str::<toml::Table>(t).err();
+        assert!(err(text).is_none(), "a plain table takes any value");
+        assert_eq!(
+            key_at(text, text.find("\"lots").unwrap()).as_deref(),
+            Some("samples")
+        );
+        assert_eq!(
+            key_at(text, text.find("1.5").unwrap()).as_deref(),
+            Some("output.zstd_level")
+        );
+        let list = "materials = [\n  \"pvc\",\n  3,\n]\n";
+        assert_eq!(
+            key_at(list, list.find('3').unwrap()).as_deref(),
+            Some("materials")
+        );
+        assert_eq!(
+            wrong_type("invalid type: string \"lots\", expected i64"),
+            Some(("a string".into(), "an integer".into()))
+        );
+        assert_eq!(wrong_type("unknown field `x`"), None);
+    }
 
     #[test]
     fn line_col_counts_from_one() {

@@ -550,12 +550,39 @@ fn a_directory_with_other_files_is_refused() {
 }
 
 #[test]
+fn verify_points_from_a_run_directory_to_its_sweep_and_names_a_missing_one_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    std::fs::create_dir_all(run.join("sweep")).unwrap();
+    std::fs::write(run.join("report.md"), "# report").unwrap();
+    for cmd in ["verify", "summary"] {
+        let out = trainsweep().arg(cmd).arg(&run).assert().code(2);
+        let err = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+        let sweep = run.join("sweep");
+        assert!(
+            err.contains("the output of `trainsweep run`")
+                && err.contains(&format!("trainsweep {cmd} {}", sweep.display())),
+            "{err}"
+        );
+    }
+    let missing = tmp.path().join("nowhere");
+    let out = trainsweep().arg("verify").arg(&missing).assert().code(2);
+    let err = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+    assert_eq!(err.matches("nowhere").count(), 1, "{err}");
+    assert!(err.contains("no such directory"), "{err}");
+}
+
+#[test]
 fn spec_errors_name_the_file_line_key_and_value() {
     let tmp = tempfile::tempdir().unwrap();
     let cases = [
         (
             "sampler = \"lhs\"\nseed = 1\nsamples = 0\n",
             "bad.toml:3:11: samples = 0 must be at least 1",
+        ),
+        (
+            "sampler = \"lhs\"\nseed = 1\nsamples = \"lots\"\n",
+            "bad.toml:3:11: samples = \"lots\" is a string, but samples takes an integer, at least 1",
         ),
         (
             "sampler = \"lhs\"\nsamples = 5\n[bounds]\ntank_radius_m = [0.2, 0.05]\n",

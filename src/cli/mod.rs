@@ -28,8 +28,8 @@ pub enum Command {
     Run(run::Args),
     /// Simulate one design: results table, constraint report, x(t)/v(t) plot and CSV.
     Simulate(simulate::Args),
-    /// Sweep a grid or Latin hypercube over every design variable, material and placement
-    /// into a Parquet dataset.
+    /// Sweep every design variable, material and placement (grid, Latin hypercube, Sobol
+    /// points or a design table) into a Parquet dataset.
     Sweep(sweep::Args),
     /// Check a dataset directory: which chunks of its sweep are valid, missing or corrupt
     /// (exit 0 only when complete).

@@ -68,9 +68,17 @@ pub struct SummaryArgs {
 fn plan(command: &str, d: &Dataset) -> anyhow::Result<Plan> {
     if !d.dir.is_dir() {
         anyhow::bail!(
-            "{command} {}: no such directory; give the dataset directory a sweep wrote (its \
-             --out or output.dir)",
-            d.dir.display()
+            "no such directory; give the dataset directory a sweep wrote (its --out or \
+             output.dir)"
+        );
+    }
+    let sweep_of_run = d.dir.join("sweep");
+    if sweep_of_run.is_dir() && d.dir.join("report.md").is_file() {
+        anyhow::bail!(
+            "this is the output of `trainsweep run`, not a dataset: its sweep's dataset is \
+             {} (`trainsweep {command} {}`)",
+            sweep_of_run.display(),
+            sweep_of_run.display()
         );
     }
     let (dir, spec, model) = (&d.dir, d.spec.as_deref(), d.model.as_deref());

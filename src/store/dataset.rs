@@ -276,8 +276,9 @@ fn not_a_dataset(dir: &Path, found: &Path) -> Error {
     Error::File {
         path: dir.to_path_buf(),
         message: format!(
-            "the output directory is not empty and is not a trainsweep dataset ({} is not a \
-             chunk file); choose another --out or output.dir",
+            "the directory is not empty and is not a trainsweep dataset ({} is not a chunk \
+             file); to write a sweep, choose another --out or output.dir; to read one, give \
+             the directory its chunk files are in",
             found.display()
         ),
     }

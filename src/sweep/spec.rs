@@ -211,6 +211,72 @@ pub struct Spec {
 // ---------------------------------------------------------------------------------------------
 // The raw form, as written.
 
+/// What each key of a spec takes, and an example: the message for a value of the wrong type
+/// (the ranges are checked, with their own messages, in [`Spec::from_toml`]).
+fn takes(key: &str) -> Option<(&'static str, &'static str)> {
+    let grid = "an integer number of levels, at least 1";
+    let bound = "a list of two numbers [lo, hi] in the variable's unit";
+    Some(match key {
+        "name" => ("a non-empty string", "name = \"my-sweep\""),
+        "sampler" => (
+            "\"lhs\", \"sobol\", \"grid\" or \"table\"",
+            "sampler = \"lhs\"",
+        ),
+        "samples" => (
+            "an integer, at least 1 (designs per material and placement)",
+            "samples = 2000",
+        ),
+        "seed" => ("an integer, 0 or more", "seed = 1"),
+        "materials" => (
+            "a list of material names (leave the key out for all seven)",
+            "materials = [\"pvc\", \"aluminum\"]",
+        ),
+        "placements" => (
+            "a list of placements (\"behind\", \"under\")",
+            "placements = [\"behind\"]",
+        ),
+        "dt_s" => ("a number of seconds above 0", "dt_s = 0.006"),
+        "confirm_large" => ("true or false", "confirm_large = true"),
+        "design_id" => ("true or false", "design_id = true"),
+        "output.screen" => ("true or false", "screen = true"),
+        "designs" => (
+            "the path of a CSV design table",
+            "designs = \"designs.csv\"",
+        ),
+        "designs_hash" => (
+            "the design table's hash, a string",
+            "designs_hash = \"...\"",
+        ),
+        "grid.tank_length_m"
+        | "grid.tank_radius_m"
+        | "grid.p0_gauge_pa"
+        | "grid.gear_radius_m"
+        | "grid.stroke_m"
+        | "grid.piston_radius_m" => (grid, "grid.tank_length_m = 5"),
+        "bounds.tank_length_m"
+        | "bounds.tank_radius_m"
+        | "bounds.p0_gauge_pa"
+        | "bounds.gear_radius_m"
+        | "bounds.stroke_m"
+        | "bounds.piston_radius_m" => (bound, "tank_length_m = [0.2, 0.3] under [bounds]"),
+        "output.dir" => ("a directory path, a string", "dir = \"out/my-sweep\""),
+        "output.keep" => ("\"all\", \"feasible\" or \"top\"", "keep = \"feasible\""),
+        "output.top_k" => ("an integer in 1 ..= 1000000", "top_k = 100"),
+        "output.infeasible_k" => ("an integer in 0 ..= 1000000", "infeasible_k = 0"),
+        "output.row_group_rows" => (
+            "an integer, at least 1 (rows per row group)",
+            "row_group_rows = 262144",
+        ),
+        "output.chunk_rows" => (
+            "an integer, at least 1 (designs per file)",
+            "chunk_rows = 4194304",
+        ),
+        "output.compression" => ("\"zstd\" or \"none\"", "compression = \"zstd\""),
+        "output.zstd_level" => ("an integer in -50 ..= 22", "zstd_level = -1"),
+        _ => return None,
+    })
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawSpec {
@@ -427,7 +493,8 @@ impl Spec {
     /// Parses and validates spec TOML; `path` names the file in messages and gives the default
     /// name.
     pub fn from_toml(path: &Path, text: &str) -> Result<Self> {
-        let raw: RawSpec = toml::from_str(text).map_err(|e| Error::toml(path, text, &e))?;
+        let raw: RawSpec =
+            toml::from_str(text).map_err(|e| Error::toml_keyed(path, text, &e, &takes))?;
         let loc = Located { path, text };
         let whole = 0..0;
 
@@ -1078,6 +1145,83 @@ mod tests {
             msg.starts_with("s.toml:4:1: unknown field `keeps`"),
             "{msg}"
         );
+    }
+
+    #[test]
+    fn a_value_of_the_wrong_type_names_the_key_what_it_takes_and_an_example() {
+        assert_eq!(
+            err("sampler = \"lhs\"\nsamples = \"lots\"\n"),
+            "s.toml:2:11: samples = \"lots\" is a string, but samples takes an integer, at \
+             least 1 (designs per material and placement); write it as, for example, \
+             samples = 2000"
+        );
+        let cases = [
+            ("seed = 1.5", "seed takes an integer, 0 or more"),
+            ("dt_s = \"fast\"", "dt_s takes a number of seconds above 0"),
+            (
+                "materials = [\"pvc\", 3]",
+                "materials takes a list of material names",
+            ),
+            (
+                "[output]\nkeep = 5",
+                "output.keep takes \"all\", \"feasible\" or \"top\"",
+            ),
+            (
+                "[output]\nzstd_level = \"max\"",
+                "output.zstd_level takes an integer in -50",
+            ),
+            ("[output]\nscreen = 1", "output.screen takes true or false"),
+            (
+                "[grid]\nstroke_m = 2.5",
+                "grid.stroke_m takes an integer number of levels",
+            ),
+            (
+                "[bounds]\nstroke_m = 0.1",
+                "bounds.stroke_m takes a list of two numbers",
+            ),
+        ];
+        for (line, want) in cases {
+            let msg = err(&format!("sampler = \"lhs\"\nsamples = 1\n{line}\n"));
+            assert!(
+                msg.contains(want) && msg.contains("for example"),
+                "{line}: {msg}"
+            );
+        }
+        // Every key a spec can hold has its entry.
+        let top = [
+            "name",
+            "sampler",
+            "samples",
+            "seed",
+            "materials",
+            "placements",
+            "dt_s",
+            "confirm_large",
+            "designs",
+            "designs_hash",
+            "design_id",
+        ];
+        let output = [
+            "dir",
+            "keep",
+            "top_k",
+            "infeasible_k",
+            "row_group_rows",
+            "chunk_rows",
+            "compression",
+            "zstd_level",
+            "screen",
+        ];
+        let keys = top.iter().map(|k| k.to_string()).chain(
+            output.iter().map(|k| format!("output.{k}")).chain(
+                Var::ALL
+                    .iter()
+                    .flat_map(|v| [format!("grid.{}", v.name()), format!("bounds.{}", v.name())]),
+            ),
+        );
+        for k in keys {
+            assert!(takes(&k).is_some(), "{k}");
+        }
     }
 
     #[test]
