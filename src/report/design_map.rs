@@ -319,23 +319,87 @@ fn levels(t: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// A label position for a set of segments: the midpoint of the middle segment by x.
-fn label_at(segs: &[[(f64, f64); 2]], pick: f64) -> Option<(f64, f64)> {
+fn fmt_t(t: f64) -> String {
+    let s = format!("{t:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    format!("{s} s")
+}
+
+/// A label waiting for its place: its text, style and the points it may sit at (in order of
+/// preference), with the curve it names (whose own segments it may touch).
+struct Pending {
+    text: String,
+    size: f64,
+    bold: bool,
+    color: RGBColor,
+    at: Vec<(f64, f64)>,
+    offset: (i32, i32),
+    curve: usize,
+    /// A curve's name is drawn even where no free place is found; a contour's level is not.
+    required: bool,
+}
+
+/// A point in pixels.
+type Px = (f64, f64);
+/// Where a label goes: a point of its curve (data coordinates) and its offset in pixels.
+type Spot = ((f64, f64), (i32, i32));
+
+/// Places of labels along a curve: its segments' midpoints by x, tried from `first` outwards.
+fn label_places(segs: &[[(f64, f64); 2]], first: f64) -> Vec<(f64, f64)> {
     if segs.is_empty() {
-        return None;
+        return Vec::new();
     }
     let mut mids: Vec<(f64, f64)> = segs
         .iter()
         .map(|s| ((s[0].0 + s[1].0) / 2.0, (s[0].1 + s[1].1) / 2.0))
         .collect();
     mids.sort_by(|a, b| a.0.total_cmp(&b.0));
-    Some(mids[((mids.len() - 1) as f64 * pick) as usize])
+    let n = mids.len() - 1;
+    let mut picks = vec![first];
+    for k in 1..10 {
+        let d = 0.05 * k as f64;
+        picks.extend([first - d, first + d, first - 2.0 * d, first + 2.0 * d]);
+    }
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    for f in picks.into_iter().filter(|f| (0.02..=0.98).contains(f)) {
+        let p = mids[(n as f64 * f).round() as usize];
+        if !out.contains(&p) {
+            out.push(p);
+        }
+    }
+    out
 }
 
-fn fmt_t(t: f64) -> String {
-    let s = format!("{t:.3}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    format!("{s} s")
+/// Pixel boxes `[x0, y0, x1, y1]`.
+fn overlaps(a: &[f64; 4], b: &[f64; 4]) -> bool {
+    a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3]
+}
+
+/// Whether the segment from `p` to `q` (pixels) crosses the box.
+fn crosses(bx: &[f64; 4], p: (f64, f64), q: (f64, f64)) -> bool {
+    // Liang-Barsky clipping: the segment meets the box if some part of it survives.
+    let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (num, den) in [
+        (p.0 - bx[0], -dx),
+        (bx[2] - p.0, dx),
+        (p.1 - bx[1], -dy),
+        (bx[3] - p.1, dy),
+    ] {
+        if den == 0.0 {
+            if num < 0.0 {
+                return false;
+            }
+        } else {
+            let t = num / den;
+            if den < 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+    }
+    t0 <= t1
 }
 
 struct Figure<'a> {
@@ -418,7 +482,14 @@ impl Figure<'_> {
                 f64::NAN
             }
         });
-        let label_font = (FONT, 13).into_font().color(&RGBColor(110, 110, 110));
+        // Labels are placed last, where they overlap neither each other, nor the other
+        // curves, the optimum or the legend; every curve's segments are kept for that.
+        let mut pending: Vec<Pending> = Vec::new();
+        let mut curves: Vec<Vec<[(f64, f64); 2]>> = Vec::new();
+        let mut legend: Vec<String> = Vec::new();
+        if any_feasible {
+            legend.push("feasible".into());
+        }
         let mut first = true;
         for level in levels(&t) {
             let segs = contour(&xs, &ys, &t, level);
@@ -433,13 +504,20 @@ impl Figure<'_> {
                 series.label("finish time t_finish (s)").legend(|(x, y)| {
                     PathElement::new([(x, y), (x + 22, y)], CONTOUR.stroke_width(1))
                 });
+                legend.push("finish time t_finish (s)".into());
                 first = false;
             }
-            if let Some(p) = label_at(&segs, 0.35) {
-                chart.draw_series(std::iter::once(
-                    EmptyElement::at(p) + Text::new(fmt_t(level), (3, 2), label_font.clone()),
-                ))?;
-            }
+            pending.push(Pending {
+                text: fmt_t(level),
+                size: 13.0,
+                bold: false,
+                color: RGBColor(110, 110, 110),
+                at: label_places(&segs, 0.35),
+                offset: (3, 2),
+                curve: curves.len(),
+                required: false,
+            });
+            curves.push(segs);
         }
         // the optimum's finish time: the feasible region touches it only at the optimum
         if let Some(tb) = s.best.outcome.t_finish_s {
@@ -451,6 +529,8 @@ impl Figure<'_> {
                 )?
                 .label(format!("t_finish = {} (the optimum's)", fmt_t(tb)))
                 .legend(|(x, y)| PathElement::new([(x, y), (x + 22, y)], BLACK.stroke_width(2)));
+            legend.push(format!("t_finish = {} (the optimum's)", fmt_t(tb)));
+            curves.push(segs);
         }
 
         // zero-margin curves, labelled
@@ -468,16 +548,22 @@ impl Figure<'_> {
                 )?
                 .label(format!("{} margin = 0", c.name()))
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 22, y)], col.stroke_width(3)));
-            if let Some(p) = label_at(&segs, 0.2 + 0.2 * (k % 4) as f64) {
-                chart.draw_series(std::iter::once(
-                    EmptyElement::at(p)
-                        + Text::new(
-                            c.name().to_string(),
-                            (6, -20),
-                            (FONT, 17).into_font().style(FontStyle::Bold).color(&col),
-                        ),
-                ))?;
-            }
+            legend.push(format!("{} margin = 0", c.name()));
+            // The curves' names first: they matter more than the contours' levels.
+            pending.insert(
+                pending.iter().take_while(|p| p.required).count(),
+                Pending {
+                    text: c.name().to_string(),
+                    size: 17.0,
+                    bold: true,
+                    color: col,
+                    at: label_places(&segs, 0.2 + 0.2 * (k % 4) as f64),
+                    offset: (6, -20),
+                    curve: curves.len(),
+                    required: true,
+                },
+            );
+            curves.push(segs);
         }
 
         // the optimum
@@ -490,6 +576,91 @@ impl Figure<'_> {
                 s.best.outcome.t_finish_s.unwrap_or(f64::NAN)
             ))
             .legend(|(x, y)| Circle::new((x + 11, y), 5, BLACK.filled()));
+        legend.push("optimum, t_finish = 0.0000 s".into());
+
+        // Where the labels go, in pixels. Taken: the optimum's dot and the legend (upper
+        // right, sized from its entries as drawn with the 15 px font below).
+        let mut placed: Vec<(usize, Spot)> = Vec::new();
+        {
+            let px = |p: (f64, f64)| {
+                let (x, y) = chart.backend_coord(&p);
+                (f64::from(x), f64::from(y))
+            };
+            let (ax, ay) = chart.plotting_area().get_pixel_range();
+            let area = [
+                f64::from(ax.start),
+                f64::from(ay.start),
+                f64::from(ax.end),
+                f64::from(ay.end),
+            ];
+            let (ox, oy) = px((bx, by));
+            let widest = legend.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64;
+            let (lw, lh) = (54.0 + 7.6 * widest, 24.0 + 23.0 * legend.len() as f64);
+            let mut taken = vec![
+                [ox - 10.0, oy - 10.0, ox + 10.0, oy + 10.0],
+                [
+                    area[2] - 12.0 - lw,
+                    area[1] + 12.0,
+                    area[2] - 12.0,
+                    area[1] + 12.0 + lh,
+                ],
+            ];
+            let lines: Vec<(usize, Px, Px)> = curves
+                .iter()
+                .enumerate()
+                .flat_map(|(i, segs)| segs.iter().map(move |sg| (i, sg[0], sg[1])))
+                .map(|(i, a, b)| (i, px(a), px(b)))
+                .collect();
+            for (n, l) in pending.iter().enumerate() {
+                let (w, h) = (
+                    l.text.chars().count() as f64 * l.size * if l.bold { 0.66 } else { 0.58 },
+                    l.size * 1.15,
+                );
+                // Beside the point: the preferred side first, then the other side, then
+                // below the point if it was above (and the other way round).
+                let (ox, oy) = l.offset;
+                let (wl, hl) = (w.round() as i32, h.round() as i32);
+                let flip = if oy < 0 { 6 } else { -hl - 2 };
+                let sides = [(ox, oy), (-wl - ox, oy), (ox, flip), (-wl - ox, flip)];
+                let boxed = |(p, (dx, dy)): ((f64, f64), (i32, i32))| {
+                    let (x, y) = px(p);
+                    let (x, y) = (x + f64::from(dx), y + f64::from(dy));
+                    [x - 2.0, y - 2.0, x + w + 2.0, y + h + 2.0]
+                };
+                let inside = |b: &[f64; 4]| {
+                    b[0] >= area[0] && b[1] >= area[1] && b[2] <= area[2] && b[3] <= area[3]
+                };
+                let free = |b: &[f64; 4], taken: &[[f64; 4]]| {
+                    inside(b) && !taken.iter().any(|t| overlaps(b, t))
+                };
+                let clear = |b: &[f64; 4]| {
+                    !lines
+                        .iter()
+                        .any(|&(i, p, q)| i != l.curve && crosses(b, p, q))
+                };
+                let spots = || {
+                    l.at.iter()
+                        .flat_map(|&p| sides.iter().map(move |&d| (p, d)))
+                };
+                let spot = spots()
+                    .find(|&c| free(&boxed(c), &taken) && clear(&boxed(c)))
+                    .or_else(|| spots().find(|&c| free(&boxed(c), &taken)))
+                    .or_else(|| spots().next().filter(|_| l.required));
+                let Some(c) = spot else { continue };
+                taken.push(boxed(c));
+                placed.push((n, c));
+            }
+        }
+        for (n, (p, offset)) in placed {
+            let l = &pending[n];
+            let mut font = (FONT, l.size).into_font();
+            if l.bold {
+                font = font.style(FontStyle::Bold);
+            }
+            chart.draw_series(std::iter::once(
+                EmptyElement::at(p) + Text::new(l.text.clone(), offset, font.color(&l.color)),
+            ))?;
+        }
 
         chart
             .configure_series_labels()
@@ -655,6 +826,39 @@ pub fn section_markdown(maps: &[DesignMap]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn label_boxes_and_segments_meet_only_where_they_do() {
+        let b = [10.0, 10.0, 50.0, 20.0];
+        assert!(overlaps(&b, &[40.0, 15.0, 60.0, 30.0]));
+        assert!(
+            !overlaps(&b, &[50.0, 10.0, 60.0, 20.0]),
+            "touching edges are free"
+        );
+        assert!(
+            crosses(&b, (0.0, 0.0), (60.0, 30.0)),
+            "a diagonal through it"
+        );
+        assert!(
+            crosses(&b, (20.0, 12.0), (30.0, 18.0)),
+            "a segment inside it"
+        );
+        assert!(!crosses(&b, (0.0, 0.0), (60.0, 5.0)), "a segment above it");
+        assert!(!crosses(&b, (0.0, 30.0), (5.0, 0.0)), "a segment beside it");
+        assert!(
+            !crosses(&b, (70.0, 15.0), (80.0, 15.0)),
+            "on its line, past its end"
+        );
+        let segs: Vec<[(f64, f64); 2]> = (0..100)
+            .map(|i| [(f64::from(i), 0.0), (f64::from(i + 1), 1.0)])
+            .collect();
+        let places = label_places(&segs, 0.2);
+        assert_eq!(places[0], (20.5, 0.5), "the preferred place first");
+        let mut unique = places.clone();
+        unique.dedup();
+        assert_eq!(unique.len(), places.len());
+        assert!(places.len() > 10 && places.iter().all(|p| (2.0..98.0).contains(&p.0)));
+    }
 
     #[test]
     fn marching_squares_find_a_circle() {

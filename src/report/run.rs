@@ -113,7 +113,9 @@ impl RunReport<'_> {
             let _ = writeln!(s, "## The handout's recipe beside ours\n");
             let _ = writeln!(
                 s,
-                "Plain Nelder-Mead on a fixed 100 s penalty, as the handout suggests:\n"
+                "Plain Nelder-Mead on a fixed 100 s penalty, as the handout suggests, beside \
+                 this refinement in the same group: stainless steel, piston behind (the \
+                 material of the Table 4 guess; the optimum above may be another one):\n"
             );
             let _ = writeln!(s, "{}", output::handout_table(self.refine).to_markdown());
         }
