@@ -182,6 +182,18 @@ struct Slice {
 }
 
 impl Slice {
+    /// Whether a grid point within `cells` of the optimum (on both axes) is feasible.
+    fn feasible_near_best(&self, cells: usize) -> bool {
+        let nearest = |grid: &[f64], v: f64| {
+            let step = (grid[GRID - 1] - grid[0]) / (GRID - 1) as f64;
+            (((v - grid[0]) / step).round().max(0.0) as usize).min(GRID - 1)
+        };
+        let i = nearest(&self.xs, self.best.design.get(self.x));
+        let j = nearest(&self.ys, self.best.design.get(self.y));
+        let span = |k: usize| k.saturating_sub(cells)..=(k + cells).min(GRID - 1);
+        span(j).any(|jj| span(i).any(|ii| self.evals[jj * GRID + ii].feasible()))
+    }
+
     fn new(params: &Params, sim: &SimOptions, best: &Design, x: Var, y: Var) -> Self {
         let (wx, wy) = windows(params, sim, best, x, y);
         let lin = |w: &Span<f64>| -> Vec<f64> {
@@ -713,6 +725,12 @@ fn sentence(params: &Params, sim: &SimOptions, s: &Slice) -> String {
     if !at_bound.is_empty() {
         let refs: Vec<&str> = at_bound.iter().map(String::as_str).collect();
         let _ = write!(out, ", with {}", list(&refs));
+    }
+    if !s.feasible_near_best(3) {
+        out.push_str(
+            " (no green around it: in this slice the feasible set near the optimum is \
+             thinner than the grid's spacing)",
+        );
     }
     // a step down the finish-time slope in this plane: which constraints would it break?
     let h = 0.02;
