@@ -247,18 +247,8 @@ fn takes(key: &str) -> Option<(&'static str, &'static str)> {
             "the design table's hash, a string",
             "designs_hash = \"...\"",
         ),
-        "grid.tank_length_m"
-        | "grid.tank_radius_m"
-        | "grid.p0_gauge_pa"
-        | "grid.gear_radius_m"
-        | "grid.stroke_m"
-        | "grid.piston_radius_m" => (grid, "grid.tank_length_m = 5"),
-        "bounds.tank_length_m"
-        | "bounds.tank_radius_m"
-        | "bounds.p0_gauge_pa"
-        | "bounds.gear_radius_m"
-        | "bounds.stroke_m"
-        | "bounds.piston_radius_m" => (bound, "tank_length_m = [0.2, 0.3] under [bounds]"),
+        k if k.starts_with("grid.") => (grid, "tank_length_m = 5 under [grid]"),
+        k if k.starts_with("bounds.") => (bound, "tank_length_m = [0.2, 0.3] under [bounds]"),
         "output.dir" => ("a directory path, a string", "dir = \"out/my-sweep\""),
         "output.keep" => ("\"all\", \"feasible\" or \"top\"", "keep = \"feasible\""),
         "output.top_k" => ("an integer in 1 ..= 1000000", "top_k = 100"),
