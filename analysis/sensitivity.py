@@ -102,6 +102,9 @@ def indices(prob: dict, y: np.ndarray, seed: int) -> dict | None:
     y = np.asarray(y, dtype=float)
     if not np.all(np.isfinite(y)) or np.ptp(y) == 0.0:
         return None
+    # SALib seeds its bootstrap only for a seed that is truthy (`if seed:`) and otherwise draws
+    # from NumPy's global generator, so seed that too: every seed, 0 included, reproduces.
+    np.random.seed(seed)
     si = sobol_analyze.analyze(prob, y, calc_second_order=False, seed=seed)
     return {
         name: {
@@ -188,15 +191,40 @@ def evaluate(
     return res
 
 
+# Feasibility indices need at least this many feasible (and as many infeasible) designs: with
+# fewer, the indicator's whole variance rests on a handful of points and the bootstrap
+# intervals span [0, 1], so such a material gets no indices for it (null), as for one that
+# has no feasible design at all.
+MIN_FEASIBLE = 10
+
+
+def too_few(y: np.ndarray) -> int | None:
+    """The rarer class's count of a 0/1 output when it is above 0 and below MIN_FEASIBLE."""
+    k = int(np.sum(np.asarray(y) != 0))
+    rare = min(k, len(y) - k)
+    return rare if 0 < rare < MIN_FEASIBLE else None
+
+
 def analyse(prob: dict, outputs: dict[str, np.ndarray], seed: int) -> dict:
-    """Indices of every output of one material (None for those without)."""
+    """Indices of every output of one material (None for those without, and for feasibility
+    carried by fewer than MIN_FEASIBLE designs)."""
     out = {}
     for name in OUTPUTS:
         y = outputs[name]
         if name == "t_finish_s":
             y = finish_time(y)
+        if name == "feasible" and too_few(y) is not None:
+            y = None
         out[name] = None if y is None else indices(prob, y, seed)
     return out
+
+
+def no_indices(out: str, feasible_designs: int) -> str:
+    """Why an output has no indices."""
+    if out == "feasible" and 0 < feasible_designs < MIN_FEASIBLE:
+        s = "" if feasible_designs == 1 else "s"
+        return f"{feasible_designs} feasible design{s}: no information"
+    return "does not vary"
 
 
 def top_variable(result: dict | None) -> tuple[str | None, bool]:
@@ -210,7 +238,7 @@ def top_variable(result: dict | None) -> tuple[str | None, bool]:
     return ranked[0], bool(resolved)
 
 
-def bar_chart(results: dict, path: Path, n: int, placement: str) -> None:
+def bar_chart(results: dict, counts: dict, path: Path, n: int, placement: str) -> None:
     """Per material (rows): S1 and ST with their confidence for feasibility and finish time."""
     mats = list(results)
     fig, axes = plt.subplots(
@@ -222,11 +250,14 @@ def bar_chart(results: dict, path: Path, n: int, placement: str) -> None:
         for c, (out, label) in enumerate((("feasible", "feasibility"), ("t_finish_s", "finish time"))):
             ax = axes[r][c]
             res = results[m][out]
-            ax.set_ylim(0, 1.05)
+            ax.set_ylim(0, YMAX)
             ax.grid(axis="y", color="0.9")
+            ax.set_axisbelow(True)
             ax.set_title(f"{m}: {label}", fontsize=10, loc="left")
+            if c == 0:
+                ax.set_ylabel("Sobol index", fontsize=9)
             if res is None:
-                ax.text(0.5, 0.5, "no indices (the output does not vary)", ha="center",
+                ax.text(0.5, 0.5, f"no indices ({no_indices(out, counts[m])})", ha="center",
                         va="center", transform=ax.transAxes, color="0.4")
                 continue
             s1 = [max(res[v]["S1"], 0.0) for v in VARIABLES]
@@ -241,10 +272,15 @@ def bar_chart(results: dict, path: Path, n: int, placement: str) -> None:
     axes[0][1].legend(loc="upper right", fontsize=8)
     fig.suptitle(
         f"Sobol indices over the Table 2 box (Saltelli, N = {n}, piston {placement}; "
-        "bars: 95 % confidence)", fontsize=11)
-    fig.tight_layout()
+        f"error bars: 95 % confidence, cut at {YMAX})", fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+# The bar charts' y range: indices lie in [0, 1] in theory; estimates and their intervals
+# can pass 1 and are cut there.
+YMAX = 1.25
 
 
 def clean(obj):
@@ -286,7 +322,8 @@ def main(argv: list[str] | None = None) -> int:
     t3 = time.perf_counter()
 
     (args.out / "sensitivity.json").write_text(json.dumps(clean(results), indent=1) + "\n")
-    bar_chart(results, args.out / "sensitivity.png", n, args.placement)
+    counts = {m: int(np.sum(data[m]["feasible"])) for m in materials}
+    bar_chart(results, counts, args.out / "sensitivity.png", n, args.placement)
     top = {}
     for m in materials:
         top[m] = {"feasible_designs": int(np.sum(data[m]["feasible"]))}
@@ -316,7 +353,7 @@ def main(argv: list[str] | None = None) -> int:
         def name(out):
             v = top[m][out]
             if v is None:
-                return "- (does not vary)"
+                return f"- ({no_indices(out, top[m]['feasible_designs'])})"
             r = results[m][out][v]
             flag = "" if top[m][out + "_resolved"] else ", unresolved"
             return f"{v} ({r['ST']:.2f} +- {r['ST_conf']:.2f}{flag})"

@@ -53,6 +53,35 @@ def test_a_constant_output_has_no_indices_and_non_finishers_are_censored():
     assert sensitivity.finish_time(np.array([np.nan, np.nan])) is None
 
 
+def test_every_seed_reproduces_the_bootstrap_zero_included():
+    prob = {"num_vars": 3, "names": ["x1", "x2", "x3"], "bounds": [[-math.pi, math.pi]] * 3}
+    x = sensitivity.saltelli(prob, 256, seed=0)
+    y = ishigami(x)
+    for seed in (0, 7):
+        np.random.seed(12345)  # whatever the global generator held before
+        first = sensitivity.indices(prob, y, seed=seed)
+        np.random.seed(999)
+        assert sensitivity.indices(prob, y, seed=seed) == first, seed
+
+
+def test_feasibility_carried_by_a_few_designs_has_no_indices():
+    prob = sensitivity.problem()
+    x = sensitivity.saltelli(prob, 64, seed=0)
+    few = np.zeros(len(x))
+    few[: sensitivity.MIN_FEASIBLE - 1] = 1.0
+    enough = np.zeros(len(x))
+    enough[: sensitivity.MIN_FEASIBLE] = 1.0
+    zeros = {name: np.zeros(len(x)) + np.arange(len(x)) for name in sensitivity.OUTPUTS}
+    res = sensitivity.analyse(prob, {**zeros, "feasible": few}, seed=0)
+    assert res["feasible"] is None
+    assert sensitivity.no_indices("feasible", 1) == "1 feasible design: no information"
+    assert sensitivity.no_indices("feasible", 0) == "does not vary"
+    res = sensitivity.analyse(prob, {**zeros, "feasible": enough}, seed=0)
+    assert res["feasible"] is not None
+    res = sensitivity.analyse(prob, {**zeros, "feasible": 1.0 - few}, seed=0)
+    assert res["feasible"] is None, "a few infeasible designs say as little"
+
+
 @pytest.fixture(scope="module")
 def binary() -> Path:
     path = Path(os.environ.get("TRAINSWEEP_BIN", ROOT / "target" / "release" / "trainsweep"))

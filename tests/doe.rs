@@ -199,7 +199,9 @@ fn bad_tables_are_refused_naming_the_file_row_and_column() {
     );
     assert_eq!(code, Some(2));
     assert!(
-        err.contains("designs.csv: row 1, column piston_radius_m: \"bad\" is not a number"),
+        err.contains(
+            "designs.csv: line 3 (design row 1), column piston_radius_m: \"bad\" is not a number"
+        ),
         "{err}"
     );
     assert!(!out.exists(), "nothing is written");
@@ -210,7 +212,9 @@ fn bad_tables_are_refused_naming_the_file_row_and_column() {
     let (code, err, out) = run(&far, &[]);
     assert_eq!(code, Some(2));
     assert!(
-        err.contains("row 1, column p0_gauge_pa: 300000 is outside the sweep's range"),
+        err.contains(
+            "line 3 (design row 1), column p0_gauge_pa: 300000 is outside the sweep's range"
+        ),
         "{err}"
     );
     assert!(!out.exists());

@@ -47,6 +47,17 @@ pub enum Command {
     Robust(robust::Args),
 }
 
+/// A file the user named with `flag`: when it cannot be read, the message says which flag to
+/// fix (the other errors already name the file, the key and the value).
+pub(crate) fn given<T>(r: trainsweep::Result<T>, flag: &str) -> anyhow::Result<T> {
+    r.map_err(|e| match e {
+        trainsweep::Error::Io { .. } => {
+            anyhow::anyhow!("{e}; pass an existing, readable file to {flag}")
+        }
+        other => anyhow::Error::new(other),
+    })
+}
+
 /// Writes `text` to stdout. A closed pipe (`| head`) is not an error: whatever the command
 /// wrote to disk is there already.
 pub(crate) fn print_stdout(text: &str) -> anyhow::Result<()> {

@@ -83,16 +83,19 @@ struct Winner {
 /// Runs `trainsweep parts`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let params = match &args.model {
-        Some(path) => Params::from_file(path)?,
+        Some(path) => super::given(Params::from_file(path), "--model")?,
         None => Params::default(),
     };
     let catalogue = match &args.catalogue {
-        Some(path) => Catalogue::from_file(path)?,
+        Some(path) => super::given(Catalogue::from_file(path), "--catalogue")?,
         None => Catalogue::embedded(),
     };
     let mut ideals: Vec<Design> = Vec::new();
     for path in &args.ideal {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = super::given(
+            std::fs::read_to_string(path).map_err(|e| Error::io(path, e)),
+            "--ideal",
+        )?;
         ideals.push(Design::from_toml(path, &text)?);
     }
     let materials = if args.material.is_empty() {

@@ -137,7 +137,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let progress = !args.quiet;
     let info = refine::candidates::dataset_model(&args.dataset)?;
     let params = match &args.model {
-        Some(path) => Params::from_file(path)?,
+        Some(path) => super::given(Params::from_file(path), "--model")?,
         None => info.params.clone(),
     };
     let sim = SimOptions::with_dt(args.dt.unwrap_or(info.dt_s));

@@ -152,13 +152,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let progress = !args.quiet;
     let info = refine::candidates::dataset_model(&args.dataset)?;
     let params = match &args.model {
-        Some(path) => Params::from_file(path)?,
+        Some(path) => super::given(Params::from_file(path), "--model")?,
         None => info.params.clone(),
     };
     let unc = args.uncertainty();
     unc.validate(&params)?;
     let catalogue = match &args.catalogue {
-        Some(path) => trainsweep::parts::Catalogue::from_file(path)?,
+        Some(path) => super::given(trainsweep::parts::Catalogue::from_file(path), "--catalogue")?,
         None => trainsweep::parts::Catalogue::embedded(),
     };
     let sim = SimOptions::with_dt(args.dt.unwrap_or(info.dt_s));

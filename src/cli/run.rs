@@ -120,18 +120,24 @@ impl Progress {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     // Everything that can be wrong with the input is checked before any work starts.
     let params = match &args.model {
-        Some(path) => Params::from_file(path)?,
+        Some(path) => super::given(Params::from_file(path), "--model")?,
         None => Params::default(),
     };
     let (mut spec, spec_label) = match &args.spec {
-        Some(path) => (Spec::from_file(path)?, path.display().to_string()),
+        Some(path) => (
+            super::given(
+                Spec::from_file(path),
+                "SPEC (the sweep spec, e.g. sweeps/smoke.toml)",
+            )?,
+            path.display().to_string(),
+        ),
         None => (
             Spec::from_toml(Path::new("sweeps/default.toml (built in)"), DEFAULT_SPEC)?,
             "sweeps/default.toml (built in)".to_string(),
         ),
     };
     let catalogue = match &args.catalogue {
-        Some(path) => Catalogue::from_file(path)?,
+        Some(path) => super::given(Catalogue::from_file(path), "--catalogue")?,
         None => Catalogue::embedded(),
     };
     let unc = Uncertainty {

@@ -15,7 +15,8 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use trainsweep::report::{self, table};
 use trainsweep::{
-    record, CoastMethod, Design, Error, Material, Params, Placement, SimOptions, Var, DEFAULT_DT_S,
+    record, Bounds, CoastMethod, Design, Error, Material, Params, Placement, SimOptions, Var,
+    DEFAULT_DT_S,
 };
 
 /// A built-in design.
@@ -46,22 +47,22 @@ object) and DIR/design.toml (usable with --design).
 Exit codes: 0 feasible design, 1 infeasible design (report and files still written), 2 bad input.")]
 pub struct Args {
     /// Tank (train) length L_t, m [Table 2: 0.2 .. 0.3].
-    #[arg(long, value_name = "M", allow_negative_numbers = true, value_parser = positive("0.25"))]
+    #[arg(long, value_name = "M", allow_negative_numbers = true, value_parser = positive(Var::TankLength))]
     tank_length: Option<f64>,
     /// Tank outer radius r_o, m [0.05 .. 0.2].
-    #[arg(long, value_name = "M", allow_negative_numbers = true, value_parser = positive("0.115"))]
+    #[arg(long, value_name = "M", allow_negative_numbers = true, value_parser = positive(Var::TankRadius))]
     tank_radius: Option<f64>,
     /// Initial tank gauge pressure P0_gauge, Pa [70000 .. 200000].
-    #[arg(long, value_name = "PA", allow_negative_numbers = true, value_parser = positive("96000"))]
+    #[arg(long, value_name = "PA", allow_negative_numbers = true, value_parser = positive(Var::P0Gauge))]
     pressure: Option<f64>,
     /// Pinion gear radius r_g, m [0.002 .. 0.01].
-    #[arg(long, value_name = "M", allow_negative_numbers = true, value_parser = positive("0.005"))]
+    #[arg(long, value_name = "M", allow_negative_numbers = true, value_parser = positive(Var::GearRadius))]
     gear_radius: Option<f64>,
     /// Piston stroke (= rack length) L_r, m [0.1 .. 0.5].
-    #[arg(long, value_name = "M", allow_negative_numbers = true, value_parser = positive("0.3"))]
+    #[arg(long, value_name = "M", allow_negative_numbers = true, value_parser = positive(Var::Stroke))]
     stroke: Option<f64>,
     /// Piston radius r_p, m [0.02 .. 0.04].
-    #[arg(long, value_name = "M", allow_negative_numbers = true, value_parser = positive("0.032"))]
+    #[arg(long, value_name = "M", allow_negative_numbers = true, value_parser = positive(Var::PistonRadius))]
     piston_radius: Option<f64>,
     /// Tube material: pvc, acrylic, galvanized_steel, stainless_steel, titanium, copper,
     /// aluminum_6061 (case and aliases such as "stainless" or "aluminium" accepted).
@@ -98,10 +99,18 @@ pub struct Args {
     json: bool,
 }
 
-/// A value parser for a design flag: a finite number greater than 0.
-fn positive(example: &'static str) -> impl Fn(&str) -> Result<f64, String> + Clone {
+/// A value parser for a design flag: a finite number greater than 0 (the range itself is
+/// checked against the model's bounds later; the message gives Table 2's).
+fn positive(var: Var) -> impl Fn(&str) -> Result<f64, String> + Clone {
     move |s: &str| {
-        let fix = format!("pass a finite number greater than 0, e.g. {example}");
+        let r = Bounds::default().get(var);
+        let fix = format!(
+            "Table 2 allows {} ..= {} {}: pass a value in that range, e.g. {}",
+            r.lo,
+            r.hi,
+            var.unit(),
+            Design::TABLE4.get(var)
+        );
         match s.trim().parse::<f64>() {
             Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
             Ok(v) if v.is_finite() => Err(format!("{v} is not greater than 0; {fix}")),

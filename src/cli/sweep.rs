@@ -143,10 +143,13 @@ fn resume_command(args: &Args, shard: Option<Shard>, dir: &std::path::Path) -> S
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let params = match &args.model {
-        Some(path) => Params::from_file(path)?,
+        Some(path) => super::given(Params::from_file(path), "--model")?,
         None => Params::default(),
     };
-    let mut spec = Spec::from_file(&args.spec)?;
+    let mut spec = super::given(
+        Spec::from_file(&args.spec),
+        "SPEC (the sweep spec, e.g. sweeps/smoke.toml)",
+    )?;
     if let Some(dir) = &args.out {
         spec.output.dir = dir.clone();
     }

@@ -85,10 +85,10 @@ fn plan(command: &str, d: &Dataset) -> anyhow::Result<Plan> {
     let plan = match spec {
         Some(path) => {
             let params = match model {
-                Some(m) => Params::from_file(m)?,
+                Some(m) => super::given(Params::from_file(m), "--model")?,
                 None => Params::default(),
             };
-            let mut spec = Spec::from_file(path)?;
+            let mut spec = super::given(Spec::from_file(path), "--spec")?;
             spec.output.dir = dir.to_path_buf();
             let mut plan = Plan::new(spec, params, true)?;
             // The file settings do not change the data: check it against the dataset's.

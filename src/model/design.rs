@@ -321,10 +321,18 @@ impl Design {
                 } else {
                     format!("{origin}{}", var.name())
                 };
+                let r = Bounds::default().get(var);
                 return Err(Error::InvalidValue {
                     what,
                     value: v.to_string(),
-                    reason: "must be a finite number greater than 0".into(),
+                    reason: format!(
+                        "must be a finite number greater than 0; Table 2 allows {} ..= {} {}: \
+                         give a value in that range, e.g. {}",
+                        r.lo,
+                        r.hi,
+                        var.unit(),
+                        Design::TABLE4.get(var)
+                    ),
                 });
             }
         }

@@ -858,7 +858,8 @@ pub fn search(
         .collect();
     if tubes.is_empty() {
         return Err(Error::Input(format!(
-            "{origin}: no tube of material {material}; add a [[tube]] with material = \"{material}\""
+            "{origin}: no tube of material {material}; add a [[tube]] with material = \
+             \"{material}\" (in a CSV catalogue: a row with kind = tube and that material)"
         )));
     }
     for (what, n) in [
@@ -868,7 +869,8 @@ pub fn search(
     ] {
         if n == 0 {
             return Err(Error::Input(format!(
-                "{origin}: no {what} in the catalogue; add at least one [[{what}]]"
+                "{origin}: no {what} in the catalogue; add at least one [[{what}]] (in a CSV \
+                 catalogue: a row with kind = {what})"
             )));
         }
     }

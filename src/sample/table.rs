@@ -170,10 +170,11 @@ impl DesignTable {
                     return Err(Error::File {
                         path: self.path.clone(),
                         message: format!(
-                            "row {j}, column {}: {} is outside the sweep's range {} ..= {} {}; \
+                            "{}, column {}: {} is outside the sweep's range {} ..= {} {}; \
                              fix the row, widen [bounds] in the spec, or pass \
                              --allow-out-of-bounds to evaluate it anyway (the bounds \
                              constraint then flags it)",
+                            row_name(&self.path, j),
                             var.name(),
                             x[v],
                             r.lo,
@@ -191,7 +192,20 @@ impl DesignTable {
 fn at(path: &Path, row: usize, col: &str, message: String) -> Error {
     Error::File {
         path: path.to_path_buf(),
-        message: format!("row {row}, column {col}: {message}"),
+        message: format!("{}, column {col}: {message}", row_name(path, row)),
+    }
+}
+
+/// Design row `j` (0-based, the design's index) as a user finds it: in a CSV file, its line
+/// (the header is line 1).
+fn row_name(path: &Path, j: usize) -> String {
+    let csv = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    if csv {
+        format!("line {} (design row {j})", j + 2)
+    } else {
+        format!("design row {j} (counted from 0)")
     }
 }
 
@@ -245,7 +259,10 @@ fn read_csv(path: &Path) -> Result<Columns> {
             .map_or(String::new(), |p| format!("line {}: ", p.line()));
         Error::File {
             path: path.to_path_buf(),
-            message: format!("{line}not readable as CSV ({e})"),
+            message: format!(
+                "{line}not readable as CSV ({e}); every line needs as many comma-separated \
+                 fields as the header"
+            ),
         }
     };
     let header: Vec<String> = rdr
@@ -530,22 +547,22 @@ mod tests {
             msg(&format!(
                 "{HEAD}\n0.25,0.1,1e5,0.005,0.3,0.03\n0.25,0.1,1e5,0.005,abc,0.03\n"
             )),
-            "t.csv: row 1, column stroke_m: \"abc\" is not a number; give a number in m"
+            "t.csv: line 3 (design row 1), column stroke_m: \"abc\" is not a number; give a number in m"
         );
         assert_eq!(
             msg(&format!("{HEAD}\n0.25,0.1,NaN,0.005,0.3,0.03\n")),
-            "t.csv: row 0, column p0_gauge_pa: NaN is not a design value; give a finite number \
+            "t.csv: line 2 (design row 0), column p0_gauge_pa: NaN is not a design value; give a finite number \
              in Pa"
         );
         assert_eq!(
             msg(&format!("{HEAD}\n0.25,,1e5,0.005,0.3,0.03\n")),
-            "t.csv: row 0, column tank_radius_m: the value is empty; give a number in m"
+            "t.csv: line 2 (design row 0), column tank_radius_m: the value is empty; give a number in m"
         );
         assert_eq!(
             msg(&format!(
                 "{HEAD},design_id\n0.25,0.1,1e5,0.005,0.3,0.03,1.5\n"
             )),
-            "t.csv: row 0, column design_id: \"1.5\" is not a whole number; design_id must be \
+            "t.csv: line 2 (design row 0), column design_id: \"1.5\" is not a whole number; design_id must be \
              an integer"
         );
         assert!(msg(&format!("{HEAD}\n")).contains("holds no design rows"));
@@ -561,7 +578,7 @@ mod tests {
         let m = t.check_bounds(&Bounds::default()).unwrap_err().to_string();
         assert!(
             m.ends_with(
-                "row 1, column stroke_m: 0.7 is outside the sweep's range 0.1 ..= 0.5 m; fix \
+                "line 3 (design row 1), column stroke_m: 0.7 is outside the sweep's range 0.1 ..= 0.5 m; fix \
                  the row, widen [bounds] in the spec, or pass --allow-out-of-bounds to evaluate \
                  it anyway (the bounds constraint then flags it)"
             ),
@@ -618,7 +635,7 @@ mod tests {
         );
         let m = DesignTable::load(&null).unwrap_err().to_string();
         assert!(
-            m.ends_with("row 1, column p0_gauge_pa: the value is null; give a number in Pa"),
+            m.ends_with("design row 1 (counted from 0), column p0_gauge_pa: the value is null; give a number in Pa"),
             "{m}"
         );
         let text = write_pq(

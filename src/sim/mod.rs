@@ -188,12 +188,25 @@ impl SimOptions {
         check_dt(self.dt_s).map_err(bad)?;
         let steps = p.max_time_s / self.dt_s;
         if !(steps <= f64::from(MAX_STEPS)) {
+            let min_dt = p.max_time_s / f64::from(MAX_STEPS);
+            let max_time = self.dt_s * f64::from(MAX_STEPS);
+            let fix = if min_dt <= MAX_DT_S {
+                format!(
+                    "pass a step of at least {min_dt:.3e} s, or lower max_time_s in the model \
+                     file to at most {max_time:.0} s"
+                )
+            } else {
+                // No allowed step is coarse enough: only the time limit can change.
+                format!(
+                    "lower max_time_s in the model file to at most {max_time:.0} s (the default \
+                     is 1000 s; even the coarsest step, {MAX_DT_S} s, allows at most {:.0} s)",
+                    MAX_DT_S * f64::from(MAX_STEPS)
+                )
+            };
             return Err(bad(format!(
                 "with the model's time limit max_time_s = {} s this step allows up to {steps:.3e} \
-                 RK4 steps per design, more than the cap of {MAX_STEPS}; pass a step of at \
-                 least {:.3e} s, or lower max_time_s in the model file",
+                 RK4 steps per design, more than the cap of {MAX_STEPS}; {fix}",
                 p.max_time_s,
-                p.max_time_s / f64::from(MAX_STEPS)
             )));
         }
         Ok(())
