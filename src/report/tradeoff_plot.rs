@@ -53,6 +53,7 @@ impl TradeOffFigure<'_> {
         area: &DrawingArea<DB, Shift>,
         axis: TradeOffAxis,
         y: std::ops::Range<f64>,
+        y_mark: f64,
     ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
         let (pts, none, x_max) = panel(self.tr, axis);
         let (desc, unit) = match axis {
@@ -63,7 +64,6 @@ impl TradeOffFigure<'_> {
             Some(x) => format!("{desc}: no robust design from {x} {unit}"),
             None => desc.to_string(),
         };
-        let y_mark = y.end - 0.04 * (y.end - y.start);
         let mut chart = ChartBuilder::on(area)
             .caption(caption, (FONT, 18).into_font())
             .margin(14)
@@ -109,9 +109,10 @@ impl TradeOffFigure<'_> {
                 .label("no robust design")
                 .legend(|(x, y)| Cross::new((x + 12, y), 6, NONE.stroke_width(3)));
         }
+        // Upper left, in the band above the data (see `draw_inner`).
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
+            .position(SeriesLabelPosition::UpperLeft)
             .margin(10)
             .label_font((FONT, 15).into_font())
             .background_style(WHITE.mix(0.9))
@@ -141,9 +142,12 @@ impl TradeOffFigure<'_> {
         } else {
             (0.0, 1.0)
         };
+        // Room above the data for the legend: the crosses of "no robust design" mark the top
+        // of the data (`hi`), the legend sits in the band above it.
+        let top = hi + 0.4 * (hi - lo);
         let panels = root.split_evenly((1, 2));
-        self.draw_panel(&panels[0], TradeOffAxis::Gauge, lo..hi)?;
-        self.draw_panel(&panels[1], TradeOffAxis::RollingResistance, lo..hi)?;
+        self.draw_panel(&panels[0], TradeOffAxis::Gauge, lo..top, hi)?;
+        self.draw_panel(&panels[1], TradeOffAxis::RollingResistance, lo..top, hi)?;
         Ok(())
     }
 }
