@@ -114,6 +114,28 @@ def binned(lf: pl.LazyFrame, x: str, y: str, bins: int) -> tuple[dict[str, np.nd
     return {"rate": rate, "best": best, "why": why}, (x0, x1, y0, y1)
 
 
+# Axis labels of the design variables (the columns are named with their unit as a suffix).
+LABELS = {
+    "tank_length_m": "tank length L_t (m)",
+    "tank_radius_m": "tank outer radius r_o (m)",
+    "p0_gauge_pa": "initial gauge pressure P0 (Pa)",
+    "gear_radius_m": "pinion radius r_g (m)",
+    "stroke_m": "piston stroke L_r (m)",
+    "piston_radius_m": "piston radius r_p (m)",
+}
+UNITS = {"_m": "m", "_pa": "Pa", "_s": "s", "_m_s": "m/s", "_kg": "kg", "_n": "N"}
+
+
+def label(column: str) -> str:
+    """A column as an axis label with its unit."""
+    if column in LABELS:
+        return LABELS[column]
+    for suffix in sorted(UNITS, key=len, reverse=True):
+        if column.endswith(suffix):
+            return f"{column.removesuffix(suffix).replace('_', ' ')} ({UNITS[suffix]})"
+    return column
+
+
 def draw_map(lf: pl.LazyFrame, x: str, y: str, png: str | Path, bins: int = 40, title: str = "") -> Path:
     """Three panels over (x, y): feasible share, fastest feasible finish, most broken constraint."""
     grids, extent = binned(lf, x, y, bins)
@@ -135,8 +157,8 @@ def draw_map(lf: pl.LazyFrame, x: str, y: str, png: str | Path, bins: int = 40, 
     axes[2].set_title("constraint broken most often")
 
     for ax in axes:
-        ax.set_xlabel(x)
-        ax.set_ylabel(y)
+        ax.set_xlabel(label(x))
+        ax.set_ylabel(label(y))
     fig.suptitle(title or f"{x} vs {y}")
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)

@@ -232,3 +232,11 @@ def test_the_analysis_script_prints_the_tables_and_draws_the_map(smoke, tmp_path
 def test_the_analysis_script_refuses_a_directory_without_a_dataset(tmp_path, capsys):
     assert sweep_analysis.main([str(tmp_path)]) == 2
     assert "holds no trainsweep dataset" in capsys.readouterr().err
+
+
+def test_axis_labels_name_the_variable_and_its_unit():
+    assert sweep_analysis.label("p0_gauge_pa") == "initial gauge pressure P0 (Pa)"
+    assert sweep_analysis.label("tank_radius_m") == "tank outer radius r_o (m)"
+    assert sweep_analysis.label("v_max_m_s") == "v max (m/s)"
+    assert sweep_analysis.label("t_finish_s") == "t finish (s)"
+    assert sweep_analysis.label("material") == "material"
