@@ -10,7 +10,23 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
-    let args = cli::Cli::parse();
+    let args = match cli::Cli::try_parse() {
+        Ok(args) => args,
+        Err(e) if e.use_stderr() => {
+            // One `error:` line, as every other bad input: clap's own message, without its
+            // closing "For more information, try '--help'." (the message already names the
+            // flag and the fix; `--help` lists every flag).
+            let text = e.render().to_string();
+            let text = text.trim_end();
+            let text = text
+                .strip_suffix("For more information, try '--help'.")
+                .unwrap_or(text)
+                .trim_end();
+            eprintln!("{text}");
+            return ExitCode::from(2);
+        }
+        Err(e) => e.exit(),
+    };
     match cli::run(args) {
         Ok(code) => code,
         Err(err) => {
