@@ -255,7 +255,10 @@ impl Params {
     /// Parses model TOML; `path` is only used in messages.
     pub fn from_toml(path: &Path, text: &str) -> Result<Self> {
         let params: Params = toml::from_str(text).map_err(|e| Error::toml(path, text, &e))?;
-        params.validate(&path.display().to_string())?;
+        let origin = path.display().to_string();
+        params
+            .validate(&origin)
+            .map_err(|e| at_key(e, &origin, path, text))?;
         Ok(params)
     }
 
@@ -326,9 +329,79 @@ impl Params {
     }
 }
 
+/// A validation error (`ORIGIN: key = value ...`) at the line and column of the key's value in
+/// the model file, where the file sets it (a default value has no line).
+fn at_key(e: Error, origin: &str, path: &Path, text: &str) -> Error {
+    let Error::Input(message) = &e else {
+        return e;
+    };
+    let Some(rest) = message
+        .strip_prefix(origin)
+        .and_then(|r| r.strip_prefix(": "))
+    else {
+        return e;
+    };
+    let Some((key, _)) = rest.split_once(" = ") else {
+        return e;
+    };
+    let (table, name) = match key.rsplit_once('.') {
+        Some((t, n)) => (Some(t), n),
+        None => (None, key),
+    };
+    let mut in_table: Option<&str> = None;
+    for (i, line) in text.lines().enumerate() {
+        let l = line.trim();
+        if let Some(t) = l.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+            in_table = Some(t.trim());
+            continue;
+        }
+        let Some((k, v)) = l.split_once('=') else {
+            continue;
+        };
+        let k = k.trim();
+        let here = if in_table == table {
+            k == name
+        } else {
+            // `bounds.x = ...` written as a dotted key at the top level.
+            in_table.is_none() && table.is_some_and(|t| k == format!("{t}.{name}"))
+        };
+        if here {
+            let column = line.len() - v.trim_start().len() + 1;
+            return Error::Toml {
+                path: path.to_path_buf(),
+                line: i + 1,
+                column,
+                message: format!("{rest}; change it in the model file"),
+            };
+        }
+    }
+    e
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_bad_value_is_reported_at_its_line_and_column() {
+        let err = |t: &str| {
+            Params::from_toml(Path::new("m.toml"), t)
+                .unwrap_err()
+                .to_string()
+        };
+        assert_eq!(
+            err("drag_coefficient = 1.0\nstatic_friction = -0.5\n"),
+            "m.toml:2:19: static_friction = -0.5 must be a finite number greater than 0; \
+             change it in the model file"
+        );
+        assert!(
+            err("[density_kg_m3]\npvc = 0\n").starts_with("m.toml:2:7: density_kg_m3.pvc = 0"),
+            "{}",
+            err("[density_kg_m3]\npvc = 0\n")
+        );
+        // Not set in the file: no line to point at.
+        assert!(err("finish_line_m = 20\n").starts_with("m.toml: track_end_m ="));
+    }
 
     #[test]
     fn a_model_file_overrides_only_what_it_names() {
