@@ -92,7 +92,7 @@ fn csv_errors_name_the_line_column_and_field() {
     assert!(Catalogue::from_csv(Path::new("parts.csv"), &format!("{header}{ok}")).is_ok());
     // A bad number on line 3, column of the wall cell.
     let msg = csv_err(&format!("{header}{ok}tube,pvc,4.5,thin,20,,ASTM D1785\n"));
-    assert_eq!(msg, "parts.csv:3:14: tube.wall_in = thin: not a number");
+    assert_eq!(msg, "parts.csv:3:14: tube.wall_in = thin: not a number; give a number greater than 0, in inches");
     // A cell in a column that does not belong to the kind is an unknown field.
     let msg = csv_err(&format!("{header}tube,pvc,4.5,0.237,20,100,ASTM D1785\n"));
     assert!(

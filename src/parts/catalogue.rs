@@ -320,7 +320,7 @@ impl Catalogue {
     /// use trainsweep::parts::Catalogue;
     /// let csv = "kind,module_mm,teeth,source\npinion,0.5,20;24,ISO 54\npinion,1,x,ISO 54\n";
     /// let err = Catalogue::from_csv(Path::new("c.csv"), csv).unwrap_err();
-    /// assert_eq!(err.to_string(), "c.csv:3:10: pinion.teeth = x: not a number");
+    /// assert!(err.to_string().starts_with("c.csv:3:10: pinion.teeth = x: not a number; give"));
     /// ```
     pub fn from_csv(path: &Path, text: &str) -> Result<Catalogue> {
         let records = csv_records(path, text)?;
@@ -894,7 +894,7 @@ impl Entry<'_> {
             Val::Text(s) => s
                 .trim()
                 .parse::<f64>()
-                .map_err(|_| self.bad(f, "not a number"))?,
+                .map_err(|_| self.bad(f, &format!("not a number; {}", number_hint(&f.key))))?,
             Val::Str(_) => {
                 return Err(self.bad(f, "must be a number, not a string; drop the quotes"))
             }
@@ -1207,6 +1207,27 @@ impl Entry<'_> {
 
 fn materials() -> String {
     Material::ALL.map(|m| m.name()).join(", ")
+}
+
+/// What a numeric catalogue field takes, from its name's unit suffix.
+fn number_hint(key: &str) -> String {
+    let unit = [
+        ("_usd_per_m", "USD per m"),
+        ("_mm", "mm"),
+        ("_in", "inches"),
+        ("_ft", "feet"),
+        ("_m", "m"),
+        ("_kg", "kg"),
+        ("_usd", "USD"),
+        ("_deg", "degrees"),
+    ]
+    .iter()
+    .find(|(s, _)| key.ends_with(s))
+    .map(|(_, u)| *u);
+    match unit {
+        Some(u) => format!("give a number greater than 0, in {u}"),
+        None => "give a number greater than 0".to_string(),
+    }
 }
 
 #[cfg(test)]
