@@ -128,15 +128,6 @@ fn parse_placement(s: &str) -> Result<Placement, String> {
     s.parse().map_err(|e: Error| e.to_string())
 }
 
-/// A library error as one line: `Error::Io` already shows its cause, so the chain is dropped
-/// (`{:#}` would print the cause twice). File errors say which flag to fix.
-fn flat(err: Error, flag: &str) -> anyhow::Error {
-    match err {
-        Error::Io { .. } => anyhow::anyhow!("{err}; pass an existing, readable {flag} FILE.toml"),
-        other => anyhow::Error::new(other),
-    }
-}
-
 /// A TOML error with the offending line quoted, so the message names the key and the value
 /// even when the parser's own text does not (`invalid type: string "abc", expected f64`).
 fn quote_line(err: Error, text: &str) -> anyhow::Error {
@@ -193,8 +184,8 @@ impl Args {
     fn validate(&self) -> anyhow::Result<Job> {
         let params = match &self.model {
             Some(path) => {
-                let text = std::fs::read_to_string(path)
-                    .map_err(|e| flat(Error::io(path, e), "--model"))?;
+                let read = std::fs::read_to_string(path).map_err(|e| Error::io(path, e));
+                let text = super::given(read, "--model")?;
                 Params::from_toml(path, &text).map_err(|e| quote_line(e, &text))?
             }
             None => Params::default(),
@@ -209,8 +200,8 @@ impl Args {
                 ),
             }
         } else if let Some(path) = &self.design {
-            let text =
-                std::fs::read_to_string(path).map_err(|e| flat(Error::io(path, e), "--design"))?;
+            let read = std::fs::read_to_string(path).map_err(|e| Error::io(path, e));
+            let text = super::given(read, "--design")?;
             let d = Design::from_toml(path, &text).map_err(|e| quote_line(e, &text))?;
             let name = path.file_name().map_or_else(
                 || path.display().to_string(),
