@@ -138,7 +138,8 @@ fn quote_line(err: Error, text: &str) -> anyhow::Error {
         }
         if let Some(src) = text.lines().nth(line.saturating_sub(1)) {
             let src = src.trim();
-            if !src.is_empty() {
+            // Not when the message already says it (a value of the wrong type names its key).
+            if !src.is_empty() && !message.contains(src) {
                 return anyhow::anyhow!("{err} (in `{src}`)");
             }
         }

@@ -243,16 +243,21 @@ pub const KEYS_THAT_CHANGE_ONLY_THE_FILES: [&str; 3] = [
     "output.row_group_rows",
 ];
 
-/// The error for a directory holding a file of a different sweep: what differs, key by key
-/// (as [`toml_differences`] gives them).
-pub fn different_sweep(dir: &Path, file: &Path, diffs: &[String]) -> Error {
-    let only_the_files = !diffs.is_empty()
+/// Whether two sweeps' differences (as [`toml_differences`] gives them, `key: a -> b`) are
+/// all in [`KEYS_THAT_CHANGE_ONLY_THE_FILES`], and there is at least one.
+pub fn only_file_settings_differ(diffs: &[String]) -> bool {
+    !diffs.is_empty()
         && diffs.iter().all(|d| {
             KEYS_THAT_CHANGE_ONLY_THE_FILES
                 .iter()
                 .any(|k| d.strip_prefix(k).is_some_and(|rest| rest.starts_with(':')))
-        });
-    let fix = if only_the_files {
+        })
+}
+
+/// The error for a directory holding a file of a different sweep: what differs, key by key
+/// (as [`toml_differences`] gives them).
+pub fn different_sweep(dir: &Path, file: &Path, diffs: &[String]) -> Error {
+    let fix = if only_file_settings_differ(diffs) {
         "these keys change only how the files are written, not their rows: --resume \
          continues this dataset with its own settings (or choose another --out or output.dir)"
             .to_string()

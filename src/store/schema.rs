@@ -164,8 +164,7 @@ fn dictionaries() -> &'static Dictionaries {
 const GATHER_ROWS: usize = 512;
 
 /// An f64 column with nulls (`None`), from its values and validity.
-fn nullable(values: Vec<f64>, valid: NullBufferBuilder) -> ArrayRef {
-    let mut valid = valid;
+fn nullable(values: Vec<f64>, mut valid: NullBufferBuilder) -> ArrayRef {
     let (_, values, _) = Float64Array::from(values).into_parts();
     Arc::new(Float64Array::new(values, valid.finish()))
 }

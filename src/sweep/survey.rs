@@ -48,13 +48,7 @@ pub fn adopt_file_settings(plan: &mut Plan) -> Result<Option<String>> {
             continue;
         };
         let diffs = theirs.differences(&ours);
-        let only_the_files = !diffs.is_empty()
-            && diffs.iter().all(|d| {
-                dataset::KEYS_THAT_CHANGE_ONLY_THE_FILES
-                    .iter()
-                    .any(|k| d.strip_prefix(k).is_some_and(|rest| rest.starts_with(':')))
-            });
-        if !only_the_files {
+        if !dataset::only_file_settings_differ(&diffs) {
             return Ok(None);
         }
         let spec = super::spec::Spec::from_toml(path, &theirs.spec)?;
