@@ -169,7 +169,7 @@ fn wrong_type(message: &str) -> Option<(String, String)> {
 /// The dotted key (`output.zstd_level`) whose value holds byte `offset` of a TOML text: the
 /// `key =` on that line or the nearest one above it (a list over several lines), under the
 /// last `[table]` header before it.
-fn key_at(text: &str, offset: usize) -> Option<String> {
+pub(crate) fn key_at(text: &str, offset: usize) -> Option<String> {
     let offset = offset.min(text.len());
     let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
     let before: Vec<&str> = text[..line_start].lines().collect();

@@ -344,36 +344,24 @@ fn at_key(e: Error, origin: &str, path: &Path, text: &str) -> Error {
     let Some((key, _)) = rest.split_once(" = ") else {
         return e;
     };
-    let (table, name) = match key.rsplit_once('.') {
-        Some((t, n)) => (Some(t), n),
-        None => (None, key),
-    };
-    let mut in_table: Option<&str> = None;
-    for (i, line) in text.lines().enumerate() {
-        let l = line.trim();
-        if let Some(t) = l.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
-            in_table = Some(t.trim());
-            continue;
+    // The line whose value `error::key_at` (the reading of TOML keys that names a value of
+    // the wrong type) places under this key.
+    let mut start = 0;
+    for line in text.split_inclusive('\n') {
+        if let Some(eq) = line.find('=') {
+            let after = &line[eq + 1..];
+            let value = start + eq + 1 + (after.len() - after.trim_start().len());
+            if crate::error::key_at(text, value).as_deref() == Some(key) {
+                let (line, column) = crate::error::line_col(text, value);
+                return Error::Toml {
+                    path: path.to_path_buf(),
+                    line,
+                    column,
+                    message: format!("{rest}; change it in the model file"),
+                };
+            }
         }
-        let Some((k, v)) = l.split_once('=') else {
-            continue;
-        };
-        let k = k.trim();
-        let here = if in_table == table {
-            k == name
-        } else {
-            // `bounds.x = ...` written as a dotted key at the top level.
-            in_table.is_none() && table.is_some_and(|t| k == format!("{t}.{name}"))
-        };
-        if here {
-            let column = line.len() - v.trim_start().len() + 1;
-            return Error::Toml {
-                path: path.to_path_buf(),
-                line: i + 1,
-                column,
-                message: format!("{rest}; change it in the model file"),
-            };
-        }
+        start += line.len();
     }
     e
 }
