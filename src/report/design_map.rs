@@ -498,9 +498,14 @@ impl Figure<'_> {
         // curves, the optimum or the legend; every curve's segments are kept for that.
         let mut pending: Vec<Pending> = Vec::new();
         let mut curves: Vec<Vec<[(f64, f64); 2]>> = Vec::new();
+        // The legend's entries, for its size: each as it is labelled.
         let mut legend: Vec<String> = Vec::new();
+        let mut entry = |name: String| {
+            legend.push(name.clone());
+            name
+        };
         if any_feasible {
-            legend.push("feasible".into());
+            entry("feasible".into());
         }
         let mut first = true;
         for level in levels(&t) {
@@ -513,10 +518,11 @@ impl Figure<'_> {
                     .map(|sg| PathElement::new(sg.to_vec(), CONTOUR.stroke_width(1))),
             )?;
             if first {
-                series.label("finish time t_finish (s)").legend(|(x, y)| {
-                    PathElement::new([(x, y), (x + 22, y)], CONTOUR.stroke_width(1))
-                });
-                legend.push("finish time t_finish (s)".into());
+                series
+                    .label(entry("finish time t_finish (s)".into()))
+                    .legend(|(x, y)| {
+                        PathElement::new([(x, y), (x + 22, y)], CONTOUR.stroke_width(1))
+                    });
                 first = false;
             }
             pending.push(Pending {
@@ -539,9 +545,8 @@ impl Figure<'_> {
                     segs.iter()
                         .map(|sg| PathElement::new(sg.to_vec(), BLACK.stroke_width(2))),
                 )?
-                .label(format!("t_finish = {} (the optimum's)", fmt_t(tb)))
+                .label(entry(format!("t_finish = {} (the optimum's)", fmt_t(tb))))
                 .legend(|(x, y)| PathElement::new([(x, y), (x + 22, y)], BLACK.stroke_width(2)));
-            legend.push(format!("t_finish = {} (the optimum's)", fmt_t(tb)));
             curves.push(segs);
         }
 
@@ -558,9 +563,8 @@ impl Figure<'_> {
                     segs.iter()
                         .map(|sg| PathElement::new(sg.to_vec(), col.stroke_width(3))),
                 )?
-                .label(format!("{} margin = 0", c.name()))
+                .label(entry(format!("{} margin = 0", c.name())))
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 22, y)], col.stroke_width(3)));
-            legend.push(format!("{} margin = 0", c.name()));
             // The curves' names first: they matter more than the contours' levels.
             pending.insert(
                 pending.iter().take_while(|p| p.required).count(),
@@ -583,12 +587,11 @@ impl Figure<'_> {
         let by = s.best.design.get(s.y) * ky;
         chart
             .draw_series(std::iter::once(Circle::new((bx, by), 7, BLACK.filled())))?
-            .label(format!(
+            .label(entry(format!(
                 "optimum, t_finish = {:.4} s",
                 s.best.outcome.t_finish_s.unwrap_or(f64::NAN)
-            ))
+            )))
             .legend(|(x, y)| Circle::new((x + 11, y), 5, BLACK.filled()));
-        legend.push("optimum, t_finish = 0.0000 s".into());
 
         // Where the labels go, in pixels. Taken: the optimum's dot and the legend (upper
         // right, sized from its entries as drawn with the 15 px font below).
