@@ -6,7 +6,8 @@
 //!
 //! `kernel_lhs` runs the sweep's own designs instead: the first 1 024 points of the main job's
 //! Latin hypercube (`sweeps/default.toml`: 2 000 000 samples, seed 2450, the whole box), each
-//! material in turn, as a sweep worker evaluates one material's batch.
+//! material in turn, as a sweep worker evaluates one material's batch. `kernel_lhs_dt` runs
+//! them at three steps, to split the time into a cost per RK4 step and a cost per design.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
@@ -68,6 +69,26 @@ fn kernel_lhs(c: &mut Criterion) {
         designs.len(),
         steps / designs.len() as f64
     );
+
+    // The same designs at the default step, half and a quarter of it: the time per design
+    // grows with the steps taken, and the line through the three points splits it into a
+    // cost per RK4 step (the slope) and a cost paid once per design (the intercept: the
+    // train's constants, the cut at L_a, the coast, the constraints, the lane changes).
+    let mut group = c.benchmark_group("kernel_lhs_dt");
+    group.throughput(Throughput::Elements(designs.len() as u64));
+    group.sample_size(20);
+    for dt in [0.006, 0.003, 0.0015] {
+        let opts = SimOptions::with_dt(dt);
+        group.bench_function(format!("{dt}"), |b| {
+            b.iter(|| evaluate_many(&p, black_box(&designs), &opts, &mut out))
+        });
+        let steps: f64 = out.iter().map(|e| f64::from(e.outcome.steps)).sum();
+        eprintln!(
+            "kernel_lhs_dt/{dt}: {:.1} RK4 steps per design on average",
+            steps / designs.len() as f64
+        );
+    }
+    group.finish();
 }
 
 criterion_group!(benches, kernel, kernel_lhs);
