@@ -483,6 +483,67 @@ fn resuming_with_a_changed_spec_is_refused_with_the_keys_that_differ() {
     assert!(files(&w.dir()) == before, "nothing was touched");
 }
 
+#[test]
+fn a_sweep_made_with_a_model_file_is_resumed_from_what_verify_prints() {
+    let w = Work::new(SMALL);
+    // A model file: the built-in model (as a dataset records it) with another drag
+    // coefficient.
+    w.sweep(&[]);
+    let printed = w.cmd(&["verify", "d", "--print-model"]).output().unwrap();
+    assert!(printed.status.success(), "{}", stderr(&printed));
+    let text = String::from_utf8(printed.stdout).unwrap();
+    assert!(text.contains("drag_coefficient = 0.8"), "{text}");
+    std::fs::write(
+        w.root.join("m.toml"),
+        text.replace("drag_coefficient = 0.8", "drag_coefficient = 0.9"),
+    )
+    .unwrap();
+    std::fs::remove_dir_all(w.dir()).unwrap();
+    let full = w.sweep(&["--model", "m.toml"]);
+    let chunk = w.dir().join(&chunk_files(&w.dir())[0]);
+    std::fs::remove_file(&chunk).unwrap();
+
+    // The printed spec says the model is needed, and how to get it.
+    let spec = w.cmd(&["verify", "d", "--print-spec"]).output().unwrap();
+    let spec = String::from_utf8(spec.stdout).unwrap();
+    assert!(
+        spec.starts_with("# This dataset was made with a model file")
+            && spec.contains("--print-model"),
+        "{spec}"
+    );
+    std::fs::write(w.root.join("printed.toml"), &spec).unwrap();
+    // Without the model: refused, pointing to --model rather than to deleting anything.
+    let resume = |extra: &[&str]| {
+        let mut c = w.cmd(&[
+            "sweep",
+            "printed.toml",
+            "--out",
+            "d",
+            "--quiet",
+            "--json",
+            "--resume",
+        ]);
+        c.args(extra).output().unwrap()
+    };
+    let out = resume(&[]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("model drag_coefficient: 0.9 -> 0.8")
+            && err.contains("pass that model with --model")
+            && !err.contains("remove the directory"),
+        "{err}"
+    );
+    // With the model verify prints, the resume finishes the dataset.
+    let model = w.cmd(&["verify", "d", "--print-model"]).output().unwrap();
+    std::fs::write(w.root.join("m2.toml"), model.stdout).unwrap();
+    let out = resume(&["--model", "m2.toml"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(chunk.is_file());
+    let again: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(again["groups"], full["groups"]);
+}
+
 #[cfg(unix)]
 #[test]
 fn an_output_larger_than_the_free_space_is_refused_with_both_numbers_unless_forced() {

@@ -45,8 +45,12 @@ pub struct VerifyArgs {
     pub quick: bool,
 
     /// Print the canonical spec the dataset was made with (to resume it) and exit.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "print_model")]
     pub print_spec: bool,
+
+    /// Print the model the dataset was made with (a model file for --model) and exit.
+    #[arg(long)]
+    pub print_model: bool,
 
     /// Print the report as JSON.
     #[arg(long)]
@@ -111,7 +115,23 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
     let plan =
         plan("verify", &args.dataset).with_context(|| format!("verify {}", dir.display()))?;
     if args.print_spec {
-        super::print_stdout(&plan.spec.to_toml(&plan.params.bounds))?;
+        let mut text = String::new();
+        if plan.params != Params::default() {
+            // The spec alone would resume it against the built-in model, and be refused.
+            let d = dir.display();
+            text.push_str(&format!(
+                "# This dataset was made with a model file, not the built-in model: resume it\n\
+                 # with that model too, for example\n\
+                 #   trainsweep verify {d} --print-model > model.toml\n\
+                 #   trainsweep sweep spec.toml --out {d} --resume --model model.toml\n"
+            ));
+        }
+        text.push_str(&plan.spec.to_toml(&plan.params.bounds));
+        super::print_stdout(&text)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    if args.print_model {
+        super::print_stdout(&plan.params.to_toml())?;
         return Ok(ExitCode::SUCCESS);
     }
     let deep = !args.quick;
@@ -178,7 +198,8 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
             "complete: every chunk is present and valid\n"
         } else {
             "incomplete: run the sweep again with --resume to write the missing and corrupt \
-             chunks (`trainsweep verify DIR --print-spec > spec.toml` gives its spec)\n"
+             chunks (`trainsweep verify DIR --print-spec > spec.toml` gives its spec, and \
+             --print-model its model)\n"
         });
         super::print_stdout(&t)?;
     }

@@ -257,14 +257,23 @@ pub fn only_file_settings_differ(diffs: &[String]) -> bool {
 /// The error for a directory holding a file of a different sweep: what differs, key by key
 /// (as [`toml_differences`] gives them).
 pub fn different_sweep(dir: &Path, file: &Path, diffs: &[String]) -> Error {
+    let d = dir.display();
     let fix = if only_file_settings_differ(diffs) {
         "these keys change only how the files are written, not their rows: --resume \
          continues this dataset with its own settings (or choose another --out or output.dir)"
             .to_string()
+    } else if diffs.iter().all(|d| d.starts_with("model ")) {
+        format!(
+            "the dataset was made with another model: to continue it, pass that model with \
+             --model (`trainsweep verify {d} --print-model > model.toml` writes it); to write \
+             this sweep, choose another --out or output.dir"
+        )
     } else {
-        "a directory holds one sweep: choose another --out or output.dir, or remove the \
-         directory (or that file)"
-            .to_string()
+        format!(
+            "a directory holds one sweep: to continue this dataset, give the spec it was made \
+             with (`trainsweep verify {d} --print-spec > spec.toml`); to write this sweep, \
+             choose another --out or output.dir, or remove the directory (or that file)"
+        )
     };
     Error::File {
         path: dir.to_path_buf(),
