@@ -108,7 +108,15 @@ fn absurd_steps_are_refused_by_simulate_parts_sweep_and_run() {
         "dt_s = 1e-5\nsampler = \"lhs\"\nsamples = 10\n",
     )
     .unwrap();
-    let keep = ["slow.toml", "tiny.toml", "fine.toml"];
+    std::fs::write(d.join("plain.toml"), "sampler = \"lhs\"\nsamples = 10\n").unwrap();
+    std::fs::write(d.join("endless.toml"), "max_time_s = 1e9\n").unwrap();
+    let keep = [
+        "slow.toml",
+        "tiny.toml",
+        "fine.toml",
+        "plain.toml",
+        "endless.toml",
+    ];
     for cmd in ["sweep", "run"] {
         refused(
             d,
@@ -119,7 +127,21 @@ fn absurd_steps_are_refused_by_simulate_parts_sweep_and_run() {
         refused(
             d,
             &[cmd, "fine.toml", "--model", "slow.toml", "--out", "o"],
-            &["fine.toml: dt_s = 1e-5", "max_time_s = 5000"],
+            &[
+                "fine.toml:1:8: dt_s (with --model slow.toml) = 1e-5",
+                "max_time_s = 5000",
+            ],
+            &keep,
+        );
+        // A spec without dt_s: its default step and the model file are named, not a key the
+        // spec does not have.
+        refused(
+            d,
+            &[cmd, "plain.toml", "--model", "endless.toml", "--out", "o"],
+            &[
+                "--model endless.toml with plain.toml's default dt_s = 0.006",
+                "lower max_time_s in the model file to at most 600000 s",
+            ],
             &keep,
         );
     }

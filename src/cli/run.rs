@@ -136,6 +136,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "sweeps/default.toml (built in)".to_string(),
         ),
     };
+    spec.model_file = args.model.clone();
     let catalogue = match &args.catalogue {
         Some(path) => super::given(Catalogue::from_file(path), "--catalogue")?,
         None => Catalogue::embedded(),

@@ -154,6 +154,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         spec.output.dir = dir.clone();
     }
     spec.allow_out_of_bounds = args.allow_out_of_bounds;
+    spec.model_file = args.model.clone();
     let mut plan = Plan::new(spec, params, args.yes)?;
     if args.resume {
         if let Some(note) = sweep::adopt_file_settings(&mut plan)? {

@@ -120,7 +120,7 @@ impl Plan {
             });
         }
         let sim = SimOptions::with_dt(spec.dt_s);
-        sim.check(&params, &format!("{}: dt_s", spec.path.display()))?;
+        sim.check(&params, &spec.dt_field())?;
         Ok(Plan {
             spec,
             params,

@@ -203,6 +203,12 @@ pub struct Spec {
     pub path: PathBuf,
     /// Location of the key that sizes the sweep (`samples` or `[grid]`), for the size check.
     size_at: (usize, usize),
+    /// Location of `dt_s` (line, column) when the spec sets it, for the check of the step
+    /// against the model's time limit.
+    dt_s_at: Option<(usize, usize)>,
+    /// The model file the sweep runs with (`--model`), when not the built-in model: for
+    /// messages only.
+    pub model_file: Option<PathBuf>,
     /// Evaluate table rows outside the bounds (`--allow-out-of-bounds`) instead of refusing
     /// them. A run option, not part of the spec's identity: the data do not depend on it.
     pub allow_out_of_bounds: bool,
@@ -474,6 +480,21 @@ fn thousands(n: u128) -> String {
 }
 
 impl Spec {
+    /// How messages name the spec's step together with the model it is checked against:
+    /// `spec.toml:9:8: dt_s (with --model m.toml)`, or, when the spec leaves the step out,
+    /// `--model m.toml with spec.toml's default dt_s`.
+    pub fn dt_field(&self) -> String {
+        let path = self.path.display();
+        match (self.dt_s_at, &self.model_file) {
+            (Some((line, col)), Some(m)) => {
+                format!("{path}:{line}:{col}: dt_s (with --model {})", m.display())
+            }
+            (Some((line, col)), None) => format!("{path}:{line}:{col}: dt_s"),
+            (None, Some(m)) => format!("--model {} with {path}'s default dt_s", m.display()),
+            (None, None) => format!("{path}'s default dt_s"),
+        }
+    }
+
     /// Reads and validates a spec file.
     pub fn from_file(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
@@ -812,6 +833,8 @@ impl Spec {
             output,
             path: path.to_path_buf(),
             size_at,
+            dt_s_at: raw.dt_s.as_ref().map(|d| loc.at(d.span())),
+            model_file: None,
             allow_out_of_bounds: false,
         })
     }
