@@ -38,7 +38,7 @@ const DEFAULT_SPEC: &str = include_str!("../../sweeps/default.toml");
 /// Which sweep rows the run keeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum KeepArg {
-    /// Every row (the full dataset: 2.9 GB for the default spec).
+    /// Every row (the full dataset: 3.0 GB for the default spec).
     All,
     /// The feasible rows.
     Feasible,

@@ -16,6 +16,10 @@ use super::signals::Signals;
 
 /// Flags of `trainsweep sweep`.
 #[derive(Debug, clap::Args)]
+#[command(after_help = "\
+Exit codes: 0 the sweep ran (whatever share of its designs is feasible), 2 bad input or a write \
+error, 130 / 143 stopped by SIGINT / SIGTERM (every finished chunk is kept; --resume \
+continues).")]
 pub struct Args {
     /// The sweep spec (TOML), e.g. sweeps/smoke.toml; docs/sweeps.md lists its keys.
     pub spec: PathBuf,
@@ -210,7 +214,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let text = if args.json {
         format!("{}\n", summary.to_json())
     } else {
-        format!("{}\nsummary: {}\n", summary.table(), summary_file.display())
+        let mut t = format!("{}\nsummary: {}\n", summary.table(), summary_file.display());
+        if summary.completed_dataset {
+            t.push_str(&format!(
+                "this shard completed the dataset: every chunk of the sweep is there, and the \
+                 whole sweep's summary is {}\n",
+                store::summary_path(&dir).display()
+            ));
+        }
+        t
     };
     super::print_stdout(&text)?;
     Ok(ExitCode::SUCCESS)

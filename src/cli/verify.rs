@@ -36,6 +36,9 @@ pub struct Dataset {
 
 /// Flags of `trainsweep verify`.
 #[derive(Debug, clap::Args)]
+#[command(after_help = "\
+Exit codes: 0 every chunk is present and valid, 1 some are missing or corrupt, 2 the directory \
+cannot be read or holds a different sweep.")]
 pub struct VerifyArgs {
     #[command(flatten)]
     pub dataset: Dataset,
@@ -59,6 +62,11 @@ pub struct VerifyArgs {
 
 /// Flags of `trainsweep summary`.
 #[derive(Debug, clap::Args)]
+#[command(after_help = "\
+Writes DIR.summary.json when the dataset is complete.
+
+Exit codes: 0 the dataset is complete, 1 it is not (the counts so far are printed), 2 the \
+directory cannot be read or holds a different sweep.")]
 pub struct SummaryArgs {
     #[command(flatten)]
     pub dataset: Dataset,

@@ -347,6 +347,7 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
                 let all: Vec<u64> = (0..plan.chunks()).collect();
                 let whole = summarize(plan, &after, &all);
                 write_atomically(&store::summary_path(&dir), &whole.to_json())?;
+                summary.completed_dataset = true;
             }
         }
     }

@@ -287,6 +287,10 @@ pub struct Summary {
     pub infeasible_k: Option<u64>,
     /// The shard this summary covers (`i/N`), or none for the whole sweep.
     pub shard: Option<String>,
+    /// A shard's run that left the whole dataset complete (and so wrote `DIR.summary.json`
+    /// as well as its own summary). Not part of the JSON: the shard's summary is its own.
+    #[serde(skip)]
+    pub completed_dataset: bool,
     /// `run` (made by the sweep that wrote the files) or `files` (rebuilt from the files'
     /// footers by `trainsweep summary`).
     pub source: &'static str,
@@ -583,6 +587,7 @@ pub fn summarize(plan: &Plan, survey: &Survey, chunks: &[u64]) -> Summary {
             .top_k()
             .map(|_| plan.spec.output.infeasible_k),
         shard: None,
+        completed_dataset: false,
         source: "files",
         designs_per_group: plan.designs(),
         rows,
