@@ -289,7 +289,13 @@ fn a_second_ctrl_c_exits_at_once_and_leaves_no_file_that_looks_finished() {
     signal(&child, libc::SIGINT);
     signal(&child, libc::SIGINT);
     let out = child.wait_with_output().unwrap();
-    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    // Whichever signal ended it, it says how to go on.
+    assert!(
+        err.contains("resume with: trainsweep sweep spec.toml --out d --resume"),
+        "{err}"
+    );
     let (_, v) = w.verify(&[]);
     assert!(v["corrupt"].as_array().unwrap().is_empty(), "{v}");
     w.sweep(&["--resume"]);

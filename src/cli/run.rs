@@ -188,7 +188,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let t = Instant::now();
     // The sweep resumes: rerunning `run` after a stop (or on the same inputs) keeps every
     // chunk already written.
-    let signals = super::signals::Signals::install()?;
+    let signals = super::signals::Signals::install(
+        "the same `trainsweep run` command (the sweep continues)",
+    )?;
     let opts = RunOptions {
         threads: args.threads.map(|n| n as usize),
         progress: super::sweep::progress(args.quiet, 60.0)?,

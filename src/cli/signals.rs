@@ -2,8 +2,8 @@
 //!
 //! The first signal sets `stop` to its number; the sweep sees it, abandons the chunk being
 //! written and returns, and the command exits with 128 + the signal (130, 143). A second
-//! signal exits at once with that code from the signal handler; what it leaves behind is at
-//! most a hidden temporary file, which `--resume` removes. Once the stoppable stage is over,
+//! signal exits at once with that code from the signal handler, saying so and how to resume;
+//! what it leaves behind is at most a hidden temporary file, which `--resume` removes. Once the stoppable stage is over,
 //! [`Signals::exit_on_next`] makes the very next signal exit at once.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -19,13 +19,31 @@ pub struct Signals {
 }
 
 impl Signals {
-    /// Installs the handlers.
-    pub fn install() -> anyhow::Result<Self> {
+    /// Installs the handlers. `resume` is what the message of an immediate exit says to run
+    /// next (`resume with: ...`); the handler writes it with one `write(2)`, all it may do.
+    pub fn install(resume: &str) -> anyhow::Result<Self> {
         let stop = Arc::new(AtomicUsize::new(0));
         let armed = Arc::new(AtomicBool::new(false));
+        let message: &'static [u8] = format!(
+            "\nerror: stopped at once by a signal: every finished chunk file is kept (the \
+             one being written is left as a temporary file, which --resume removes)\nresume \
+             with: {resume}\n"
+        )
+        .into_bytes()
+        .leak();
         for sig in [SIGINT, SIGTERM] {
             // Order matters: the exit checks `armed` before the next action sets it.
-            signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&armed))?;
+            let armed_now = Arc::clone(&armed);
+            // SAFETY: the action is async-signal-safe: an atomic load, write(2) of a buffer
+            // made before, and _exit(2).
+            unsafe {
+                signal_hook::low_level::register(sig, move || {
+                    if armed_now.load(Ordering::SeqCst) {
+                        libc::write(2, message.as_ptr().cast(), message.len());
+                        libc::_exit(128 + sig);
+                    }
+                })?;
+            }
             signal_hook::flag::register_usize(sig, Arc::clone(&stop), sig as usize)?;
             signal_hook::flag::register(sig, Arc::clone(&armed))?;
         }

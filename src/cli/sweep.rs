@@ -166,7 +166,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     }
     let shard = shard(args.shard.as_deref(), args.quiet)?;
-    let signals = Signals::install()?;
+    let signals = Signals::install(&resume_command(&args, shard, &plan.spec.output.dir))?;
     let opts = RunOptions {
         threads: args.threads,
         progress: progress(args.quiet, args.log_every)?,
