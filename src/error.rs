@@ -115,6 +115,18 @@ impl Error {
             None => (1, 1),
         };
         let raw = err.message().trim();
+        let duplicate = raw.starts_with("duplicate key").then(|| {
+            let key = err.span().and_then(|s| text.get(s)).unwrap_or("").trim();
+            format!("{key} is set twice (duplicate key); keep one of the two")
+        });
+        if let Some(message) = duplicate {
+            return Error::Toml {
+                path: path.into(),
+                line,
+                column,
+                message,
+            };
+        }
         let message = match (err.span(), wrong_type(raw)) {
             (Some(span), Some((found, expected))) => match key_at(text, span.start) {
                 Some(key) => {

@@ -254,7 +254,8 @@ impl Params {
 
     /// Parses model TOML; `path` is only used in messages.
     pub fn from_toml(path: &Path, text: &str) -> Result<Self> {
-        let params: Params = toml::from_str(text).map_err(|e| Error::toml(path, text, &e))?;
+        let params: Params =
+            toml::from_str(text).map_err(|e| Error::toml_keyed(path, text, &e, &takes))?;
         let origin = path.display().to_string();
         params
             .validate(&origin)
@@ -329,6 +330,50 @@ impl Params {
     }
 }
 
+/// What each key of a model file takes, with its default as the example: the message for a
+/// value of the wrong type (the ranges are checked, with their own messages, in
+/// [`Params::validate`]). A test checks every example against the defaults.
+fn takes(key: &str) -> Option<(&'static str, &'static str)> {
+    const ABOVE_0: &str = "a number greater than 0";
+    const AT_LEAST_0: &str = "a number at or above 0";
+    Some(match key {
+        "finish_line_m" => (ABOVE_0, "finish_line_m = 10.0"),
+        "track_end_m" => (ABOVE_0, "track_end_m = 12.5"),
+        "setup_track_m" => (ABOVE_0, "setup_track_m = 1.5"),
+        "tunnel_width_m" => (ABOVE_0, "tunnel_width_m = 0.2"),
+        "tunnel_height_m" => (ABOVE_0, "tunnel_height_m = 0.23"),
+        "air_density_kg_m3" => (AT_LEAST_0, "air_density_kg_m3 = 1.0"),
+        "atmospheric_pressure_pa" => (ABOVE_0, "atmospheric_pressure_pa = 101325.0"),
+        "drag_coefficient" => (AT_LEAST_0, "drag_coefficient = 0.8"),
+        "rolling_resistance" => (ABOVE_0, "rolling_resistance = 0.03"),
+        "static_friction" => (ABOVE_0, "static_friction = 0.7"),
+        "wheel_radius_m" => (ABOVE_0, "wheel_radius_m = 0.02"),
+        "wheel_mass_kg" => (AT_LEAST_0, "wheel_mass_kg = 0.1"),
+        "gravity_m_s2" => (ABOVE_0, "gravity_m_s2 = 9.81"),
+        "piston_density_kg_m3" => (AT_LEAST_0, "piston_density_kg_m3 = 1250.0"),
+        "tube_radius_ratio" => (
+            "a number greater than 1 (outer radius over inner)",
+            "tube_radius_ratio = 1.15",
+        ),
+        "piston_length_ratio" => (ABOVE_0, "piston_length_ratio = 1.5"),
+        "max_time_s" => ("a number of seconds greater than 0", "max_time_s = 1000.0"),
+        "bounds" => (
+            "a table of [lo, hi] ranges",
+            "[bounds] then stroke_m = [0.1, 0.5]",
+        ),
+        "density_kg_m3" => ("a table of densities", "[density_kg_m3] then pvc = 1400.0"),
+        k if k.starts_with("bounds.") => (
+            "a range [lo, hi] of two numbers, lo <= hi",
+            "stroke_m = [0.1, 0.5] under [bounds]",
+        ),
+        k if k.starts_with("density_kg_m3.") => (
+            "a density in kg/m^3 greater than 0",
+            "pvc = 1400.0 under [density_kg_m3]",
+        ),
+        _ => return None,
+    })
+}
+
 /// A validation error (`ORIGIN: key = value ...`) at the line and column of the key's value in
 /// the model file, where the file sets it (a default value has no line).
 fn at_key(e: Error, origin: &str, path: &Path, text: &str) -> Error {
@@ -389,6 +434,35 @@ mod tests {
         );
         // Not set in the file: no line to point at.
         assert!(err("finish_line_m = 20\n").starts_with("m.toml: track_end_m ="));
+    }
+
+    #[test]
+    fn a_value_of_the_wrong_type_names_what_the_key_takes_with_its_default_as_example() {
+        let defaults: toml::Table = toml::from_str(&Params::default().to_toml()).unwrap();
+        for (key, value) in &defaults {
+            let (what, example) = takes(key).unwrap_or_else(|| panic!("no entry for {key}"));
+            if value.is_table() {
+                continue;
+            }
+            // The example is the default, as a model file would write it.
+            let parsed: toml::Table = toml::from_str(example).unwrap();
+            assert_eq!(parsed.get(key), Some(value), "{key}: {example}");
+            let e = Params::from_toml(Path::new("m.toml"), &format!("{key} = \"high\"\n"))
+                .unwrap_err()
+                .to_string();
+            assert_eq!(
+                e,
+                format!(
+                    "m.toml:1:{}: {key} = \"high\" is a string, but {key} takes {what}; write \
+                     it as, for example, {example}",
+                    key.len() + 4
+                )
+            );
+        }
+        let e = Params::from_toml(Path::new("m.toml"), "[bounds]\nstroke_m = 0.3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bounds.stroke_m = 0.3 is a number with a fraction, but bounds.stroke_m takes a range [lo, hi]"), "{e}");
     }
 
     #[test]

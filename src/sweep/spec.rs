@@ -1106,6 +1106,17 @@ mod tests {
     }
 
     #[test]
+    fn a_key_set_twice_is_named() {
+        let e = err("sampler = \"lhs\"\nsamples = 10\nsamples = 11\n");
+        assert!(
+            e.contains(":3:1: samples is set twice (duplicate key)"),
+            "{e}"
+        );
+        let e = err("sampler = \"lhs\"\nsamples = 10\n[output]\nkeep = \"all\"\nkeep = \"top\"\n");
+        assert!(e.contains(":5:1: keep is set twice"), "{e}");
+    }
+
+    #[test]
     fn infeasible_k_needs_keep_top_and_a_range_and_enters_the_canonical_form() {
         let base = "sampler = \"lhs\"\nsamples = 10\n[output]\n";
         let e = err(&format!("{base}infeasible_k = 5\n"));
