@@ -189,15 +189,23 @@ impl Bounds {
     pub fn validate(&self, origin: &str) -> Result<()> {
         for var in Var::ALL {
             let r = self.get(var);
-            if !(r.lo.is_finite() && r.hi.is_finite()) || r.lo <= 0.0 || r.lo > r.hi {
-                return Err(Error::Input(format!(
-                    "{origin}: bounds.{} = [{}, {}] is not a valid range; give [lo, hi] with \
-                     0 < lo <= hi, both finite",
-                    var.name(),
-                    r.lo,
-                    r.hi
-                )));
-            }
+            // The words of a spec's `[bounds]` check (`sweep::spec`), so both files read alike.
+            let problem = if !(r.lo.is_finite() && r.hi.is_finite()) {
+                "must be finite"
+            } else if r.lo <= 0.0 {
+                "must be above 0"
+            } else if r.lo > r.hi {
+                "is reversed (lo > hi)"
+            } else {
+                continue;
+            };
+            return Err(Error::Input(format!(
+                "{origin}: bounds.{} = [{}, {}] {problem}; give [lo, hi] with 0 < lo <= hi in {}",
+                var.name(),
+                r.lo,
+                r.hi,
+                var.unit()
+            )));
         }
         Ok(())
     }
@@ -490,7 +498,11 @@ mod tests {
     fn a_reversed_bound_is_refused() {
         let err = Params::from_toml(Path::new("m.toml"), "[bounds]\nstroke_m = [0.5, 0.1]\n")
             .unwrap_err();
-        assert!(err.to_string().contains("bounds.stroke_m = [0.5, 0.1]"));
+        assert_eq!(
+            err.to_string(),
+            "m.toml:2:12: bounds.stroke_m = [0.5, 0.1] is reversed (lo > hi); give [lo, hi] \
+             with 0 < lo <= hi in m; change it in the model file"
+        );
     }
 
     #[test]
