@@ -84,7 +84,8 @@ def test_feasibility_carried_by_a_few_designs_has_no_indices():
 
 @pytest.fixture(scope="module")
 def binary() -> Path:
-    path = Path(os.environ.get("TRAINSWEEP_BIN", ROOT / "target" / "release" / "trainsweep"))
+    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    path = Path(os.environ.get("TRAINSWEEP_BIN", ROOT / target / "release" / "trainsweep"))
     if not path.exists():
         subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True)
     return path

@@ -66,7 +66,8 @@ SCHEMA = {
 
 
 def binary() -> Path:
-    path = Path(os.environ.get("TRAINSWEEP_BIN", ROOT / "target" / "release" / "trainsweep"))
+    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    path = Path(os.environ.get("TRAINSWEEP_BIN", ROOT / target / "release" / "trainsweep"))
     if not path.exists():
         subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True)
     assert path.exists(), f"no trainsweep binary at {path}"

@@ -66,6 +66,13 @@ fi
 THREADS=${SLURM_CPUS_PER_TASK:-$(nproc)}
 SHARD=()
 if [ -n "${SHARDS:-}" ]; then
+    if [ -z "${SLURM_ARRAY_TASK_ID:-}" ]; then
+        echo "error: SHARDS=$SHARDS pins the number of shards of a Slurm job array, but this is" \
+             "not an array task (SLURM_ARRAY_TASK_ID is not set): submit it with sbatch" \
+             "--array=..., or run one shard directly with trainsweep sweep SPEC --out OUT" \
+             "--resume --shard I/$SHARDS" >&2
+        exit 2
+    fi
     SHARD=(--shard "$SLURM_ARRAY_TASK_ID/$SHARDS")   # else trainsweep reads the array's env
 fi
 
