@@ -550,6 +550,37 @@ fn a_directory_with_other_files_is_refused() {
 }
 
 #[test]
+fn output_paths_that_cannot_work_are_refused_before_any_work() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = write_spec(tmp.path(), "a", SMALL);
+    std::fs::write(tmp.path().join("afile"), "mine").unwrap();
+    let refused = |out: &std::path::Path, says: &str| {
+        trainsweep()
+            .arg("sweep")
+            .arg(&spec)
+            .arg("--out")
+            .arg(out)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(says))
+            .stderr(predicate::str::contains("pass another --out"));
+    };
+    refused(&tmp.path().join("afile"), "is a file, not a directory");
+    refused(&tmp.path().join("afile/sub"), "cannot be created: ");
+    // A directory where the summary goes: refused at the start, not after the sweep.
+    std::fs::create_dir_all(tmp.path().join("d.summary.json")).unwrap();
+    refused(
+        &tmp.path().join("d"),
+        "d.summary.json: is a directory, where the sweep writes its summary",
+    );
+    assert!(!tmp.path().join("d").exists(), "nothing was written");
+    assert_eq!(
+        std::fs::read_to_string(tmp.path().join("afile")).unwrap(),
+        "mine"
+    );
+}
+
+#[test]
 fn verify_points_from_a_run_directory_to_its_sweep_and_names_a_missing_one_once() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");

@@ -191,6 +191,7 @@ fn thread_count(opts: &RunOptions) -> Result<usize> {
 pub fn prepare(plan: &Plan, opts: &RunOptions) -> Result<Prepared> {
     let threads = thread_count(opts)?;
     let dir = &plan.spec.output.dir;
+    check_output_paths(dir, opts)?;
     let owns = |id: u64| opts.shard.is_none_or(|s| s.owns(id));
     let own: Vec<u64> = match opts.shard {
         Some(s) => s.chunks(plan),
@@ -248,15 +249,19 @@ pub fn prepare(plan: &Plan, opts: &RunOptions) -> Result<Prepared> {
                 path: dir.clone(),
                 message: format!(
                     "the sweep is expected to write {} ({} rows x {:.0} B/row + {} files), more \
-                     than the {} free on {}; free some space, keep fewer rows (output.keep = \
-                     \"feasible\" or \"top\"), choose another --out, or pass --force to start \
-                     anyway",
+                     than the {} free on {}; free some space, keep fewer rows ({}), choose \
+                     another --out, or pass --force to start anyway",
                     budget::human_bytes(estimate.bytes),
                     estimate.rows,
                     estimate.bytes_per_row,
                     estimate.files,
                     budget::human_bytes(*bytes),
-                    at.display()
+                    at.display(),
+                    match plan.spec.output.keep {
+                        super::Keep::All => "output.keep = \"feasible\" or \"top\"",
+                        super::Keep::Feasible => "output.keep = \"top\", or fewer samples",
+                        super::Keep::Top(_) => "a smaller output.top_k, or fewer samples",
+                    }
                 ),
             });
         }
@@ -272,12 +277,61 @@ pub fn prepare(plan: &Plan, opts: &RunOptions) -> Result<Prepared> {
     })
 }
 
+/// The output directory can be one (it is a directory, or the nearest existing path above it
+/// is), and the summary files beside it are not directories: checked before any work, so a
+/// long sweep does not fail at its end.
+fn check_output_paths(dir: &Path, opts: &RunOptions) -> Result<()> {
+    let refuse = |path: &Path, message: String| Error::File {
+        path: path.to_path_buf(),
+        message,
+    };
+    if dir.exists() && !dir.is_dir() {
+        return Err(refuse(
+            dir,
+            "is a file, not a directory, so the sweep cannot be written there; pass another \
+             --out (or output.dir)"
+                .into(),
+        ));
+    }
+    if let Some(file) = dir.ancestors().skip(1).find(|a| a.exists() && !a.is_dir()) {
+        return Err(refuse(
+            dir,
+            format!(
+                "cannot be created: {} is a file, not a directory; pass another --out (or \
+                 output.dir)",
+                file.display()
+            ),
+        ));
+    }
+    let mut summaries = vec![store::summary_path(dir)];
+    if let Some(s) = opts.shard {
+        summaries.push(shard_summary_path(dir, s));
+    }
+    for path in summaries {
+        if path.is_dir() {
+            return Err(refuse(
+                &path,
+                "is a directory, where the sweep writes its summary; move it away, or pass \
+                 another --out (or output.dir)"
+                    .into(),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Runs a prepared sweep: writes the missing chunks on a pool of worker threads, then the
 /// summary of the run's share (`DIR.summary.json`, or `DIR.shard-I-of-N.summary.json` for a
 /// shard; a shard that completes the dataset writes `DIR.summary.json` too), and returns it.
 pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Summary> {
     let threads = prepared.threads;
     let dir = plan.spec.output.dir.clone();
+    std::fs::create_dir_all(&dir).map_err(|e| Error::File {
+        path: dir.clone(),
+        message: format!(
+            "cannot create the output directory ({e}); pass a writable --out (or output.dir)"
+        ),
+    })?;
     for &m in &plan.spec.materials {
         let p = store::partition_dir(&dir, m);
         std::fs::create_dir_all(&p).map_err(|e| Error::File {
