@@ -111,7 +111,7 @@ impl Prepared {
         let mut s = format!(
             "sweep {:?}: {} rows in {} chunk files{}; ",
             plan.spec.name,
-            plan.rows(),
+            super::summary::thousands(plan.rows()),
             plan.chunks(),
             opts.shard
                 .map(|sh| format!(", shard {sh} takes {} of them", self.own.len()))
@@ -119,12 +119,17 @@ impl Prepared {
         );
         if self.resumed() > 0 {
             s.push_str(&format!(
-                "{} already valid on disk, {} to write ({rows} rows)",
+                "{} already valid on disk, {} to write ({} rows)",
                 self.resumed(),
-                self.todo.len()
+                self.todo.len(),
+                super::summary::thousands(rows)
             ));
         } else {
-            s.push_str(&format!("{} to write ({rows} rows)", self.todo.len()));
+            s.push_str(&format!(
+                "{} to write ({} rows)",
+                self.todo.len(),
+                super::summary::thousands(rows)
+            ));
         }
         s.push_str(&format!(" on {} threads\n", self.threads));
         s.push_str(&self.warnings());
@@ -132,7 +137,7 @@ impl Prepared {
         s.push_str(&format!(
             "expected output: {} ({} rows x {:.0} B/row + {} files{})",
             budget::human_bytes(e.bytes),
-            e.rows,
+            super::summary::thousands(e.rows),
             e.bytes_per_row,
             e.files,
             if e.feasible_rate.is_nan() {
@@ -252,7 +257,7 @@ pub fn prepare(plan: &Plan, opts: &RunOptions) -> Result<Prepared> {
                      than the {} free on {}; free some space, keep fewer rows ({}), choose \
                      another --out, or pass --force to start anyway",
                     budget::human_bytes(estimate.bytes),
-                    estimate.rows,
+                    super::summary::thousands(estimate.rows),
                     estimate.bytes_per_row,
                     estimate.files,
                     budget::human_bytes(*bytes),

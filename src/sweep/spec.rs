@@ -467,7 +467,8 @@ impl Located<'_> {
     }
 }
 
-fn thousands(n: u128) -> String {
+/// `1400000` as `1,400,000`.
+pub(crate) fn thousands(n: u128) -> String {
     let s = n.to_string();
     let mut out = String::with_capacity(s.len() + s.len() / 3);
     for (i, c) in s.chars().enumerate() {
@@ -512,6 +513,20 @@ impl Spec {
         let name = match &raw.name {
             Some(n) if n.get_ref().trim().is_empty() => {
                 return Err(loc.err(n.span(), "name = \"\" must not be empty".into()));
+            }
+            Some(n)
+                if n.get_ref().contains(['/', '\\'])
+                    || [".", ".."].contains(&n.get_ref().as_str()) =>
+            {
+                return Err(loc.err(
+                    n.span(),
+                    format!(
+                        "name = {:?} is not a plain name: it names the dataset and, without \
+                         output.dir, its directory out/NAME; use letters, digits, '-', '_' or \
+                         '.', and output.dir = \"...\" to choose where it goes",
+                        n.get_ref()
+                    ),
+                ));
             }
             Some(n) => n.get_ref().clone(),
             None => path
@@ -1103,6 +1118,25 @@ mod tests {
 
     fn err(text: &str) -> String {
         parse(text).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn a_name_that_is_a_path_is_refused() {
+        for bad in ["a/b", "..", "x\\\\y"] {
+            let e = err(&format!(
+                "name = \"{bad}\"\nsampler = \"lhs\"\nsamples = 10\n"
+            ));
+            assert!(
+                e.contains(":1:8: name = ") && e.contains("is not a plain name"),
+                "{e}"
+            );
+        }
+        assert_eq!(
+            parse("name = \"run-2.b_c\"\nsampler = \"lhs\"\nsamples = 10\n")
+                .unwrap()
+                .name,
+            "run-2.b_c"
+        );
     }
 
     #[test]

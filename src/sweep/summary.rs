@@ -316,16 +316,9 @@ pub struct Summary {
     pub groups: Vec<Group>,
 }
 
-fn thousands(n: u64) -> String {
-    let s = n.to_string();
-    let mut out = String::new();
-    for (i, c) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i).is_multiple_of(3) {
-            out.push(',');
-        }
-        out.push(c);
-    }
-    out
+/// `1400000` as `1,400,000`.
+pub(crate) fn thousands(n: u64) -> String {
+    super::spec::thousands(u128::from(n))
 }
 
 /// `n` followed by `word`, with an `s` unless `n` is 1.
