@@ -142,7 +142,10 @@ impl Error {
                 }
                 None => raw.to_string(),
             },
-            _ => raw.to_string(),
+            _ => match nearest_field(raw) {
+                Some(near) => format!("{raw}; did you mean `{near}`?"),
+                None => raw.to_string(),
+            },
         };
         Error::Toml {
             path: path.into(),
@@ -151,6 +154,39 @@ impl Error {
             message,
         }
     }
+}
+
+/// For serde's ``unknown field `drag_coeficient`, expected one of `a`, `b` ``: the expected
+/// field nearest the unknown one, when it is a likely typo (at most a third of its letters
+/// apart).
+fn nearest_field(message: &str) -> Option<&str> {
+    let rest = message.strip_prefix("unknown field `")?;
+    let (unknown, rest) = rest.split_once('`')?;
+    let expected = rest.split_once("expected ")?.1;
+    expected
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .map(|f| (edit_distance(unknown, f), f))
+        .filter(|&(d, _)| d <= unknown.len().max(3) / 3)
+        .min_by_key(|&(d, _)| d)
+        .map(|(_, f)| f)
+}
+
+/// Levenshtein distance, in characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
 }
 
 /// From serde's `invalid type: string "x", expected i64`: what was found and what was expected,
@@ -229,6 +265,19 @@ pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_unknown_key_that_is_a_typo_gets_the_nearest_key() {
+        let m = "unknown field `drag_coeficient`, expected one of `finish_line_m`, \
+                 `drag_coefficient`, `max_time_s`";
+        assert_eq!(nearest_field(m), Some("drag_coefficient"));
+        let m = "unknown field `sampels`, expected one of `name`, `sampler`, `samples`, `seed`";
+        assert_eq!(nearest_field(m), Some("samples"));
+        // Nothing close: no guess.
+        let m = "unknown field `colour`, expected one of `name`, `sampler`, `seed`";
+        assert_eq!(nearest_field(m), None);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+    }
 
     #[test]
     fn a_value_of_the_wrong_type_is_named_by_its_key() {
