@@ -82,6 +82,8 @@ fn kernel_lhs(c: &mut Criterion) {
         group.bench_function(format!("{dt}"), |b| {
             b.iter(|| evaluate_many(&p, black_box(&designs), &opts, &mut out))
         });
+        // Once more, untimed: a filter may have skipped the benchmark above.
+        evaluate_many(&p, &designs, &opts, &mut out);
         let steps: f64 = out.iter().map(|e| f64::from(e.outcome.steps)).sum();
         eprintln!(
             "kernel_lhs_dt/{dt}: {:.1} RK4 steps per design on average",

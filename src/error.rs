@@ -116,8 +116,14 @@ impl Error {
         };
         let raw = err.message().trim();
         let duplicate = raw.starts_with("duplicate key").then(|| {
-            let key = err.span().and_then(|s| text.get(s)).unwrap_or("").trim();
-            format!("{key} is set twice (duplicate key); keep one of the two")
+            let span = err.span().unwrap_or(0..0);
+            let key = text.get(span.clone()).unwrap_or("").trim();
+            if text[..span.start.min(text.len())].trim_end().ends_with('[') {
+                // A table header given twice: its keys belong in one table.
+                format!("[{key}] appears twice (duplicate table); merge the two into one [{key}]")
+            } else {
+                format!("{key} is set twice (duplicate key); keep one of the two")
+            }
         });
         if let Some(message) = duplicate {
             return Error::Toml {
@@ -187,6 +193,20 @@ fn edit_distance(a: &str, b: &str) -> usize {
         }
     }
     row[b.len()]
+}
+
+/// `text`, quoted for a POSIX shell when it needs to be: for the commands that messages tell
+/// the user to run.
+pub fn shell_quote(text: &str) -> String {
+    let plain = !text.is_empty()
+        && text
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"_-./=:,+@%".contains(&b));
+    if plain {
+        text.to_string()
+    } else {
+        format!("'{}'", text.replace('\'', r"'\''"))
+    }
 }
 
 /// From serde's `invalid type: string "x", expected i64`: what was found and what was expected,

@@ -189,7 +189,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     // The sweep resumes: rerunning `run` after a stop (or on the same inputs) keeps every
     // chunk already written.
     let signals = super::signals::Signals::install(
-        "the same `trainsweep run` command (the sweep continues)",
+        "run the same `trainsweep run` command again: every finished chunk of the sweep is \
+         reused (checked, and a sweep stopped midway continues), and the stages after it run \
+         again",
     )?;
     let opts = RunOptions {
         threads: args.threads.map(|n| n as usize),

@@ -19,18 +19,15 @@ pub struct Signals {
 }
 
 impl Signals {
-    /// Installs the handlers. `resume` is what the message of an immediate exit says to run
-    /// next (`resume with: ...`); the handler writes it with one `write(2)`, all it may do.
-    pub fn install(resume: &str) -> anyhow::Result<Self> {
+    /// Installs the handlers. `after` is what the message of an immediate exit says after
+    /// `error: stopped at once by a signal: `, what is kept and what to run next. The handler
+    /// writes it with one `write(2)`, all it may do.
+    pub fn install(after: &str) -> anyhow::Result<Self> {
         let stop = Arc::new(AtomicUsize::new(0));
         let armed = Arc::new(AtomicBool::new(false));
-        let message: &'static [u8] = format!(
-            "\nerror: stopped at once by a signal: every finished chunk file is kept (the \
-             one being written is left as a temporary file, which --resume removes)\nresume \
-             with: {resume}\n"
-        )
-        .into_bytes()
-        .leak();
+        let message: &'static [u8] = format!("\nerror: stopped at once by a signal: {after}\n")
+            .into_bytes()
+            .leak();
         for sig in [SIGINT, SIGTERM] {
             // Order matters: the exit checks `armed` before the next action sets it.
             let armed_now = Arc::clone(&armed);

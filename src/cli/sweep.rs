@@ -110,21 +110,9 @@ fn shard(flag: Option<&str>, quiet: bool) -> anyhow::Result<Option<Shard>> {
     Ok(s.filter(|s| s.count > 1))
 }
 
-/// `text`, quoted for a POSIX shell when it needs to be.
-fn quote(text: &str) -> String {
-    let plain = !text.is_empty()
-        && text
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || b"_-./=:,+@%".contains(&b));
-    if plain {
-        text.to_string()
-    } else {
-        format!("'{}'", text.replace('\'', r"'\''"))
-    }
-}
-
 /// The command that continues this run.
 fn resume_command(args: &Args, shard: Option<Shard>, dir: &std::path::Path) -> String {
+    use trainsweep::error::shell_quote as quote;
     let mut c = format!(
         "trainsweep sweep {} --out {} --resume",
         quote(&args.spec.to_string_lossy()),
@@ -141,6 +129,9 @@ fn resume_command(args: &Args, shard: Option<Shard>, dir: &std::path::Path) -> S
     }
     if args.force {
         c.push_str(" --force");
+    }
+    if args.allow_out_of_bounds {
+        c.push_str(" --allow-out-of-bounds");
     }
     c
 }
@@ -166,7 +157,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     }
     let shard = shard(args.shard.as_deref(), args.quiet)?;
-    let signals = Signals::install(&resume_command(&args, shard, &plan.spec.output.dir))?;
+    let signals = Signals::install(&format!(
+        "every finished chunk file is kept (the one being written is left as a temporary \
+         file, which --resume removes)\nresume with: {}",
+        resume_command(&args, shard, &plan.spec.output.dir)
+    ))?;
     let opts = RunOptions {
         threads: args.threads,
         progress: progress(args.quiet, args.log_every)?,

@@ -126,7 +126,7 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
         let mut text = String::new();
         if plan.params != Params::default() {
             // The spec alone would resume it against the built-in model, and be refused.
-            let d = dir.display();
+            let d = trainsweep::error::shell_quote(&dir.to_string_lossy());
             text.push_str(&format!(
                 "# This dataset was made with a model file, not the built-in model: resume it\n\
                  # with that model too, for example\n\

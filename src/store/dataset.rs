@@ -257,22 +257,36 @@ pub fn only_file_settings_differ(diffs: &[String]) -> bool {
 /// The error for a directory holding a file of a different sweep: what differs, key by key
 /// (as [`toml_differences`] gives them).
 pub fn different_sweep(dir: &Path, file: &Path, diffs: &[String]) -> Error {
-    let d = dir.display();
+    let d = crate::error::shell_quote(&dir.to_string_lossy());
     let fix = if only_file_settings_differ(diffs) {
         "these keys change only how the files are written, not their rows: --resume \
          continues this dataset with its own settings (or choose another --out or output.dir)"
             .to_string()
-    } else if diffs.iter().all(|d| d.starts_with("model ")) {
+    } else if diffs.iter().any(|d| d.starts_with("engine version")) {
+        "its files were written by another version of trainsweep, and a dataset is written \
+         by one: finish it with that version, or choose another --out or output.dir for this \
+         sweep"
+            .to_string()
+    } else if diffs
+        .iter()
+        .all(|d| d.starts_with("model ") || d.starts_with("bounds."))
+    {
+        // A model file's [bounds] shows up in the spec's bounds as well.
         format!(
             "the dataset was made with another model: to continue it, pass that model with \
              --model (`trainsweep verify {d} --print-model > model.toml` writes it); to write \
              this sweep, choose another --out or output.dir"
         )
     } else {
+        let model = if diffs.iter().any(|d| d.starts_with("model ")) {
+            " and its model (`--print-model > model.toml`, passed with --model)".to_string()
+        } else {
+            String::new()
+        };
         format!(
             "a directory holds one sweep: to continue this dataset, give the spec it was made \
-             with (`trainsweep verify {d} --print-spec > spec.toml`); to write this sweep, \
-             choose another --out or output.dir, or remove the directory (or that file)"
+             with (`trainsweep verify {d} --print-spec > spec.toml`){model}; to write this \
+             sweep, choose another --out or output.dir, or remove the directory (or that file)"
         )
     };
     Error::File {

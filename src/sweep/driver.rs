@@ -406,7 +406,9 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
                 let all: Vec<u64> = (0..plan.chunks()).collect();
                 let whole = summarize(plan, &after, &all);
                 write_atomically(&store::summary_path(&dir), &whole.to_json())?;
-                summary.completed_dataset = true;
+                // This run finished it only if it wrote something (a rerun of a done shard,
+                // or the first of two shards finishing together, did not).
+                summary.completed_dataset = !prepared.todo.is_empty();
             }
         }
     }

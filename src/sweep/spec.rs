@@ -514,20 +514,6 @@ impl Spec {
             Some(n) if n.get_ref().trim().is_empty() => {
                 return Err(loc.err(n.span(), "name = \"\" must not be empty".into()));
             }
-            Some(n)
-                if n.get_ref().contains(['/', '\\'])
-                    || [".", ".."].contains(&n.get_ref().as_str()) =>
-            {
-                return Err(loc.err(
-                    n.span(),
-                    format!(
-                        "name = {:?} is not a plain name: it names the dataset and, without \
-                         output.dir, its directory out/NAME; use letters, digits, '-', '_' or \
-                         '.', and output.dir = \"...\" to choose where it goes",
-                        n.get_ref()
-                    ),
-                ));
-            }
             Some(n) => n.get_ref().clone(),
             None => path
                 .file_stem()
@@ -1121,25 +1107,6 @@ mod tests {
     }
 
     #[test]
-    fn a_name_that_is_a_path_is_refused() {
-        for bad in ["a/b", "..", "x\\\\y"] {
-            let e = err(&format!(
-                "name = \"{bad}\"\nsampler = \"lhs\"\nsamples = 10\n"
-            ));
-            assert!(
-                e.contains(":1:8: name = ") && e.contains("is not a plain name"),
-                "{e}"
-            );
-        }
-        assert_eq!(
-            parse("name = \"run-2.b_c\"\nsampler = \"lhs\"\nsamples = 10\n")
-                .unwrap()
-                .name,
-            "run-2.b_c"
-        );
-    }
-
-    #[test]
     fn a_key_set_twice_is_named() {
         let e = err("sampler = \"lhs\"\nsamples = 10\nsamples = 11\n");
         assert!(
@@ -1148,6 +1115,13 @@ mod tests {
         );
         let e = err("sampler = \"lhs\"\nsamples = 10\n[output]\nkeep = \"all\"\nkeep = \"top\"\n");
         assert!(e.contains(":5:1: keep is set twice"), "{e}");
+        let e = err(
+            "sampler = \"lhs\"\nsamples = 10\n[output]\nkeep = \"all\"\n[output]\nzstd_level = 3\n",
+        );
+        assert!(
+            e.contains("[output] appears twice (duplicate table); merge the two"),
+            "{e}"
+        );
     }
 
     #[test]

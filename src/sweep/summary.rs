@@ -287,8 +287,9 @@ pub struct Summary {
     pub infeasible_k: Option<u64>,
     /// The shard this summary covers (`i/N`), or none for the whole sweep.
     pub shard: Option<String>,
-    /// A shard's run that left the whole dataset complete (and so wrote `DIR.summary.json`
-    /// as well as its own summary). Not part of the JSON: the shard's summary is its own.
+    /// A shard's run that wrote chunks and left the whole dataset complete (and so wrote
+    /// `DIR.summary.json` as well as its own summary). Not part of the JSON: the shard's
+    /// summary is its own.
     #[serde(skip)]
     pub completed_dataset: bool,
     /// `run` (made by the sweep that wrote the files) or `files` (rebuilt from the files'
