@@ -3,8 +3,9 @@
 //! The first signal sets `stop` to its number; the sweep sees it, abandons the chunk being
 //! written and returns, and the command exits with 128 + the signal (130, 143). A second
 //! signal exits at once with that code from the signal handler, saying so and how to resume;
-//! what it leaves behind is at most a hidden temporary file, which `--resume` removes. Once the stoppable stage is over,
-//! [`Signals::exit_on_next`] makes the very next signal exit at once.
+//! what it leaves behind is at most a hidden temporary file, which `--resume` removes. Once
+//! the stoppable stage is over, [`Signals::exit_on_next`] makes the very next signal exit at
+//! once.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;

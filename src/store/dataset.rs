@@ -258,6 +258,7 @@ pub fn only_file_settings_differ(diffs: &[String]) -> bool {
 /// (as [`toml_differences`] gives them).
 pub fn different_sweep(dir: &Path, file: &Path, diffs: &[String]) -> Error {
     let d = crate::error::shell_quote(&dir.to_string_lossy());
+    let model_differs = diffs.iter().any(|d| d.starts_with("model "));
     let fix = if only_file_settings_differ(diffs) {
         "these keys change only how the files are written, not their rows: --resume \
          continues this dataset with its own settings (or choose another --out or output.dir)"
@@ -267,9 +268,10 @@ pub fn different_sweep(dir: &Path, file: &Path, diffs: &[String]) -> Error {
          by one: finish it with that version, or choose another --out or output.dir for this \
          sweep"
             .to_string()
-    } else if diffs
-        .iter()
-        .all(|d| d.starts_with("model ") || d.starts_with("bounds."))
+    } else if model_differs
+        && diffs
+            .iter()
+            .all(|d| d.starts_with("model ") || d.starts_with("bounds."))
     {
         // A model file's [bounds] shows up in the spec's bounds as well.
         format!(
@@ -278,10 +280,10 @@ pub fn different_sweep(dir: &Path, file: &Path, diffs: &[String]) -> Error {
              this sweep, choose another --out or output.dir"
         )
     } else {
-        let model = if diffs.iter().any(|d| d.starts_with("model ")) {
-            " and its model (`--print-model > model.toml`, passed with --model)".to_string()
+        let model = if model_differs {
+            " and its model (`--print-model > model.toml`, passed with --model)"
         } else {
-            String::new()
+            ""
         };
         format!(
             "a directory holds one sweep: to continue this dataset, give the spec it was made \
@@ -556,6 +558,38 @@ pub fn read_dataset(dir: &Path) -> Result<Vec<(Material, RecordBatch)>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_different_sweep_is_told_what_would_continue_it() {
+        let fix = |diffs: &[&str]| {
+            let diffs: Vec<String> = diffs.iter().map(|d| d.to_string()).collect();
+            different_sweep(Path::new("my dir"), Path::new("f.parquet"), &diffs).to_string()
+        };
+        // Only the model (its bounds show in the spec's too): pass that model.
+        let e = fix(&[
+            "bounds.stroke_m: [0.1, 0.5] -> [0.1, 0.4]",
+            "model bounds.stroke_m: x -> y",
+        ]);
+        assert!(e.contains("pass that model with --model"), "{e}");
+        assert!(
+            e.contains("trainsweep verify 'my dir' --print-model"),
+            "{e}"
+        );
+        // The spec's own bounds, same model: the spec, not the model.
+        let e = fix(&["bounds.stroke_m: [0.1, 0.5] -> [0.1, 0.4]"]);
+        assert!(
+            e.contains("give the spec it was made with") && !e.contains("--model"),
+            "{e}"
+        );
+        // The spec and the model: both.
+        let e = fix(&["seed: 3 -> 4", "model drag_coefficient: 0.9 -> 0.8"]);
+        assert!(
+            e.contains("--print-spec") && e.contains("--print-model"),
+            "{e}"
+        );
+        let e = fix(&["engine version: 0.2.0 -> 0.3.0"]);
+        assert!(e.contains("finish it with that version"), "{e}");
+    }
 
     #[test]
     fn the_summary_goes_beside_the_dataset_directory() {

@@ -406,8 +406,8 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
                 let all: Vec<u64> = (0..plan.chunks()).collect();
                 let whole = summarize(plan, &after, &all);
                 write_atomically(&store::summary_path(&dir), &whole.to_json())?;
-                // This run finished it only if it wrote something (a rerun of a done shard,
-                // or the first of two shards finishing together, did not).
+                // This run finished it only if it wrote something: a rerun of a done shard
+                // did not (two shards finishing together may both say so).
                 summary.completed_dataset = !prepared.todo.is_empty();
             }
         }
