@@ -1,7 +1,17 @@
 //! The library's one error type.
 //!
 //! Every message names what was wrong (the file, the key or flag, the value), what is allowed,
-//! and how to fix it. The binary prints it as `error: ...` and exits with code 2.
+//! and how to fix it. The binary prints it as `error: ...` and exits with
+//! [`Error::exit_code`]: 2 for bad input or an I/O error, [`EXIT_INTERNAL`] for a bug
+//! ([`Error::Internal`]), 128 + the signal for a stop.
+//!
+//! | code | meaning |
+//! |---|---|
+//! | 0 | success |
+//! | 1 | the job ran, but its answer is "no": no feasible design, an incomplete dataset, a failed check |
+//! | 2 | bad input or an I/O error: the message names the file, the field, the value and the fix |
+//! | 70 | an internal error, a bug in trainsweep: the message says what to report |
+//! | 130, 143 | stopped by SIGINT (Ctrl-C) or SIGTERM: every finished result is on disk; run again to resume |
 
 use std::path::PathBuf;
 
@@ -63,6 +73,15 @@ pub enum Error {
     #[error("{0}")]
     Input(String),
 
+    /// A failure that is not the input's fault: a bug in trainsweep (a thread that panicked,
+    /// an optimiser that failed on finite numbers). The message asks for a report.
+    #[error(
+        "internal error (a bug in trainsweep {version}): {0}; please report it with the \
+         command you ran and this message",
+        version = env!("CARGO_PKG_VERSION")
+    )]
+    Internal(String),
+
     /// A stop request (a signal) ended the run cleanly: every finished chunk file is on disk
     /// and complete, the unfinished one was removed.
     #[error(
@@ -83,10 +102,30 @@ pub fn signal_name(signal: i32) -> String {
     }
 }
 
+/// The exit code of an internal error (a bug): `EX_SOFTWARE` of BSD's sysexits.
+pub const EXIT_INTERNAL: u8 = 70;
+
 /// Shorthand for results in this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
+    /// The process exit code for this error: [`EXIT_INTERNAL`] for a bug, 128 + the signal
+    /// for a stop, 2 for everything else (bad input, I/O).
+    ///
+    /// ```
+    /// use trainsweep::Error;
+    /// assert_eq!(Error::Input("x".into()).exit_code(), 2);
+    /// assert_eq!(Error::Internal("x".into()).exit_code(), 70);
+    /// assert_eq!(Error::Interrupted { signal: 2, done: 0, total: 1 }.exit_code(), 130);
+    /// ```
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Error::Internal(_) => EXIT_INTERNAL,
+            Error::Interrupted { signal, .. } => (128 + signal.clamp(&0, &127)) as u8,
+            _ => 2,
+        }
+    }
+
     /// Wraps an I/O error with the path it happened on.
     pub fn io(path: impl Into<PathBuf>, cause: std::io::Error) -> Self {
         Error::Io {

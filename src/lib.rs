@@ -19,9 +19,11 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod error;
+pub mod io;
 pub mod model;
 pub mod report;
 pub mod sim;
+pub mod view;
 
 pub use error::{Error, Result};
 pub use model::{

@@ -1,7 +1,9 @@
 //! The `trainsweep` binary: parse the command line, call the library, report errors.
 //!
-//! Exit codes: 0 success (a feasible design), 1 the job ran but its answer is "infeasible",
-//! 2 bad input or any other error (the message on stderr says what and how to fix it).
+//! Exit codes (the table is [`trainsweep::error`]'s): 0 success, 1 the job ran but its answer
+//! is "no", 2 bad input or an I/O error (the message on stderr says what and how to fix it), 70
+//! an internal error (a bug), 128 + N stopped by signal N. A closed stdout ends the program
+//! quietly.
 
 mod cli;
 
@@ -30,8 +32,12 @@ fn main() -> ExitCode {
     match cli::run(args) {
         Ok(code) => code,
         Err(err) => {
+            let code = err
+                .chain()
+                .find_map(|e| e.downcast_ref::<trainsweep::Error>())
+                .map_or(2, trainsweep::Error::exit_code);
             eprintln!("error: {err:#}");
-            ExitCode::from(2)
+            ExitCode::from(code)
         }
     }
 }

@@ -21,7 +21,7 @@ use trainsweep::parts::{
     list, Catalogue, PartsList, RealisticTrain, Robustness, RobustnessOptions, SearchOptions,
     SearchReport,
 };
-use trainsweep::report::{self, table};
+use trainsweep::view;
 use trainsweep::{Design, Error, Material, Params, Placement, SimOptions, DEFAULT_DT_S};
 
 /// Flags of `trainsweep parts`.
@@ -175,10 +175,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let markdown = render_markdown(&catalogue, &reports, &winners, &missing, elapsed);
     let json = render_json(&catalogue, &reports, &winners, &missing, elapsed);
     super::create_out_dir(&args.out)?;
-    report::write_atomic(&args.out.join("parts.md"), markdown.as_bytes())?;
+    trainsweep::io::write_atomic(&args.out.join("parts.md"), markdown.as_bytes())?;
     let mut json_text = serde_json::to_string_pretty(&json)?;
     json_text.push('\n');
-    report::write_atomic(&args.out.join("parts.json"), json_text.as_bytes())?;
+    trainsweep::io::write_atomic(&args.out.join("parts.json"), json_text.as_bytes())?;
 
     let text = if args.json {
         json_text
@@ -232,7 +232,7 @@ fn render_text(
                 ));
             }
         }
-        s.push_str(&table::results_table(&t.evaluation).render());
+        s.push_str(&view::results_table(&t.evaluation).render());
         s.push('\n');
         s.push_str(&w.list.to_markdown());
         s.push('\n');

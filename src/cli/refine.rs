@@ -227,14 +227,14 @@ fn write_outputs(
 ) -> anyhow::Result<()> {
     super::create_out_dir(dir)?;
     let text = output::text_report(report, params, true);
-    report::write_atomic(&dir.join("report.txt"), text.as_bytes())?;
+    trainsweep::io::write_atomic(&dir.join("report.txt"), text.as_bytes())?;
     let mut optima = serde_json::to_string_pretty(&output::json_array(report))?;
     optima.push('\n');
-    report::write_atomic(&dir.join("optima.json"), optima.as_bytes())?;
+    trainsweep::io::write_atomic(&dir.join("optima.json"), optima.as_bytes())?;
     let mut all = serde_json::to_string_pretty(&output::report_json(report))?;
     all.push('\n');
-    report::write_atomic(&dir.join("refine.json"), all.as_bytes())?;
-    report::write_atomic(
+    trainsweep::io::write_atomic(&dir.join("refine.json"), all.as_bytes())?;
+    trainsweep::io::write_atomic(
         &dir.join("candidates.csv"),
         output::candidates_csv(report).as_bytes(),
     )?;
@@ -254,9 +254,9 @@ fn write_outputs(
             &dir.join("winner.png"),
             &dir.join("winner.svg"),
         )?;
-        report::write_atomic(&dir.join("winner_trajectory.csv"), traj.to_csv().as_bytes())?;
+        trainsweep::io::write_atomic(&dir.join("winner_trajectory.csv"), traj.to_csv().as_bytes())?;
         let design = toml::to_string(&w.design).context("cannot write the design as TOML")?;
-        report::write_atomic(&dir.join("winner.toml"), design.as_bytes())?;
+        trainsweep::io::write_atomic(&dir.join("winner.toml"), design.as_bytes())?;
     }
     Ok(())
 }

@@ -374,19 +374,19 @@ fn write_outputs(
 ) -> anyhow::Result<()> {
     super::create_out_dir(dir)?;
     let text = text_report(st, params) + &parts_text(train, no_parts);
-    report::write_atomic(&dir.join("report.txt"), text.as_bytes())?;
+    trainsweep::io::write_atomic(&dir.join("report.txt"), text.as_bytes())?;
     let mut a = serde_json::to_string_pretty(&output::json_array(&st.robust))?;
     a.push('\n');
-    report::write_atomic(&dir.join("robust.json"), a.as_bytes())?;
+    trainsweep::io::write_atomic(&dir.join("robust.json"), a.as_bytes())?;
     let mut doc = study_json(st, nominal);
     doc["robust_realistic"] = train.map_or(serde_json::Value::Null, |t| t.to_json());
     let mut all = serde_json::to_string_pretty(&doc)?;
     all.push('\n');
-    report::write_atomic(&dir.join("study.json"), all.as_bytes())?;
+    trainsweep::io::write_atomic(&dir.join("study.json"), all.as_bytes())?;
     write_tradeoff(dir, st)?;
     if let Some(o) = st.robust.winner().and_then(|w| w.optimum) {
         let design = toml::to_string(&o.eval.design).context("cannot write the design as TOML")?;
-        report::write_atomic(&dir.join("winner.toml"), design.as_bytes())?;
+        trainsweep::io::write_atomic(&dir.join("winner.toml"), design.as_bytes())?;
         let model = RobustModel::new(params, st.robust.uncertainty)?;
         let slow = &o.corners.slow.design;
         let (eval, traj) = record(model.corner_params(robust::Corner::Slow), slow, sim);
@@ -414,7 +414,7 @@ pub(crate) fn write_tradeoff(dir: &Path, st: &Study) -> anyhow::Result<()> {
     let Some(tr) = &st.trade_off else {
         return Ok(());
     };
-    report::write_atomic(
+    trainsweep::io::write_atomic(
         &dir.join("tradeoff.csv"),
         output::tradeoff_csv(tr).as_bytes(),
     )?;

@@ -324,13 +324,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if let Some(study) = &study {
         let robust_dir = out.join("robust");
         super::create_out_dir(&robust_dir)?;
-        report::write_atomic(
+        trainsweep::io::write_atomic(
             &robust_dir.join("report.txt"),
             super::robust::text_report(study, &params).as_bytes(),
         )?;
         let mut rj = serde_json::to_string_pretty(&super::robust::study_json(study, &refined))?;
         rj.push('\n');
-        report::write_atomic(&robust_dir.join("study.json"), rj.as_bytes())?;
+        trainsweep::io::write_atomic(&robust_dir.join("study.json"), rj.as_bytes())?;
         super::robust::write_tradeoff(out, study)?;
         stages.push(("robust", t.elapsed().as_secs_f64()));
     }
@@ -373,7 +373,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             &out.join("optimum.png"),
             &out.join("optimum.svg"),
         )?;
-        report::write_atomic(
+        trainsweep::io::write_atomic(
             &out.join("optimum_trajectory.csv"),
             traj.to_csv().as_bytes(),
         )?;
@@ -406,7 +406,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             &out.join("realistic.png"),
             &out.join("realistic.svg"),
         )?;
-        report::write_atomic(
+        trainsweep::io::write_atomic(
             &out.join("realistic_trajectory.csv"),
             traj.to_csv().as_bytes(),
         )?;
@@ -443,7 +443,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 realistic: robust_train.zip(robust_list.as_ref()),
             }),
     };
-    report::write_atomic(&out.join("report.md"), memo.to_markdown().as_bytes())?;
+    trainsweep::io::write_atomic(&out.join("report.md"), memo.to_markdown().as_bytes())?;
     let data = json!({
         "sweep": serde_json::from_str::<serde_json::Value>(&summary.to_json())?,
         "optima": output::json_array(&refined),
@@ -459,7 +459,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     });
     let mut text = serde_json::to_string_pretty(&data)?;
     text.push('\n');
-    report::write_atomic(&out.join("report.json"), text.as_bytes())?;
+    trainsweep::io::write_atomic(&out.join("report.json"), text.as_bytes())?;
     progress.say(&format!("report: {}", out.join("report.md").display()));
 
     println!("{}", out.join("report.md").display());
@@ -476,8 +476,8 @@ fn write_refine_files(dir: &Path, r: &refine::RefineReport) -> anyhow::Result<()
         .with_context(|| format!("cannot create the output directory {}", dir.display()))?;
     let mut optima = serde_json::to_string_pretty(&output::json_array(r))?;
     optima.push('\n');
-    report::write_atomic(&dir.join("optima.json"), optima.as_bytes())?;
-    report::write_atomic(
+    trainsweep::io::write_atomic(&dir.join("optima.json"), optima.as_bytes())?;
+    trainsweep::io::write_atomic(
         &dir.join("candidates.csv"),
         output::candidates_csv(r).as_bytes(),
     )?;

@@ -13,7 +13,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use trainsweep::report::{self, table};
+use trainsweep::report;
+use trainsweep::view;
 use trainsweep::{
     record, Bounds, CoastMethod, Design, Error, Material, Params, Placement, SimOptions, Var,
     DEFAULT_DT_S,
@@ -317,14 +318,14 @@ impl Args {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let job = args.validate()?;
     let (eval, traj) = record(&job.params, &job.design, &job.opts);
-    let json = report::evaluation_json(&eval, &job.opts);
+    let json = view::evaluation_json(&eval, &job.opts);
 
     write_outputs(&args.out, &job, &eval, &traj, &json)?;
 
     if args.json {
         println!("{}", serde_json::to_string_pretty(&json)?);
     } else {
-        print!("{}", table::full_report(&eval, &job.params, &job.title));
+        print!("{}", view::full_report(&eval, &job.params, &job.title));
         println!(
             "\nwrote {}",
             [
@@ -354,7 +355,7 @@ fn write_outputs(
     json: &serde_json::Value,
 ) -> anyhow::Result<()> {
     super::create_out_dir(dir)?;
-    report::write_atomic(&dir.join("trajectory.csv"), traj.to_csv().as_bytes())?;
+    trainsweep::io::write_atomic(&dir.join("trajectory.csv"), traj.to_csv().as_bytes())?;
     report::plot_trajectory(
         traj,
         eval,
@@ -365,8 +366,8 @@ fn write_outputs(
     )?;
     let mut text = serde_json::to_string_pretty(json)?;
     text.push('\n');
-    report::write_atomic(&dir.join("result.json"), text.as_bytes())?;
+    trainsweep::io::write_atomic(&dir.join("result.json"), text.as_bytes())?;
     let design_toml = toml::to_string(&job.design).context("cannot write the design as TOML")?;
-    report::write_atomic(&dir.join("design.toml"), design_toml.as_bytes())?;
+    trainsweep::io::write_atomic(&dir.join("design.toml"), design_toml.as_bytes())?;
     Ok(())
 }

@@ -20,7 +20,7 @@ use serde::Serialize;
 
 use super::catalogue::mm;
 use super::search::{RealisticTrain, SearchReport};
-use crate::report::Table;
+use crate::view::Table;
 
 /// One line of the parts list.
 #[derive(Debug, Clone, PartialEq, Serialize)]

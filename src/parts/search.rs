@@ -709,7 +709,7 @@ impl RealisticTrain {
     }
 
     /// The train as one JSON object: parts, cut length, pressure, the evaluation
-    /// ([`evaluation_json`](crate::report::evaluation_json)) and the gap to the ideal.
+    /// ([`evaluation_json`](crate::view::evaluation_json)) and the gap to the ideal.
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::json!({
             "material": self.material,
@@ -722,7 +722,7 @@ impl RealisticTrain {
             "x_stop_m": self.evaluation.outcome.x_stop_m,
             "parts": self.parts,
             "assembly": self.assembly,
-            "evaluation": crate::report::evaluation_json(&self.evaluation, &self.sim),
+            "evaluation": crate::view::evaluation_json(&self.evaluation, &self.sim),
             "ideal": self.ideal,
             "uncertainty": self.uncertainty.map(|u| u.to_json()),
             "worst_t_finish_s": self.worst_case.and_then(|e| e.outcome.t_finish_s),

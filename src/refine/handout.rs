@@ -104,7 +104,7 @@ pub fn handout_recipe(
         v[i] = if v[i] != 0.0 { 1.05 * v[i] } else { 0.00025 };
         simplex.push(v);
     }
-    let err = |e: argmin::core::Error| Error::Input(format!("Nelder-Mead failed: {e}"));
+    let err = |e: argmin::core::Error| Error::Internal(format!("Nelder-Mead failed: {e}"));
     let solver = NelderMead::new(simplex)
         .with_sd_tolerance(1e-4)
         .map_err(err)?;

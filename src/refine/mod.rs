@@ -425,7 +425,10 @@ impl RefineReport {
             .iter()
             .filter_map(|g| g.best_sample.as_ref())
             .filter(|c| c.t_finish_s.is_some())
-            .min_by(|a, b| a.t_finish_s.partial_cmp(&b.t_finish_s).expect("finite"))
+            .min_by(|a, b| {
+                let t = |c: &Candidate| c.t_finish_s.unwrap_or(f64::INFINITY);
+                t(a).total_cmp(&t(b))
+            })
     }
 }
 

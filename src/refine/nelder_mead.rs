@@ -195,7 +195,7 @@ fn run_once<F: Fn(&[f64]) -> f64>(
     opts: &NmOptions,
     evals: &Cell<u64>,
 ) -> Result<(Vec<f64>, u64)> {
-    let argmin_err = |e: argmin::core::Error| Error::Input(format!("Nelder-Mead failed: {e}"));
+    let argmin_err = |e: argmin::core::Error| Error::Internal(format!("Nelder-Mead failed: {e}"));
     let solver = NelderMead::new(simplex(x0, opts.initial_step))
         .with_sd_tolerance(opts.sd_tolerance)
         .map_err(argmin_err)?;

@@ -27,8 +27,8 @@ use std::fmt::Write as _;
 use serde_json::{json, Map, Value};
 
 use crate::model::{Constraint, Params, Var};
-use crate::report::{constraint_table, fmt_sig, results_table, Table};
 use crate::sim::Evaluation;
+use crate::view::{constraint_table, fmt_sig, results_table, Table};
 
 use super::{GroupResult, HandoutRun, RefineReport, Refined};
 

@@ -124,7 +124,7 @@ pub(crate) fn write_figure<F: Drawing>(fig: &F, png: &Path, svg: &Path) -> Resul
     }
     let text = text.replacen(&drawn, &shown, 1);
     svg_to_png(&text, png)?;
-    super::write_atomic(svg, text.as_bytes())
+    crate::io::write_atomic(svg, text.as_bytes())
 }
 
 /// resvg's font database: the embedded DejaVu Sans (regular and bold) as every generic
@@ -185,7 +185,7 @@ pub fn svg_to_png(svg: &str, png: &Path) -> Result<()> {
     let bytes = pixmap
         .encode_png()
         .map_err(|e| plot_error(png, format!("cannot encode the PNG: {e}")))?;
-    super::write_atomic(png, &bytes)
+    crate::io::write_atomic(png, &bytes)
 }
 
 pub(crate) fn plot_error(path: &Path, msg: String) -> Error {
@@ -454,7 +454,7 @@ pub(crate) fn dashed(c: RGBColor) -> ShapeStyle {
 
 /// A number for a legend label: up to 4 significant digits, no trailing zeros.
 fn trim(v: f64) -> String {
-    super::fmt_sig(v, 4)
+    crate::view::fmt_sig(v, 4)
 }
 
 #[cfg(test)]

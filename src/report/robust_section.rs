@@ -63,7 +63,7 @@ impl RobustSection<'_> {
                     t6(o.worst_t_finish_s()),
                     t6(o.nominal_t_finish_s()),
                 );
-                let mut t = crate::report::Table::new(&[
+                let mut t = crate::view::Table::new(&[
                     "",
                     "material, piston",
                     "P0 / setting",

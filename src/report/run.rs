@@ -20,7 +20,7 @@ use crate::refine::{output, RefineReport};
 use crate::sim::Evaluation;
 use crate::sweep::Summary;
 
-use super::table::{constraint_table, race_table, results_table};
+use crate::view::{constraint_table, race_table, results_table};
 
 /// The realistic winner with what the report shows about it.
 pub struct RealisticSection<'a> {

@@ -23,7 +23,7 @@
 use serde_json::{json, Map, Value};
 
 use crate::model::{Constraint, Var};
-use crate::report::Table;
+use crate::view::Table;
 
 use super::montecarlo::MonteCarlo;
 use super::tradeoff::{TradeOff, TradeOffAxis};

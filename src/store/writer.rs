@@ -284,7 +284,7 @@ impl Encoders {
         self.encoders[k]
             .jobs
             .send(job)
-            .map_err(|_| Error::Input("an encoder thread stopped".into()))
+            .map_err(|_| Error::Internal("an encoder thread stopped".into()))
     }
 
     /// Deals fresh column writers round-robin to the encoders.
@@ -540,7 +540,7 @@ impl PendingFile {
     pub fn wait(self) -> Result<PathBuf> {
         self.thread
             .join()
-            .unwrap_or_else(|_| Err(Error::Input("a file thread panicked".into())))
+            .unwrap_or_else(|_| Err(Error::Internal("a file thread panicked".into())))
     }
 }
 

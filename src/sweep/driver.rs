@@ -501,7 +501,7 @@ fn pipeline(plan: &Plan, schedule: &Schedule, threads: usize, opts: &RunOptions)
         drop(tx);
         writer
             .join()
-            .unwrap_or_else(|_| Err(Error::Input("the writer thread panicked".into())))
+            .unwrap_or_else(|_| Err(Error::Internal("the writer thread panicked".into())))
     });
     match &written {
         Ok(_) => reporter.bar.finish_and_clear(),

@@ -15,7 +15,7 @@
 //! | `dt_s`, `coast`, `steps` | how it was integrated |
 //!
 //! ```
-//! use trainsweep::{evaluate, report::evaluation_json, Design, Params, SimOptions};
+//! use trainsweep::{evaluate, view::evaluation_json, Design, Params, SimOptions};
 //! let opts = SimOptions::default();
 //! let e = evaluate(&Params::default(), &Design::TABLE4, &opts);
 //! let j = evaluation_json(&e, &opts);
