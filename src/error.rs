@@ -82,6 +82,12 @@ pub enum Error {
     )]
     Internal(String),
 
+    /// Another error, with what was being done when it happened in front
+    /// (`searching pvc, piston behind: ...`). The cause is part of the message, not a
+    /// `source()`, so `{:#}` chains print it once; its exit code is the cause's.
+    #[error("{what}: {inner}")]
+    Context { what: String, inner: Box<Error> },
+
     /// A stop request (a signal) ended the run cleanly: every finished chunk file is on disk
     /// and complete, the unfinished one was removed.
     #[error(
@@ -120,9 +126,25 @@ impl Error {
     /// ```
     pub fn exit_code(&self) -> u8 {
         match self {
+            Error::Context { inner, .. } => inner.exit_code(),
             Error::Internal(_) => EXIT_INTERNAL,
             Error::Interrupted { signal, .. } => (128 + signal.clamp(&0, &127)) as u8,
             _ => 2,
+        }
+    }
+
+    /// This error with `what` was being done in front (see [`Error::Context`]).
+    ///
+    /// ```
+    /// use trainsweep::Error;
+    /// let e = Error::Internal("x".into()).context("searching pvc");
+    /// assert!(e.to_string().starts_with("searching pvc: internal error"));
+    /// assert_eq!(e.exit_code(), 70);
+    /// ```
+    pub fn context(self, what: impl Into<String>) -> Self {
+        Error::Context {
+            what: what.into(),
+            inner: Box::new(self),
         }
     }
 

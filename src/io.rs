@@ -62,3 +62,13 @@ pub fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -> Resul
     text.push('\n');
     write_atomic(path, text.as_bytes())
 }
+
+/// Creates an output directory and its parents, or says which and how to fix it.
+pub fn create_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        Error::Input(format!(
+            "cannot create the output directory {}: {e}; pass a writable --out DIR",
+            dir.display()
+        ))
+    })
+}

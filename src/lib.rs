@@ -21,6 +21,7 @@
 pub mod error;
 pub mod io;
 pub mod model;
+pub mod pipeline;
 pub mod report;
 pub mod sim;
 pub mod view;

@@ -1,5 +1,6 @@
 //! Command-line interface: subcommands, flags with units and defaults in their help.
 
+mod flags;
 mod parts;
 mod refine;
 mod robust;
@@ -13,9 +14,19 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// Every command's exit codes (each command's `--help` says what "no" means for it).
+pub(crate) const EXIT_CODES: &str = "\
+Exit codes:
+  0         success
+  1         the job ran, but its answer is \"no\": no feasible design, an incomplete dataset, a failed check
+  2         bad input or an I/O error: the message names the file, the field, the value and the fix
+  70        an internal error, a bug in trainsweep: the message says what to report
+  130, 143  stopped by SIGINT (Ctrl-C) or SIGTERM: every finished result is on disk; run the same command again to resume
+A closed stdout (| head) ends the program quietly.";
+
 /// Finds the fastest buildable compressed-air model train.
 #[derive(Debug, Parser)]
-#[command(name = "trainsweep", version, about, long_about = None)]
+#[command(name = "trainsweep", version, about, long_about = None, after_help = EXIT_CODES)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -47,22 +58,12 @@ pub enum Command {
     Robust(robust::Args),
 }
 
-/// A file the user named with `flag`: when it cannot be read, the message says which flag to
-/// fix (the other errors already name the file, the key and the value).
-pub(crate) fn given<T>(r: trainsweep::Result<T>, flag: &str) -> anyhow::Result<T> {
-    r.map_err(|e| match e {
-        trainsweep::Error::Io { .. } => {
-            anyhow::anyhow!("{e}; pass an existing, readable file to {flag}")
-        }
-        other => anyhow::Error::new(other),
-    })
-}
-
 /// Writes `text` to stdout. A closed pipe (`| head`) is not an error: whatever the command
 /// wrote to disk is there already.
 pub(crate) fn print_stdout(text: &str) -> anyhow::Result<()> {
     use std::io::Write;
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
             Err(anyhow::Error::new(e).context("writing to stdout"))
         }
@@ -70,25 +71,13 @@ pub(crate) fn print_stdout(text: &str) -> anyhow::Result<()> {
     }
 }
 
-/// Creates an output directory, or says which and how to fix it.
-pub(crate) fn create_out_dir(dir: &std::path::Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| {
-        anyhow::anyhow!(
-            "cannot create the output directory {}: {e}; pass a writable --out DIR",
-            dir.display()
-        )
-    })
-}
-
-/// A `--dt` value: any number. Its range is checked with the model by
-/// [`trainsweep::SimOptions::check`], the one check of a step that every path shares.
-pub(crate) fn parse_dt(s: &str) -> Result<f64, String> {
-    s.trim().parse::<f64>().map_err(|_| {
-        format!(
-            "not a number; pass a step in seconds in 1e-5 ..= 0.1, e.g. {}",
-            trainsweep::DEFAULT_DT_S
-        )
-    })
+/// The exit code of a job whose answer is `yes` (0) or "no" (1).
+pub(crate) fn answer(yes: bool) -> ExitCode {
+    if yes {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
 }
 
 /// Runs the chosen subcommand.

@@ -11,13 +11,13 @@
 //! no material has a feasible design or a local check failed (report and files still
 //! written), 2 bad input.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
 
-use anyhow::Context as _;
-use trainsweep::refine::{self, output, CheckOptions, Method as LibMethod, RefineOptions};
-use trainsweep::{record, report, Params, SimOptions};
+use trainsweep::pipeline::{self, RefineJob};
+use trainsweep::refine::{CheckOptions, Method as LibMethod, RefineOptions};
+
+use super::flags::{ModelFile, Out, Quiet, Step, Threads};
 
 /// The optimiser's treatment of the pressure, as spelled on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -52,9 +52,8 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "reduced")]
     pub method: Method,
 
-    /// Output directory (created).
-    #[arg(long, value_name = "DIR", default_value = "out/refine")]
-    pub out: PathBuf,
+    #[command(flatten)]
+    pub out: Out,
 
     /// Print the optima as a JSON array instead of the tables.
     #[arg(long)]
@@ -64,9 +63,8 @@ pub struct Args {
     #[arg(long)]
     pub all_tables: bool,
 
-    /// Worker threads [default: every core].
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
-    pub threads: Option<u32>,
+    #[command(flatten)]
+    pub threads: Threads,
 
     /// Designs evaluated by each optimum's local check.
     #[arg(long, value_name = "N", default_value_t = 100_000,
@@ -100,17 +98,14 @@ pub struct Args {
     #[arg(long)]
     pub no_handout: bool,
 
-    /// Model file (TOML) [default: the model stored in the dataset].
-    #[arg(long, value_name = "FILE.toml")]
-    pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub model: ModelFile,
 
-    /// RK4 step, s [default: the sweep's; 1e-5 .. 0.1, at most 10^8 steps up to max_time_s].
-    #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = super::parse_dt)]
-    pub dt: Option<f64>,
+    #[command(flatten)]
+    pub step: Step,
 
-    /// No progress lines on stderr.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub quiet: Quiet,
 }
 
 fn parse_fraction(s: &str) -> Result<f64, String> {
@@ -131,132 +126,63 @@ fn parse_on_off(s: &str) -> Result<bool, String> {
     }
 }
 
-/// Runs `trainsweep refine`.
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let started = Instant::now();
-    let progress = !args.quiet;
-    let info = refine::candidates::dataset_model(&args.dataset)?;
-    let params = match &args.model {
-        Some(path) => super::given(Params::from_file(path), "--model")?,
-        None => info.params.clone(),
-    };
-    let sim = SimOptions::with_dt(args.dt.unwrap_or(info.dt_s));
-    let field = match (args.dt, &args.model) {
-        (Some(_), None) => "--dt".to_string(),
-        (Some(_), Some(m)) => format!("--dt (with --model {})", m.display()),
-        (None, _) => format!("{}: the sweep's dt_s", info.file.display()),
-    };
-    sim.check(&params, &field)?;
-    let method = match args.method {
-        Method::Reduced => LibMethod::Reduced,
-        Method::Penalty => LibMethod::Penalty,
-    };
-    let plain = method == LibMethod::Penalty;
-    let opts = RefineOptions {
-        method,
-        polish: args.polish.unwrap_or(!plain),
-        cross_seeds: args
-            .cross_seeds
-            .map_or(if plain { 0 } else { 3 }, |n| n as usize),
-        sim,
-        check: CheckOptions {
-            samples: args.check_samples as usize,
-            reduced_samples: args.reduced_check_samples as usize,
-            half_width: args.check_box,
-            seed: args.seed,
-            ..CheckOptions::default()
-        },
-        handout: !args.no_handout,
-        ..RefineOptions::default()
-    };
-    opts.validate()?;
-
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.map_or(0, |n| n as usize))
-        .build()
-        .context("cannot start the worker threads")?;
-    let set =
-        pool.install(|| refine::read_candidates(&params, &args.dataset, args.top as usize))?;
-    if progress {
-        eprintln!(
-            "refine: {} candidates for {} material/placement groups from {} ({:.1} s)",
-            set.len(),
-            set.groups.len(),
-            args.dataset.display(),
-            started.elapsed().as_secs_f64()
-        );
+impl Args {
+    /// Refinement options of the flags, with the step `sim`.
+    fn options(&self, sim: trainsweep::SimOptions) -> RefineOptions {
+        let method = match self.method {
+            Method::Reduced => LibMethod::Reduced,
+            Method::Penalty => LibMethod::Penalty,
+        };
+        let plain = method == LibMethod::Penalty;
+        RefineOptions {
+            method,
+            polish: self.polish.unwrap_or(!plain),
+            cross_seeds: self
+                .cross_seeds
+                .map_or(if plain { 0 } else { 3 }, |n| n as usize),
+            sim,
+            check: CheckOptions {
+                samples: self.check_samples as usize,
+                reduced_samples: self.reduced_check_samples as usize,
+                half_width: self.check_box,
+                seed: self.seed,
+                ..CheckOptions::default()
+            },
+            handout: !self.no_handout,
+            ..RefineOptions::default()
+        }
     }
-    let report = pool.install(|| refine::refine(&params, &set, &opts))?;
-    if progress {
-        eprintln!(
-            "refine: {} kernel evaluations, {} in local checks ({:.1} s)",
-            report.kernel_evals(),
-            report.check_evals(),
-            started.elapsed().as_secs_f64()
-        );
-    }
-
-    write_outputs(&args.out, &report, &params, &opts)?;
-
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&output::json_array(&report))?
-        );
-    } else {
-        print!("{}", output::text_report(&report, &params, args.all_tables));
-        println!(
-            "\nwrote {} (all tables), optima.json, refine.json, candidates.csv, winner.png, \
-             winner.svg, winner_trajectory.csv, winner.toml",
-            args.out.join("report.txt").display()
-        );
-    }
-    Ok(if report.winner.is_some() && report.checks_passed() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
 }
 
-/// Creates `dir` and writes every file into it, each atomically.
-fn write_outputs(
-    dir: &Path,
-    report: &refine::RefineReport,
-    params: &Params,
-    opts: &RefineOptions,
-) -> anyhow::Result<()> {
-    super::create_out_dir(dir)?;
-    let text = output::text_report(report, params, true);
-    trainsweep::io::write_atomic(&dir.join("report.txt"), text.as_bytes())?;
-    let mut optima = serde_json::to_string_pretty(&output::json_array(report))?;
-    optima.push('\n');
-    trainsweep::io::write_atomic(&dir.join("optima.json"), optima.as_bytes())?;
-    let mut all = serde_json::to_string_pretty(&output::report_json(report))?;
-    all.push('\n');
-    trainsweep::io::write_atomic(&dir.join("refine.json"), all.as_bytes())?;
-    trainsweep::io::write_atomic(
-        &dir.join("candidates.csv"),
-        output::candidates_csv(report).as_bytes(),
+/// Runs `trainsweep refine`.
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let (params, sim) = pipeline::dataset_inputs(
+        &args.dataset,
+        args.model.load()?,
+        args.model.model.as_deref(),
+        args.step.dt,
+        "--dt",
     )?;
-    if let Some(w) = report.winner() {
-        let (eval, traj) = record(params, &w.design, &opts.sim);
-        let title = format!(
-            "Refined optimum: {}, piston {}, t_finish {:.6} s",
-            w.design.material,
-            w.design.placement,
-            eval.outcome.t_finish_s.unwrap_or(f64::NAN)
-        );
-        report::plot_trajectory(
-            &traj,
-            &eval,
-            params,
-            &title,
-            &dir.join("winner.png"),
-            &dir.join("winner.svg"),
-        )?;
-        trainsweep::io::write_atomic(&dir.join("winner_trajectory.csv"), traj.to_csv().as_bytes())?;
-        let design = toml::to_string(&w.design).context("cannot write the design as TOML")?;
-        trainsweep::io::write_atomic(&dir.join("winner.toml"), design.as_bytes())?;
-    }
-    Ok(())
+    let job = RefineJob {
+        dataset: args.dataset.clone(),
+        top: args.top as usize,
+        params,
+        options: args.options(sim),
+        threads: args.threads.get(),
+    };
+    let result = pipeline::refine(&job, &*args.quiet.observer("refine"))?;
+    let out = args.out.dir("refine");
+    result.write(&out)?;
+    let text = if args.json {
+        format!("{}\n", serde_json::to_string_pretty(&result.json())?)
+    } else {
+        format!(
+            "{}\nwrote {} (all tables), optima.json, refine.json, candidates.csv, winner.png, \
+             winner.svg, winner_trajectory.csv, winner.toml\n",
+            result.text(args.all_tables),
+            out.join("report.txt").display()
+        )
+    };
+    super::print_stdout(&text)?;
+    Ok(super::answer(result.success()))
 }

@@ -5,20 +5,17 @@
 //! FILE.toml`, or from the eight design flags; flags given alongside a preset or file override
 //! its values. The report (stdout, or one JSON object with `--json`) and the files in `--out`
 //! (trajectory.csv, trajectory.png, trajectory.svg, result.json, design.toml) come from
-//! [`trainsweep::report`].
+//! [`trainsweep::pipeline::simulate`].
 //!
 //! Exit codes: 0 feasible, 1 infeasible (report and files still written), 2 bad input.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context as _;
-use trainsweep::report;
-use trainsweep::view;
-use trainsweep::{
-    record, Bounds, CoastMethod, Design, Error, Material, Params, Placement, SimOptions, Var,
-    DEFAULT_DT_S,
-};
+use trainsweep::pipeline::{self, SimulateJob};
+use trainsweep::{Bounds, CoastMethod, Design, Error, Material, Placement, SimOptions, Var};
+
+use super::flags::{self, parse_material, parse_placement, quote_line, ModelFile, Out, Step};
 
 /// A built-in design.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -79,22 +76,18 @@ pub struct Args {
     /// A built-in design.
     #[arg(long, value_enum, value_name = "NAME")]
     preset: Option<Preset>,
-    /// RK4 step, s [1e-5 .. 0.1; at most 10^8 steps up to the model's max_time_s].
-    #[arg(long, value_name = "S", default_value_t = DEFAULT_DT_S, allow_negative_numbers = true,
-          value_parser = super::parse_dt)]
-    dt: f64,
-    /// Model file (TOML) overriding fixed parameters, bounds or densities.
-    #[arg(long, value_name = "FILE.toml")]
-    model: Option<PathBuf>,
+    #[command(flatten)]
+    step: Step,
+    #[command(flatten)]
+    model: ModelFile,
     /// Coast-stage integration.
     #[arg(long, value_enum, default_value = "closed-form")]
     coast: Coast,
     /// Simulate a design outside its Table 2 bounds anyway (the report flags `bounds`).
     #[arg(long)]
     allow_out_of_bounds: bool,
-    /// Output directory (created).
-    #[arg(long, value_name = "DIR", default_value = "out/simulate")]
-    out: PathBuf,
+    #[command(flatten)]
+    out: Out,
     /// Print one JSON object on stdout instead of the human report.
     #[arg(long)]
     json: bool,
@@ -121,47 +114,12 @@ fn positive(var: Var) -> impl Fn(&str) -> Result<f64, String> + Clone {
     }
 }
 
-fn parse_material(s: &str) -> Result<Material, String> {
-    s.parse().map_err(|e: Error| e.to_string())
-}
-
-fn parse_placement(s: &str) -> Result<Placement, String> {
-    s.parse().map_err(|e: Error| e.to_string())
-}
-
-/// A TOML error with the offending line quoted, so the message names the key and the value
-/// even when the parser's own text does not (`invalid type: string "abc", expected f64`).
-fn quote_line(err: Error, text: &str) -> anyhow::Error {
-    if let Error::Toml { line, message, .. } = &err {
-        // A missing key has no line of its own (the span is the whole table).
-        if message.starts_with("missing field") {
-            return anyhow::Error::new(err);
-        }
-        if let Some(src) = text.lines().nth(line.saturating_sub(1)) {
-            let src = src.trim();
-            // Not when the message already says it (a value of the wrong type names its key).
-            if !src.is_empty() && !message.contains(src) {
-                return anyhow::anyhow!("{err} (in `{src}`)");
-            }
-        }
-    }
-    anyhow::Error::new(err)
-}
-
 /// Where each design variable's value came from, for error messages.
 #[derive(Debug, Clone)]
 enum Origin {
     Preset,
     File(PathBuf),
     Flag,
-}
-
-/// The validated job.
-struct Job {
-    params: Params,
-    design: Design,
-    opts: SimOptions,
-    title: String,
 }
 
 impl Args {
@@ -182,87 +140,33 @@ impl Args {
             || self.placement.is_some()
     }
 
-    /// Flags -> validated params, design and options. Reads files, writes nothing.
-    fn validate(&self) -> anyhow::Result<Job> {
-        let params = match &self.model {
-            Some(path) => {
-                let read = std::fs::read_to_string(path).map_err(|e| Error::io(path, e));
-                let text = super::given(read, "--model")?;
-                Params::from_toml(path, &text).map_err(|e| quote_line(e, &text))?
-            }
-            None => Params::default(),
-        };
-
-        let (base, origin, source) = if let Some(preset) = self.preset {
-            match preset {
-                Preset::Table4 => (
-                    Some(Design::TABLE4),
-                    Origin::Preset,
-                    "Table 4 guess".to_string(),
-                ),
-            }
-        } else if let Some(path) = &self.design {
-            let read = std::fs::read_to_string(path).map_err(|e| Error::io(path, e));
-            let text = super::given(read, "--design")?;
-            let d = Design::from_toml(path, &text).map_err(|e| quote_line(e, &text))?;
-            let name = path.file_name().map_or_else(
-                || path.display().to_string(),
-                |n| n.to_string_lossy().into_owned(),
-            );
-            (Some(d), Origin::File(path.clone()), name)
-        } else {
-            (None, Origin::Flag, "Design".to_string())
-        };
-
+    /// Flags -> the validated job. Reads files, writes nothing.
+    fn validate(&self) -> anyhow::Result<SimulateJob> {
+        let params = self.model.load_or_default()?;
+        let (base, origin, source) = self.base()?;
         let design = match base {
             Some(mut d) => {
-                for var in Var::ALL {
-                    if let Some(v) = self.flag_value(var) {
-                        d.set(var, v);
-                    }
-                }
-                if let Some(m) = self.material {
-                    d.material = m;
-                }
-                if let Some(p) = self.placement {
-                    d.placement = p;
-                }
+                self.override_values(&mut d);
                 d
             }
             None => self.design_from_flags()?,
         };
         design.check_values("")?;
-
         if !self.allow_out_of_bounds {
-            if let Err(err) = design.check_bounds(&params.bounds) {
-                let var = match &err {
-                    Error::OutOfBounds { name, .. } => Var::from_name(name),
-                    _ => None,
-                };
-                let from = match var {
-                    Some(v) if self.flag_value(v).is_some() => v.flag().to_string(),
-                    _ => match &origin {
-                        Origin::Preset => "--preset table4".into(),
-                        Origin::File(p) => p.display().to_string(),
-                        Origin::Flag => "design flags".into(),
-                    },
-                };
-                return Err(anyhow::Error::new(err).context(from));
-            }
+            self.check_bounds(&design, &params, &origin)?;
         }
-
-        let opts = SimOptions {
-            dt_s: self.dt,
+        let sim = SimOptions {
+            dt_s: self.step.or_default(),
             coast: match self.coast {
                 Coast::ClosedForm => CoastMethod::ClosedForm,
                 Coast::Rk4 => CoastMethod::Rk4,
             },
         };
-        let field = match &self.model {
+        let field = match &self.model.model {
             Some(path) => format!("--dt (with --model {})", path.display()),
             None => "--dt".to_string(),
         };
-        opts.check(&params, &field)?;
+        sim.check(&params, &field)?;
         let mut title = format!(
             "{}: {}, piston {}",
             source,
@@ -272,12 +176,74 @@ impl Args {
         if self.any_design_flag() && base.is_some() {
             title.push_str(" (with overrides)");
         }
-        Ok(Job {
+        Ok(SimulateJob {
             params,
             design,
-            opts,
+            sim,
             title,
         })
+    }
+
+    /// The design the flags start from (a preset or a file), where it came from, and its
+    /// name for the title.
+    fn base(&self) -> anyhow::Result<(Option<Design>, Origin, String)> {
+        if let Some(Preset::Table4) = self.preset {
+            return Ok((
+                Some(Design::TABLE4),
+                Origin::Preset,
+                "Table 4 guess".to_string(),
+            ));
+        }
+        let Some(path) = &self.design else {
+            return Ok((None, Origin::Flag, "Design".to_string()));
+        };
+        let text = flags::read(path, "--design")?;
+        let d = Design::from_toml(path, &text).map_err(|e| quote_line(e, &text))?;
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        Ok((Some(d), Origin::File(path.clone()), name))
+    }
+
+    /// The design flags given alongside a preset or file override its values.
+    fn override_values(&self, d: &mut Design) {
+        for var in Var::ALL {
+            if let Some(v) = self.flag_value(var) {
+                d.set(var, v);
+            }
+        }
+        if let Some(m) = self.material {
+            d.material = m;
+        }
+        if let Some(p) = self.placement {
+            d.placement = p;
+        }
+    }
+
+    /// Table 2's bounds (or the model's), with where the value outside came from.
+    fn check_bounds(
+        &self,
+        design: &Design,
+        params: &trainsweep::Params,
+        origin: &Origin,
+    ) -> anyhow::Result<()> {
+        let Err(err) = design.check_bounds(&params.bounds) else {
+            return Ok(());
+        };
+        let var = match &err {
+            Error::OutOfBounds { name, .. } => Var::from_name(name),
+            _ => None,
+        };
+        let from = match var {
+            Some(v) if self.flag_value(v).is_some() => v.flag().to_string(),
+            _ => match origin {
+                Origin::Preset => "--preset table4".into(),
+                Origin::File(p) => p.display().to_string(),
+                Origin::Flag => "design flags".into(),
+            },
+        };
+        Err(anyhow::Error::new(err).context(from))
     }
 
     /// The design from the eight flags alone; every one must be given.
@@ -317,57 +283,14 @@ impl Args {
 /// Runs `trainsweep simulate`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let job = args.validate()?;
-    let (eval, traj) = record(&job.params, &job.design, &job.opts);
-    let json = view::evaluation_json(&eval, &job.opts);
-
-    write_outputs(&args.out, &job, &eval, &traj, &json)?;
-
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&json)?);
+    let sim = pipeline::simulate(&job);
+    let files = sim.write(&args.out.dir("simulate"), &job)?;
+    let text = if args.json {
+        format!("{}\n", serde_json::to_string_pretty(&sim.json)?)
     } else {
-        print!("{}", view::full_report(&eval, &job.params, &job.title));
-        println!(
-            "\nwrote {}",
-            [
-                "trajectory.csv",
-                "trajectory.png",
-                "trajectory.svg",
-                "result.json",
-                "design.toml"
-            ]
-            .map(|f| args.out.join(f).display().to_string())
-            .join(", ")
-        );
-    }
-    Ok(if eval.feasible() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
-}
-
-/// Creates `dir` and writes every file into it, each atomically.
-fn write_outputs(
-    dir: &Path,
-    job: &Job,
-    eval: &trainsweep::Evaluation,
-    traj: &trainsweep::Trajectory,
-    json: &serde_json::Value,
-) -> anyhow::Result<()> {
-    super::create_out_dir(dir)?;
-    trainsweep::io::write_atomic(&dir.join("trajectory.csv"), traj.to_csv().as_bytes())?;
-    report::plot_trajectory(
-        traj,
-        eval,
-        &job.params,
-        &job.title,
-        &dir.join("trajectory.png"),
-        &dir.join("trajectory.svg"),
-    )?;
-    let mut text = serde_json::to_string_pretty(json)?;
-    text.push('\n');
-    trainsweep::io::write_atomic(&dir.join("result.json"), text.as_bytes())?;
-    let design_toml = toml::to_string(&job.design).context("cannot write the design as TOML")?;
-    trainsweep::io::write_atomic(&dir.join("design.toml"), design_toml.as_bytes())?;
-    Ok(())
+        let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+        format!("{}\nwrote {}\n", sim.text(&job), names.join(", "))
+    };
+    super::print_stdout(&text)?;
+    Ok(super::answer(sim.evaluation.feasible()))
 }

@@ -9,9 +9,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use trainsweep::sweep::{self, Plan, Progress, RunOptions, Shard, Spec};
-use trainsweep::{store, Params};
+use trainsweep::pipeline::{self, SweepJob};
+use trainsweep::store;
+use trainsweep::sweep::{self, Progress, RunOptions, Shard, Spec};
 
+use super::flags::{self, ModelFile, Out, Quiet, Threads};
 use super::signals::Signals;
 
 /// Flags of `trainsweep sweep`.
@@ -24,13 +26,11 @@ pub struct Args {
     /// The sweep spec (TOML), e.g. sweeps/smoke.toml; docs/sweeps.md lists its keys.
     pub spec: PathBuf,
 
-    /// Dataset directory [default: the spec's output.dir, or out/<name>].
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub out: Out,
 
-    /// Worker threads [default: every core].
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub threads: Threads,
 
     /// Continue an interrupted sweep: keep the chunk files that validate, write the missing
     /// and corrupt ones. Where nothing was written yet it simply starts, so job scripts can
@@ -48,9 +48,8 @@ pub struct Args {
     #[arg(long)]
     pub force: bool,
 
-    /// No progress bar or progress lines.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub quiet: Quiet,
 
     /// When stderr is not a terminal (a log), print a progress line with the rate and ETA
     /// every SECONDS.
@@ -70,9 +69,8 @@ pub struct Args {
     #[arg(long)]
     pub allow_out_of_bounds: bool,
 
-    /// Model file (TOML) overriding the fixed parameters, bounds and densities.
-    #[arg(long, value_name = "FILE")]
-    pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub model: ModelFile,
 }
 
 /// The progress display for `quiet` and `log_every`: a bar on a terminal, lines in a log.
@@ -121,7 +119,7 @@ fn resume_command(args: &Args, shard: Option<Shard>, dir: &std::path::Path) -> S
     if let Some(s) = shard {
         c.push_str(&format!(" --shard {s}"));
     }
-    if let Some(m) = &args.model {
+    if let Some(m) = &args.model.model {
         c.push_str(&format!(" --model {}", quote(&m.to_string_lossy())));
     }
     if args.yes {
@@ -136,89 +134,86 @@ fn resume_command(args: &Args, shard: Option<Shard>, dir: &std::path::Path) -> S
     c
 }
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let params = match &args.model {
-        Some(path) => super::given(Params::from_file(path), "--model")?,
-        None => Params::default(),
-    };
-    let mut spec = super::given(
-        Spec::from_file(&args.spec),
-        "SPEC (the sweep spec, e.g. sweeps/smoke.toml)",
-    )?;
-    if let Some(dir) = &args.out {
-        spec.output.dir = dir.clone();
-    }
-    spec.allow_out_of_bounds = args.allow_out_of_bounds;
-    spec.model_file = args.model.clone();
-    let mut plan = Plan::new(spec, params, args.yes)?;
-    if args.resume {
-        if let Some(note) = sweep::adopt_file_settings(&mut plan)? {
-            eprintln!("{note}");
+impl Args {
+    /// Flags -> the sweep's job (its run options without the stop flag).
+    fn job(&self) -> anyhow::Result<SweepJob> {
+        let params = self.model.load_or_default()?;
+        let mut spec = flags::given(
+            Spec::from_file(&self.spec),
+            "SPEC (the sweep spec, e.g. sweeps/smoke.toml)",
+        )?;
+        if let Some(dir) = &self.out.out {
+            spec.output.dir = dir.clone();
         }
+        spec.allow_out_of_bounds = self.allow_out_of_bounds;
+        spec.model_file = self.model.model.clone();
+        Ok(SweepJob {
+            confirmed: self.yes,
+            options: RunOptions {
+                threads: self.threads.get(),
+                progress: progress(self.quiet.quiet, self.log_every)?,
+                resume: self.resume,
+                shard: shard(self.shard.as_deref(), self.quiet.quiet)?,
+                force: self.force,
+                stop: None,
+            },
+            ..SweepJob::new(spec, params)
+        })
     }
-    let shard = shard(args.shard.as_deref(), args.quiet)?;
+}
+
+/// Runs `trainsweep sweep`.
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let mut job = args.job()?;
+    let plan = job.plan(&pipeline::Log::new("sweep"))?;
+    let dir = plan.spec.output.dir.clone();
+    let shard = job.options.shard;
     let signals = Signals::install(&format!(
         "every finished chunk file is kept (the one being written is left as a temporary \
          file, which --resume removes)\nresume with: {}",
-        resume_command(&args, shard, &plan.spec.output.dir)
+        resume_command(&args, shard, &dir)
     ))?;
-    let opts = RunOptions {
-        threads: args.threads,
-        progress: progress(args.quiet, args.log_every)?,
-        resume: args.resume,
-        shard,
-        force: args.force,
-        stop: Some(signals.stop.clone()),
-    };
-    let dir = plan.spec.output.dir.clone();
-    let result = sweep::prepare(&plan, &opts).and_then(|prepared| {
-        if args.quiet {
-            eprint!("{}", prepared.warnings());
-        } else {
-            eprint!("{}", prepared.describe(&plan, &opts));
-        }
-        sweep::execute(&plan, &prepared, &opts)
-    });
+    job.options.stop = Some(signals.stop.clone());
+    let result = pipeline::sweep(&plan, &job.options, &pipeline::Quiet);
     signals.exit_on_next();
     let summary = match result {
         Ok(s) => s,
-        Err(trainsweep::Error::Interrupted {
-            signal,
-            done,
-            total,
-        }) => {
+        Err(e @ trainsweep::Error::Interrupted { .. }) => {
             eprintln!(
-                "error: {}\nresume with: {}",
-                trainsweep::Error::Interrupted {
-                    signal,
-                    done,
-                    total
-                },
+                "error: {e}\nresume with: {}",
                 resume_command(&args, shard, &dir)
             );
-            return Ok(ExitCode::from((128 + signal) as u8));
+            return Ok(ExitCode::from(e.exit_code()));
         }
         Err(e) => {
             return Err(anyhow::Error::new(e).context(format!("sweep {}", args.spec.display())))
         }
     };
-    let summary_file = match shard {
-        Some(s) => sweep::shard_summary_path(&dir, s),
-        None => store::summary_path(&dir),
-    };
-    let text = if args.json {
-        format!("{}\n", summary.to_json())
-    } else {
-        let mut t = format!("{}\nsummary: {}\n", summary.table(), summary_file.display());
-        if summary.completed_dataset {
-            t.push_str(&format!(
-                "this shard completed the dataset: every chunk of the sweep is there, and the \
-                 whole sweep's summary is {}\n",
-                store::summary_path(&dir).display()
-            ));
-        }
-        t
-    };
-    super::print_stdout(&text)?;
+    super::print_stdout(&summary_text(&args, &summary, shard, &dir))?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The summary table (or JSON) and where the summary file is.
+fn summary_text(
+    args: &Args,
+    summary: &sweep::Summary,
+    shard: Option<Shard>,
+    dir: &std::path::Path,
+) -> String {
+    if args.json {
+        return format!("{}\n", summary.to_json());
+    }
+    let summary_file = match shard {
+        Some(s) => sweep::shard_summary_path(dir, s),
+        None => store::summary_path(dir),
+    };
+    let mut t = format!("{}\nsummary: {}\n", summary.table(), summary_file.display());
+    if summary.completed_dataset {
+        t.push_str(&format!(
+            "this shard completed the dataset: every chunk of the sweep is there, and the \
+             whole sweep's summary is {}\n",
+            store::summary_path(dir).display()
+        ));
+    }
+    t
 }

@@ -14,9 +14,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use serde_json::json;
-use trainsweep::sweep::{self, survey, ChunkState, Plan, Spec};
+use trainsweep::pipeline::{self, VerifyJob};
+use trainsweep::sweep::{Plan, Spec};
 use trainsweep::{store, Params};
+
+use super::flags::{self, ModelFile};
 
 /// The dataset and, optionally, the spec it should hold.
 #[derive(Debug, clap::Args)]
@@ -29,8 +31,8 @@ pub struct Dataset {
     #[arg(long, value_name = "SPEC")]
     pub spec: Option<PathBuf>,
 
-    /// Model file that goes with --spec.
-    #[arg(long, value_name = "FILE", requires = "spec")]
+    /// Model file (TOML) that goes with --spec.
+    #[arg(long, value_name = "FILE.toml", requires = "spec")]
     pub model: Option<PathBuf>,
 }
 
@@ -78,157 +80,69 @@ pub struct SummaryArgs {
 
 /// The plan of the sweep `d` should hold, after checking that its directory exists.
 fn plan(command: &str, d: &Dataset) -> anyhow::Result<Plan> {
-    if !d.dir.is_dir() {
-        anyhow::bail!(
-            "no such directory; give the dataset directory a sweep wrote (its --out or \
-             output.dir)"
-        );
-    }
-    let sweep_of_run = d.dir.join("sweep");
-    if sweep_of_run.is_dir() && d.dir.join("report.md").is_file() {
-        anyhow::bail!(
-            "this is the output of `trainsweep run`, not a dataset: its sweep's dataset is \
-             {} (`trainsweep {command} {}`)",
-            sweep_of_run.display(),
-            sweep_of_run.display()
-        );
-    }
-    let (dir, spec, model) = (&d.dir, d.spec.as_deref(), d.model.as_deref());
-    let plan = match spec {
+    let spec = match &d.spec {
         Some(path) => {
-            let params = match model {
-                Some(m) => super::given(Params::from_file(m), "--model")?,
-                None => Params::default(),
+            let model = ModelFile {
+                model: d.model.clone(),
             };
-            let mut spec = super::given(Spec::from_file(path), "--spec")?;
-            spec.output.dir = dir.to_path_buf();
-            let mut plan = Plan::new(spec, params, true)?;
-            // The file settings do not change the data: check it against the dataset's.
-            sweep::adopt_file_settings(&mut plan)?;
-            plan
+            let params = model.load_or_default()?;
+            Some((flags::given(Spec::from_file(path), "--spec")?, params))
         }
-        None => sweep::plan_of_dataset(dir)?,
+        None => None,
     };
-    Ok(plan)
+    let job = VerifyJob {
+        dir: d.dir.clone(),
+        spec,
+    };
+    Ok(job.plan(command)?)
 }
 
-/// `material=pvc/part-00003.parquet`, relative to the dataset.
-fn chunk_name(plan: &Plan, id: u64) -> String {
-    let c = plan.chunk(id);
-    format!("material={}/part-{:05}.parquet", c.material.name(), c.part)
+/// `--print-spec`: the canonical spec, with how to resume a dataset made with a model file.
+fn spec_text(plan: &Plan, dir: &std::path::Path) -> String {
+    let mut text = String::new();
+    if plan.params != Params::default() {
+        // The spec alone would resume it against the built-in model, and be refused.
+        let d = trainsweep::error::shell_quote(&dir.to_string_lossy());
+        text.push_str(&format!(
+            "# This dataset was made with a model file, not the built-in model: resume it\n\
+             # with that model too, for example\n\
+             #   trainsweep verify {d} --print-model > model.toml\n\
+             #   trainsweep sweep spec.toml --out {d} --resume --model model.toml\n"
+        ));
+    }
+    text.push_str(&plan.spec.to_toml(&plan.params.bounds));
+    text
 }
 
+/// Runs `trainsweep verify`.
 pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
     let dir = &args.dataset.dir;
-    let plan =
-        plan("verify", &args.dataset).with_context(|| format!("verify {}", dir.display()))?;
+    let ctx = || format!("verify {}", dir.display());
+    let plan = plan("verify", &args.dataset).with_context(ctx)?;
     if args.print_spec {
-        let mut text = String::new();
-        if plan.params != Params::default() {
-            // The spec alone would resume it against the built-in model, and be refused.
-            let d = trainsweep::error::shell_quote(&dir.to_string_lossy());
-            text.push_str(&format!(
-                "# This dataset was made with a model file, not the built-in model: resume it\n\
-                 # with that model too, for example\n\
-                 #   trainsweep verify {d} --print-model > model.toml\n\
-                 #   trainsweep sweep spec.toml --out {d} --resume --model model.toml\n"
-            ));
-        }
-        text.push_str(&plan.spec.to_toml(&plan.params.bounds));
-        super::print_stdout(&text)?;
+        super::print_stdout(&spec_text(&plan, dir))?;
         return Ok(ExitCode::SUCCESS);
     }
     if args.print_model {
         super::print_stdout(&plan.params.to_toml())?;
         return Ok(ExitCode::SUCCESS);
     }
-    let deep = !args.quick;
-    let s = survey(&plan, dir, &|_| deep, &|| false)
-        .with_context(|| format!("verify {}", dir.display()))?;
-    let (valid, missing, corrupt) = s.counts();
-    let mut missing_ids = Vec::new();
-    let mut corrupt_list = Vec::new();
-    for (id, st) in s.states.iter().enumerate() {
-        match st {
-            ChunkState::Missing => missing_ids.push(id as u64),
-            ChunkState::Corrupt { path, reason } => corrupt_list.push((path.clone(), reason)),
-            ChunkState::Valid(_) => {}
-        }
-    }
-    let complete = s.complete();
-    let hash = plan.identity().hash();
-    if args.json {
-        let v = json!({
-            "dir": dir,
-            "sweep": plan.spec.name,
-            "spec_hash": hash,
-            "chunks": plan.chunks(),
-            "valid": valid,
-            "missing": missing_ids.iter().map(|&c| chunk_name(&plan, c)).collect::<Vec<_>>(),
-            "corrupt": corrupt_list.iter().map(|(p, r)| json!({"path": p, "reason": r})).collect::<Vec<_>>(),
-            "unfinished_temporary_files": s.stale.iter().map(|(_, p)| p).collect::<Vec<_>>(),
-            "data_checked": deep,
-            "complete": complete,
-        });
-        super::print_stdout(&format!("{}\n", serde_json::to_string_pretty(&v)?))?;
+    let v = pipeline::verify(&plan, dir, !args.quick).with_context(ctx)?;
+    super::print_stdout(&if args.json {
+        format!("{}\n", serde_json::to_string_pretty(&v)?)
     } else {
-        let mut t = format!(
-            "dataset {}: sweep {:?} (spec hash {hash}), {} chunk files\n  valid    {valid}{}\n  \
-             missing  {missing}\n  corrupt  {corrupt}\n",
-            dir.display(),
-            plan.spec.name,
-            plan.chunks(),
-            if deep { "" } else { " (footers only, --quick)" }
-        );
-        if !missing_ids.is_empty() {
-            t.push_str(&format!(
-                "missing chunk files (chunks {} of the sweep, numbered material after \
-                 material):\n",
-                survey::ranges(&missing_ids)
-            ));
-            for &c in missing_ids.iter().take(20) {
-                t.push_str(&format!("  {}\n", chunk_name(&plan, c)));
-            }
-            if missing_ids.len() > 20 {
-                t.push_str(&format!("  ... and {} more\n", missing_ids.len() - 20));
-            }
-        }
-        for (p, r) in &corrupt_list {
-            t.push_str(&format!("corrupt: {}: {r}\n", p.display()));
-        }
-        if !s.stale.is_empty() {
-            t.push_str(&format!(
-                "unfinished temporary files: {} (a stopped run's; --resume removes them)\n",
-                s.stale.len()
-            ));
-        }
-        t.push_str(if complete {
-            "complete: every chunk is present and valid\n"
-        } else {
-            "incomplete: run the sweep again with --resume to write the missing and corrupt \
-             chunks (`trainsweep verify DIR --print-spec > spec.toml` gives its spec, and \
-             --print-model its model)\n"
-        });
-        super::print_stdout(&t)?;
-    }
-    Ok(if complete {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+        v.text()
+    })?;
+    Ok(super::answer(v.complete))
 }
 
+/// Runs `trainsweep summary`.
 pub fn summary(args: SummaryArgs) -> anyhow::Result<ExitCode> {
     let dir = &args.dataset.dir;
     let ctx = || format!("summary {}", dir.display());
     let plan = plan("summary", &args.dataset).with_context(ctx)?;
-    let s = survey(&plan, dir, &|_| false, &|| false).with_context(ctx)?;
-    let all: Vec<u64> = (0..plan.chunks()).collect();
-    let summary = sweep::summarize(&plan, &s, &all);
+    let (summary, s) = pipeline::verify::rebuild_summary(&plan, dir).with_context(ctx)?;
     let complete = s.complete();
-    if complete {
-        sweep::write_atomically(&store::summary_path(dir), &summary.to_json()).with_context(ctx)?;
-    }
     let text = if args.json {
         format!("{}\n", summary.to_json())
     } else {
