@@ -4,10 +4,20 @@
 //! a cylindrical air tank on wheels, driven by a single-stroke pneumatic piston through a rack
 //! and pinion, racing 10 m through a tunnel and stopping before the track ends at 12.5 m.
 //!
-//! - [`model`]: fixed parameters, design variables, materials, derived quantities, constraints.
-//! - [`sim`]: the allocation-free fixed-step RK4 kernel with in-step event location.
-//! - [`refine`]: the constrained optimum of every material and placement.
-//! - [`robust`]: the fastest train that survives the gauge, friction and drag being off.
+//! The modules are listed in layer order: each imports only from the ones above it.
+//!
+//! | layer | modules | what |
+//! |---|---|---|
+//! | foundations | [`error`], [`io`] | the one error type with exit codes; files written whole |
+//! | the train | [`model`], [`sim`] | parameters, designs, materials, constraints; the RK4 kernel (scalar and batch) |
+//! | showing a result | [`view`] | a plain table, number formatting, an evaluation's tables and JSON |
+//! | data | [`sample`], [`store`], [`sweep`] | samplers; the Parquet dataset; the parallel sweep |
+//! | optimisation | [`refine`], [`robust`], [`parts`] | Nelder-Mead optima; robust design; the catalogue train |
+//! | the memo | [`report`] | `report.md`, plots, design maps |
+//! | the pipeline | [`pipeline`] | every stage as one function with typed options and results, and `run` |
+//!
+//! Start at [`pipeline`] to run a stage, or at [`evaluate`] / [`evaluate_many`] to simulate
+//! designs yourself:
 //!
 //! ```
 //! use trainsweep::{evaluate, Design, Params, SimOptions};
@@ -18,13 +28,35 @@
 // Comparisons like `!(x > 0.0)` are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+// Foundations.
 pub mod error;
 pub mod io;
+
+// The train and its physics.
 pub mod model;
-pub mod pipeline;
-pub mod report;
 pub mod sim;
+
+// How a result is shown (a leaf that the stages fill).
 pub mod view;
+
+// Data: samplers, the Parquet dataset, the sweep.
+pub mod sample;
+pub mod store;
+pub mod sweep;
+
+// Optimisation: refinement, then robust design (over refinement), then the catalogue train
+// (over both).
+pub mod refine;
+
+pub mod robust;
+
+pub mod parts;
+
+// The memo.
+pub mod report;
+
+// The stages composed.
+pub mod pipeline;
 
 pub use error::{Error, Result};
 pub use model::{
@@ -35,9 +67,3 @@ pub use sim::{
     evaluate, evaluate_derived, record, record_derived, simulate, CoastMethod, Evaluation, Outcome,
     SimOptions, Status, Trajectory, DEFAULT_DT_S,
 };
-pub mod parts;
-pub mod refine;
-pub mod robust;
-pub mod sample;
-pub mod store;
-pub mod sweep;

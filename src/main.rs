@@ -29,7 +29,17 @@ fn main() -> ExitCode {
         }
         Err(e) => e.exit(),
     };
-    match cli::run(args) {
+    // A panic is a bug: the default hook prints where it happened; the exit code says so.
+    let outcome = std::panic::catch_unwind(|| cli::run(args));
+    let Ok(result) = outcome else {
+        eprintln!(
+            "error: internal error (a bug in trainsweep {}): the program panicked (above); \
+             please report it with the command you ran and this message",
+            env!("CARGO_PKG_VERSION")
+        );
+        return ExitCode::from(trainsweep::error::EXIT_INTERNAL);
+    };
+    match result {
         Ok(code) => code,
         Err(err) => {
             let code = err

@@ -24,20 +24,19 @@
 
 use std::fmt::Write as _;
 
-use serde_json::{json, Map, Value};
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+use serde_json::Value;
 
 use crate::model::{Constraint, Params, Var};
 use crate::sim::Evaluation;
-use crate::view::{constraint_table, fmt_sig, results_table, Table};
+use crate::view::{constraint_table, fixed, fmt_sig, num_opt, results_table, Num, Table};
 
 use super::{GroupResult, HandoutRun, RefineReport, Refined};
 
-fn num(v: f64) -> Value {
-    serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number)
-}
-
 fn t6(v: Option<f64>) -> String {
-    v.map_or_else(|| "-".into(), |t| format!("{t:.6}"))
+    fixed(v, 6)
 }
 
 /// The active constraints of a group as one comma-separated cell.
@@ -329,84 +328,139 @@ pub fn json_array(report: &RefineReport) -> Value {
             .groups
             .iter()
             .enumerate()
-            .map(|(i, g)| group_json(report, i, g))
+            .map(|(i, g)| to_value(&group_json(report, i, g)))
             .collect(),
     )
 }
 
-fn group_json(report: &RefineReport, i: usize, g: &GroupResult) -> Value {
-    let mut o = Map::new();
-    o.insert("material".into(), json!(g.material.name()));
-    o.insert("placement".into(), json!(g.placement.name()));
-    let result = if g.best.is_some() {
-        "optimum"
-    } else {
-        "no feasible design found"
-    };
-    o.insert("result".into(), json!(result));
-    if let Some(r) = reported(g) {
-        let e = &r.eval;
-        o.insert("feasible".into(), json!(e.feasible()));
-        o.insert("violations".into(), json!(e.violations.names()));
-        o.insert(
-            "t_finish_s".into(),
-            e.outcome.t_finish_s.map_or(Value::Null, num),
-        );
-        o.insert("x_stop_m".into(), num(e.outcome.x_stop_m));
-        o.insert("t_stop_s".into(), num(e.outcome.t_stop_s));
-        o.insert("v_max_m_s".into(), num(e.outcome.v_max_m_s));
-        o.insert("mass_kg".into(), num(e.derived.mass_kg));
-        for var in Var::ALL {
-            o.insert(var.name().into(), num(e.design.get(var)));
-        }
-        let mut m = Map::new();
-        for c in Constraint::ALL {
-            m.insert(c.name().into(), num(e.margins.get(c)));
-        }
-        o.insert("margins".into(), Value::Object(m));
-        o.insert(
-            "active".into(),
-            json!(g.active.iter().map(|a| a.label()).collect::<Vec<_>>()),
-        );
-        o.insert("pressure_limit".into(), json!(r.pressure_limit.name()));
-    }
-    o.insert(
-        "sweep_best_t_finish_s".into(),
-        g.best_sample
-            .and_then(|c| c.t_finish_s)
-            .map_or(Value::Null, num),
-    );
-    o.insert(
-        "improvement_s".into(),
-        g.improvement_s().map_or(Value::Null, num),
-    );
-    o.insert("starts".into(), json!(g.refined.len()));
-    o.insert(
-        "starts_on_optimum_corner".into(),
-        json!(starts_on_corner(g)),
-    );
-    o.insert("corners".into(), json!(corners(g)));
-    o.insert("kernel_evals".into(), json!(g.kernel_evals()));
-    o.insert("check".into(), check_json(g.check));
-    o.insert("check_restarts".into(), json!(g.check_restarts));
-    o.insert("reduced_check".into(), check_json(g.reduced_check));
-    o.insert("winner".into(), json!(report.winner == Some(i)));
-    Value::Object(o)
+/// A document as a JSON value (keys in alphabetical order, as every document of trainsweep).
+fn to_value<T: Serialize>(doc: &T) -> Value {
+    serde_json::to_value(doc).unwrap_or(Value::Null)
 }
 
-fn check_json(c: Option<super::LocalCheck>) -> Value {
-    c.map_or(Value::Null, |c| {
-        json!({
-            "samples": c.samples,
-            "feasible": c.feasible,
-            "best_t_finish_s": c.best.and_then(|b| b.outcome.t_finish_s).map_or(Value::Null, num),
-            "gain_s": num(c.gain_s),
-            "passed": c.passed,
-            "half_width": num(c.half_width),
-            "tolerance_s": num(c.tolerance_s),
-            "kernel_evals": c.kernel_evals,
-        })
-    })
+/// A number for a JSON document.
+fn n(v: f64) -> Num {
+    Num(v)
+}
+
+/// One group of the `--json` array.
+#[derive(Serialize)]
+struct GroupJson<'a> {
+    material: &'static str,
+    placement: &'static str,
+    result: &'static str,
+    /// The reported design, when there is one.
+    #[serde(flatten)]
+    design: Option<DesignJson<'a>>,
+    sweep_best_t_finish_s: Option<Num>,
+    improvement_s: Option<Num>,
+    starts: usize,
+    starts_on_optimum_corner: usize,
+    corners: usize,
+    kernel_evals: u64,
+    check: Option<CheckJson>,
+    check_restarts: usize,
+    reduced_check: Option<CheckJson>,
+    winner: bool,
+}
+
+/// The reported design of a group: verdict, race, design variables, margins, active set.
+#[derive(Serialize)]
+struct DesignJson<'a> {
+    feasible: bool,
+    violations: Vec<&'static str>,
+    t_finish_s: Option<Num>,
+    x_stop_m: Num,
+    t_stop_s: Num,
+    v_max_m_s: Num,
+    mass_kg: Num,
+    #[serde(flatten)]
+    vars: BTreeMap<&'static str, Num>,
+    margins: BTreeMap<&'static str, Num>,
+    active: Vec<String>,
+    pressure_limit: &'a str,
+}
+
+fn design_json<'a>(g: &GroupResult, r: &'a Refined) -> DesignJson<'a> {
+    let e = &r.eval;
+    DesignJson {
+        feasible: e.feasible(),
+        violations: e.violations.names(),
+        t_finish_s: num_opt(e.outcome.t_finish_s),
+        x_stop_m: n(e.outcome.x_stop_m),
+        t_stop_s: n(e.outcome.t_stop_s),
+        v_max_m_s: n(e.outcome.v_max_m_s),
+        mass_kg: n(e.derived.mass_kg),
+        vars: Var::ALL.map(|v| (v.name(), n(e.design.get(v)))).into(),
+        margins: Constraint::ALL
+            .map(|c| (c.name(), n(e.margins.get(c))))
+            .into(),
+        active: g.active.iter().map(|a| a.label()).collect(),
+        pressure_limit: r.pressure_limit.name(),
+    }
+}
+
+fn group_json<'a>(report: &RefineReport, i: usize, g: &'a GroupResult) -> GroupJson<'a> {
+    GroupJson {
+        material: g.material.name(),
+        placement: g.placement.name(),
+        result: if g.best.is_some() {
+            "optimum"
+        } else {
+            "no feasible design found"
+        },
+        design: reported(g).map(|r| design_json(g, r)),
+        sweep_best_t_finish_s: num_opt(g.best_sample.and_then(|c| c.t_finish_s)),
+        improvement_s: num_opt(g.improvement_s()),
+        starts: g.refined.len(),
+        starts_on_optimum_corner: starts_on_corner(g),
+        corners: corners(g),
+        kernel_evals: g.kernel_evals(),
+        check: g.check.map(check_json),
+        check_restarts: g.check_restarts,
+        reduced_check: g.reduced_check.map(check_json),
+        winner: report.winner == Some(i),
+    }
+}
+
+/// A local check's result.
+#[derive(Serialize)]
+struct CheckJson {
+    samples: usize,
+    feasible: usize,
+    best_t_finish_s: Option<Num>,
+    gain_s: Num,
+    passed: bool,
+    half_width: Num,
+    tolerance_s: Num,
+    kernel_evals: u64,
+}
+
+fn check_json(c: super::LocalCheck) -> CheckJson {
+    CheckJson {
+        samples: c.samples,
+        feasible: c.feasible,
+        best_t_finish_s: num_opt(c.best.and_then(|b| b.outcome.t_finish_s)),
+        gain_s: n(c.gain_s),
+        passed: c.passed,
+        half_width: n(c.half_width),
+        tolerance_s: n(c.tolerance_s),
+        kernel_evals: c.kernel_evals,
+    }
+}
+
+/// One run of the handout's recipe.
+#[derive(Serialize)]
+struct HandoutJson<'a> {
+    start: &'a str,
+    feasible: bool,
+    violations: Vec<&'static str>,
+    t_finish_s: Option<Num>,
+    cost_s: Num,
+    #[serde(flatten)]
+    vars: BTreeMap<&'static str, Num>,
+    kernel_evals: u64,
+    iterations: u64,
 }
 
 /// The handout comparison as JSON (for `refine.json`).
@@ -417,60 +471,104 @@ pub fn handout_json(report: &RefineReport) -> Value {
             .iter()
             .map(|h| {
                 let e = &h.result;
-                let mut o = Map::new();
-                o.insert("start".into(), json!(h.start_label));
-                o.insert("feasible".into(), json!(e.feasible()));
-                o.insert("violations".into(), json!(e.violations.names()));
-                o.insert(
-                    "t_finish_s".into(),
-                    e.outcome.t_finish_s.map_or(Value::Null, num),
-                );
-                o.insert("cost_s".into(), num(h.cost));
-                for var in Var::ALL {
-                    o.insert(var.name().into(), num(e.design.get(var)));
-                }
-                o.insert("kernel_evals".into(), json!(h.evals));
-                o.insert("iterations".into(), json!(h.iters));
-                Value::Object(o)
+                to_value(&HandoutJson {
+                    start: &h.start_label,
+                    feasible: e.feasible(),
+                    violations: e.violations.names(),
+                    t_finish_s: num_opt(e.outcome.t_finish_s),
+                    cost_s: n(h.cost),
+                    vars: Var::ALL.map(|v| (v.name(), n(e.design.get(v)))).into(),
+                    kernel_evals: h.evals,
+                    iterations: h.iters,
+                })
             })
             .collect(),
     )
 }
 
+/// The winner in `refine.json`.
+#[derive(Serialize)]
+struct WinnerJson {
+    material: &'static str,
+    placement: &'static str,
+    t_finish_s: Option<Num>,
+}
+
+/// The best sweep sample in `refine.json`.
+#[derive(Serialize)]
+struct SweepBestJson {
+    material: &'static str,
+    placement: &'static str,
+    source: String,
+    t_finish_s: Option<Num>,
+}
+
+/// The options in `refine.json`.
+#[derive(Serialize)]
+struct OptionsJson {
+    dt_s: Num,
+    penalty_weight: Num,
+    nm_initial_step: Num,
+    nm_max_iters: u64,
+    nm_sd_tolerance: Num,
+    nm_max_restarts: usize,
+    check_samples: usize,
+    check_half_width: Num,
+    check_tolerance_s: Num,
+    seed: u64,
+    polish: bool,
+}
+
+/// `refine.json`.
+#[derive(Serialize)]
+struct ReportJson {
+    method: &'static str,
+    top_k: usize,
+    groups: Value,
+    winner: Option<WinnerJson>,
+    sweep_best: Option<SweepBestJson>,
+    handout: Value,
+    kernel_evals: u64,
+    check_evals: u64,
+    options: OptionsJson,
+}
+
 /// Everything in one JSON object: method, options, per-group results, winner, comparisons.
 pub fn report_json(report: &RefineReport) -> Value {
-    let winner = report.winner.map(|i| &report.groups[i]);
-    let best_sample = report.best_sample();
-    json!({
-        "method": report.method.name(),
-        "top_k": report.top_k,
-        "groups": json_array(report),
-        "winner": winner.map(|g| json!({
-            "material": g.material.name(),
-            "placement": g.placement.name(),
-            "t_finish_s": g.t_finish_s().map_or(Value::Null, num),
-        })),
-        "sweep_best": best_sample.map(|c| json!({
-            "material": c.design.material.name(),
-            "placement": c.design.placement.name(),
-            "source": c.source.label(),
-            "t_finish_s": c.t_finish_s.map_or(Value::Null, num),
-        })),
-        "handout": handout_json(report),
-        "kernel_evals": report.kernel_evals(),
-        "check_evals": report.check_evals(),
-        "options": {
-            "dt_s": num(report.options.sim.dt_s),
-            "penalty_weight": num(report.options.penalty_weight),
-            "nm_initial_step": num(report.options.nm.initial_step),
-            "nm_max_iters": report.options.nm.max_iters,
-            "nm_sd_tolerance": num(report.options.nm.sd_tolerance),
-            "nm_max_restarts": report.options.nm.max_restarts,
-            "check_samples": report.options.check.samples,
-            "check_half_width": num(report.options.check.half_width),
-            "check_tolerance_s": num(report.options.check.tolerance_s),
-            "seed": report.options.check.seed,
-            "polish": report.options.polish,
+    let o = &report.options;
+    to_value(&ReportJson {
+        method: report.method.name(),
+        top_k: report.top_k,
+        groups: json_array(report),
+        winner: report
+            .winner
+            .map(|i| &report.groups[i])
+            .map(|g| WinnerJson {
+                material: g.material.name(),
+                placement: g.placement.name(),
+                t_finish_s: num_opt(g.t_finish_s()),
+            }),
+        sweep_best: report.best_sample().map(|c| SweepBestJson {
+            material: c.design.material.name(),
+            placement: c.design.placement.name(),
+            source: c.source.label(),
+            t_finish_s: num_opt(c.t_finish_s),
+        }),
+        handout: handout_json(report),
+        kernel_evals: report.kernel_evals(),
+        check_evals: report.check_evals(),
+        options: OptionsJson {
+            dt_s: n(o.sim.dt_s),
+            penalty_weight: n(o.penalty_weight),
+            nm_initial_step: n(o.nm.initial_step),
+            nm_max_iters: o.nm.max_iters,
+            nm_sd_tolerance: n(o.nm.sd_tolerance),
+            nm_max_restarts: o.nm.max_restarts,
+            check_samples: o.check.samples,
+            check_half_width: n(o.check.half_width),
+            check_tolerance_s: n(o.check.tolerance_s),
+            seed: o.check.seed,
+            polish: o.polish,
         },
     })
 }

@@ -39,13 +39,34 @@ pub fn coast_name(c: CoastMethod) -> &'static str {
     }
 }
 
-/// A finite number, or `null`.
-fn num(v: f64) -> Value {
+/// A finite number, or `null`: how every JSON document of trainsweep writes a number.
+pub fn num(v: f64) -> Value {
     serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number)
 }
 
-fn opt(v: Option<f64>) -> Value {
+/// [`num`] of a value that may be absent (`null`).
+pub fn opt(v: Option<f64>) -> Value {
     v.map_or(Value::Null, num)
+}
+
+/// A number field of a `Serialize` struct, written as [`num`] writes it (`null` when not
+/// finite).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl serde::Serialize for Num {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        if self.0.is_finite() {
+            s.serialize_f64(self.0)
+        } else {
+            s.serialize_none()
+        }
+    }
+}
+
+/// An optional number field (`null` when absent or not finite).
+pub fn num_opt(v: Option<f64>) -> Option<Num> {
+    v.map(Num)
 }
 
 /// The evaluation as one JSON object (see the module docs for the keys).

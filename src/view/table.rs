@@ -52,7 +52,13 @@ fn trim_zeros(s: &str) -> String {
 }
 
 /// Formats a value with a fixed number of decimals, or `-` when absent.
-pub(crate) fn fixed(v: Option<f64>, decimals: usize) -> String {
+///
+/// ```
+/// use trainsweep::view::fixed;
+/// assert_eq!(fixed(Some(5.4449451), 6), "5.444945");
+/// assert_eq!(fixed(None, 6), "-");
+/// ```
+pub fn fixed(v: Option<f64>, decimals: usize) -> String {
     match v {
         Some(v) if v.is_finite() => format!("{v:.decimals$}"),
         Some(v) => v.to_string(),
