@@ -5,7 +5,8 @@
 use std::path::Path;
 use std::time::Instant;
 
-use serde_json::json;
+use serde::Serialize;
+use serde_json::Value;
 
 use super::observe::Observer;
 use crate::error::Result;
@@ -284,36 +285,81 @@ fn render_markdown(
     s
 }
 
+/// `parts.json`; every object is turned into a JSON value, whose keys are in alphabetical
+/// order, as in every document of trainsweep.
+#[derive(Serialize)]
+struct PartsJson<'a> {
+    catalogue: &'a str,
+    catalogue_counts: CountsJson,
+    elapsed_s: f64,
+    searches: Vec<SearchJson<'a>>,
+    winners: Vec<WinnerJson<'a>>,
+    missing: &'a [String],
+}
+
+#[derive(Serialize)]
+struct CountsJson {
+    tubes: usize,
+    cylinders: usize,
+    pinions: usize,
+    racks: usize,
+}
+
+#[derive(Serialize)]
+struct SearchJson<'a> {
+    material: Material,
+    placement: Placement,
+    stats: &'a crate::parts::SearchStats,
+    top: &'a [crate::parts::search::Candidate],
+    best: Option<Value>,
+}
+
+#[derive(Serialize)]
+struct WinnerJson<'a> {
+    material: Material,
+    placement: Placement,
+    train: Value,
+    parts_list: Value,
+    robustness: &'a Robustness,
+}
+
 fn render_json(
     catalogue: &Catalogue,
     reports: &[SearchReport],
     winners: &[Winner],
     missing: &[String],
     elapsed: f64,
-) -> serde_json::Value {
-    json!({
-        "catalogue": catalogue.origin,
-        "catalogue_counts": {
-            "tubes": catalogue.tubes.len(),
-            "cylinders": catalogue.cylinders.len(),
-            "pinions": catalogue.pinions.len(),
-            "racks": catalogue.racks.len(),
+) -> Value {
+    let doc = PartsJson {
+        catalogue: &catalogue.origin,
+        catalogue_counts: CountsJson {
+            tubes: catalogue.tubes.len(),
+            cylinders: catalogue.cylinders.len(),
+            pinions: catalogue.pinions.len(),
+            racks: catalogue.racks.len(),
         },
-        "elapsed_s": elapsed,
-        "searches": reports.iter().map(|r| json!({
-            "material": r.material,
-            "placement": r.placement,
-            "stats": r.stats,
-            "top": r.top,
-            "best": r.best.as_ref().map(RealisticTrain::to_json),
-        })).collect::<Vec<_>>(),
-        "winners": winners.iter().map(|w| json!({
-            "material": w.train.material,
-            "placement": w.train.placement,
-            "train": w.train.to_json(),
-            "parts_list": w.list.to_json(),
-            "robustness": w.robustness,
-        })).collect::<Vec<_>>(),
-        "missing": missing,
-    })
+        elapsed_s: elapsed,
+        searches: reports
+            .iter()
+            .map(|r| SearchJson {
+                material: r.material,
+                placement: r.placement,
+                stats: &r.stats,
+                top: &r.top,
+                best: r.best.as_ref().map(RealisticTrain::to_json),
+            })
+            .collect(),
+        winners: winners
+            .iter()
+            .map(|w| WinnerJson {
+                material: w.train.material,
+                placement: w.train.placement,
+                train: w.train.to_json(),
+                parts_list: w.list.to_json(),
+                robustness: &w.robustness,
+            })
+            .collect(),
+        missing,
+    };
+    serde_json::to_value(doc).unwrap_or_default()
 }

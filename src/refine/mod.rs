@@ -462,14 +462,10 @@ fn reduced_cost<M: Model + ?Sized>(
     (cost, ch)
 }
 
-/// Steps a design back inside the feasible set: tunnel geometry retracted, then the pressure
-/// lowered to the largest admissible one at or below its own.
-pub fn step_inside(p: &Params, d: &Design, sim: &SimOptions) -> PressureChoice {
-    step_inside_for(&Nominal(p), d, sim)
-}
-
-/// [`step_inside`] for any [`Model`].
-pub fn step_inside_for<M: Model + ?Sized>(m: &M, d: &Design, sim: &SimOptions) -> PressureChoice {
+/// Steps a design back inside the feasible set of model `m` (nominal: [`Nominal`]): tunnel
+/// geometry retracted, then the pressure lowered to the largest admissible one at or below its
+/// own.
+pub fn step_inside<M: Model + ?Sized>(m: &M, d: &Design, sim: &SimOptions) -> PressureChoice {
     let p = m.params();
     let mut d = *d;
     retract(p, &mut d);
@@ -485,14 +481,9 @@ pub fn step_inside_for<M: Model + ?Sized>(m: &M, d: &Design, sim: &SimOptions) -
     ch
 }
 
-/// Searches from one candidate with the chosen method: Nelder-Mead with restarts, the result
-/// stepped inside the feasible set, no polish yet.
-pub fn search_one(p: &Params, start: &Candidate, opts: &RefineOptions) -> Result<Refined> {
-    search_one_for(&Nominal(p), start, opts)
-}
-
-/// [`search_one`] for any [`Model`].
-pub fn search_one_for<M: Model + ?Sized>(
+/// Searches from one candidate of model `m` with the chosen method: Nelder-Mead with
+/// restarts, the result stepped inside the feasible set, no polish yet.
+pub fn search_one<M: Model + ?Sized>(
     m: &M,
     start: &Candidate,
     opts: &RefineOptions,
@@ -528,7 +519,7 @@ pub fn search_one_for<M: Model + ?Sized>(
             };
             let nm = minimize_unit_box(f, &u0, &opts.nm)?;
             let u6: [f64; 6] = std::array::from_fn(|k| nm.x[k]);
-            let ch = step_inside_for(m, &space.design(&u6), &opts.sim);
+            let ch = step_inside(m, &space.design(&u6), &opts.sim);
             (nm, ch)
         }
     };
@@ -584,7 +575,7 @@ pub fn refine_one_for<M: Model + ?Sized>(
     start: &Candidate,
     opts: &RefineOptions,
 ) -> Result<Refined> {
-    let mut r = search_one_for(m, start, opts)?;
+    let mut r = search_one(m, start, opts)?;
     if opts.polish {
         polish_refined_for(m, &mut r, opts);
     }
@@ -648,7 +639,7 @@ fn search_all<M: Model + ?Sized>(
 ) -> Result<Vec<Vec<Refined>>> {
     let done: Vec<(usize, Refined)> = tasks
         .par_iter()
-        .map(|&(g, c)| search_one_for(m, c, opts).map(|r| (g, r)))
+        .map(|&(g, c)| search_one(m, c, opts).map(|r| (g, r)))
         .collect::<Result<_>>()?;
     let mut per_group: Vec<Vec<Refined>> = vec![Vec::new(); groups];
     for (g, r) in done {

@@ -31,7 +31,7 @@ use crate::sim::Evaluation;
 use super::model::{Model, Nominal};
 use super::nelder_mead::{minimize_unit_box, NmOptions};
 use super::objective::{base_time, margin_scale, Space};
-use super::{active_constraints, step_inside_for, Active, RefineOptions};
+use super::{active_constraints, step_inside, Active, RefineOptions};
 
 /// Newton iterations per solve.
 const NEWTON_ITERS: usize = 12;
@@ -342,7 +342,7 @@ pub fn polish_for<M: Model + ?Sized>(
         m.solve(&r.x).0
     };
     let candidate: Design = space.design(&u_final);
-    let ch = step_inside_for(model, &candidate, &opts.sim);
+    let ch = step_inside(model, &candidate, &opts.sim);
     let kernel_evals = evals.get() + m.evals.get() + u64::from(ch.evals);
     let t1 = ch.eval.outcome.t_finish_s.filter(|_| ch.eval.feasible())?;
     (t1 < t0).then_some(Polished {

@@ -20,25 +20,20 @@
 //! | `uncertainty` | the box: `gauge_error_psi`, `gauge_error_pa`, `rolling_resistance_rel`, `drag_rel`, `friction_rel` |
 //! | `winner` | true for the fastest worst case |
 
-use serde_json::{json, Map, Value};
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+use serde_json::{Map, Value};
 
 use crate::model::{Constraint, Var};
-use crate::view::Table;
+use crate::view::{fixed, num_opt, Num, Table};
 
 use super::montecarlo::MonteCarlo;
 use super::tradeoff::{TradeOff, TradeOffAxis};
 use super::{Corner, RobustDesign, RobustGroup, RobustReport, PSI_PA};
 
-fn num(v: f64) -> Value {
-    serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number)
-}
-
-fn opt(v: Option<f64>) -> Value {
-    v.map_or(Value::Null, num)
-}
-
 fn t6(v: Option<f64>) -> String {
-    v.map_or_else(|| "-".into(), |t| format!("{t:.6}"))
+    fixed(v, 6)
 }
 
 /// `72.10 kPa (10.46 psi)`.
@@ -51,40 +46,82 @@ fn reported(g: &RobustGroup) -> Option<&RobustDesign> {
     g.optimum.as_ref().or(g.closest_miss.as_ref())
 }
 
+/// A document as a JSON value (keys in alphabetical order, as every document of trainsweep).
+fn to_value<T: Serialize>(doc: &T) -> Value {
+    serde_json::to_value(doc).unwrap_or(Value::Null)
+}
+
+/// One corner of a robust design.
+#[derive(Serialize)]
+struct CornerJson {
+    p0_gauge_pa: Num,
+    t_finish_s: Option<Num>,
+    x_stop_m: Num,
+    max_traction_n: Num,
+    traction_limit_n: Num,
+}
+
+/// One robust design (no group keys).
+#[derive(Serialize)]
+struct DesignJson {
+    worst_t_finish_s: Option<Num>,
+    nominal_t_finish_s: Option<Num>,
+    #[serde(flatten)]
+    vars: BTreeMap<&'static str, Num>,
+    p0_gauge_psi: Num,
+    p0_band_pa: [Num; 2],
+    mass_kg: Num,
+    worst_margins: BTreeMap<&'static str, Num>,
+    corners: BTreeMap<&'static str, CornerJson>,
+    uncertainty: Value,
+}
+
 /// The JSON object of one robust design (no group keys).
 pub fn design_json(r: &RobustDesign, report_unc: &super::Uncertainty) -> Map<String, Value> {
-    let mut o = Map::new();
     let e = &r.eval;
-    o.insert("worst_t_finish_s".into(), opt(e.outcome.t_finish_s));
-    o.insert("nominal_t_finish_s".into(), opt(r.nominal_t_finish_s()));
-    for var in Var::ALL {
-        o.insert(var.name().into(), num(e.design.get(var)));
-    }
-    o.insert("p0_gauge_psi".into(), num(r.setting_pa() / PSI_PA));
-    o.insert("p0_band_pa".into(), json!([num(r.band.lo), num(r.band.hi)]));
-    o.insert("mass_kg".into(), num(e.derived.mass_kg));
-    let mut m = Map::new();
-    for c in Constraint::ALL {
-        m.insert(c.name().into(), num(e.margins.get(c)));
-    }
-    o.insert("worst_margins".into(), Value::Object(m));
-    let mut corners = Map::new();
-    for c in Corner::ALL {
+    let corner = |c: Corner| {
         let ev = r.corners.get(c);
-        corners.insert(
-            c.name().into(),
-            json!({
-                "p0_gauge_pa": num(ev.design.p0_gauge_pa),
-                "t_finish_s": opt(ev.outcome.t_finish_s),
-                "x_stop_m": num(ev.outcome.x_stop_m),
-                "max_traction_n": num(ev.outcome.max_traction_n),
-                "traction_limit_n": num(ev.derived.traction_limit_n),
-            }),
-        );
+        let corner = CornerJson {
+            p0_gauge_pa: Num(ev.design.p0_gauge_pa),
+            t_finish_s: num_opt(ev.outcome.t_finish_s),
+            x_stop_m: Num(ev.outcome.x_stop_m),
+            max_traction_n: Num(ev.outcome.max_traction_n),
+            traction_limit_n: Num(ev.derived.traction_limit_n),
+        };
+        (c.name(), corner)
+    };
+    let doc = DesignJson {
+        worst_t_finish_s: num_opt(e.outcome.t_finish_s),
+        nominal_t_finish_s: num_opt(r.nominal_t_finish_s()),
+        vars: Var::ALL.map(|v| (v.name(), Num(e.design.get(v)))).into(),
+        p0_gauge_psi: Num(r.setting_pa() / PSI_PA),
+        p0_band_pa: [Num(r.band.lo), Num(r.band.hi)],
+        mass_kg: Num(e.derived.mass_kg),
+        worst_margins: Constraint::ALL
+            .map(|c| (c.name(), Num(e.margins.get(c))))
+            .into(),
+        corners: Corner::ALL.map(corner).into_iter().collect(),
+        uncertainty: report_unc.to_json(),
+    };
+    match to_value(&doc) {
+        Value::Object(o) => o,
+        _ => Map::new(),
     }
-    o.insert("corners".into(), Value::Object(corners));
-    o.insert("uncertainty".into(), report_unc.to_json());
-    o
+}
+
+/// One group of the `--json` array.
+#[derive(Serialize)]
+struct GroupJson {
+    material: &'static str,
+    placement: &'static str,
+    result: &'static str,
+    closest_miss: Option<Vec<&'static str>>,
+    #[serde(flatten)]
+    design: Map<String, Value>,
+    active: Vec<String>,
+    nominal_optimum_t_finish_s: Option<Num>,
+    check: bool,
+    winner: bool,
 }
 
 /// The `--json` array (see the module docs).
@@ -95,37 +132,44 @@ pub fn json_array(report: &RobustReport) -> Value {
             .iter()
             .enumerate()
             .map(|(i, g)| {
-                let mut o = Map::new();
-                o.insert("material".into(), json!(g.material.name()));
-                o.insert("placement".into(), json!(g.placement.name()));
-                let result = if g.optimum.is_some() {
-                    "robust optimum"
-                } else {
-                    "no robust design"
+                let r = reported(g);
+                let design = match r {
+                    Some(r) => design_json(r, &report.uncertainty),
+                    None => Map::from_iter([("uncertainty".into(), report.uncertainty.to_json())]),
                 };
-                o.insert("result".into(), json!(result));
-                if let Some(r) = reported(g) {
-                    if g.optimum.is_none() {
-                        o.insert("closest_miss".into(), json!(r.eval.violations.names()));
-                    }
-                    o.extend(design_json(r, &report.uncertainty));
-                } else {
-                    o.insert("uncertainty".into(), report.uncertainty.to_json());
-                }
-                o.insert(
-                    "active".into(),
-                    json!(g.active.iter().map(|a| a.label()).collect::<Vec<_>>()),
-                );
-                o.insert(
-                    "nominal_optimum_t_finish_s".into(),
-                    opt(g.nominal_optimum.and_then(|e| e.outcome.t_finish_s)),
-                );
-                o.insert("check".into(), json!(g.check_passed()));
-                o.insert("winner".into(), json!(report.winner == Some(i)));
-                Value::Object(o)
+                let mut v = to_value(&GroupJson {
+                    material: g.material.name(),
+                    placement: g.placement.name(),
+                    result: if g.optimum.is_some() {
+                        "robust optimum"
+                    } else {
+                        "no robust design"
+                    },
+                    closest_miss: r
+                        .filter(|_| g.optimum.is_none())
+                        .map(|r| r.eval.violations.names()),
+                    design,
+                    active: g.active.iter().map(|a| a.label()).collect(),
+                    nominal_optimum_t_finish_s: num_opt(
+                        g.nominal_optimum.and_then(|e| e.outcome.t_finish_s),
+                    ),
+                    check: g.check_passed(),
+                    winner: report.winner == Some(i),
+                });
+                drop_null(&mut v, "closest_miss");
+                v
             })
             .collect(),
     )
+}
+
+/// Removes `key` from an object where it is `null` (a key that is absent rather than empty).
+fn drop_null(v: &mut Value, key: &str) {
+    if let Value::Object(o) = v {
+        if o.get(key).is_some_and(Value::is_null) {
+            o.remove(key);
+        }
+    }
 }
 
 /// The robust optimum of every group beside the nominal optimum.
@@ -335,26 +379,54 @@ pub fn tradeoff_csv(tr: &TradeOff) -> String {
     s
 }
 
+/// One point of the trade-off.
+#[derive(Serialize)]
+struct PointJson {
+    axis: &'static str,
+    value: Num,
+    ran: bool,
+    result: &'static str,
+    #[serde(flatten)]
+    design: Map<String, Value>,
+    check: Option<bool>,
+}
+
+/// The trade-off.
+#[derive(Serialize)]
+struct TradeOffJson {
+    material: &'static str,
+    placement: &'static str,
+    base_uncertainty: Value,
+    points: Vec<Value>,
+}
+
 /// The trade-off as JSON.
 pub fn tradeoff_json(tr: &TradeOff) -> Value {
-    json!({
-        "material": tr.material.name(),
-        "placement": tr.placement.name(),
-        "base_uncertainty": tr.base.to_json(),
-        "points": tr.points.iter().map(|pt| {
-            let mut o = Map::new();
-            o.insert("axis".into(), json!(pt.axis.name()));
-            o.insert("value".into(), num(pt.value));
-            o.insert("ran".into(), json!(pt.ran));
-            o.insert("result".into(), json!(if pt.optimum.is_some() { "robust optimum" } else { "no robust design" }));
-            if let Some(r) = &pt.optimum {
-                o.extend(design_json(r, &pt.uncertainty));
-                o.insert("check".into(), json!(pt.check_passed));
+    let point = |pt: &super::TradeOffPoint| {
+        let design = match &pt.optimum {
+            Some(r) => design_json(r, &pt.uncertainty),
+            None => Map::from_iter([("uncertainty".into(), pt.uncertainty.to_json())]),
+        };
+        let mut v = to_value(&PointJson {
+            axis: pt.axis.name(),
+            value: Num(pt.value),
+            ran: pt.ran,
+            result: if pt.optimum.is_some() {
+                "robust optimum"
             } else {
-                o.insert("uncertainty".into(), pt.uncertainty.to_json());
-            }
-            Value::Object(o)
-        }).collect::<Vec<_>>(),
+                "no robust design"
+            },
+            design,
+            check: pt.optimum.is_some().then_some(pt.check_passed),
+        });
+        drop_null(&mut v, "check");
+        v
+    };
+    to_value(&TradeOffJson {
+        material: tr.material.name(),
+        placement: tr.placement.name(),
+        base_uncertainty: tr.base.to_json(),
+        points: tr.points.iter().map(point).collect(),
     })
 }
 

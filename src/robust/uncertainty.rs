@@ -221,13 +221,23 @@ impl Uncertainty {
 
     /// The box as JSON: the flags' values and the same in model units.
     pub fn to_json(&self) -> serde_json::Value {
-        serde_json::json!({
-            "gauge_error_psi": self.gauge_error_psi(),
-            "gauge_error_pa": self.gauge_error_pa,
-            "rolling_resistance_rel": self.rolling_resistance_rel,
-            "drag_rel": self.drag_rel,
-            "friction_rel": self.friction_rel,
+        /// The box as written in every document.
+        #[derive(serde::Serialize)]
+        struct Doc {
+            gauge_error_psi: f64,
+            gauge_error_pa: f64,
+            rolling_resistance_rel: f64,
+            drag_rel: f64,
+            friction_rel: f64,
+        }
+        serde_json::to_value(Doc {
+            gauge_error_psi: self.gauge_error_psi(),
+            gauge_error_pa: self.gauge_error_pa,
+            rolling_resistance_rel: self.rolling_resistance_rel,
+            drag_rel: self.drag_rel,
+            friction_rel: self.friction_rel,
         })
+        .unwrap_or_default()
     }
 }
 

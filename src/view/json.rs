@@ -26,7 +26,10 @@
 //! assert_eq!(back, Design::TABLE4);
 //! ```
 
-use serde_json::{json, Map, Value};
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+use serde_json::Value;
 
 use crate::model::{Constraint, Var};
 use crate::sim::{CoastMethod, Evaluation, SimOptions};
@@ -39,18 +42,8 @@ pub fn coast_name(c: CoastMethod) -> &'static str {
     }
 }
 
-/// A finite number, or `null`: how every JSON document of trainsweep writes a number.
-pub fn num(v: f64) -> Value {
-    serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number)
-}
-
-/// [`num`] of a value that may be absent (`null`).
-pub fn opt(v: Option<f64>) -> Value {
-    v.map_or(Value::Null, num)
-}
-
-/// A number field of a `Serialize` struct, written as [`num`] writes it (`null` when not
-/// finite).
+/// A number field of a `Serialize` struct: `null` when not finite, as every JSON document
+/// of trainsweep writes a number.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Num(pub f64);
 
@@ -74,49 +67,86 @@ pub fn evaluation_json(e: &Evaluation, opts: &SimOptions) -> Value {
     let d = &e.design;
     let dv = &e.derived;
     let o = &e.outcome;
-    let mut margins = Map::new();
-    for c in Constraint::ALL {
-        margins.insert(c.name().into(), num(e.margins.get(c)));
-    }
-    let mut obj = Map::new();
-    let mut put = |k: &str, v: Value| {
-        obj.insert(k.into(), v);
+    let doc = EvaluationJson {
+        feasible: e.feasible(),
+        status: o.status.name(),
+        violations: e.violations.names(),
+        margins: Constraint::ALL
+            .map(|c| (c.name(), Num(e.margins.get(c))))
+            .into(),
+        t_finish_s: num_opt(o.t_finish_s),
+        x_stop_m: Num(o.x_stop_m),
+        t_stop_s: Num(o.t_stop_s),
+        v_max_m_s: Num(o.v_max_m_s),
+        t_thrust_end_s: num_opt(o.t_thrust_end_s),
+        v_thrust_end_m_s: num_opt(o.v_thrust_end_m_s),
+        mass_kg: Num(dv.mass_kg),
+        tube_mass_kg: Num(dv.tube_mass_kg),
+        piston_mass_kg: Num(dv.piston_mass_kg),
+        piston_length_m: Num(dv.piston_length_m),
+        tank_volume_m3: Num(dv.tank_volume_m3),
+        inner_radius_m: Num(dv.inner_radius_m),
+        frontal_area_m2: Num(dv.frontal_area_m2),
+        piston_area_m2: Num(dv.piston_area_m2),
+        gear_ratio: Num(dv.gear_ratio),
+        thrust_length_m: Num(dv.thrust_length_m),
+        p0_abs_pa: Num(dv.p0_abs_pa),
+        train_height_m: Num(dv.height_m),
+        train_width_m: Num(dv.width_m),
+        train_length_m: Num(dv.length_m),
+        max_traction_n: Num(o.max_traction_n),
+        traction_limit_n: Num(dv.traction_limit_n),
+        p0_gauge_max_pa: Num(dv.p0_gauge_max_pa),
+        vars: Var::ALL.map(|v| (v.name(), Num(d.get(v)))).into(),
+        material: d.material.name(),
+        placement: d.placement.name(),
+        design: d,
+        dt_s: Num(opts.dt_s),
+        coast: coast_name(opts.coast),
+        steps: o.steps,
     };
-    put("feasible", json!(e.feasible()));
-    put("status", json!(o.status.name()));
-    put("violations", json!(e.violations.names()));
-    put("margins", Value::Object(margins));
-    put("t_finish_s", opt(o.t_finish_s));
-    put("x_stop_m", num(o.x_stop_m));
-    put("t_stop_s", num(o.t_stop_s));
-    put("v_max_m_s", num(o.v_max_m_s));
-    put("t_thrust_end_s", opt(o.t_thrust_end_s));
-    put("v_thrust_end_m_s", opt(o.v_thrust_end_m_s));
-    put("mass_kg", num(dv.mass_kg));
-    put("tube_mass_kg", num(dv.tube_mass_kg));
-    put("piston_mass_kg", num(dv.piston_mass_kg));
-    put("piston_length_m", num(dv.piston_length_m));
-    put("tank_volume_m3", num(dv.tank_volume_m3));
-    put("inner_radius_m", num(dv.inner_radius_m));
-    put("frontal_area_m2", num(dv.frontal_area_m2));
-    put("piston_area_m2", num(dv.piston_area_m2));
-    put("gear_ratio", num(dv.gear_ratio));
-    put("thrust_length_m", num(dv.thrust_length_m));
-    put("p0_abs_pa", num(dv.p0_abs_pa));
-    put("train_height_m", num(dv.height_m));
-    put("train_width_m", num(dv.width_m));
-    put("train_length_m", num(dv.length_m));
-    put("max_traction_n", num(o.max_traction_n));
-    put("traction_limit_n", num(dv.traction_limit_n));
-    put("p0_gauge_max_pa", num(dv.p0_gauge_max_pa));
-    for var in Var::ALL {
-        put(var.name(), num(d.get(var)));
-    }
-    put("material", json!(d.material.name()));
-    put("placement", json!(d.placement.name()));
-    put("design", serde_json::to_value(d).unwrap_or(Value::Null));
-    put("dt_s", num(opts.dt_s));
-    put("coast", json!(coast_name(opts.coast)));
-    put("steps", json!(o.steps));
-    Value::Object(obj)
+    serde_json::to_value(doc).unwrap_or(Value::Null)
+}
+
+/// The object [`evaluation_json`] builds; turned into a [`Value`], its keys are in alphabetical
+/// order.
+#[derive(Serialize)]
+struct EvaluationJson<'a> {
+    feasible: bool,
+    status: &'static str,
+    violations: Vec<&'static str>,
+    margins: BTreeMap<&'static str, Num>,
+    t_finish_s: Option<Num>,
+    x_stop_m: Num,
+    t_stop_s: Num,
+    v_max_m_s: Num,
+    t_thrust_end_s: Option<Num>,
+    v_thrust_end_m_s: Option<Num>,
+    mass_kg: Num,
+    tube_mass_kg: Num,
+    piston_mass_kg: Num,
+    piston_length_m: Num,
+    tank_volume_m3: Num,
+    inner_radius_m: Num,
+    frontal_area_m2: Num,
+    piston_area_m2: Num,
+    gear_ratio: Num,
+    thrust_length_m: Num,
+    p0_abs_pa: Num,
+    train_height_m: Num,
+    train_width_m: Num,
+    train_length_m: Num,
+    max_traction_n: Num,
+    traction_limit_n: Num,
+    p0_gauge_max_pa: Num,
+    /// The six design variables by their Parquet names.
+    #[serde(flatten)]
+    vars: BTreeMap<&'static str, Num>,
+    material: &'static str,
+    placement: &'static str,
+    /// The design again as a `--design` file's fields.
+    design: &'a crate::model::Design,
+    dt_s: Num,
+    coast: &'static str,
+    steps: u32,
 }
