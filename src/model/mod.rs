@@ -120,7 +120,7 @@ impl Derived {
             height_m: height,
             width_m: b.envelope_m,
             length_m: length,
-            traction_limit_n: p.static_friction * mass * g / 2.0,
+            traction_limit_n: p.traction_limit_n(mass),
             p0_gauge_max_pa: g
                 * (p.static_friction * (mass + mw) / 2.0 - mw * p.rolling_resistance)
                 / (piston_area * gear_ratio),

@@ -254,6 +254,13 @@ impl Densities {
 }
 
 impl Params {
+    /// The static friction limit on the driven axle of a train of `mass_kg`,
+    /// `mu_s m g / 2` (N): the one place the wheel-slip limit is written.
+    #[inline]
+    pub fn traction_limit_n(&self, mass_kg: f64) -> f64 {
+        self.static_friction * mass_kg * self.gravity_m_s2 / 2.0
+    }
+
     /// Reads a model file: TOML with any subset of the keys of [`Params`].
     pub fn from_file(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;

@@ -584,7 +584,7 @@ fn read_file(
                     track_end_m: m(Constraint::TrackEnd),
                     bounds: m(Constraint::Bounds),
                 };
-                let limit = p.static_friction * mass.value(i) * p.gravity_m_s2 / 2.0;
+                let limit = p.traction_limit_n(mass.value(i));
                 violation_of(p, &mm, limit, status[i] == Some(0)).max(f64::MIN_POSITIVE)
             };
             let (heap, key) = if is_feasible {

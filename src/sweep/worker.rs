@@ -50,7 +50,7 @@ pub(crate) fn top_limit(plan: &Plan, i: usize) -> usize {
 /// columns when it picks its least infeasible candidates (the margins, the traction limit
 /// from `mass_kg`, whether the run ended normally), so each chunk keeps what it would pick.
 fn infeasibility(p: &Params, e: &Evaluation) -> f64 {
-    let limit = p.static_friction * e.derived.mass_kg * p.gravity_m_s2 / 2.0;
+    let limit = p.traction_limit_n(e.derived.mass_kg);
     violation_of(p, &e.margins, limit, e.outcome.status == Status::Ok).max(f64::MIN_POSITIVE)
 }
 
