@@ -15,7 +15,7 @@ use super::progress::Reporter;
 use super::schedule::{Gate, Schedule};
 use super::shard::Shard;
 use super::spec::Spec;
-use super::summary::{shard_summary_path, summarize, write_atomically, Summary};
+use super::summary::{shard_summary_path, summarize, Summary};
 use super::survey::{self, ChunkState};
 use super::worker::{worker, Done};
 use crate::error::{Error, Result};
@@ -399,13 +399,13 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
         0.0
     };
     match opts.shard {
-        None => write_atomically(&store::summary_path(&dir), &summary.to_json())?,
+        None => summary.write(&store::summary_path(&dir))?,
         Some(s) => {
-            write_atomically(&shard_summary_path(&dir, s), &summary.to_json())?;
+            summary.write(&shard_summary_path(&dir, s))?;
             if after.complete() {
                 let all: Vec<u64> = (0..plan.chunks()).collect();
                 let whole = summarize(plan, &after, &all);
-                write_atomically(&store::summary_path(&dir), &whole.to_json())?;
+                whole.write(&store::summary_path(&dir))?;
                 // This run finished it only if it wrote something: a rerun of a done shard
                 // did not (two shards finishing together may both say so).
                 summary.completed_dataset = !prepared.todo.is_empty();

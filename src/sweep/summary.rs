@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use super::plan::Plan;
 use super::shard::Shard;
 use super::survey::{ChunkState, Survey};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::{Constraint, Design, Material, Placement, Var, Violations};
 use crate::sim::Evaluation;
 use crate::store;
@@ -355,6 +355,17 @@ impl Summary {
     /// The human summary: a header, the feasibility table, the fastest designs.
     pub fn table(&self) -> String {
         let mut s = String::new();
+        self.header(&mut s);
+        s.push('\n');
+        self.feasibility(&mut s);
+        s.push_str("\nfastest feasible design per material and placement:\n");
+        self.fastest(&mut s);
+        s
+    }
+
+    /// The header: the sweep's size, the shard or what the files cover, and how the rows
+    /// came to be (this run, or the files' footers).
+    fn header(&self, s: &mut String) {
         let groups = self.groups.len().max(1) as u64;
         let materials = {
             let mut m: Vec<Material> = self.groups.iter().map(|g| g.material).collect();
@@ -385,6 +396,11 @@ impl Summary {
                 count(self.rows, "row")
             );
         }
+        self.provenance(s);
+    }
+
+    /// The header's last line: where the rows come from, which rows are kept, and where.
+    fn provenance(&self, s: &mut String) {
         let keep = match (self.top_k, self.infeasible_k) {
             (Some(k), Some(ki)) if ki > 0 => {
                 format!("{} (top_k = {k}, infeasible_k = {ki})", self.keep)
@@ -421,7 +437,11 @@ impl Summary {
                 self.dir.display()
             );
         }
-        s.push('\n');
+    }
+
+    /// The feasibility table: per group and in all, designs, feasible ones, their rate, the
+    /// screened ones (when any) and the designs breaking each constraint.
+    fn feasibility(&self, s: &mut String) {
         let screened: u64 = self.groups.iter().map(|g| g.screened).sum();
         let _ = write!(
             s,
@@ -440,38 +460,20 @@ impl Summary {
             let _ = write!(s, " {:>10}", format!("{}{mark}", heading(c)));
         }
         s.push('\n');
-        let row = |s: &mut String, m: &str, p: &str, d: u64, f: u64, v: &[u64; 8], sc: u64| {
-            let rate = if d == 0 { 0.0 } else { f as f64 / d as f64 };
-            let _ = write!(
-                s,
-                "{:<17} {:<10} {:>12} {:>10} {:>7.3}%",
-                m,
-                p,
-                thousands(d),
-                thousands(f),
-                100.0 * rate
-            );
-            if screened > 0 {
-                let _ = write!(s, " {:>12}", thousands(sc));
-            }
-            for n in v {
-                let _ = write!(s, " {:>10}", thousands(*n));
-            }
-            s.push('\n');
-        };
+        let shown = screened > 0;
         for g in &self.groups {
-            row(
-                &mut s,
-                g.material.name(),
-                g.placement.name(),
-                g.designs,
-                g.feasible,
+            let (m, p) = (g.material.name(), g.placement.name());
+            feasibility_row(
+                s,
+                (m, p),
+                (g.designs, g.feasible),
                 &g.violated,
+                shown,
                 g.screened,
             );
         }
         let (d, f, v) = self.total();
-        row(&mut s, "all", "", d, f, &v, screened);
+        feasibility_row(s, ("all", ""), (d, f), &v, shown, screened);
         if screened > 0 {
             let _ = writeln!(
                 s,
@@ -482,8 +484,10 @@ impl Summary {
                 thousands(d - screened)
             );
         }
+    }
 
-        s.push_str("\nfastest feasible design per material and placement:\n");
+    /// The fastest feasible design of each group, or a dash.
+    fn fastest(&self, s: &mut String) {
         let _ = write!(
             s,
             "{:<17} {:<10} {:>10} {:>10}",
@@ -511,23 +515,48 @@ impl Summary {
                 }
             }
         }
-        s
+    }
+
+    /// Writes the summary file `path` (exactly [`Summary::to_json`]) atomically, through
+    /// [`crate::io::write_atomic`].
+    pub fn write(&self, path: &Path) -> Result<()> {
+        crate::io::write_atomic(path, self.to_json().as_bytes())
     }
 }
 
-/// Writes `text` to `path` through a temporary file (named after this process, so that shards
-/// finishing at once do not share it) and a rename.
+/// One row of the feasibility table: material and placement, designs and feasible ones, the
+/// designs breaking each constraint, and the screened ones when the table `shows_screened`.
+fn feasibility_row(
+    s: &mut String,
+    (m, p): (&str, &str),
+    (d, f): (u64, u64),
+    v: &[u64; 8],
+    shows_screened: bool,
+    sc: u64,
+) {
+    let rate = if d == 0 { 0.0 } else { f as f64 / d as f64 };
+    let _ = write!(
+        s,
+        "{:<17} {:<10} {:>12} {:>10} {:>7.3}%",
+        m,
+        p,
+        thousands(d),
+        thousands(f),
+        100.0 * rate
+    );
+    if shows_screened {
+        let _ = write!(s, " {:>12}", thousands(sc));
+    }
+    for n in v {
+        let _ = write!(s, " {:>10}", thousands(*n));
+    }
+    s.push('\n');
+}
+
+/// Writes `text` to `path` atomically: [`crate::io::write_atomic`], kept under this name for
+/// its callers (a summary writes itself with [`Summary::write`]).
 pub fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::io(path, e)
-    })
+    crate::io::write_atomic(path, text.as_bytes())
 }
 
 /// Where a shard's summary goes: `DIR.shard-I-of-N.summary.json`, beside the directory.
