@@ -8,24 +8,53 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 
-/// A hidden temporary name next to `path` that keeps its extension (image encoders choose the
-/// format from it): `dir/trajectory.png` becomes `dir/.trajectory.tmp-<pid>.png`.
+/// How [`temp_path`] names a temporary file. Both forms are hidden and carry this process's id,
+/// so two processes writing the same file never share a temporary one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TempName {
+    /// `dir/trajectory.png` becomes `dir/.trajectory.tmp-<pid>.png`: the extension kept
+    /// (image encoders choose the format from it). What [`write_atomic`] uses.
+    KeepExtension,
+    /// `dir/part-00003.parquet` becomes `dir/.part-00003.parquet.<pid>.tmp`: the whole name,
+    /// then the id and `.tmp`. A dataset's chunk files are written under this name, which the
+    /// dataset's listing (`store::list`) recognises as an unfinished chunk and which readers
+    /// globbing `*.parquet` skip even where they do not skip hidden files.
+    TmpSuffix,
+}
+
+/// A hidden temporary name next to `path`, in the form `name` says.
 ///
 /// ```
 /// use std::path::Path;
-/// let t = trainsweep::io::temp_path(Path::new("out/trajectory.png"));
+/// use trainsweep::io::{temp_path, TempName};
+/// let t = temp_path(Path::new("out/trajectory.png"), TempName::KeepExtension);
 /// let name = t.file_name().unwrap().to_str().unwrap();
 /// assert!(name.starts_with(".trajectory.tmp-") && name.ends_with(".png"), "{name}");
 /// assert_eq!(t.parent(), Some(Path::new("out")));
+/// let t = temp_path(Path::new("d/part-00003.parquet"), TempName::TmpSuffix);
+/// let pid = std::process::id();
+/// assert_eq!(t, Path::new(&format!("d/.part-00003.parquet.{pid}.tmp")));
 /// ```
-pub fn temp_path(path: &Path) -> PathBuf {
-    let stem = path
-        .file_stem()
-        .map_or_else(|| "file".into(), |s| s.to_string_lossy().into_owned());
-    let ext = path
-        .extension()
-        .map_or_else(String::new, |e| format!(".{}", e.to_string_lossy()));
-    path.with_file_name(format!(".{stem}.tmp-{}{ext}", std::process::id()))
+pub fn temp_path(path: &Path, name: TempName) -> PathBuf {
+    let pid = std::process::id();
+    match name {
+        TempName::KeepExtension => {
+            let stem = path
+                .file_stem()
+                .map_or_else(|| "file".into(), |s| s.to_string_lossy().into_owned());
+            let ext = path
+                .extension()
+                .map_or_else(String::new, |e| format!(".{}", e.to_string_lossy()));
+            path.with_file_name(format!(".{stem}.tmp-{pid}{ext}"))
+        }
+        TempName::TmpSuffix => {
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            path.with_file_name(format!(".{name}.{pid}.tmp"))
+        }
+    }
 }
 
 /// Moves a finished temporary file onto its final name (removing the temporary on failure).
@@ -47,7 +76,7 @@ pub fn commit_temp(tmp: &Path, path: &Path) -> Result<()> {
 /// std::fs::remove_dir_all(&dir).unwrap();
 /// ```
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = temp_path(path);
+    let tmp = temp_path(path, TempName::KeepExtension);
     if let Err(e) = std::fs::write(&tmp, bytes) {
         let _ = std::fs::remove_file(&tmp);
         return Err(Error::io(path, e));

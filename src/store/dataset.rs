@@ -560,6 +560,19 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_writers_temporary_name_of_a_chunk_is_listed_as_stale() {
+        use crate::io::{temp_path, TempName};
+        let dir = tempfile::tempdir().unwrap();
+        let part = chunk_path(dir.path(), Material::Pvc, 3);
+        std::fs::create_dir_all(part.parent().unwrap()).unwrap();
+        let tmp = temp_path(&part, TempName::TmpSuffix);
+        std::fs::write(&tmp, b"").unwrap();
+        let listing = list(dir.path()).unwrap();
+        assert_eq!(listing.stale, vec![(Material::Pvc, 3, tmp)]);
+        assert!(listing.files.is_empty());
+    }
+
+    #[test]
     fn a_different_sweep_is_told_what_would_continue_it() {
         let fix = |diffs: &[&str]| {
             let diffs: Vec<String> = diffs.iter().map(|d| d.to_string()).collect();

@@ -12,10 +12,11 @@
 //! order, cut at the same row-group boundaries.
 //!
 //! **Atomic files.** A chunk file is written as `material=pvc/.part-00003.parquet.PID.tmp` (a
-//! hidden name, which Polars globs, pyarrow and DuckDB skip) and renamed to `part-00003.parquet`
-//! only after its footer is written and its data are synced to disk. A file with the final
-//! name is therefore always complete. On any error, and whenever a [`ChunkWriter`] is dropped
-//! without [`ChunkWriter::finish`], the temporary file is removed.
+//! hidden name, which Polars globs, pyarrow and DuckDB skip; [`crate::io::TempName::TmpSuffix`])
+//! and renamed to `part-00003.parquet` ([`crate::io::commit_temp`]) only after its footer is
+//! written and its data are synced to disk. A file with the final name is therefore always
+//! complete. On any error, and whenever a [`ChunkWriter`] is dropped without
+//! [`ChunkWriter::finish`], the temporary file is removed.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -39,6 +40,7 @@ use parquet::schema::types::{ColumnPath, SchemaDescriptor};
 
 use super::schema::schema;
 use crate::error::{Error, Result};
+use crate::io::{commit_temp, temp_path, TempName};
 
 /// Page compression of the Parquet files.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -111,17 +113,6 @@ pub fn properties(config: &WriterConfig, metadata: Vec<KeyValue>) -> Result<Writ
         b = b.set_column_dictionary_enabled(col, true);
     }
     Ok(b.build())
-}
-
-/// The temporary name of a chunk file while this process writes it: hidden, with this
-/// process's id and a `.tmp` suffix (`.part-00003.parquet.4711.tmp`), so that two processes
-/// never share one.
-pub fn temp_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
 }
 
 /// Takes an exclusive advisory lock (`flock`) on `file` without waiting; false when another
@@ -485,7 +476,7 @@ fn file_loop(
                     .map_err(|e| fail(Error::io(&tmp, e.into_error())))?;
                 file.sync_all().map_err(|e| fail(Error::io(&tmp, e)))?;
                 // Renamed while still open and locked, so that no one takes it for stale.
-                std::fs::rename(&tmp, &path).map_err(|e| fail(Error::io(&path, e)))?;
+                commit_temp(&tmp, &path)?;
                 drop(file);
                 return Ok(path);
             }
@@ -578,7 +569,10 @@ impl<'a> ChunkWriter<'a> {
         row_group_rows: u64,
         encoders: &'a Encoders,
     ) -> Result<Self> {
-        let tmp = temp_path(path);
+        // Hidden, with this process's id and a `.tmp` suffix (`.part-00003.parquet.4711.tmp`),
+        // so that two processes never share one and `store::list` knows it for an unfinished
+        // chunk.
+        let tmp = temp_path(path, TempName::TmpSuffix);
         let descr = parquet_schema(&props, &encoders.schema)?;
         let file = std::fs::OpenOptions::new()
             .write(true)
@@ -773,10 +767,10 @@ mod tests {
         let b = batch(700);
         w.write(&b).unwrap();
         w.write(&b.slice(0, 300)).unwrap();
-        assert!(temp_path(&path).exists());
+        assert!(temp_path(&path, TempName::TmpSuffix).exists());
         assert!(!path.exists());
         w.finish(vec![]).unwrap().wait().unwrap();
-        assert!(!temp_path(&path).exists());
+        assert!(!temp_path(&path, TempName::TmpSuffix).exists());
         std::fs::read(&path).unwrap()
     }
 
