@@ -8,8 +8,8 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::model::Params;
+use crate::store;
 use crate::sweep::{self, survey, ChunkState, Plan, Spec, Summary, Survey};
-use crate::{io, store};
 
 /// The dataset to check, and the sweep it should hold.
 #[derive(Debug, Clone)]
@@ -183,7 +183,7 @@ pub fn rebuild_summary(plan: &Plan, dir: &Path) -> Result<(Summary, Survey)> {
     let all: Vec<u64> = (0..plan.chunks()).collect();
     let summary = sweep::summarize(plan, &s, &all);
     if s.complete() {
-        io::write_atomic(&store::summary_path(dir), summary.to_json().as_bytes())?;
+        summary.write(&store::summary_path(dir))?;
     }
     Ok((summary, s))
 }

@@ -55,6 +55,6 @@ pub use plan::{Batch, Chunk, Plan, BATCH_ROWS};
 pub use schedule::Schedule;
 pub use shard::Shard;
 pub use spec::{Compression, Keep, SamplerSpec, Spec};
-pub use summary::{shard_summary_path, summarize, write_atomically, Fastest, Group, Summary};
+pub use summary::{shard_summary_path, summarize, Fastest, Group, Summary};
 pub use survey::{adopt_file_settings, survey, ChunkState, Survey};
 pub use worker::with_placement;

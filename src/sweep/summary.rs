@@ -553,12 +553,6 @@ fn feasibility_row(
     s.push('\n');
 }
 
-/// Writes `text` to `path` atomically: [`crate::io::write_atomic`], kept under this name for
-/// its callers (a summary writes itself with [`Summary::write`]).
-pub fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    crate::io::write_atomic(path, text.as_bytes())
-}
-
 /// Where a shard's summary goes: `DIR.shard-I-of-N.summary.json`, beside the directory.
 pub fn shard_summary_path(dir: &Path, shard: Shard) -> PathBuf {
     let whole = store::summary_path(dir);
