@@ -46,6 +46,22 @@ impl ModelFile {
     }
 }
 
+/// The model and step of a command that reads `dataset`: the dataset's own unless `--model`
+/// or `--dt` override them (the step checked against the model).
+pub fn dataset_inputs(
+    dataset: &Path,
+    model: &ModelFile,
+    step: &Step,
+) -> anyhow::Result<(Params, trainsweep::SimOptions)> {
+    Ok(trainsweep::pipeline::dataset_inputs(
+        dataset,
+        model.load()?,
+        model.model.as_deref(),
+        step.dt,
+        "--dt",
+    )?)
+}
+
 /// `--dt S`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Step {

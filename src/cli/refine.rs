@@ -17,7 +17,7 @@ use std::process::ExitCode;
 use trainsweep::pipeline::{self, RefineJob};
 use trainsweep::refine::{CheckOptions, Method as LibMethod, RefineOptions};
 
-use super::flags::{ModelFile, Out, Quiet, Step, Threads};
+use super::flags::{self, ModelFile, Out, Quiet, Step, Threads};
 
 /// The optimiser's treatment of the pressure, as spelled on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -156,13 +156,7 @@ impl Args {
 
 /// Runs `trainsweep refine`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let (params, sim) = pipeline::dataset_inputs(
-        &args.dataset,
-        args.model.load()?,
-        args.model.model.as_deref(),
-        args.step.dt,
-        "--dt",
-    )?;
+    let (params, sim) = flags::dataset_inputs(&args.dataset, &args.model, &args.step)?;
     let job = RefineJob {
         dataset: args.dataset.clone(),
         top: args.top as usize,

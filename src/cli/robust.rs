@@ -145,13 +145,7 @@ impl Args {
 impl Args {
     /// Flags -> the study's job. Reads the files, runs nothing.
     fn job(&self) -> anyhow::Result<RobustJob> {
-        let (params, sim) = pipeline::dataset_inputs(
-            &self.dataset,
-            self.model.load()?,
-            self.model.model.as_deref(),
-            self.step.dt,
-            "--dt",
-        )?;
+        let (params, sim) = flags::dataset_inputs(&self.dataset, &self.model, &self.step)?;
         let uncertainty = self.uncertainty();
         uncertainty.validate(&params)?;
         let catalogue = match (&self.catalogue, self.no_parts) {

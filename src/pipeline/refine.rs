@@ -9,7 +9,7 @@ use super::observe::Observer;
 use super::simulate::write_design;
 use crate::error::Result;
 use crate::model::Params;
-use crate::refine::{self, output, RefineOptions, RefineReport};
+use crate::refine::{self, output, CandidateSet, RefineOptions, RefineReport};
 use crate::sim::{record, SimOptions};
 use crate::{io, report};
 
@@ -62,13 +62,7 @@ pub struct RefineResult {
 pub fn refine(job: &RefineJob, obs: &dyn Observer) -> Result<RefineResult> {
     job.options.validate()?;
     let pool = super::thread_pool(job.threads)?;
-    let set = pool.install(|| refine::read_candidates(&job.params, &job.dataset, job.top))?;
-    obs.say(&format!(
-        "{} candidates for {} material/placement groups from {}",
-        set.len(),
-        set.groups.len(),
-        job.dataset.display()
-    ));
+    let set = read_candidates(&pool, &job.params, &job.dataset, job.top, obs)?;
     let report = pool.install(|| refine::refine(&job.params, &set, &job.options))?;
     obs.say(&format!(
         "{} kernel evaluations, {} in local checks",
@@ -80,6 +74,25 @@ pub fn refine(job: &RefineJob, obs: &dyn Observer) -> Result<RefineResult> {
         options: job.options.clone(),
         report,
     })
+}
+
+/// The `top` candidates per material and placement of `dataset`, read on `pool`, with a
+/// progress line.
+pub(crate) fn read_candidates(
+    pool: &rayon::ThreadPool,
+    params: &Params,
+    dataset: &Path,
+    top: usize,
+    obs: &dyn Observer,
+) -> Result<CandidateSet> {
+    let set = pool.install(|| refine::read_candidates(params, dataset, top))?;
+    obs.say(&format!(
+        "{} candidates for {} material/placement groups from {}",
+        set.len(),
+        set.groups.len(),
+        dataset.display()
+    ));
+    Ok(set)
 }
 
 impl RefineResult {

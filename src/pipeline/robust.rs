@@ -58,13 +58,7 @@ pub fn robust(job: &RobustJob, obs: &dyn Observer) -> Result<RobustResult> {
     job.uncertainty.validate(&job.params)?;
     job.options.validate()?;
     let pool = super::thread_pool(job.threads)?;
-    let set = pool.install(|| refine::read_candidates(&job.params, &job.dataset, job.top))?;
-    obs.say(&format!(
-        "{} candidates for {} material/placement groups from {}",
-        set.len(),
-        set.groups.len(),
-        job.dataset.display()
-    ));
+    let set = super::refine::read_candidates(&pool, &job.params, &job.dataset, job.top, obs)?;
     let nominal =
         pool.install(|| refine::refine_with(&Nominal(&job.params), &set, &job.options))?;
     obs.say(&format!(
