@@ -38,15 +38,15 @@
 
 pub mod budget;
 mod collect;
-pub mod driver;
-pub mod plan;
+pub(crate) mod driver;
+pub(crate) mod plan;
 mod progress;
-pub mod schedule;
-pub mod screen;
-pub mod shard;
+pub(crate) mod schedule;
+pub(crate) mod screen;
+pub(crate) mod shard;
 pub mod spec;
-pub mod summary;
-pub mod survey;
+pub(crate) mod summary;
+pub(crate) mod survey;
 mod worker;
 
 pub use budget::Estimate;
