@@ -6,8 +6,9 @@
 //! TOML: four arrays of tables, `[[tube]]`, `[[cylinder]]`, `[[pinion]]` and `[[rack]]`.
 //! CSV: one part a row, a header row naming the columns, a `kind` column (`tube`, `cylinder`,
 //! `pinion`, `rack`) and the same field names as the TOML keys; an empty cell is an absent
-//! field; lines starting with `#` are comments; list fields (`strokes_mm`, `teeth`) separate
-//! their values with `;`. Lengths are given in mm or in inches (exactly one of the pair).
+//! field; a cell in double quotes may hold commas, newlines and `""` (one quote); lines
+//! starting with `#` are comments; list fields (`strokes_mm`, `teeth`) separate their values
+//! with `;`. Lengths are given in mm or in inches (exactly one of the pair).
 //!
 //! | kind | required | optional |
 //! |---|---|---|
@@ -645,157 +646,193 @@ fn toml_records(path: &Path, text: &str) -> Result<Vec<Record>> {
     Ok(out)
 }
 
-/// Splits one CSV line into (cell, 1-based column) pairs; `"` quotes a cell, `""` inside
-/// quotes is a literal quote.
-fn split_csv_line(line: &str) -> std::result::Result<Vec<(String, usize)>, usize> {
-    let mut cells = Vec::new();
-    let mut cell = String::new();
-    let mut start = 1;
-    let mut in_quotes = false;
-    let mut quote_col = 0;
-    let chars: Vec<char> = line.chars().collect();
-    let mut i = 0;
-    while i < chars.len() {
-        let c = chars[i];
-        if in_quotes {
-            if c == '"' {
-                if chars.get(i + 1) == Some(&'"') {
-                    cell.push('"');
-                    i += 1;
-                } else {
-                    in_quotes = false;
-                }
-            } else {
-                cell.push(c);
-            }
-        } else if c == '"' {
-            in_quotes = true;
-            quote_col = i + 1;
-        } else if c == ',' {
-            cells.push((std::mem::take(&mut cell), start));
-            start = i + 2;
-        } else {
-            cell.push(c);
+/// One CSV cell: its text (quotes removed) and where it starts (1-based line and column in
+/// characters; a quoted cell starts at its opening quote).
+struct Cell {
+    text: String,
+    line: usize,
+    col: usize,
+}
+
+/// The rows of a CSV text, read with the `csv` crate (a quoted cell may hold commas, `""` and
+/// newlines); blank rows and `#` comment lines are skipped. The crate gives each row's offset,
+/// and each cell's is the previous one's plus the length the cell is written with.
+fn csv_rows(path: &Path, text: &str) -> Result<Vec<Vec<Cell>>> {
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let bytes = text.as_bytes();
+    let mut rows = Vec::new();
+    let mut record = csv::StringRecord::new();
+    loop {
+        let read = reader.read_record(&mut record).map_err(|e| {
+            let offset = e.position().map_or(text.len(), |p| p.byte() as usize);
+            let (line, col) = char_line_col(text, offset);
+            toml_error(path, line, col, format!("not readable as CSV: {e}"))
+        })?;
+        if !read {
+            break;
         }
-        i += 1;
+        // The reader's position is before the blank and comment lines it skipped.
+        let mut at = record.position().map_or(0, |p| p.byte() as usize);
+        loop {
+            match bytes.get(at) {
+                Some(b'\r' | b'\n') => at += 1,
+                Some(b'#') => at = text[at..].find('\n').map_or(text.len(), |n| at + n + 1),
+                _ => break,
+            }
+        }
+        let mut cells = Vec::with_capacity(record.len());
+        for (i, cell) in record.iter().enumerate() {
+            if i > 0 {
+                at += 1; // the comma
+            }
+            let (line, col) = char_line_col(text, at);
+            if bytes.get(at) == Some(&b'"') {
+                let quoted = format!("\"{}\"", cell.replace('"', "\"\""));
+                let closed = text[at..].starts_with(&quoted)
+                    && !matches!(bytes.get(at + quoted.len()), Some(c) if !b",\r\n".contains(c));
+                if !closed {
+                    // The reader ends an unclosed quote at the end of the text.
+                    let reason = if text[at..] == quoted[..quoted.len() - 1] {
+                        "unterminated quote; close the cell with \""
+                    } else {
+                        "text after the closing quote; put the whole cell inside the quotes"
+                    };
+                    return Err(toml_error(path, line, col, reason.into()));
+                }
+                at += quoted.len();
+            } else {
+                at += cell.len();
+            }
+            cells.push(Cell {
+                text: cell.to_string(),
+                line,
+                col,
+            });
+        }
+        let comment = cells
+            .first()
+            .is_some_and(|c| c.text.trim_start().starts_with('#'));
+        let blank = cells.len() == 1 && cells[0].text.trim().is_empty();
+        if !comment && !blank {
+            rows.push(cells);
+        }
     }
-    if in_quotes {
-        return Err(quote_col);
-    }
-    cells.push((cell, start));
-    Ok(cells)
+    Ok(rows)
+}
+
+/// The 1-based line and column (in characters) of byte `offset` of `text`.
+fn char_line_col(text: &str, offset: usize) -> (usize, usize) {
+    let (line, _) = line_col(text, offset);
+    let start = text[..offset].rfind('\n').map_or(0, |nl| nl + 1);
+    (line, text[start..offset].chars().count() + 1)
 }
 
 fn csv_records(path: &Path, text: &str) -> Result<Vec<Record>> {
-    let mut header: Option<(Vec<String>, usize)> = None;
-    let mut out = Vec::new();
-    for (i, raw) in text.lines().enumerate() {
-        let line = i + 1;
-        let trimmed = raw.trim();
-        if trimmed.is_empty() || trimmed.starts_with('#') {
-            continue;
-        }
-        let cells = split_csv_line(raw).map_err(|col| {
-            toml_error(
-                path,
-                line,
-                col,
-                "unterminated quote; close the cell with \" (a cell cannot span lines)".into(),
-            )
-        })?;
-        let Some((names, _)) = &header else {
-            let names: Vec<String> = cells.iter().map(|(c, _)| c.trim().to_string()).collect();
-            for (j, (name, col)) in cells.iter().enumerate() {
-                let name = name.trim();
-                if name.is_empty() {
-                    return Err(toml_error(
-                        path,
-                        line,
-                        *col,
-                        "empty column name in the header".into(),
-                    ));
-                }
-                if names[..j].iter().any(|n| n == name) {
-                    return Err(toml_error(
-                        path,
-                        line,
-                        *col,
-                        format!("column `{name}` appears twice in the header"),
-                    ));
-                }
-            }
-            if !names.iter().any(|n| n == "kind") {
-                return Err(toml_error(
-                    path,
-                    line,
-                    1,
-                    format!(
-                        "the header has no `kind` column; the first line must name the columns, \
-                         one of them `kind` ({})",
-                        Kind::NAMES
-                    ),
-                ));
-            }
-            header = Some((names, line));
-            continue;
-        };
-        if cells.len() > names.len() {
-            let (_, col) = cells[names.len()];
+    let mut rows = csv_rows(path, text)?.into_iter();
+    let Some(header) = rows.next() else {
+        return Ok(Vec::new());
+    };
+    let names = csv_header(path, &header)?;
+    rows.map(|cells| csv_record(path, &names, &cells)).collect()
+}
+
+/// The column names of the header row: none empty, none twice, one of them `kind`.
+fn csv_header(path: &Path, cells: &[Cell]) -> Result<Vec<String>> {
+    let names: Vec<String> = cells.iter().map(|c| c.text.trim().to_string()).collect();
+    for (j, (name, cell)) in names.iter().zip(cells).enumerate() {
+        if name.is_empty() {
             return Err(toml_error(
                 path,
-                line,
-                col,
-                format!(
-                    "{} cells but the header names {} columns; quote cells that contain commas",
-                    cells.len(),
-                    names.len()
-                ),
+                cell.line,
+                cell.col,
+                "empty column name in the header".into(),
             ));
         }
-        let mut kind = None;
-        let mut fields = Vec::new();
-        for ((cell, col), name) in cells.iter().zip(names) {
-            let value = cell.trim();
-            if value.is_empty() {
-                continue;
-            }
-            if name == "kind" {
-                kind = Some(Kind::parse(value).ok_or_else(|| {
-                    toml_error(
-                        path,
-                        line,
-                        *col,
-                        format!(
-                            "kind = {value}: not a part kind; use one of {}",
-                            Kind::NAMES
-                        ),
-                    )
-                })?);
-            } else {
-                fields.push(Field {
-                    key: name.clone(),
-                    val: Val::Text(value.to_string()),
-                    line,
-                    col: *col,
-                });
-            }
-        }
-        let kind = kind.ok_or_else(|| {
-            toml_error(
+        if names[..j].contains(name) {
+            return Err(toml_error(
                 path,
-                line,
-                1,
-                format!("the `kind` cell is empty; use one of {}", Kind::NAMES),
-            )
-        })?;
-        out.push(Record {
-            kind,
-            line,
-            col: 1,
-            fields,
-        });
+                cell.line,
+                cell.col,
+                format!("column `{name}` appears twice in the header"),
+            ));
+        }
     }
-    Ok(out)
+    if !names.iter().any(|n| n == "kind") {
+        return Err(toml_error(
+            path,
+            cells[0].line,
+            1,
+            format!(
+                "the header has no `kind` column; the first line must name the columns, one of \
+                 them `kind` ({})",
+                Kind::NAMES
+            ),
+        ));
+    }
+    Ok(names)
+}
+
+/// One part row: its kind and its non-empty cells as fields of the header's names.
+fn csv_record(path: &Path, names: &[String], cells: &[Cell]) -> Result<Record> {
+    let line = cells[0].line;
+    if let Some(extra) = cells.get(names.len()) {
+        return Err(toml_error(
+            path,
+            extra.line,
+            extra.col,
+            format!(
+                "{} cells but the header names {} columns; quote cells that contain commas",
+                cells.len(),
+                names.len()
+            ),
+        ));
+    }
+    let mut kind = None;
+    let mut fields = Vec::new();
+    for (cell, name) in cells.iter().zip(names) {
+        let value = cell.text.trim();
+        if value.is_empty() {
+            continue;
+        }
+        if name == "kind" {
+            kind = Some(Kind::parse(value).ok_or_else(|| {
+                toml_error(
+                    path,
+                    cell.line,
+                    cell.col,
+                    format!(
+                        "kind = {value}: not a part kind; use one of {}",
+                        Kind::NAMES
+                    ),
+                )
+            })?);
+        } else {
+            fields.push(Field {
+                key: name.clone(),
+                val: Val::Text(value.to_string()),
+                line: cell.line,
+                col: cell.col,
+            });
+        }
+    }
+    let kind = kind.ok_or_else(|| {
+        toml_error(
+            path,
+            line,
+            1,
+            format!("the `kind` cell is empty; use one of {}", Kind::NAMES),
+        )
+    })?;
+    Ok(Record {
+        kind,
+        line,
+        col: 1,
+        fields,
+    })
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1328,11 +1365,57 @@ mod tests {
     }
 
     #[test]
-    fn csv_cells_are_split_with_quotes_and_columns() {
+    fn csv_cells_are_read_with_quotes_and_columns() {
+        let good = "kind,designation,module_mm,teeth,source,note\n\
+                    pinion,\"a \"\"b\"\"\",0.5,12,ISO 54,x\n";
+        let rows = csv_rows(Path::new("c.csv"), good).unwrap();
+        let at: Vec<_> = rows[1].iter().map(|c| (c.text.as_str(), c.col)).collect();
+        let want = [("pinion", 1), ("a \"b\"", 8), ("0.5", 18), ("12", 22)];
+        assert_eq!(at[..4], want);
+        assert_eq!(at[4..], [("ISO 54", 25), ("x", 32)]);
+        let err = |text: &str| {
+            Catalogue::from_csv(Path::new("c.csv"), text)
+                .unwrap_err()
+                .to_string()
+        };
+        let msg = err(&format!("{good}pinion,,0.5,12,ISO 54,\"y\n"));
         assert_eq!(
-            split_csv_line("a,\"b,c\",\"d\"\"e\"").unwrap(),
-            vec![("a".into(), 1), ("b,c".into(), 3), ("d\"e".into(), 9)]
+            msg,
+            "c.csv:3:23: unterminated quote; close the cell with \""
         );
-        assert_eq!(split_csv_line("a,\"b"), Err(3));
+        let msg = err(&format!("{good}pinion,,0.5,12,ISO 54,\"y\"z\n"));
+        assert_eq!(
+            msg,
+            "c.csv:3:23: text after the closing quote; put the whole cell inside the quotes"
+        );
+    }
+
+    #[test]
+    fn a_quoted_csv_cell_may_hold_a_comma_and_a_newline() {
+        let csv = "kind,designation,module_mm,teeth,source,note\r\n\
+                   # a comment\r\n\
+                   \r\n\
+                   pinion,\"module 0.5,\nsteel\",0.5,12,ISO 54,\"two\r\nlines\"\r\n\
+                   \x20 # an indented comment\n\
+                   pinion,,0.5,x,ISO 54,\n";
+        let msg = Catalogue::from_csv(Path::new("c.csv"), csv)
+            .unwrap_err()
+            .to_string();
+        // The row after the two two-line cells and the comment is on line 8.
+        assert!(
+            msg.starts_with("c.csv:8:13: pinion.teeth = x: not a number"),
+            "{msg}"
+        );
+        let cat = Catalogue::from_csv(Path::new("c.csv"), &csv.replace(",x,", ",16,")).unwrap();
+        assert_eq!(cat.pinions.len(), 2);
+        assert_eq!(cat.pinions[0].designation, "module 0.5,\nsteel");
+        assert_eq!(cat.pinions[0].note, "two\r\nlines");
+        assert_eq!((cat.pinions[0].line, cat.pinions[1].line), (4, 8));
+        // A cell after the newline is placed on its own line.
+        let msg = Catalogue::from_csv(Path::new("c.csv"), &csv.replace(",12,", ",y,")).unwrap_err();
+        assert!(
+            msg.to_string().starts_with("c.csv:5:12: pinion.teeth = y"),
+            "{msg}"
+        );
     }
 }
