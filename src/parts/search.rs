@@ -841,6 +841,10 @@ fn group_by<K: PartialEq + Copy>(
 /// `material` with the piston at `placement`. `ideal`, when given, is re-simulated with the
 /// model's rules and the gap reported. Errors only on unusable input (no tube of the material,
 /// no cylinder, no pinion or rack, bad options); "nothing feasible" is a report with no winner.
+///
+/// The stages of the module docs, in order: deduplicate and prune (`Search::combos`), the best
+/// pressure at each length and the length (`Search::scan`, `Search::polish`), then rank and
+/// re-simulate the winner (`Search::ranked`, `Search::winner`).
 pub fn search(
     p: &Params,
     catalogue: &Catalogue,
@@ -852,54 +856,139 @@ pub fn search(
     opts.validate()?;
     opts.sim.check(p, "search option sim.dt_s")?;
     let start = Instant::now();
-    let origin = &catalogue.origin;
-    let tubes: Vec<usize> = (0..catalogue.tubes.len())
-        .filter(|&i| catalogue.tubes[i].material == material)
-        .collect();
-    if tubes.is_empty() {
-        return Err(Error::Input(format!(
-            "{origin}: no tube of material {material}; add a [[tube]] with material = \
-             \"{material}\" (in a CSV catalogue: a row with kind = tube and that material)"
-        )));
-    }
-    for (what, n) in [
-        ("cylinder", catalogue.cylinders.len()),
-        ("pinion", catalogue.pinions.len()),
-        ("rack", catalogue.racks.len()),
-    ] {
-        if n == 0 {
-            return Err(Error::Input(format!(
-                "{origin}: no {what} in the catalogue; add at least one [[{what}]] (in a CSV \
-                 catalogue: a row with kind = {what})"
-            )));
-        }
-    }
-
+    let s = Search {
+        p,
+        catalogue,
+        material,
+        placement,
+        opts,
+    };
+    let tubes = s.tubes()?;
     let mut stats = SearchStats {
         combinations: tubes.len() * catalogue.cylinders.len() * catalogue.pinions.len(),
         ..SearchStats::default()
     };
-    let tube_groups = group_by(tubes.iter().map(|&i| {
-        let t = &catalogue.tubes[i];
-        (i, tube_key(t, p), price_or_inf(t.price_usd_per_m))
-    }));
-    let cyl_groups = group_by(
-        catalogue
-            .cylinders
-            .iter()
-            .enumerate()
-            .map(|(i, c)| (i, cylinder_key(c, p), price_or_inf(c.price_usd))),
-    );
-    let pinion_groups = group_by(
-        catalogue
-            .pinions
-            .iter()
-            .enumerate()
-            .map(|(i, g)| (i, g.pitch_radius_m().to_bits(), price_or_inf(g.price_usd))),
-    );
+    let combos = s.combos(&tubes, &mut stats);
+    stats.simulated = combos.len();
+    let scans = s.scan(&combos, &mut stats);
+    let polished = s.polish(&combos, &scans, &mut stats);
+    let ranked = s.ranked(&combos, polished);
+    let top = ranked
+        .iter()
+        .take(opts.keep_top)
+        .map(|(i, pt)| s.candidate(&combos[*i], pt))
+        .collect();
+    let best = ranked
+        .first()
+        .map(|(i, pt)| s.winner(&combos[*i], pt, ideal, &mut stats.kernel_runs));
+    stats.elapsed_s = start.elapsed().as_secs_f64();
+    Ok(SearchReport {
+        material,
+        placement,
+        best,
+        top,
+        stats,
+    })
+}
 
-    // The cheapest (pinion, rack) pair of a pinion group whose rack covers `stroke`.
-    let drive = |members: &[usize], stroke: f64| -> Option<(usize, usize, f64)> {
+/// The inputs every stage of one [`search()`] reads.
+struct Search<'a> {
+    p: &'a Params,
+    catalogue: &'a Catalogue,
+    material: Material,
+    placement: Placement,
+    opts: &'a SearchOptions,
+}
+
+impl Search<'_> {
+    /// The catalogue's tubes of the material (indices), after checking that every kind of part
+    /// is there.
+    fn tubes(&self) -> Result<Vec<usize>> {
+        let (catalogue, material) = (self.catalogue, self.material);
+        let origin = &catalogue.origin;
+        let tubes: Vec<usize> = (0..catalogue.tubes.len())
+            .filter(|&i| catalogue.tubes[i].material == material)
+            .collect();
+        if tubes.is_empty() {
+            return Err(Error::Input(format!(
+                "{origin}: no tube of material {material}; add a [[tube]] with material = \
+                 \"{material}\" (in a CSV catalogue: a row with kind = tube and that material)"
+            )));
+        }
+        for (what, n) in [
+            ("cylinder", catalogue.cylinders.len()),
+            ("pinion", catalogue.pinions.len()),
+            ("rack", catalogue.racks.len()),
+        ] {
+            if n == 0 {
+                return Err(Error::Input(format!(
+                    "{origin}: no {what} in the catalogue; add at least one [[{what}]] (in a \
+                     CSV catalogue: a row with kind = {what})"
+                )));
+            }
+        }
+        Ok(tubes)
+    }
+
+    /// Stages 1 and 2: one combination per physically distinct tube x cylinder x pinion (the
+    /// cheapest parts of each, with the cheapest rack that covers the stroke), those that fail
+    /// a closed-form check counted in `stats.rejected` and dropped.
+    fn combos(&self, tubes: &[usize], stats: &mut SearchStats) -> Vec<Combo> {
+        let (p, catalogue) = (self.p, self.catalogue);
+        let tube_groups = group_by(tubes.iter().map(|&i| {
+            let t = &catalogue.tubes[i];
+            (i, tube_key(t, p), price_or_inf(t.price_usd_per_m))
+        }));
+        let cyl_groups = group_by(
+            catalogue
+                .cylinders
+                .iter()
+                .enumerate()
+                .map(|(i, c)| (i, cylinder_key(c, p), price_or_inf(c.price_usd))),
+        );
+        let pinion_groups = group_by(
+            catalogue
+                .pinions
+                .iter()
+                .enumerate()
+                .map(|(i, g)| (i, g.pitch_radius_m().to_bits(), price_or_inf(g.price_usd))),
+        );
+        let mut combos = Vec::new();
+        for (_, tm) in &tube_groups {
+            let ti = tm[0];
+            for (_, cm) in &cyl_groups {
+                let ci = cm[0];
+                let cyl = &catalogue.cylinders[ci];
+                for (_, gm) in &pinion_groups {
+                    stats.distinct += 1;
+                    let Some((gi, ri, drive_price)) = self.drive(gm, cyl.stroke_m) else {
+                        *stats.rejected.entry(Reject::NoRack.name()).or_default() += 1;
+                        continue;
+                    };
+                    let tube = &catalogue.tubes[ti];
+                    let pinion = &catalogue.pinions[gi];
+                    let assembly = Assembly::new(p, tube, cyl, pinion, self.placement);
+                    if let Err(r) = assembly.check_geometry(p) {
+                        *stats.rejected.entry(r.name()).or_default() += 1;
+                        continue;
+                    }
+                    combos.push(Combo {
+                        tube: ti,
+                        cylinder: ci,
+                        pinion: gi,
+                        rack: ri,
+                        assembly,
+                        price: drive_price + price_or_inf(cyl.price_usd),
+                    });
+                }
+            }
+        }
+        combos
+    }
+
+    /// The cheapest (pinion, rack, price) of a pinion group whose rack covers `stroke`.
+    fn drive(&self, members: &[usize], stroke: f64) -> Option<(usize, usize, f64)> {
+        let catalogue = self.catalogue;
         let mut best: Option<(usize, usize, f64)> = None;
         for &gi in members {
             let g = &catalogue.pinions[gi];
@@ -913,139 +1002,133 @@ pub fn search(
             }
         }
         best
-    };
-
-    let mut combos = Vec::new();
-    for (_, tm) in &tube_groups {
-        let ti = tm[0];
-        for (_, cm) in &cyl_groups {
-            let ci = cm[0];
-            let cyl = &catalogue.cylinders[ci];
-            for (_, gm) in &pinion_groups {
-                stats.distinct += 1;
-                let Some((gi, ri, drive_price)) = drive(gm, cyl.stroke_m) else {
-                    *stats.rejected.entry(Reject::NoRack.name()).or_default() += 1;
-                    continue;
-                };
-                let tube = &catalogue.tubes[ti];
-                let assembly = Assembly::new(p, tube, cyl, &catalogue.pinions[gi], placement);
-                if let Err(r) = assembly.check_geometry(p) {
-                    *stats.rejected.entry(r.name()).or_default() += 1;
-                    continue;
-                }
-                combos.push(Combo {
-                    tube: ti,
-                    cylinder: ci,
-                    pinion: gi,
-                    rack: ri,
-                    assembly,
-                    price: drive_price + price_or_inf(cyl.price_usd),
-                });
-            }
-        }
     }
-    stats.simulated = combos.len();
 
-    let scan_ctx = Ctx::new(
-        p,
-        opts,
-        SimOptions {
+    /// Stage 4, the scan: every combination at `length_points` lengths with the scan's step
+    /// and tolerance (in parallel, in catalogue order), feasible and infeasible ones counted.
+    fn scan(&self, combos: &[Combo], stats: &mut SearchStats) -> Vec<ScanResult> {
+        let opts = self.opts;
+        let sim = SimOptions {
             dt_s: opts.sim.dt_s * opts.scan_dt_factor,
             ..opts.sim
-        },
-        opts.scan_pressure_tol_pa,
-    );
-    let ctx = Ctx::new(p, opts, opts.sim, opts.pressure_tol_pa);
-    let scans: Vec<ScanResult> = combos
-        .par_iter()
-        .map(|c| scan(&scan_ctx, &c.assembly))
-        .collect();
-    stats.kernel_runs += scans.iter().map(|s| s.runs).sum::<u64>();
-    for s in &scans {
-        match (&s.best, s.fail) {
-            (Some(_), _) => stats.feasible += 1,
-            (None, f) => {
-                *stats
-                    .infeasible
-                    .entry(f.unwrap_or(Fail::Other).name())
-                    .or_default() += 1
+        };
+        let ctx = Ctx::new(self.p, opts, sim, opts.scan_pressure_tol_pa);
+        let scans: Vec<ScanResult> = combos.par_iter().map(|c| scan(&ctx, &c.assembly)).collect();
+        stats.kernel_runs += scans.iter().map(|s| s.runs).sum::<u64>();
+        for s in &scans {
+            match (&s.best, s.fail) {
+                (Some(_), _) => stats.feasible += 1,
+                (None, f) => {
+                    *stats
+                        .infeasible
+                        .entry(f.unwrap_or(Fail::Other).name())
+                        .or_default() += 1
+                }
             }
+        }
+        scans
+    }
+
+    /// Stage 4, the polish: the scan's best `min_polished` and every combination within
+    /// `polish_window_s` of the scan's best, each polished at the normal step and tolerance.
+    /// Returns (combination, its polished best point) in the polish order.
+    fn polish(
+        &self,
+        combos: &[Combo],
+        scans: &[ScanResult],
+        stats: &mut SearchStats,
+    ) -> Vec<(usize, Option<Point>)> {
+        let opts = self.opts;
+        let mut order: Vec<usize> = (0..combos.len())
+            .filter(|&i| scans[i].best.is_some())
+            .collect();
+        let t_of = |i: usize| scans[i].best.map_or(f64::INFINITY, |b| b.t_finish_s);
+        order.sort_by(|&a, &b| t_of(a).total_cmp(&t_of(b)).then(a.cmp(&b)));
+        let polish_set: Vec<usize> = match order.first() {
+            Some(&first) => {
+                let cut = t_of(first) + opts.polish_window_s;
+                order
+                    .iter()
+                    .enumerate()
+                    .filter(|(rank, &i)| *rank < opts.min_polished || t_of(i) <= cut)
+                    .map(|(_, &i)| i)
+                    .collect()
+            }
+            None => Vec::new(),
+        };
+        stats.polished = polish_set.len();
+        let ctx = Ctx::new(self.p, opts, opts.sim, opts.pressure_tol_pa);
+        let polished: Vec<(usize, Option<Point>, u64)> = polish_set
+            .par_iter()
+            .map(|&i| {
+                let start = scans[i].best.expect("feasible");
+                let (pt, runs) = polish(&ctx, &combos[i].assembly, start);
+                (i, pt, runs)
+            })
+            .collect();
+        stats.kernel_runs += polished.iter().map(|x| x.2).sum::<u64>();
+        polished.into_iter().map(|(i, pt, _)| (i, pt)).collect()
+    }
+
+    /// Stage 5, the ranking: the polished points, fastest first, then cheapest, then in
+    /// catalogue order.
+    fn ranked(
+        &self,
+        combos: &[Combo],
+        polished: Vec<(usize, Option<Point>)>,
+    ) -> Vec<(usize, Point)> {
+        let mut ranked: Vec<(usize, Point)> = polished
+            .into_iter()
+            .filter_map(|(i, pt)| pt.map(|pt| (i, pt)))
+            .collect();
+        ranked.sort_by(|a, b| {
+            a.1.t_finish_s
+                .total_cmp(&b.1.t_finish_s)
+                .then(combos[a.0].price.total_cmp(&combos[b.0].price))
+                .then(a.0.cmp(&b.0))
+        });
+        ranked
+    }
+
+    /// A ranked combination as a runner-up row.
+    fn candidate(&self, c: &Combo, pt: &Point) -> Candidate {
+        let catalogue = self.catalogue;
+        Candidate {
+            tube: catalogue.tubes[c.tube].describe(),
+            cylinder: catalogue.cylinders[c.cylinder].describe(),
+            pinion: catalogue.pinions[c.pinion].describe(),
+            tank_length_m: pt.tank_length_m,
+            p0_gauge_pa: pt.p0_gauge_pa,
+            t_finish_s: pt.t_finish_s,
+            limit: pt.limit,
         }
     }
 
-    // Which combinations to polish: the scan's best few and everything near the scan's best.
-    let mut order: Vec<usize> = (0..combos.len())
-        .filter(|&i| scans[i].best.is_some())
-        .collect();
-    let t_of = |i: usize| scans[i].best.map_or(f64::INFINITY, |b| b.t_finish_s);
-    order.sort_by(|&a, &b| t_of(a).total_cmp(&t_of(b)).then(a.cmp(&b)));
-    let polish_set: Vec<usize> = match order.first() {
-        Some(&first) => {
-            let cut = t_of(first) + opts.polish_window_s;
-            order
-                .iter()
-                .enumerate()
-                .filter(|(rank, &i)| *rank < opts.min_polished || t_of(i) <= cut)
-                .map(|(_, &i)| i)
-                .collect()
-        }
-        None => Vec::new(),
-    };
-    stats.polished = polish_set.len();
-    let polished: Vec<(usize, Option<Point>, u64)> = polish_set
-        .par_iter()
-        .map(|&i| {
-            let start = scans[i].best.expect("feasible");
-            let (pt, runs) = polish(&ctx, &combos[i].assembly, start);
-            (i, pt, runs)
-        })
-        .collect();
-    stats.kernel_runs += polished.iter().map(|x| x.2).sum::<u64>();
-
-    let mut ranked: Vec<(usize, Point)> = polished
-        .iter()
-        .filter_map(|(i, pt, _)| pt.map(|pt| (*i, pt)))
-        .collect();
-    ranked.sort_by(|a, b| {
-        a.1.t_finish_s
-            .total_cmp(&b.1.t_finish_s)
-            .then(combos[a.0].price.total_cmp(&combos[b.0].price))
-            .then(a.0.cmp(&b.0))
-    });
-    let top: Vec<Candidate> = ranked
-        .iter()
-        .take(opts.keep_top)
-        .map(|(i, pt)| {
-            let c = &combos[*i];
-            Candidate {
-                tube: catalogue.tubes[c.tube].describe(),
-                cylinder: catalogue.cylinders[c.cylinder].describe(),
-                pinion: catalogue.pinions[c.pinion].describe(),
-                tank_length_m: pt.tank_length_m,
-                p0_gauge_pa: pt.p0_gauge_pa,
-                t_finish_s: pt.t_finish_s,
-                limit: pt.limit,
-            }
-        })
-        .collect();
-
-    let best = ranked.first().map(|(i, pt)| {
-        let c = &combos[*i];
-        stats.kernel_runs += 1;
+    /// Stage 5, the winner: re-simulated with [`Assembly::evaluate`] (and at the slow corner
+    /// under the robust objective), compared with the ideal optimum if given.
+    fn winner(
+        &self,
+        c: &Combo,
+        pt: &Point,
+        ideal: Option<&Design>,
+        kernel_runs: &mut u64,
+    ) -> RealisticTrain {
+        let (p, catalogue, opts) = (self.p, self.catalogue, self.opts);
+        *kernel_runs += 1;
         let evaluation = c
             .assembly
             .evaluate(p, pt.tank_length_m, pt.p0_gauge_pa, &opts.sim);
         let ideal = ideal.map(|d| ideal_gap(p, d, &evaluation, &opts.sim));
         let worst_case = opts.uncertainty.map(|u| {
-            stats.kernel_runs += 1;
+            *kernel_runs += 1;
             let slow = u.corner_params(p, Corner::Slow);
             let setting = u.corner_pressure(Corner::Slow, pt.p0_gauge_pa);
             c.assembly
                 .evaluate(&slow, pt.tank_length_m, setting, &opts.sim)
         });
         RealisticTrain {
-            material,
-            placement,
+            material: self.material,
+            placement: self.placement,
             parts: Parts {
                 tube: catalogue.tubes[c.tube].clone(),
                 cylinder: catalogue.cylinders[c.cylinder].clone(),
@@ -1063,15 +1146,7 @@ pub fn search(
             sim: opts.sim,
             catalogue: catalogue.origin.clone(),
         }
-    });
-    stats.elapsed_s = start.elapsed().as_secs_f64();
-    Ok(SearchReport {
-        material,
-        placement,
-        best,
-        top,
-        stats,
-    })
+    }
 }
 
 fn ideal_gap(p: &Params, d: &Design, real: &Evaluation, sim: &SimOptions) -> IdealGap {
