@@ -154,34 +154,34 @@ impl PartsList {
 
     /// The list as a markdown table, with a total row and a note on estimates and gaps.
     pub fn to_markdown(&self) -> String {
-        let cell = |s: &str| {
-            if s.is_empty() {
-                "-".to_string()
-            } else {
-                s.replace('|', "\\|")
-            }
-        };
+        let cell = |s: &str| if s.is_empty() { "-" } else { s }.to_string();
         let price = |p: Option<f64>, est: bool| match p {
             Some(v) if est => format!("~{v:.2} (est.)"),
             Some(v) => format!("{v:.2}"),
             None => "-".into(),
         };
-        let mut s = String::from(
-            "| part | size | vendor | part number | qty | price (USD) | source |\n\
-             |---|---|---|---|---:|---:|---|\n",
-        );
+        let header = [
+            "part",
+            "size",
+            "vendor",
+            "part number",
+            "qty",
+            "price (USD)",
+            "source",
+        ];
+        let mut t = Table::new(&header).right_align(4).right_align(5);
         for r in &self.rows {
-            s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {} |\n",
+            t.row([
                 cell(&r.part),
                 cell(&r.size),
                 cell(&r.vendor),
                 cell(&r.part_number),
-                r.quantity,
+                r.quantity.to_string(),
                 price(r.price_usd, r.price_is_estimate),
-                cell(&r.source)
-            ));
+                cell(&r.source),
+            ]);
         }
+        let mut s = t.to_markdown();
         s.push_str(&format!(
             "| **total** | | | | | **{}** | |\n",
             price(Some(self.total_usd), self.total_is_estimate)
@@ -274,13 +274,9 @@ pub fn summary_table(reports: &[SearchReport]) -> Table {
 /// The searches as a markdown table: the fastest realistic train of each material and
 /// placement.
 pub fn summary_markdown(reports: &[SearchReport]) -> String {
-    let mut s = format!(
-        "| {} |\n|{}\n",
-        SUMMARY_HEADER.join(" | "),
-        "---|".repeat(SUMMARY_HEADER.len())
-    );
+    let mut t = Table::new(&SUMMARY_HEADER);
     for row in summary_rows(reports) {
-        s.push_str(&format!("| {} |\n", row.join(" | ")));
+        t.row(row);
     }
-    s
+    t.to_markdown()
 }

@@ -23,7 +23,8 @@ use serde::Serialize;
 use super::search::{Limit, RealisticTrain};
 use super::{PSI_PA, RULE_MAX_GAUGE_PA};
 use crate::model::{Constraint, Params};
-use crate::sim::Evaluation;
+use crate::view::table::fixed;
+use crate::view::Table;
 
 /// Settings of the robustness analysis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -158,10 +159,28 @@ impl RealisticTrain {
     /// The pressure window, a recommended gauge setting and the C_r / C_d sensitivity (see the
     /// module docs). `p` must be the parameters the train was searched with.
     pub fn robustness(&self, p: &Params, opts: &RobustnessOptions) -> Robustness {
-        let eval = |params: &Params, x: f64| -> Evaluation { self.evaluate_at(params, x) };
-        let finishes = |e: &Evaluation| !e.violations.contains(Constraint::Finish);
-        let no_slip = |e: &Evaluation| !e.violations.contains(Constraint::WheelSlip);
-        let on_track = |e: &Evaluation| !e.violations.contains(Constraint::TrackEnd);
+        let window = self.window(p, opts);
+        let recommended = self.setting(p, opts, &window);
+        let statement = statement(p, &window, &recommended, opts.gauge_error_pa);
+        let at_pressure = if recommended.robust {
+            recommended.gauge_pa
+        } else {
+            self.p0_gauge_pa
+        };
+        Robustness {
+            window,
+            gauge_error_pa: opts.gauge_error_pa,
+            recommended,
+            statement,
+            sensitivity_pressure_pa: at_pressure,
+            sensitivity: self.sensitivity(p, opts.coefficient_change, at_pressure),
+        }
+    }
+
+    /// The window: from where the train first reaches the finish (bisection up from the
+    /// no-start pressure) to the first of the pressure rule, the slip limit and the track end.
+    fn window(&self, p: &Params, opts: &RobustnessOptions) -> PressureWindow {
+        let works = |x: f64, c: Constraint| !self.evaluate_at(p, x).violations.contains(c);
         let p_op = self.p0_gauge_pa;
         let tol = opts.tol_pa;
 
@@ -169,7 +188,9 @@ impl RealisticTrain {
         let d = self.assembly.derived(p, self.tank_length_m, p_op);
         let apg = d.piston_area_m2 * d.gear_ratio;
         let no_start = p.rolling_resistance * d.mass_kg * p.gravity_m_s2 / apg;
-        let lo = edge(p_op, no_start.min(p_op), tol, |x| finishes(&eval(p, x)));
+        let lo = edge(p_op, no_start.min(p_op), tol, |x| {
+            works(x, Constraint::Finish)
+        });
 
         // Upper edge: the rule, the slip limit, the track end.
         let (mut hi, mut hi_limit) = (opts.max_gauge_pa, Limit::PressureRule);
@@ -178,23 +199,27 @@ impl RealisticTrain {
             hi_limit = Limit::WheelSlip;
         }
         hi = hi.max(p_op);
-        let e_hi = eval(p, hi);
-        if !no_slip(&e_hi) {
-            hi = edge(p_op, hi, tol, |x| no_slip(&eval(p, x)));
+        if !works(hi, Constraint::WheelSlip) {
+            hi = edge(p_op, hi, tol, |x| works(x, Constraint::WheelSlip));
             hi_limit = Limit::WheelSlip;
         }
-        if !on_track(&eval(p, hi)) {
-            hi = edge(p_op, hi, tol, |x| on_track(&eval(p, x)));
+        if !works(hi, Constraint::TrackEnd) {
+            hi = edge(p_op, hi, tol, |x| works(x, Constraint::TrackEnd));
             hi_limit = Limit::TrackEnd;
         }
-        let window = PressureWindow {
+        PressureWindow {
             lo_pa: lo,
             hi_pa: hi,
             lo_limit: Limit::Finish,
             hi_limit,
-        };
+        }
+    }
 
-        // The setting.
+    /// The recommended setting (the fastest one whose error band fits the window, rounded
+    /// down when it still fits; the window's middle when none fits) and the runs at it and at
+    /// the ends of its band.
+    fn setting(&self, p: &Params, opts: &RobustnessOptions, window: &PressureWindow) -> Setting {
+        let (lo, hi) = (window.lo_pa, window.hi_pa);
         let err = opts.gauge_error_pa;
         let robust = window.width_pa() >= 2.0 * err;
         let gauge = if robust {
@@ -212,10 +237,10 @@ impl RealisticTrain {
         } else {
             0.5 * (lo + hi)
         };
-        let at = eval(p, gauge);
-        let low = eval(p, gauge - err);
-        let high = eval(p, gauge + err);
-        let recommended = Setting {
+        let at = self.evaluate_at(p, gauge);
+        let low = self.evaluate_at(p, gauge - err);
+        let high = self.evaluate_at(p, gauge + err);
+        Setting {
             gauge_pa: gauge,
             gauge_kpa: gauge / 1e3,
             gauge_psi: gauge / PSI_PA,
@@ -225,67 +250,11 @@ impl RealisticTrain {
             x_stop_m: at.outcome.x_stop_m,
             t_finish_low_s: low.outcome.t_finish_s,
             x_stop_high_m: high.outcome.x_stop_m,
-        };
-        let span = format!(
-            "The train works from {} ({}; any lower and {}) to {} ({}; any higher and {})",
-            kpa(lo),
-            psi(lo),
-            "it does not reach the finish",
-            kpa(hi),
-            psi(hi),
-            match hi_limit {
-                Limit::WheelSlip => "the wheels slip",
-                Limit::TrackEnd => "it runs off the end of the track",
-                _ => "the 30 psig rule is broken",
-            }
-        );
-        let mut statement = if robust {
-            format!(
-                "{span}: {} wide. Set the gauge to {} ({}): a reading off by up to {} keeps the \
-                 pressure inside the window; finish in {} s ({} s if the true pressure is {} \
-                 lower).",
-                psi(window.width_pa()),
-                kpa(gauge),
-                psi(gauge),
-                psi(err),
-                fmt_opt(at.outcome.t_finish_s),
-                fmt_opt(low.outcome.t_finish_s),
-                psi(err)
-            )
-        } else {
-            format!(
-                "{span}: only {} wide, narrower than the {} a gauge read to within {} needs, \
-                 so no setting is safe against that error. Aim for the middle, {} ({}), which \
-                 tolerates a reading error of {}.",
-                psi(window.width_pa()),
-                psi(2.0 * err),
-                psi(err),
-                kpa(gauge),
-                psi(gauge),
-                psi(0.5 * window.width_pa())
-            )
-        };
-
-        let range = p.bounds.p0_gauge_pa;
-        if !recommended.inside_table2 {
-            let inside = (lo.max(range.lo), hi.min(range.hi));
-            let within = if inside.0 <= inside.1 {
-                format!("works only from {} to {}", kpa(inside.0), kpa(inside.1))
-            } else {
-                "does not work at all".to_string()
-            };
-            statement.push_str(&format!(
-                " Note: {} lies outside Table 2's design range {} to {}; inside that range the \
-                 train {within}.",
-                kpa(gauge),
-                kpa(range.lo),
-                kpa(range.hi),
-            ));
         }
+    }
 
-        // Sensitivity to C_r and C_d.
-        let at_pressure = if robust { gauge } else { p_op };
-        let change = opts.coefficient_change;
+    /// The train at `at_pressure` with C_r and C_d each `change` higher and lower.
+    fn sensitivity(&self, p: &Params, change: f64, at_pressure: f64) -> Vec<Sensitivity> {
         let pct = format!("{:.0}%", 100.0 * change);
         let cases: [(String, f64, f64); 5] = [
             ("nominal".into(), 1.0, 1.0),
@@ -299,7 +268,7 @@ impl RealisticTrain {
             let mut q = p.clone();
             q.rolling_resistance *= fr;
             q.drag_coefficient *= fd;
-            let e = eval(&q, at_pressure);
+            let e = self.evaluate_at(&q, at_pressure);
             let (t0, x0) = sensitivity
                 .first()
                 .map_or((e.outcome.t_finish_s, e.outcome.x_stop_m), |n| {
@@ -318,55 +287,108 @@ impl RealisticTrain {
                 violations: e.violations.names(),
             });
         }
-        Robustness {
-            window,
-            gauge_error_pa: err,
-            recommended,
-            statement,
-            sensitivity_pressure_pa: at_pressure,
-            sensitivity,
-        }
+        sensitivity
     }
 }
 
-fn fmt_opt(t: Option<f64>) -> String {
-    t.map_or_else(|| "-".into(), |t| format!("{t:.3}"))
+/// The report's sentences on the window and the setting, and a note when the setting lies
+/// outside Table 2.
+fn statement(p: &Params, window: &PressureWindow, setting: &Setting, err: f64) -> String {
+    let (lo, hi, gauge) = (window.lo_pa, window.hi_pa, setting.gauge_pa);
+    let span = format!(
+        "The train works from {} ({}; any lower and {}) to {} ({}; any higher and {})",
+        kpa(lo),
+        psi(lo),
+        "it does not reach the finish",
+        kpa(hi),
+        psi(hi),
+        match window.hi_limit {
+            Limit::WheelSlip => "the wheels slip",
+            Limit::TrackEnd => "it runs off the end of the track",
+            _ => "the 30 psig rule is broken",
+        }
+    );
+    let mut statement = if setting.robust {
+        format!(
+            "{span}: {} wide. Set the gauge to {} ({}): a reading off by up to {} keeps the \
+             pressure inside the window; finish in {} s ({} s if the true pressure is {} \
+             lower).",
+            psi(window.width_pa()),
+            kpa(gauge),
+            psi(gauge),
+            psi(err),
+            fixed(setting.t_finish_s, 3),
+            fixed(setting.t_finish_low_s, 3),
+            psi(err)
+        )
+    } else {
+        format!(
+            "{span}: only {} wide, narrower than the {} a gauge read to within {} needs, so no \
+             setting is safe against that error. Aim for the middle, {} ({}), which tolerates \
+             a reading error of {}.",
+            psi(window.width_pa()),
+            psi(2.0 * err),
+            psi(err),
+            kpa(gauge),
+            psi(gauge),
+            psi(0.5 * window.width_pa())
+        )
+    };
+    let range = p.bounds.p0_gauge_pa;
+    if !setting.inside_table2 {
+        let inside = (lo.max(range.lo), hi.min(range.hi));
+        let within = if inside.0 <= inside.1 {
+            format!("works only from {} to {}", kpa(inside.0), kpa(inside.1))
+        } else {
+            "does not work at all".to_string()
+        };
+        statement.push_str(&format!(
+            " Note: {} lies outside Table 2's design range {} to {}; inside that range the \
+             train {within}.",
+            kpa(gauge),
+            kpa(range.lo),
+            kpa(range.hi),
+        ));
+    }
+    statement
 }
 
 impl Robustness {
     /// The window, the setting and the sensitivity cases as markdown.
     pub fn to_markdown(&self) -> String {
         let w = &self.window;
-        let mut s = String::new();
-        s.push_str("| pressure | kPa | psi | limit |\n|---|---:|---:|---|\n");
-        s.push_str(&format!(
-            "| window low | {:.1} | {:.2} | {} |\n",
-            w.lo_pa / 1e3,
-            w.lo_pa / PSI_PA,
-            w.lo_limit.describe()
-        ));
-        s.push_str(&format!(
-            "| window high | {:.1} | {:.2} | {} |\n",
-            w.hi_pa / 1e3,
-            w.hi_pa / PSI_PA,
-            w.hi_limit.describe()
-        ));
         let r = &self.recommended;
-        s.push_str(&format!(
-            "| {} | {:.1} | {:.2} | {} |\n\n",
+        let mut t = Table::new(&["pressure", "kPa", "psi", "limit"])
+            .right_align(1)
+            .right_align(2);
+        for (what, pa, limit) in [
+            ("window low", w.lo_pa, w.lo_limit.describe()),
+            ("window high", w.hi_pa, w.hi_limit.describe()),
+        ] {
+            t.row([
+                what.to_string(),
+                format!("{:.1}", pa / 1e3),
+                format!("{:.2}", pa / PSI_PA),
+                limit.to_string(),
+            ]);
+        }
+        t.row([
             if r.robust {
                 "recommended gauge setting"
             } else {
                 "middle of the window (not robust)"
-            },
-            r.gauge_kpa,
-            r.gauge_psi,
+            }
+            .to_string(),
+            format!("{:.1}", r.gauge_kpa),
+            format!("{:.2}", r.gauge_psi),
             if r.robust {
                 format!("±{:.0} psi stays inside", self.gauge_error_pa / PSI_PA)
             } else {
                 "window narrower than 2 psi".into()
-            }
-        ));
+            },
+        ]);
+        let mut s = t.to_markdown();
+        s.push('\n');
         s.push_str(&self.statement);
         s.push_str("\n\n");
         s.push_str(&format!(
@@ -374,28 +396,35 @@ impl Robustness {
             self.sensitivity_pressure_pa / 1e3,
             self.sensitivity_pressure_pa / PSI_PA
         ));
-        s.push_str(
-            "| case | C_r | C_d | t_finish (s) | change (s) | x_stop (m) | change (m) | verdict |\n\
-             |---|---:|---:|---:|---:|---:|---:|---|\n",
-        );
+        let header = [
+            "case",
+            "C_r",
+            "C_d",
+            "t_finish (s)",
+            "change (s)",
+            "x_stop (m)",
+            "change (m)",
+            "verdict",
+        ];
+        let mut t = (1..=6).fold(Table::new(&header), Table::right_align);
         for c in &self.sensitivity {
-            s.push_str(&format!(
-                "| {} | {:.4} | {:.3} | {} | {} | {:.3} | {:+.3} | {} |\n",
-                c.case,
-                c.rolling_resistance,
-                c.drag_coefficient,
-                fmt_opt(c.t_finish_s),
+            t.row([
+                c.case.clone(),
+                format!("{:.4}", c.rolling_resistance),
+                format!("{:.3}", c.drag_coefficient),
+                fixed(c.t_finish_s, 3),
                 c.dt_finish_s
                     .map_or_else(|| "-".into(), |d| format!("{d:+.3}")),
-                c.x_stop_m,
-                c.dx_stop_m,
+                format!("{:.3}", c.x_stop_m),
+                format!("{:+.3}", c.dx_stop_m),
                 if c.feasible {
                     "feasible".to_string()
                 } else {
                     format!("fails: {}", c.violations.join(", "))
-                }
-            ));
+                },
+            ]);
         }
+        s.push_str(&t.to_markdown());
         s
     }
 }
