@@ -20,7 +20,7 @@
 
 use serde::Serialize;
 
-use super::search::{Limit, RealisticTrain};
+use super::search::{bisect_edge, Limit, RealisticTrain};
 use super::{PSI_PA, RULE_MAX_GAUGE_PA};
 use crate::model::{Constraint, Params};
 use crate::view::table::fixed;
@@ -130,21 +130,10 @@ pub struct Robustness {
     pub sensitivity: Vec<Sensitivity>,
 }
 
-/// Moves `ok` (where `pred` holds) towards `bad` (where it fails) until they are `tol` apart;
-/// returns the last point that holds.
-fn edge(mut ok: f64, mut bad: f64, tol: f64, mut pred: impl FnMut(f64) -> bool) -> f64 {
-    for _ in 0..200 {
-        if (ok - bad).abs() <= tol {
-            break;
-        }
-        let mid = 0.5 * (ok + bad);
-        if pred(mid) {
-            ok = mid;
-        } else {
-            bad = mid;
-        }
-    }
-    ok
+/// The last point from `ok` towards `bad` where the train still satisfies `holds` (the
+/// search's bisection).
+fn edge(ok: f64, bad: f64, tol: f64, mut holds: impl FnMut(f64) -> bool) -> f64 {
+    bisect_edge(ok, (), bad, tol, |x| (holds(x), ())).0
 }
 
 fn kpa(p: f64) -> String {

@@ -314,7 +314,7 @@ impl<'a> Ctx<'a> {
             if slips(&lo) {
                 return Err(Fail::SlipsAtLowestPressure);
             }
-            let (pp, ee) = bisect_largest(floor, lo, cap, self.pressure_tol_pa, |x| {
+            let (pp, ee) = bisect_edge(floor, lo, cap, self.pressure_tol_pa, |x| {
                 let e = run(slip, x, runs);
                 (!slips(&e), e)
             });
@@ -391,7 +391,7 @@ impl<'a> Ctx<'a> {
             if !ok(&lo) {
                 return Err(Fail::SlipsAtLowestPressure);
             }
-            let (pp, ee) = bisect_largest(range.lo, lo, cap, self.pressure_tol_pa, |x| {
+            let (pp, ee) = bisect_edge(range.lo, lo, cap, self.pressure_tol_pa, |x| {
                 let e = self.eval(a, lt, x, runs);
                 (ok(&e), e)
             });
@@ -434,29 +434,30 @@ impl<'a> Ctx<'a> {
     }
 }
 
-/// The largest `x` in `[lo, hi]` with `pred(x)` true, given `pred(lo)` true (its evaluation
-/// `e_lo`) and `pred(hi)` false: bisection to `tol`. Returns `x` and its evaluation.
-pub(crate) fn bisect_largest<E>(
-    mut lo: f64,
-    mut e_lo: E,
-    mut hi: f64,
+/// Bisection between `ok`, where `pred` holds (its evaluation `e_ok`), and `bad`, where it
+/// fails, on either side: moves them together until they are `tol` apart and returns the last
+/// point that holds and its evaluation (the largest `x` that holds when `ok < bad`).
+pub(crate) fn bisect_edge<E>(
+    mut ok: f64,
+    mut e_ok: E,
+    mut bad: f64,
     tol: f64,
     mut pred: impl FnMut(f64) -> (bool, E),
 ) -> (f64, E) {
     for _ in 0..200 {
-        if hi - lo <= tol {
+        if (ok - bad).abs() <= tol {
             break;
         }
-        let mid = 0.5 * (lo + hi);
-        let (ok, e) = pred(mid);
-        if ok {
-            lo = mid;
-            e_lo = e;
+        let mid = 0.5 * (ok + bad);
+        let (holds, e) = pred(mid);
+        if holds {
+            ok = mid;
+            e_ok = e;
         } else {
-            hi = mid;
+            bad = mid;
         }
     }
-    (lo, e_lo)
+    (ok, e_ok)
 }
 
 /// Root of an increasing `g` on `[a, b]` with `g(a) <= 0 < g(b)` by the Illinois variant of
@@ -1202,9 +1203,11 @@ mod tests {
     }
 
     #[test]
-    fn bisection_finds_the_largest_point_that_passes() {
-        let (x, _) = bisect_largest(0.0, (), 10.0, 1e-9, |x| (x <= 3.5, ()));
+    fn bisection_finds_the_last_point_that_passes_from_either_side() {
+        let (x, _) = bisect_edge(0.0, (), 10.0, 1e-9, |x| (x <= 3.5, ()));
         assert!((x - 3.5).abs() < 1e-8 && x <= 3.5);
+        let (x, _) = bisect_edge(10.0, (), 0.0, 1e-9, |x| (x >= 3.5, ()));
+        assert!((x - 3.5).abs() < 1e-8 && x >= 3.5);
     }
 
     #[test]
