@@ -8,6 +8,9 @@
 //! - behind: H = 2 r_w + 2 r_o, L = L_t + L_p; underneath: H = 2 r_w + 2 r_p + 2 r_o,
 //!   L = max(L_t, L_p); W = 2 r_o
 
+/// One pound per square inch in pascals (the handout's pressure rule and the gauge are in psi).
+pub const PSI_PA: f64 = 6894.757293168361;
+
 mod constraints;
 mod design;
 mod params;

@@ -44,8 +44,7 @@ pub use search::{
 use crate::model::{Derived, Design, Material, Params, Physical, Placement, Var};
 use crate::sim::{evaluate_derived, record_derived, Evaluation, SimOptions, Trajectory};
 
-/// One pound per square inch in pascals.
-pub const PSI_PA: f64 = 6894.757293168361;
+pub use crate::model::PSI_PA;
 
 /// The competition's tank pressure rule: at most 30 psig (Pa, gauge).
 pub const RULE_MAX_GAUGE_PA: f64 = 30.0 * PSI_PA;

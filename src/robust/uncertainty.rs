@@ -41,8 +41,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::model::{Params, Range};
 
-/// One psi in pascals.
-pub const PSI_PA: f64 = 6894.757293168361;
+pub use crate::model::PSI_PA;
 
 /// The largest relative coefficient error accepted (a coefficient must stay positive).
 pub const MAX_RELATIVE_ERROR: f64 = 0.9;
