@@ -7,9 +7,9 @@
 //! use trainsweep::{evaluate, view, Design, Params, SimOptions};
 //! let p = Params::default();
 //! let e = evaluate(&p, &Design::TABLE4, &SimOptions::default());
-//! let t = table::results_table(&e).render();
+//! let t = view::results_table(&e).render();
 //! assert!(t.contains("total mass of train") && t.contains("22.17283"));
-//! let notes = table::violation_notes(&e, &p);
+//! let notes = view::violation_notes(&e, &p);
 //! assert!(notes.iter().any(|n| n.contains("largest allowed 95050.7 Pa")));
 //! ```
 
