@@ -28,7 +28,7 @@
 //! has, so one binary runs on any x86-64 (and, through the portable path, anywhere else).
 
 #[cfg(target_arch = "x86_64")]
-use super::simd::{Avx2, Avx512, Sse2};
+use super::simd::{Avx2, Avx2Token, Avx512, Avx512Token, Sse2, Sse2Token};
 use super::simd::{Portable, Simd};
 use super::{coast_after, finish_evaluation, CoastMethod, Evaluation, SimOptions, Thrust, Train};
 use crate::model::{Derived, Design, Params};
@@ -83,11 +83,11 @@ impl KernelPath {
         match self {
             KernelPath::Portable => true,
             #[cfg(target_arch = "x86_64")]
-            KernelPath::Sse2 => true,
+            KernelPath::Sse2 => Sse2Token::detect().is_some(),
             #[cfg(target_arch = "x86_64")]
-            KernelPath::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            KernelPath::Avx2 => Avx2Token::detect().is_some(),
             #[cfg(target_arch = "x86_64")]
-            KernelPath::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            KernelPath::Avx512 => Avx512Token::detect().is_some(),
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }
@@ -229,6 +229,7 @@ struct Cut {
 /// coast and constraints.
 #[inline(always)]
 fn cut_many<V: Simd>(
+    tk: V::Token,
     p: &Params,
     designs: &[Design],
     opts: &SimOptions,
@@ -267,8 +268,8 @@ fn cut_many<V: Simd>(
             col[lane] = val;
         }
     }
-    let [x, v, a, x1, v1, q, b, s, kk, la, big_m, apg_patm] = g.map(|c| V::load(&c));
-    let k = V::splat;
+    let [x, v, a, x1, v1, q, b, s, kk, la, big_m, apg_patm] = g.map(|c| V::load(tk, &c));
+    let k = |c: f64| V::splat(tk, c);
     let (zero, one, half) = (k(0.0), k(1.0), k(0.5));
     let h = k(dt);
     let ode = Ode { q, b, s, kk };
@@ -276,7 +277,7 @@ fn cut_many<V: Simd>(
     // `hermite_fraction(x, v, x1, v1, dt, la)`.
     let span = x1.sub(x);
     let mut th = V::select(span.gt(zero), la.sub(x).div(span).clamp(zero, one), half);
-    let mut going = V::all();
+    let mut going = V::all(tk);
     for _ in 0..3 {
         let (t2, t3) = (th.mul(th), th.mul(th).mul(th));
         let pos = k(2.0)
@@ -308,7 +309,7 @@ fn cut_many<V: Simd>(
     let neg_at_lo = x.sub(la).lt(zero);
     let mut t = guess.clamp(zero, h);
     let mut root = t;
-    let mut going = V::all();
+    let mut going = V::all(tk);
     let tol = k(4.0 * f64::EPSILON).mul(h);
     for _ in 0..40 {
         let (xe, ve, _) = ode.rk4(x, v, a, t);
@@ -317,7 +318,10 @@ fn cut_many<V: Simd>(
         root = V::select(hit, t, root);
         going = V::and_not(going, hit);
         let neg = val.lt(zero);
-        let same = V::or(V::and(neg, neg_at_lo), V::and_not(V::not(neg), neg_at_lo));
+        let same = V::or(
+            V::and(neg, neg_at_lo),
+            V::and_not(V::not(tk, neg), neg_at_lo),
+        );
         lo = V::select(V::and(going, same), t, lo);
         hi = V::select(V::and_not(going, same), t, hi);
         let mut next = t.sub(val.div(der));
@@ -412,13 +416,15 @@ impl<V: Simd> Ode<V> {
     /// with a step length per lane.
     #[inline(always)]
     fn rk4(self, x: V, v: V, a: V, h: V) -> (V, V, V) {
-        self.rk4_with(x, v, a, h, V::splat(0.5).mul(h), h.div(V::splat(6.0)))
+        let tk = h.token();
+        let (h2, h6) = (V::splat(tk, 0.5).mul(h), h.div(V::splat(tk, 6.0)));
+        self.rk4_with(x, v, a, h, h2, h6)
     }
 
     /// [`Ode::rk4`] given `h2 = 0.5 h` and `h6 = h / 6` (the main loop's are computed once).
     #[inline(always)]
     fn rk4_with(self, x: V, v: V, a: V, h: V, h2: V, h6: V) -> (V, V, V) {
-        let two = V::splat(2.0);
+        let two = V::splat(h.token(), 2.0);
         let v2 = v.add(h2.mul(a));
         let a2 = self.accel_from(self.q.div(self.b.add(x.add(h2.mul(v)))), v2);
         let v3 = v.add(h2.mul(a2));
@@ -444,8 +450,8 @@ fn rk4_many<V: Simd, const U: usize>(
     a: &[V; U],
     (h, h2, h6): (V, V, V),
 ) -> [(V, V, V); U] {
-    let two = V::splat(2.0);
-    let z = V::splat(0.0);
+    let two = V::splat(h.token(), 2.0);
+    let z = V::splat(h.token(), 0.0);
     let (mut v2, mut p2, mut p3, mut a2) = ([z; U], [z; U], [z; U], [z; U]);
     let (mut v3, mut p4, mut a3, mut v4) = ([z; U], [z; U], [z; U], [z; U]);
     let (mut xe, mut ve) = ([z; U], [z; U]);
@@ -548,42 +554,79 @@ pub fn evaluate_many_with(
         }
         return;
     }
+    #[cfg(target_arch = "x86_64")]
+    const DETECTED: &str = "is_available detected the instruction set";
     match path {
-        KernelPath::Portable => run::<Portable<4>, 4>(p, designs, opts, out),
-        // SAFETY: `is_available` checked that the CPU has the instruction set.
+        KernelPath::Portable => run::<Portable<4>, 4>((), p, designs, opts, out),
         #[cfg(target_arch = "x86_64")]
-        KernelPath::Sse2 => unsafe { run_sse2(p, designs, opts, out) },
+        KernelPath::Sse2 => {
+            let tk = Sse2Token::detect().expect(DETECTED);
+            // SAFETY: `run_sse2` is compiled for SSE2, and the token proves this CPU has it.
+            unsafe { run_sse2(tk, p, designs, opts, out) }
+        }
         #[cfg(target_arch = "x86_64")]
-        KernelPath::Avx2 => unsafe { run_avx2(p, designs, opts, out) },
+        KernelPath::Avx2 => {
+            let tk = Avx2Token::detect().expect(DETECTED);
+            // SAFETY: `run_avx2` is compiled for AVX2, and the token proves this CPU has it.
+            unsafe { run_avx2(tk, p, designs, opts, out) }
+        }
         #[cfg(target_arch = "x86_64")]
-        KernelPath::Avx512 => unsafe { run_avx512(p, designs, opts, out) },
+        KernelPath::Avx512 => {
+            let tk = Avx512Token::detect().expect(DETECTED);
+            // SAFETY: `run_avx512` is compiled for AVX-512F, and the token proves this CPU has
+            // it.
+            unsafe { run_avx512(tk, p, designs, opts, out) }
+        }
         #[cfg(not(target_arch = "x86_64"))]
         _ => unreachable!("only the portable path is available here"),
     }
 }
 
+/// The SSE2 kernel: [`run`] compiled for SSE2, which the token proves this CPU has (calling it
+/// is `unsafe` only because of the `#[target_feature]`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "sse2")]
-unsafe fn run_sse2(p: &Params, designs: &[Design], opts: &SimOptions, out: &mut [Evaluation]) {
-    run::<Sse2, 8>(p, designs, opts, out)
+fn run_sse2(
+    tk: Sse2Token,
+    p: &Params,
+    designs: &[Design],
+    opts: &SimOptions,
+    out: &mut [Evaluation],
+) {
+    run::<Sse2, 8>(tk, p, designs, opts, out)
 }
 
+/// The AVX2 kernel: [`run`] compiled for AVX2, which the token proves this CPU has.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn run_avx2(p: &Params, designs: &[Design], opts: &SimOptions, out: &mut [Evaluation]) {
-    run::<Avx2, 4>(p, designs, opts, out)
+fn run_avx2(
+    tk: Avx2Token,
+    p: &Params,
+    designs: &[Design],
+    opts: &SimOptions,
+    out: &mut [Evaluation],
+) {
+    run::<Avx2, 4>(tk, p, designs, opts, out)
 }
 
+/// The AVX-512 kernel: [`run`] compiled for AVX-512F, which the token proves this CPU has.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn run_avx512(p: &Params, designs: &[Design], opts: &SimOptions, out: &mut [Evaluation]) {
-    run::<Avx512, 4>(p, designs, opts, out)
+fn run_avx512(
+    tk: Avx512Token,
+    p: &Params,
+    designs: &[Design],
+    opts: &SimOptions,
+    out: &mut [Evaluation],
+) {
+    run::<Avx512, 4>(tk, p, designs, opts, out)
 }
 
 /// The kernel over `U` vectors of `V::W` lanes (inlined into each path's function, so it is
 /// compiled for that path's instruction set).
 #[inline(always)]
 fn run<V: Simd, const U: usize>(
+    tk: V::Token,
     p: &Params,
     designs: &[Design],
     opts: &SimOptions,
@@ -602,11 +645,12 @@ fn run<V: Simd, const U: usize>(
     for lane in 0..n {
         feeder.refill(&mut lanes, lane, out);
     }
-    let (vdt, h2, h6) = (V::splat(dt), V::splat(0.5 * dt), V::splat(dt / 6.0));
-    let (zero, half, mw) = (V::splat(0.0), V::splat(0.5), V::splat(p.wheel_mass_kg));
-    let max_time = V::splat(p.max_time_s);
+    let k = |c: f64| V::splat(tk, c);
+    let (vdt, h2, h6) = (k(dt), k(0.5 * dt), k(dt / 6.0));
+    let (zero, half, mw) = (k(0.0), k(0.5), k(p.wheel_mass_kg));
+    let max_time = k(p.max_time_s);
     // A plain step must leave the count below the kernel's cap (`Thrust::advance` stops there).
-    let last_free_step = V::splat(f64::from(super::MAX_STEPS - 1));
+    let last_free_step = k(f64::from(super::MAX_STEPS - 1));
     let lane_bits = (1u64 << V::W) - 1;
     // A step's end, kept only for the lanes that leave the vector path.
     let (mut x1s, mut v1s, mut a1s, mut ft1s) = (
@@ -627,15 +671,15 @@ fn run<V: Simd, const U: usize>(
         let load = |lanes: &Lanes, k: usize| {
             let o = k * V::W;
             let ode = Ode {
-                q: V::load(&lanes.q.0[o..]),
-                b: V::load(&lanes.b.0[o..]),
-                s: V::load(&lanes.s.0[o..]),
-                kk: V::load(&lanes.kk.0[o..]),
+                q: V::load(tk, &lanes.q.0[o..]),
+                b: V::load(tk, &lanes.b.0[o..]),
+                s: V::load(tk, &lanes.s.0[o..]),
+                kk: V::load(tk, &lanes.kk.0[o..]),
             };
             let (x, v, a) = (
-                V::load(&lanes.x.0[o..]),
-                V::load(&lanes.v.0[o..]),
-                V::load(&lanes.a.0[o..]),
+                V::load(tk, &lanes.x.0[o..]),
+                V::load(tk, &lanes.v.0[o..]),
+                V::load(tk, &lanes.a.0[o..]),
             );
             (ode, x, v, a)
         };
@@ -676,20 +720,20 @@ fn run<V: Simd, const U: usize>(
                 ode.rk4_with(x, v, a, vdt, h2, h6)
             };
             let a1 = ode.accel_from(p1, v1);
-            let big_m = V::load(&l.big_m.0[o..]);
-            let apg_patm = V::load(&l.apg_patm.0[o..]);
+            let big_m = V::load(tk, &l.big_m.0[o..]);
+            let apg_patm = V::load(tk, &l.apg_patm.0[o..]);
             let ft1 = big_m.mul(p1).sub(apg_patm).sub(mw.mul(a1));
-            let t = V::load(&l.t.0[o..]);
+            let t = V::load(tk, &l.t.0[o..]);
             let t1 = t.add(vdt);
 
             // A plain step: still moving forward, inside the thrust stage (and before the
             // finish line) and the time limit, and every number finite (their sum is finite
             // only if each one is).
-            let x_end = V::load(&l.x_end.0[o..]);
+            let x_end = V::load(tk, &l.x_end.0[o..]);
             let mut plain = V::and(v1.gt(zero), x1.lt(x_end));
             plain = V::and(plain, V::and(max_time.ge(t1), x1.add(a1).add(ft1).finite()));
             // The step that reaches the kernel's step cap goes through the scalar path too.
-            let steps = V::load(&l.steps.0[o..]);
+            let steps = V::load(tk, &l.steps.0[o..]);
             plain = V::and(plain, last_free_step.gt(steps));
 
             // Commit the plain lanes; the others keep the step's start for the scalar path.
@@ -698,9 +742,9 @@ fn run<V: Simd, const U: usize>(
             a1.store_masked(plain, &mut l.a.0[o..]);
             t1.store_masked(plain, &mut l.t.0[o..]);
             steps
-                .add(V::splat(1.0))
+                .add(V::splat(tk, 1.0))
                 .store_masked(plain, &mut l.steps.0[o..]);
-            let mt = V::load(&l.max_traction.0[o..]);
+            let mt = V::load(tk, &l.max_traction.0[o..]);
             ft1.store_masked(V::and(plain, ft1.gt(mt)), &mut l.max_traction.0[o..]);
             // The speed maximum: `max(v_max, v1, peak(v, a, a1, dt))`, where the speed peaks
             // inside the step when the acceleration turns from + to - (rare: the division
@@ -712,7 +756,7 @@ fn run<V: Simd, const U: usize>(
                 let pk = v.add(half.mul(a).mul(tau));
                 v_top = V::select(V::and(peaks, pk.gt(v1)), pk, v1);
             }
-            let vm = V::load(&l.v_max.0[o..]);
+            let vm = V::load(tk, &l.v_max.0[o..]);
             v_top.store_masked(V::and(plain, v_top.gt(vm)), &mut l.v_max.0[o..]);
 
             let mut events = busy & !u64::from(V::bits(plain));
@@ -746,7 +790,7 @@ fn run<V: Simd, const U: usize>(
                     waiting += 1;
                     feeder.refill(&mut lanes, i, out);
                     if waiting == V::W {
-                        cut_many::<V>(p, designs, opts, &mut cuts[..waiting], out);
+                        cut_many::<V>(tk, p, designs, opts, &mut cuts[..waiting], out);
                         waiting = 0;
                     }
                     continue;
@@ -769,5 +813,5 @@ fn run<V: Simd, const U: usize>(
             }
         }
     }
-    cut_many::<V>(p, designs, opts, &mut cuts[..waiting], out);
+    cut_many::<V>(tk, p, designs, opts, &mut cuts[..waiting], out);
 }

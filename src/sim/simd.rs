@@ -6,9 +6,18 @@
 //! over this trait computes, lane for lane, exactly what the scalar code computes with the same
 //! operations in the same order, whichever implementation runs.
 //!
-//! The methods are `#[inline(always)]` and call `std::arch` intrinsics. They are only ever
-//! called from inside a function compiled with the matching `#[target_feature]` (see
-//! [`super::batch`]), which is where they are inlined; the dispatcher checks the CPU first.
+//! Soundness is in the types. Each implementation has a zero-sized token
+//! ([`Simd::Token`]: [`Sse2Token`], [`Avx2Token`], [`Avx512Token`]) whose only constructor is
+//! its `detect` function, which returns `Some` only when `is_x86_feature_detected!` says this
+//! CPU has the instruction set. A vector (or an SSE2/AVX2 mask) can only be made from a token
+//! ([`Simd::splat`], [`Simd::load`]) or from other vectors, so a value of the type proves the
+//! instruction set is there, and every method on it can be safe. The fields are private to
+//! this module, which holds the proof up: nothing here makes a vector or a token any other way.
+//!
+//! The methods are `#[inline(always)]` and call `std::arch` intrinsics. The kernel calls them
+//! from inside a function compiled with the matching `#[target_feature]` (see
+//! [`super::batch`]), which is where they are inlined into single instructions; called from
+//! anywhere else they would still be correct, only slower.
 
 /// A vector of `W` f64 lanes with comparison masks.
 pub(crate) trait Simd: Copy {
@@ -18,13 +27,19 @@ pub(crate) trait Simd: Copy {
     /// registers), or step one vector after another (plain arrays, which the compiler
     /// vectorises better that way). Either order computes the same numbers.
     const INTERLEAVE: bool = true;
+    /// Proof that this CPU has the instruction set: zero-sized, made only by the
+    /// implementation's detection function. Every vector is made from one.
+    type Token: Copy;
     /// A comparison result, one bit per lane.
     type M: Copy;
     /// Loads `W` values from `p[..W]`.
-    fn load(p: &[f64]) -> Self;
+    fn load(t: Self::Token, p: &[f64]) -> Self;
     /// Stores the lanes into `p[..W]`.
     fn store(self, p: &mut [f64]);
-    fn splat(x: f64) -> Self;
+    /// `x` in every lane.
+    fn splat(t: Self::Token, x: f64) -> Self;
+    /// The token this vector was made from (a vector exists only if its token did).
+    fn token(self) -> Self::Token;
     fn add(self, o: Self) -> Self;
     fn sub(self, o: Self) -> Self;
     fn mul(self, o: Self) -> Self;
@@ -48,7 +63,7 @@ pub(crate) trait Simd: Copy {
     /// Stores the lanes where `m` is set into `p[..W]`, leaving the others.
     #[inline(always)]
     fn store_masked(self, m: Self::M, p: &mut [f64]) {
-        Self::select(m, self, Self::load(p)).store(p)
+        Self::select(m, self, Self::load(self.token(), p)).store(p)
     }
     /// `self <= o` (false where either is NaN).
     #[inline(always)]
@@ -62,19 +77,19 @@ pub(crate) trait Simd: Copy {
     }
     /// Every lane set.
     #[inline(always)]
-    fn all() -> Self::M {
-        let z = Self::splat(0.0);
+    fn all(t: Self::Token) -> Self::M {
+        let z = Self::splat(t, 0.0);
         z.ge(z)
     }
     /// `!m`.
     #[inline(always)]
-    fn not(m: Self::M) -> Self::M {
-        Self::and_not(Self::all(), m)
+    fn not(t: Self::Token, m: Self::M) -> Self::M {
+        Self::and_not(Self::all(t), m)
     }
     /// `|self|` for comparisons: `-0` stays `-0` (it compares as `+0`), NaN stays NaN.
     #[inline(always)]
     fn abs_cmp(self) -> Self {
-        let z = Self::splat(0.0);
+        let z = Self::splat(self.token(), 0.0);
         Self::select(self.lt(z), z.sub(self), self)
     }
     /// `self.clamp(lo, hi)` as [`f64::clamp`]: NaN stays NaN.
@@ -112,9 +127,11 @@ impl<const N: usize> Portable<N> {
 impl<const N: usize> Simd for Portable<N> {
     const INTERLEAVE: bool = false;
     const W: usize = N;
+    /// Plain arrays run on any CPU: nothing to prove.
+    type Token = ();
     type M = u32;
     #[inline(always)]
-    fn load(p: &[f64]) -> Self {
+    fn load((): (), p: &[f64]) -> Self {
         Portable(p[..N].try_into().expect("N values"))
     }
     #[inline(always)]
@@ -122,9 +139,11 @@ impl<const N: usize> Simd for Portable<N> {
         p[..N].copy_from_slice(&self.0);
     }
     #[inline(always)]
-    fn splat(x: f64) -> Self {
+    fn splat((): (), x: f64) -> Self {
         Portable([x; N])
     }
+    #[inline(always)]
+    fn token(self) {}
     #[inline(always)]
     fn add(self, o: Self) -> Self {
         self.zip(o, |a, b| a + b)
@@ -186,220 +205,330 @@ impl<const N: usize> Simd for Portable<N> {
 }
 
 #[cfg(target_arch = "x86_64")]
-pub(crate) use x86::{Avx2, Avx512, Sse2};
+pub(crate) use x86::{Avx2, Avx2Token, Avx512, Avx512Token, Sse2, Sse2Token};
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use super::Simd;
     use std::arch::x86_64::*;
 
-    /// Two lanes in an SSE2 register (every x86-64 CPU has SSE2).
+    /// Proof that this CPU has SSE2 (every x86-64 does; detected all the same, like the others).
+    #[derive(Clone, Copy)]
+    pub(crate) struct Sse2Token(());
+
+    /// Proof that this CPU has AVX2 (and so AVX).
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx2Token(());
+
+    /// Proof that this CPU has AVX-512F.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx512Token(());
+
+    impl Sse2Token {
+        /// The token, if this CPU has SSE2: its only constructor.
+        #[inline]
+        pub(crate) fn detect() -> Option<Self> {
+            std::arch::is_x86_feature_detected!("sse2").then_some(Sse2Token(()))
+        }
+    }
+
+    impl Avx2Token {
+        /// The token, if this CPU has AVX2: its only constructor.
+        #[inline]
+        pub(crate) fn detect() -> Option<Self> {
+            std::arch::is_x86_feature_detected!("avx2").then_some(Avx2Token(()))
+        }
+    }
+
+    impl Avx512Token {
+        /// The token, if this CPU has AVX-512F: its only constructor.
+        #[inline]
+        pub(crate) fn detect() -> Option<Self> {
+            std::arch::is_x86_feature_detected!("avx512f").then_some(Avx512Token(()))
+        }
+    }
+
+    /// Two lanes in an SSE2 register. Made only from an [`Sse2Token`] or other `Sse2` values.
     #[derive(Clone, Copy)]
     pub(crate) struct Sse2(__m128d);
 
-    /// Four lanes in an AVX register (the dispatcher requires AVX2).
+    /// An SSE2 comparison mask (all bits of a lane set or clear), made only by comparing `Sse2`
+    /// values, so it proves SSE2 too.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Sse2Mask(__m128d);
+
+    /// Four lanes in an AVX register. Made only from an [`Avx2Token`] or other `Avx2` values.
     #[derive(Clone, Copy)]
     pub(crate) struct Avx2(__m256d);
 
-    /// Eight lanes in an AVX-512 register, with `k` mask registers.
+    /// An AVX comparison mask, made only by comparing `Avx2` values, so it proves AVX2 too.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx2Mask(__m256d);
+
+    /// Eight lanes in an AVX-512 register, with `k` mask registers (plain `u8`s: their
+    /// operations are integer ones, which need no proof). Made only from an [`Avx512Token`] or
+    /// other `Avx512` values.
     #[derive(Clone, Copy)]
     pub(crate) struct Avx512(__m512d);
 
-    // SAFETY (all three): the intrinsics need their instruction set, and these methods are only
-    // inlined into functions compiled for it, which the dispatcher calls only after
-    // `is_x86_feature_detected!` said the CPU has it. Loads and stores are unaligned and
-    // bounds-checked by the slice index first.
+    // SAFETY, for every `unsafe` block below: the intrinsic needs its instruction set (SSE2 for
+    // `Sse2`, AVX/AVX2 for `Avx2`, AVX-512F for `Avx512`), and the block runs only in a method
+    // that has a token of it or a vector or mask of the type, each of which exists only after
+    // the token's `detect` saw the instruction set on this CPU (see the module's doc). Loads and
+    // stores are unaligned and go through a slice already cut to the vector's width, so the
+    // bounds are checked before the pointer is taken.
     impl Simd for Sse2 {
         const W: usize = 2;
-        type M = __m128d;
+        type Token = Sse2Token;
+        type M = Sse2Mask;
         #[inline(always)]
-        fn load(p: &[f64]) -> Self {
+        fn load(_: Sse2Token, p: &[f64]) -> Self {
             let p = &p[..2];
+            // SAFETY: SSE2 is proven by the token; `p` holds the 2 values read.
             unsafe { Sse2(_mm_loadu_pd(p.as_ptr())) }
         }
         #[inline(always)]
         fn store(self, p: &mut [f64]) {
             let p = &mut p[..2];
+            // SAFETY: SSE2 is proven by `self`; `p` holds the 2 values written.
             unsafe { _mm_storeu_pd(p.as_mut_ptr(), self.0) }
         }
         #[inline(always)]
-        fn splat(x: f64) -> Self {
+        fn splat(_: Sse2Token, x: f64) -> Self {
+            // SAFETY: SSE2 is proven by the token.
             unsafe { Sse2(_mm_set1_pd(x)) }
         }
         #[inline(always)]
+        fn token(self) -> Sse2Token {
+            Sse2Token(())
+        }
+        #[inline(always)]
         fn add(self, o: Self) -> Self {
+            // SAFETY: SSE2 is proven by `self`.
             unsafe { Sse2(_mm_add_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn sub(self, o: Self) -> Self {
+            // SAFETY: SSE2 is proven by `self`.
             unsafe { Sse2(_mm_sub_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn mul(self, o: Self) -> Self {
+            // SAFETY: SSE2 is proven by `self`.
             unsafe { Sse2(_mm_mul_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn div(self, o: Self) -> Self {
+            // SAFETY: SSE2 is proven by `self`.
             unsafe { Sse2(_mm_div_pd(self.0, o.0)) }
         }
         #[inline(always)]
-        fn ge(self, o: Self) -> __m128d {
-            unsafe { _mm_cmpge_pd(self.0, o.0) }
+        fn ge(self, o: Self) -> Sse2Mask {
+            // SAFETY: SSE2 is proven by `self`.
+            unsafe { Sse2Mask(_mm_cmpge_pd(self.0, o.0)) }
         }
         #[inline(always)]
-        fn gt(self, o: Self) -> __m128d {
-            unsafe { _mm_cmpgt_pd(self.0, o.0) }
+        fn gt(self, o: Self) -> Sse2Mask {
+            // SAFETY: SSE2 is proven by `self`.
+            unsafe { Sse2Mask(_mm_cmpgt_pd(self.0, o.0)) }
         }
         #[inline(always)]
-        fn lt(self, o: Self) -> __m128d {
-            unsafe { _mm_cmplt_pd(self.0, o.0) }
+        fn lt(self, o: Self) -> Sse2Mask {
+            // SAFETY: SSE2 is proven by `self`.
+            unsafe { Sse2Mask(_mm_cmplt_pd(self.0, o.0)) }
         }
         #[inline(always)]
-        fn finite(self) -> __m128d {
-            unsafe { _mm_cmpeq_pd(_mm_sub_pd(self.0, self.0), _mm_setzero_pd()) }
+        fn finite(self) -> Sse2Mask {
+            // SAFETY: SSE2 is proven by `self`.
+            unsafe { Sse2Mask(_mm_cmpeq_pd(_mm_sub_pd(self.0, self.0), _mm_setzero_pd())) }
         }
         #[inline(always)]
-        fn and(a: __m128d, b: __m128d) -> __m128d {
-            unsafe { _mm_and_pd(a, b) }
+        fn and(a: Sse2Mask, b: Sse2Mask) -> Sse2Mask {
+            // SAFETY: SSE2 is proven by the masks.
+            unsafe { Sse2Mask(_mm_and_pd(a.0, b.0)) }
         }
         #[inline(always)]
-        fn or(a: __m128d, b: __m128d) -> __m128d {
-            unsafe { _mm_or_pd(a, b) }
+        fn or(a: Sse2Mask, b: Sse2Mask) -> Sse2Mask {
+            // SAFETY: SSE2 is proven by the masks.
+            unsafe { Sse2Mask(_mm_or_pd(a.0, b.0)) }
         }
         #[inline(always)]
-        fn and_not(a: __m128d, b: __m128d) -> __m128d {
-            unsafe { _mm_andnot_pd(b, a) }
+        fn and_not(a: Sse2Mask, b: Sse2Mask) -> Sse2Mask {
+            // SAFETY: SSE2 is proven by the masks.
+            unsafe { Sse2Mask(_mm_andnot_pd(b.0, a.0)) }
         }
         #[inline(always)]
-        fn bits(m: __m128d) -> u32 {
-            unsafe { _mm_movemask_pd(m) as u32 }
+        fn bits(m: Sse2Mask) -> u32 {
+            // SAFETY: SSE2 is proven by the mask.
+            unsafe { _mm_movemask_pd(m.0) as u32 }
         }
         #[inline(always)]
-        fn select(m: __m128d, a: Self, b: Self) -> Self {
-            unsafe { Sse2(_mm_or_pd(_mm_and_pd(m, a.0), _mm_andnot_pd(m, b.0))) }
+        fn select(m: Sse2Mask, a: Self, b: Self) -> Self {
+            // SAFETY: SSE2 is proven by the vectors.
+            unsafe { Sse2(_mm_or_pd(_mm_and_pd(m.0, a.0), _mm_andnot_pd(m.0, b.0))) }
         }
     }
 
     impl Simd for Avx2 {
         const W: usize = 4;
-        type M = __m256d;
+        type Token = Avx2Token;
+        type M = Avx2Mask;
         #[inline(always)]
-        fn load(p: &[f64]) -> Self {
+        fn load(_: Avx2Token, p: &[f64]) -> Self {
             let p = &p[..4];
+            // SAFETY: AVX is proven by the token; `p` holds the 4 values read.
             unsafe { Avx2(_mm256_loadu_pd(p.as_ptr())) }
         }
         #[inline(always)]
         fn store(self, p: &mut [f64]) {
             let p = &mut p[..4];
+            // SAFETY: AVX is proven by `self`; `p` holds the 4 values written.
             unsafe { _mm256_storeu_pd(p.as_mut_ptr(), self.0) }
         }
         #[inline(always)]
-        fn splat(x: f64) -> Self {
+        fn splat(_: Avx2Token, x: f64) -> Self {
+            // SAFETY: AVX is proven by the token.
             unsafe { Avx2(_mm256_set1_pd(x)) }
         }
         #[inline(always)]
+        fn token(self) -> Avx2Token {
+            Avx2Token(())
+        }
+        #[inline(always)]
         fn add(self, o: Self) -> Self {
+            // SAFETY: AVX is proven by `self`.
             unsafe { Avx2(_mm256_add_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn sub(self, o: Self) -> Self {
+            // SAFETY: AVX is proven by `self`.
             unsafe { Avx2(_mm256_sub_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn mul(self, o: Self) -> Self {
+            // SAFETY: AVX is proven by `self`.
             unsafe { Avx2(_mm256_mul_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn div(self, o: Self) -> Self {
+            // SAFETY: AVX is proven by `self`.
             unsafe { Avx2(_mm256_div_pd(self.0, o.0)) }
         }
         #[inline(always)]
-        fn ge(self, o: Self) -> __m256d {
-            unsafe { _mm256_cmp_pd::<_CMP_GE_OQ>(self.0, o.0) }
+        fn ge(self, o: Self) -> Avx2Mask {
+            // SAFETY: AVX is proven by `self`.
+            unsafe { Avx2Mask(_mm256_cmp_pd::<_CMP_GE_OQ>(self.0, o.0)) }
         }
         #[inline(always)]
-        fn gt(self, o: Self) -> __m256d {
-            unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0) }
+        fn gt(self, o: Self) -> Avx2Mask {
+            // SAFETY: AVX is proven by `self`.
+            unsafe { Avx2Mask(_mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0)) }
         }
         #[inline(always)]
-        fn lt(self, o: Self) -> __m256d {
-            unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, o.0) }
+        fn lt(self, o: Self) -> Avx2Mask {
+            // SAFETY: AVX is proven by `self`.
+            unsafe { Avx2Mask(_mm256_cmp_pd::<_CMP_LT_OQ>(self.0, o.0)) }
         }
         #[inline(always)]
-        fn finite(self) -> __m256d {
+        fn finite(self) -> Avx2Mask {
+            // SAFETY: AVX is proven by `self`.
             unsafe {
-                _mm256_cmp_pd::<_CMP_EQ_OQ>(_mm256_sub_pd(self.0, self.0), _mm256_setzero_pd())
+                Avx2Mask(_mm256_cmp_pd::<_CMP_EQ_OQ>(
+                    _mm256_sub_pd(self.0, self.0),
+                    _mm256_setzero_pd(),
+                ))
             }
         }
         #[inline(always)]
-        fn and(a: __m256d, b: __m256d) -> __m256d {
-            unsafe { _mm256_and_pd(a, b) }
+        fn and(a: Avx2Mask, b: Avx2Mask) -> Avx2Mask {
+            // SAFETY: AVX is proven by the masks.
+            unsafe { Avx2Mask(_mm256_and_pd(a.0, b.0)) }
         }
         #[inline(always)]
-        fn or(a: __m256d, b: __m256d) -> __m256d {
-            unsafe { _mm256_or_pd(a, b) }
+        fn or(a: Avx2Mask, b: Avx2Mask) -> Avx2Mask {
+            // SAFETY: AVX is proven by the masks.
+            unsafe { Avx2Mask(_mm256_or_pd(a.0, b.0)) }
         }
         #[inline(always)]
-        fn and_not(a: __m256d, b: __m256d) -> __m256d {
-            unsafe { _mm256_andnot_pd(b, a) }
+        fn and_not(a: Avx2Mask, b: Avx2Mask) -> Avx2Mask {
+            // SAFETY: AVX is proven by the masks.
+            unsafe { Avx2Mask(_mm256_andnot_pd(b.0, a.0)) }
         }
         #[inline(always)]
-        fn bits(m: __m256d) -> u32 {
-            unsafe { _mm256_movemask_pd(m) as u32 }
+        fn bits(m: Avx2Mask) -> u32 {
+            // SAFETY: AVX is proven by the mask.
+            unsafe { _mm256_movemask_pd(m.0) as u32 }
         }
         #[inline(always)]
-        fn select(m: __m256d, a: Self, b: Self) -> Self {
-            unsafe { Avx2(_mm256_blendv_pd(b.0, a.0, m)) }
+        fn select(m: Avx2Mask, a: Self, b: Self) -> Self {
+            // SAFETY: AVX is proven by the vectors.
+            unsafe { Avx2(_mm256_blendv_pd(b.0, a.0, m.0)) }
         }
     }
 
     impl Simd for Avx512 {
         const W: usize = 8;
+        type Token = Avx512Token;
         type M = __mmask8;
         #[inline(always)]
-        fn load(p: &[f64]) -> Self {
+        fn load(_: Avx512Token, p: &[f64]) -> Self {
             let p = &p[..8];
+            // SAFETY: AVX-512F is proven by the token; `p` holds the 8 values read.
             unsafe { Avx512(_mm512_loadu_pd(p.as_ptr())) }
         }
         #[inline(always)]
         fn store(self, p: &mut [f64]) {
             let p = &mut p[..8];
+            // SAFETY: AVX-512F is proven by `self`; `p` holds the 8 values written.
             unsafe { _mm512_storeu_pd(p.as_mut_ptr(), self.0) }
         }
         #[inline(always)]
-        fn splat(x: f64) -> Self {
+        fn splat(_: Avx512Token, x: f64) -> Self {
+            // SAFETY: AVX-512F is proven by the token.
             unsafe { Avx512(_mm512_set1_pd(x)) }
         }
         #[inline(always)]
+        fn token(self) -> Avx512Token {
+            Avx512Token(())
+        }
+        #[inline(always)]
         fn add(self, o: Self) -> Self {
+            // SAFETY: AVX-512F is proven by `self`.
             unsafe { Avx512(_mm512_add_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn sub(self, o: Self) -> Self {
+            // SAFETY: AVX-512F is proven by `self`.
             unsafe { Avx512(_mm512_sub_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn mul(self, o: Self) -> Self {
+            // SAFETY: AVX-512F is proven by `self`.
             unsafe { Avx512(_mm512_mul_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn div(self, o: Self) -> Self {
+            // SAFETY: AVX-512F is proven by `self`.
             unsafe { Avx512(_mm512_div_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn ge(self, o: Self) -> __mmask8 {
+            // SAFETY: AVX-512F is proven by `self`.
             unsafe { _mm512_cmp_pd_mask::<_CMP_GE_OQ>(self.0, o.0) }
         }
         #[inline(always)]
         fn gt(self, o: Self) -> __mmask8 {
+            // SAFETY: AVX-512F is proven by `self`.
             unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, o.0) }
         }
         #[inline(always)]
         fn lt(self, o: Self) -> __mmask8 {
+            // SAFETY: AVX-512F is proven by `self`.
             unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, o.0) }
         }
         #[inline(always)]
         fn finite(self) -> __mmask8 {
+            // SAFETY: AVX-512F is proven by `self`.
             unsafe {
                 _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(_mm512_sub_pd(self.0, self.0), _mm512_setzero_pd())
             }
@@ -422,11 +551,13 @@ mod x86 {
         }
         #[inline(always)]
         fn select(m: __mmask8, a: Self, b: Self) -> Self {
+            // SAFETY: AVX-512F is proven by the vectors.
             unsafe { Avx512(_mm512_mask_blend_pd(m, b.0, a.0)) }
         }
         #[inline(always)]
         fn store_masked(self, m: __mmask8, p: &mut [f64]) {
             let p = &mut p[..8];
+            // SAFETY: AVX-512F is proven by `self`; `p` holds the 8 values the mask may write.
             unsafe { _mm512_mask_storeu_pd(p.as_mut_ptr(), m, self.0) }
         }
     }
