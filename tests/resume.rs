@@ -616,7 +616,9 @@ impl Tmpfs {
         // SAFETY: geteuid has no preconditions and cannot fail.
         let uid = unsafe { libc::geteuid() };
         if uid != 0 {
-            return Err(format!("it runs as uid {uid}, not root, so it cannot mount a tmpfs"));
+            return Err(format!(
+                "it runs as uid {uid}, not root, so it cannot mount a tmpfs"
+            ));
         }
         std::fs::create_dir_all(at).unwrap();
         let out = Command::new("mount")

@@ -1,8 +1,11 @@
 //! Flags that several commands take, one clap struct each, flattened into every command that
 //! takes them, so each is spelled, ranged and explained once.
 
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
+use trainsweep::sweep::Progress;
 use trainsweep::{Error, Material, Params, Placement, DEFAULT_DT_S};
 
 /// `--threads N`.
@@ -103,6 +106,22 @@ impl Quiet {
             Box::new(trainsweep::pipeline::Log::new(command))
         }
     }
+}
+
+/// The progress display for `quiet` and `log_every`: a bar on a terminal, lines in a log.
+pub fn progress(quiet: bool, log_every: f64) -> anyhow::Result<Progress> {
+    if !(log_every.is_finite() && log_every > 0.0) {
+        anyhow::bail!(
+            "--log-every {log_every}: give a positive number of seconds between progress lines"
+        );
+    }
+    Ok(if quiet {
+        Progress::Hidden
+    } else if std::io::stderr().is_terminal() {
+        Progress::Bar
+    } else {
+        Progress::Log(Duration::from_secs_f64(log_every))
+    })
 }
 
 /// `--out DIR`.

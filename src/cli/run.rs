@@ -139,7 +139,7 @@ impl Args {
             confirmed: self.yes,
             force: self.force,
             threads: self.threads.get(),
-            progress: super::sweep::progress(self.quiet.quiet, 60.0)?,
+            progress: flags::progress(self.quiet.quiet, 60.0)?,
             stop: None,
         })
     }

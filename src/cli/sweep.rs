@@ -4,14 +4,12 @@
 //! write error (the message says what and how to fix it), 130 / 143 stopped by SIGINT /
 //! SIGTERM (every finished chunk is kept; `--resume` continues).
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Duration;
 
 use trainsweep::pipeline::{self, SweepJob};
 use trainsweep::store;
-use trainsweep::sweep::{self, Progress, RunOptions, Shard, Spec};
+use trainsweep::sweep::{self, RunOptions, Shard, Spec};
 
 use super::flags::{self, ModelFile, Out, Quiet, Threads};
 use super::signals::Signals;
@@ -71,22 +69,6 @@ pub struct Args {
 
     #[command(flatten)]
     pub model: ModelFile,
-}
-
-/// The progress display for `quiet` and `log_every`: a bar on a terminal, lines in a log.
-pub fn progress(quiet: bool, log_every: f64) -> anyhow::Result<Progress> {
-    if !(log_every.is_finite() && log_every > 0.0) {
-        anyhow::bail!(
-            "--log-every {log_every}: give a positive number of seconds between progress lines"
-        );
-    }
-    Ok(if quiet {
-        Progress::Hidden
-    } else if std::io::stderr().is_terminal() {
-        Progress::Bar
-    } else {
-        Progress::Log(Duration::from_secs_f64(log_every))
-    })
 }
 
 /// The shard from `--shard`, else from a Slurm job array's environment.
@@ -151,7 +133,7 @@ impl Args {
             confirmed: self.yes,
             options: RunOptions {
                 threads: self.threads.get(),
-                progress: progress(self.quiet.quiet, self.log_every)?,
+                progress: flags::progress(self.quiet.quiet, self.log_every)?,
                 resume: self.resume,
                 shard: shard(self.shard.as_deref(), self.quiet.quiet)?,
                 force: self.force,
