@@ -1,0 +1,445 @@
+"""The Python package against the command line: `trainsweep sweep` rows and `trainsweep
+simulate --json` for the same designs, every input kind, every bad input.
+
+The binary is $TRAINSWEEP_BIN or target/release/trainsweep (scripts/test builds it)."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import polars as pl
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.dataset as ds
+import pytest
+
+import trainsweep
+
+ROOT = Path(__file__).resolve().parents[2]
+
+DESIGN = {
+    "tank_length_m": 0.25,
+    "tank_radius_m": 0.115,
+    "p0_gauge_pa": 96000.0,
+    "gear_radius_m": 0.005,
+    "stroke_m": 0.3,
+    "piston_radius_m": 0.032,
+}
+FLAGS = {
+    "tank_length_m": "--tank-length",
+    "tank_radius_m": "--tank-radius",
+    "p0_gauge_pa": "--pressure",
+    "gear_radius_m": "--gear-radius",
+    "stroke_m": "--stroke",
+    "piston_radius_m": "--piston-radius",
+}
+
+
+def binary() -> Path:
+    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    path = Path(os.environ.get("TRAINSWEEP_BIN", target / "release" / "trainsweep"))
+    assert path.exists(), f"no trainsweep binary at {path}: cargo build --release first"
+    return path
+
+
+def cli_simulate(design: dict, material: str, placement: str, tmp: Path, *extra) -> dict:
+    cmd = [str(binary()), "simulate", "--json", "--out", str(tmp), *extra]
+    for col, flag in FLAGS.items():
+        cmd += [flag, repr(float(design[col]))]
+    cmd += ["--material", material, "--placement", placement]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode in (0, 1), done.stderr
+    return json.loads(done.stdout)
+
+
+def cli_error(args: list[str]) -> str:
+    done = subprocess.run([str(binary()), *args], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 2, done.stderr
+    return done.stderr.strip().removeprefix("error: ")
+
+
+@pytest.fixture(scope="session")
+def smoke(tmp_path_factory):
+    """The rows of `trainsweep sweep sweeps/smoke.toml`, read with pyarrow, in a fixed order."""
+    out = tmp_path_factory.mktemp("sweep") / "smoke"
+    done = subprocess.run(
+        [str(binary()), "sweep", str(ROOT / "sweeps" / "smoke.toml"), "--out", str(out), "--quiet", "--json"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    table = ds.dataset(out, format="parquet", partitioning="hive").to_table()
+    return table.sort_by([("material", "ascending"), ("placement", "ascending"), ("sample_id", "ascending")])
+
+
+def some_rows(table: pa.Table, n: int = 300) -> pa.Table:
+    """Every feasible row and an even spread of the others."""
+    feasible = table.filter(pc.field("feasible"))
+    step = max(1, table.num_rows // n)
+    return pa.concat_tables([feasible, table.take(list(range(0, table.num_rows, step)))])
+
+
+def plain(table: pa.Table) -> pa.Table:
+    """Text columns as plain strings (the Parquet files carry no Arrow schema)."""
+    cols = {}
+    for name in table.column_names:
+        col = table.column(name)
+        if pa.types.is_dictionary(col.type):
+            col = col.cast(pa.string())
+        elif pa.types.is_list(col.type) and pa.types.is_dictionary(col.type.value_type):
+            col = col.cast(pa.list_(pa.field("element", pa.string(), nullable=False)))
+        elif pa.types.is_large_string(col.type) or pa.types.is_dictionary(col.type):
+            col = col.cast(pa.string())
+        cols[name] = col
+    return pa.table(cols)
+
+
+# -- version and errors --------------------------------------------------------------------
+
+
+def test_version_is_the_engines():
+    text = (ROOT / "Cargo.toml").read_text()
+    version = re.search(r'^version = "([^"]+)"', text, re.M).group(1)
+    assert trainsweep.__version__ == version
+    done = subprocess.run([str(binary()), "--version"], capture_output=True, text=True)
+    assert version in done.stdout
+
+
+def test_error_types():
+    assert issubclass(trainsweep.TrainsweepError, ValueError)
+    assert issubclass(trainsweep.InternalError, RuntimeError)
+    assert not issubclass(trainsweep.InternalError, ValueError)
+    assert not issubclass(trainsweep.TrainsweepError, RuntimeError)
+
+
+# -- evaluate: the sweep's own rows ----------------------------------------------------------
+
+
+def test_evaluate_gives_the_sweeps_rows_exactly(smoke):
+    rows = some_rows(smoke)
+    got = trainsweep.evaluate(rows)
+    assert got.num_rows == rows.num_rows
+    expected = plain(rows.drop_columns(["sample_id"]))
+    got = plain(got).select(expected.column_names)
+    assert got.schema == expected.schema
+    for name in expected.column_names:
+        assert got.column(name).to_pylist() == expected.column(name).to_pylist(), name
+    assert pc.sum(got.column("feasible")).as_py() > 0
+
+
+def test_the_result_has_the_sweep_schemas_columns_and_types():
+    got = trainsweep.evaluate({k: [v] for k, v in DESIGN.items()}, material="pvc", placement="behind")
+    names = got.column_names
+    assert names[0] == "material" and "sample_id" not in names
+    parquet_names = [
+        "placement", *trainsweep.DESIGN_COLUMNS, "feasible", "status", "violations",
+        "margin_height_m", "margin_wheel_slip_n", "margin_bounds", "t_finish_s", "x_stop_m", "v_max_m_s", "t_thrust_end_s", "mass_kg",
+        "tank_volume_m3", "train_height_m", "train_length_m", "max_traction_n",
+    ]
+    for n in parquet_names:
+        assert n in names, n
+    assert got.schema.field("feasible").type == pa.bool_()
+    assert got.schema.field("status").type == pa.dictionary(pa.int8(), pa.string())
+    assert got.schema.field("x_stop_m").type == pa.float64()
+
+
+def test_evaluate_agrees_with_simulate_json(tmp_path):
+    rng = np.random.default_rng(7)
+    n = 12
+    designs = {
+        "tank_length_m": rng.uniform(0.2, 0.3, n),
+        "tank_radius_m": rng.uniform(0.05, 0.2, n),
+        "p0_gauge_pa": rng.uniform(70e3, 200e3, n),
+        "gear_radius_m": rng.uniform(0.002, 0.01, n),
+        "stroke_m": rng.uniform(0.1, 0.5, n),
+        "piston_radius_m": rng.uniform(0.02, 0.04, n),
+        "material": ["pvc", "acrylic", "galvanized_steel", "stainless_steel", "titanium", "copper"] * 2,
+        "placement": ["behind", "underneath"] * 6,
+    }
+    got = trainsweep.evaluate(designs).to_pylist()
+    for i, row in enumerate(got):
+        design = {k: designs[k][i] for k in trainsweep.DESIGN_COLUMNS}
+        cli = cli_simulate(design, designs["material"][i], designs["placement"][i], tmp_path / str(i))
+        py = trainsweep.simulate(design, material=designs["material"][i], placement=designs["placement"][i])
+        assert py == cli
+        assert row["feasible"] == cli["feasible"]
+        assert row["violations"] == cli["violations"]
+        assert row["status"] == cli["status"]
+        for key, value in cli.items():
+            if key in row and isinstance(value, float):
+                assert row[key] == value, key
+
+
+def test_threads_do_not_change_the_result(smoke):
+    rows = some_rows(smoke, 2000)
+    one = trainsweep.evaluate(rows, threads=1)
+    two = trainsweep.evaluate(rows, threads=2)
+    many = trainsweep.evaluate(rows, threads=7)
+    assert one.equals(two) and one.equals(many)
+
+
+def test_empty_input_gives_an_empty_table():
+    got = trainsweep.evaluate({k: [] for k in trainsweep.DESIGN_COLUMNS}, material="pvc", placement="behind")
+    assert got.num_rows == 0
+    assert "feasible" in got.column_names
+
+
+# -- evaluate: every input kind gives the same table ----------------------------------------
+
+
+def test_dict_pyarrow_polars_pandas_give_the_same_table(smoke):
+    rows = some_rows(smoke, 100)
+    base = trainsweep.evaluate(rows)
+    data = {c: rows.column(c).to_pylist() for c in [*trainsweep.DESIGN_COLUMNS, "material", "placement"]}
+    inputs = {
+        "dict of lists": data,
+        "dict of numpy": {k: (np.asarray(v) if k in trainsweep.DESIGN_COLUMNS else v) for k, v in data.items()},
+        "record batch": rows.combine_chunks().to_batches()[0],
+        "polars": pl.from_arrow(rows),
+        "polars categorical": pl.from_arrow(rows).with_columns(
+            pl.col("material").cast(pl.Categorical), pl.col("placement").cast(pl.Categorical)
+        ),
+        "pandas": rows.to_pandas(),
+        "pandas categorical": rows.to_pandas().astype({"material": "category", "placement": "category"}),
+        "float32 and int": pa.table(
+            {
+                **{c: rows.column(c).cast(pa.float32()) for c in trainsweep.DESIGN_COLUMNS},
+                "p0_gauge_pa": pc.round(rows.column("p0_gauge_pa")).cast(pa.int64()),
+                "material": rows.column("material").cast(pa.large_string()),
+                "placement": rows.column("placement").dictionary_encode(),
+            }
+        ),
+    }
+    for what, value in inputs.items():
+        got = trainsweep.evaluate(value)
+        if what == "float32 and int":
+            # other numbers, but the same conversion as casting to float64 first
+            expected = trainsweep.evaluate(
+                {c: value.column(c).cast(pa.float64()) for c in trainsweep.DESIGN_COLUMNS}
+                | {"material": data["material"], "placement": data["placement"]}
+            )
+            assert got.equals(expected), what
+        else:
+            assert got.equals(base), what
+
+
+def test_a_frame_read_back_from_the_sweeps_parquet_works_as_it_comes(smoke, tmp_path):
+    path = tmp_path / "rows.parquet"
+    import pyarrow.parquet as pq
+
+    pq.write_table(some_rows(smoke, 50), path)
+    for frame in (pl.read_parquet(path), pd.read_parquet(path), pq.read_table(path)):
+        got = trainsweep.evaluate(frame)
+        assert got.num_rows == pq.read_metadata(path).num_rows
+
+
+def test_keywords_override_the_columns():
+    designs = {k: [v, v] for k, v in DESIGN.items()}
+    designs["material"] = ["wood", "wood"]  # ignored: the keyword wins
+    got = trainsweep.evaluate(designs, material="Stainless", placement="underneath")
+    assert got.column("material").to_pylist() == ["stainless_steel"] * 2
+    assert got.column("placement").to_pylist() == ["underneath"] * 2
+
+
+def test_model_file_and_step(tmp_path):
+    model = tmp_path / "model.toml"
+    model.write_text("[bounds]\ntank_length_m = [0.1, 0.3]\n")
+    designs = {k: [v] for k, v in DESIGN.items()} | {"tank_length_m": [0.15]}
+    with pytest.raises(trainsweep.TrainsweepError):
+        trainsweep.evaluate(designs, material="pvc", placement="behind")
+    got = trainsweep.evaluate(designs, material="pvc", placement="behind", model=model, dt_s=0.003)
+    cli = cli_simulate(
+        {k: v[0] for k, v in designs.items()}, "pvc", "behind", tmp_path / "s", "--model", str(model), "--dt", "0.003"
+    )
+    assert got.column("x_stop_m").to_pylist() == [cli["x_stop_m"]]
+    assert trainsweep.simulate(designs_row(designs), material="pvc", placement="behind", model=model, dt_s=0.003) == cli
+
+
+def designs_row(designs: dict) -> dict:
+    return {k: v[0] for k, v in designs.items()}
+
+
+def test_allow_out_of_bounds():
+    designs = {k: [v] for k, v in DESIGN.items()} | {"stroke_m": [0.6]}
+    got = trainsweep.evaluate(designs, material="pvc", placement="behind", allow_out_of_bounds=True)
+    assert "bounds" in got.column("violations").to_pylist()[0]
+    assert got.column("feasible").to_pylist() == [False]
+
+
+# -- evaluate: bad input ------------------------------------------------------------------
+
+
+def good(n: int = 4) -> dict:
+    d = {k: [v] * n for k, v in DESIGN.items()}
+    d["material"] = ["pvc"] * n
+    d["placement"] = ["behind"] * n
+    return d
+
+
+def with_value(column: str, row: int, value) -> dict:
+    d = good()
+    d[column] = list(d[column])
+    d[column][row] = value
+    return d
+
+
+@pytest.mark.parametrize(
+    ("designs", "words"),
+    [
+        (with_value("stroke_m", 2, float("nan")), ["row 2", "stroke_m", "NaN"]),
+        (with_value("tank_radius_m", 1, float("inf")), ["row 1", "tank_radius_m", "inf"]),
+        (with_value("p0_gauge_pa", 3, -5.0), ["row 3", "p0_gauge_pa", "-5"]),
+        (with_value("gear_radius_m", 0, 0.5), ["row 0", "gear_radius_m", "0.5", "allow_out_of_bounds"]),
+        (with_value("piston_radius_m", 2, None), ["row 2", "piston_radius_m", "null"]),
+        (with_value("material", 1, "wood"), ["row 1", "material", "wood", "pvc"]),
+        (with_value("placement", 3, "on top"), ["row 3", "placement", "on top", "behind"]),
+        (with_value("material", 2, None), ["row 2", "material", "null"]),
+        ({k: v for k, v in good().items() if k != "stroke_m"}, ["stroke_m", "missing"]),
+        ({k: v for k, v in good().items() if k != "placement"}, ["placement", "missing"]),
+        (good() | {"stroke_m": ["a", "b", "c", "d"]}, ["stroke_m", "string"]),
+        (good() | {"stroke_m": [True] * 4}, ["stroke_m", "bool"]),
+        (good() | {"material": [1, 2, 3, 4]}, ["material", "int64"]),
+        (good() | {"stroke_m": [0.3, "x", 0.3, 0.3]}, ["stroke_m"]),
+        (good() | {"stroke_m": [0.3, 0.3]}, ["stroke_m", "length"]),
+        (good() | {"stroke_m": np.ones((2, 2))}, ["stroke_m", "2-D"]),
+        (good() | {"stroke_m": 0.3}, ["stroke_m", "not a column"]),
+        ([1, 2, 3], ["designs", "list"]),
+    ],
+)
+def test_bad_input_names_the_column_and_row(designs, words):
+    with pytest.raises(trainsweep.TrainsweepError) as e:
+        trainsweep.evaluate(designs)
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))
+
+
+def test_bad_keywords():
+    for kwargs, word in [
+        ({"dt_s": 0.0}, "dt_s"),
+        ({"dt_s": float("nan")}, "dt_s"),
+        ({"dt_s": "fast"}, "dt_s"),
+        ({"threads": 0}, "threads"),
+        ({"threads": 1.5}, "threads"),
+        ({"material": "wood"}, "wood"),
+        ({"material": 3}, "material"),
+        ({"model": "/nonexistent/model.toml"}, "/nonexistent/model.toml"),
+    ]:
+        with pytest.raises(trainsweep.TrainsweepError) as e:
+            trainsweep.evaluate(good(), **kwargs)
+        assert word in str(e.value), (kwargs, str(e.value))
+
+
+def test_messages_are_the_command_lines():
+    """The same check, the same words: only where the value came from differs."""
+    cli = cli_error(
+        ["simulate", "--preset", "table4", "--stroke", "0.6", "--out", "/nonexistent/never-written"]
+    )
+    with pytest.raises(trainsweep.TrainsweepError) as e:
+        trainsweep.evaluate(with_value("stroke_m", 1, 0.6) | {"material": ["stainless_steel"] * 4})
+    core = "stroke_m = 0.6 is outside its allowed range 0.1 ..= 0.5 m; pass a value inside the range"
+    assert core in cli and core in str(e.value)
+    cli = cli_error(["simulate", "--preset", "table4", "--material", "wood"])
+    with pytest.raises(trainsweep.TrainsweepError) as e:
+        trainsweep.evaluate(good(), material="wood")
+    assert 'material = "wood" is not known; use one of:' in cli
+    assert str(e.value) in cli
+
+
+def test_odd_inputs_do_not_crash():
+    for designs in [None, 3, "designs", {}, {"stroke_m": []}, pa.table({"x": [1]}), object()]:
+        with pytest.raises(trainsweep.TrainsweepError):
+            trainsweep.evaluate(designs)
+    big = good() | {"p0_gauge_pa": [10**30] * 4}
+    with pytest.raises(trainsweep.TrainsweepError):
+        trainsweep.evaluate(big)
+
+
+# -- evaluate releases the GIL -------------------------------------------------------------
+
+
+def test_another_thread_runs_while_evaluate_works():
+    n = 300_000
+    rng = np.random.default_rng(1)
+    designs = {
+        "tank_length_m": rng.uniform(0.2, 0.3, n),
+        "tank_radius_m": rng.uniform(0.05, 0.2, n),
+        "p0_gauge_pa": rng.uniform(70e3, 200e3, n),
+        "gear_radius_m": rng.uniform(0.002, 0.01, n),
+        "stroke_m": rng.uniform(0.1, 0.5, n),
+        "piston_radius_m": rng.uniform(0.02, 0.04, n),
+    }
+    ticks = []
+    done = threading.Event()
+
+    def ticker():
+        while not done.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.001)
+
+    t = threading.Thread(target=ticker)
+    t.start()
+    start = time.perf_counter()
+    try:
+        trainsweep.evaluate(designs, material="pvc", placement="behind", threads=1)
+    finally:
+        end = time.perf_counter()
+        done.set()
+        t.join()
+    during = [x for x in ticks if start < x < end]
+    assert end - start > 0.05, "too little work to tell"
+    # With the GIL held the ticker would be frozen for the whole call.
+    assert len(during) >= 10, (len(during), end - start)
+
+
+# -- simulate ------------------------------------------------------------------------------
+
+
+def test_simulate_is_simulate_json(tmp_path):
+    cli = cli_simulate(DESIGN, "stainless_steel", "behind", tmp_path)
+    got = trainsweep.simulate(DESIGN | {"material": "stainless_steel", "placement": "behind"})
+    assert got == cli
+    assert got["violations"] == ["height", "width", "wheel_slip"]
+
+
+def test_simulate_trajectory_matches_the_csv(tmp_path):
+    cli_simulate(DESIGN, "pvc", "underneath", tmp_path)
+    csv = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
+    got = trainsweep.simulate(DESIGN, material="pvc", placement="underneath", trajectory=True)
+    traj = got.pop("trajectory")
+    assert set(traj) == {"t", "x", "v", "a"}
+    assert all(isinstance(a, np.ndarray) and a.dtype == np.float64 for a in traj.values())
+    assert len(traj["t"]) == len(csv) > 10
+    cols = csv.dtype.names
+    np.testing.assert_allclose(traj["t"], csv[cols[0]], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(traj["x"], csv[cols[1]], rtol=0, atol=1e-9)  # the CSV has 9 decimals
+    assert got == trainsweep.simulate(DESIGN, material="pvc", placement="underneath")
+
+
+@pytest.mark.parametrize(
+    ("design", "kwargs", "words"),
+    [
+        (DESIGN | {"stroke_m": float("nan")}, {}, ["stroke_m", "NaN"]),
+        (DESIGN | {"stroke_m": 0.9}, {}, ["stroke_m", "0.9", "allow_out_of_bounds"]),
+        ({k: v for k, v in DESIGN.items() if k != "stroke_m"}, {}, ["stroke_m", "missing"]),
+        (DESIGN | {"stroke_m": "long"}, {}, ["stroke_m", "not a number"]),
+        (DESIGN | {"colour": "red"}, {}, ["colour"]),
+        (DESIGN, {"material": "wood"}, ["material", "wood"]),
+        (DESIGN, {"placement": None}, ["placement", "missing"]),
+        ([0.25], {}, ["design"]),
+    ],
+)
+def test_simulate_bad_input(design, kwargs, words):
+    kw = {"material": "pvc", "placement": "behind"} | kwargs
+    with pytest.raises(trainsweep.TrainsweepError) as e:
+        trainsweep.simulate(design, **kw)
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))
