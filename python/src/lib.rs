@@ -9,6 +9,7 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -26,7 +27,7 @@ use pyo3::prelude::*;
 use rayon::prelude::*;
 
 use trainsweep::pipeline::{self, RefineJob, SimulateJob, SweepJob};
-use trainsweep::refine::{Method as RefineMethod, RefineOptions};
+use trainsweep::refine::{CheckOptions, Method as RefineMethod, RefineOptions};
 use trainsweep::sweep::{Progress, RunOptions, Spec};
 use trainsweep::{
     evaluate, evaluate_many, Design, Error, Evaluation, Material, Params, Placement, SimOptions,
@@ -374,7 +375,12 @@ fn sweep_spec(
             "threads = 0: give at least 1, or None for one per core".to_string(),
         ));
     }
-    py.detach(|| {
+    let stop = Arc::new(AtomicUsize::new(0));
+    let stop_run = stop.clone();
+    // The sweep runs on its own thread; this one waits with the GIL released and looks for
+    // Ctrl-C (Python's signal handlers) in between, which stops the sweep the way SIGINT stops
+    // `trainsweep sweep`: every finished chunk file is kept, and resume=True continues.
+    let run = std::thread::spawn(move || {
         guarded("sweep", || {
             let params = match &model {
                 Some(path) => Params::from_file(path).map_err(|e| e.context("model"))?,
@@ -398,7 +404,7 @@ fn sweep_spec(
                     resume,
                     shard: None,
                     force: false,
-                    stop: None,
+                    stop: Some(stop_run),
                 },
                 ..SweepJob::new(s, params)
             };
@@ -413,14 +419,36 @@ fn sweep_spec(
             .map_err(|e| e.context(format!("sweep {}", spec.display())))?;
             Ok(summary.to_json())
         })
-    })
-    .map_err(py_err)
+    });
+    let mut interrupt: Option<PyErr> = None;
+    while !run.is_finished() {
+        py.detach(|| std::thread::sleep(Duration::from_millis(20)));
+        if interrupt.is_none() {
+            if let Err(e) = py.check_signals() {
+                stop.store(2, Ordering::SeqCst); // as SIGINT
+                interrupt = Some(e);
+            }
+        }
+    }
+    let result = run
+        .join()
+        .unwrap_or_else(|_| Err(Error::Internal("the sweep thread panicked".into())));
+    let interrupted = |e: &Error| match e {
+        Error::Context { inner, .. } => matches!(**inner, Error::Interrupted { .. }),
+        e => matches!(e, Error::Interrupted { .. }),
+    };
+    match (interrupt, result) {
+        // A bad spec or a write error stays the error; else Ctrl-C is KeyboardInterrupt.
+        (_, Err(e)) if !interrupted(&e) => Err(py_err(e)),
+        (Some(e), _) => Err(e),
+        (None, r) => r.map_err(py_err),
+    }
 }
 
 /// Refines a dataset's best candidates, as `trainsweep refine DATASET --json` (its files are
 /// written to `out` when given); returns the JSON array's text.
 #[pyfunction]
-#[pyo3(signature = (dataset, top, method, threads, dt_s, model, out, quiet))]
+#[pyo3(signature = (dataset, top, method, threads, dt_s, model, out, quiet, check_samples, reduced_check_samples, seed))]
 #[allow(clippy::too_many_arguments)]
 fn refine_dataset(
     py: Python<'_>,
@@ -432,7 +460,20 @@ fn refine_dataset(
     model: Option<PathBuf>,
     out: Option<PathBuf>,
     quiet: bool,
+    check_samples: usize,
+    reduced_check_samples: usize,
+    seed: u64,
 ) -> PyResult<String> {
+    for (name, n) in [
+        ("check_samples", check_samples),
+        ("reduced_check_samples", reduced_check_samples),
+    ] {
+        if n < 77 {
+            return Err(bad(format!(
+                "{name} = {n}: give at least 77 (the local check samples every corner)"
+            )));
+        }
+    }
     if threads == Some(0) {
         return Err(bad(
             "threads = 0: give at least 1, or None for one per core".to_string(),
@@ -466,6 +507,12 @@ fn refine_dataset(
                 polish: !plain,
                 cross_seeds: if plain { 0 } else { 3 },
                 sim,
+                check: CheckOptions {
+                    samples: check_samples,
+                    reduced_samples: reduced_check_samples,
+                    seed,
+                    ..CheckOptions::default()
+                },
                 ..RefineOptions::default()
             };
             let job = RefineJob {

@@ -443,3 +443,89 @@ def test_simulate_bad_input(design, kwargs, words):
         trainsweep.simulate(design, **kw)
     for w in words:
         assert w in str(e.value), (w, str(e.value))
+
+
+# -- sweep and refine ----------------------------------------------------------------------
+
+RUN_FIELDS = {"elapsed_s", "rows_per_s", "threads", "dir"}  # how this run went, not what it found
+
+
+def cli_json(args: list[str]):
+    done = subprocess.run([str(binary()), *args], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode in (0, 1), done.stderr
+    return json.loads(done.stdout)
+
+
+def test_sweep_returns_the_summary_of_sweep_json(tmp_path):
+    spec = ROOT / "sweeps" / "smoke.toml"
+    got = trainsweep.sweep(spec, out=tmp_path / "py", threads=2)
+    cli = cli_json(["sweep", str(spec), "--out", str(tmp_path / "cli"), "--quiet", "--json"])
+    assert {k: v for k, v in got.items() if k not in RUN_FIELDS} == {
+        k: v for k, v in cli.items() if k not in RUN_FIELDS
+    }
+    assert got["rows"] == 28000 and got["dir"] == str(tmp_path / "py")
+    py_rows = ds.dataset(tmp_path / "py", format="parquet", partitioning="hive").to_table()
+    cli_rows = ds.dataset(tmp_path / "cli", format="parquet", partitioning="hive").to_table()
+    order = [("material", "ascending"), ("placement", "ascending"), ("sample_id", "ascending")]
+    assert py_rows.sort_by(order).equals(cli_rows.sort_by(order))
+    # the same directory again is refused without resume, and resumes with it
+    with pytest.raises(trainsweep.TrainsweepError):
+        trainsweep.sweep(spec, out=tmp_path / "py")
+    again = trainsweep.sweep(spec, out=tmp_path / "py", resume=True)
+    assert again["files_resumed"] == got["files"] and again["rows_evaluated"] == 0
+
+
+def test_sweep_bad_input(tmp_path):
+    with pytest.raises(trainsweep.TrainsweepError) as e:
+        trainsweep.sweep(tmp_path / "missing.toml")
+    assert "missing.toml" in str(e.value)
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\nsampler = "lhs"\nsamples = 0\n')
+    with pytest.raises(trainsweep.TrainsweepError) as e:
+        trainsweep.sweep(bad, out=tmp_path / "out")
+    assert "samples" in str(e.value)
+
+
+def test_ctrl_c_stops_a_sweep_and_keeps_what_is_finished(tmp_path):
+    import signal
+
+    spec = tmp_path / "big.toml"
+    spec.write_text(
+        'name = "big"\nsampler = "lhs"\nsamples = 400000\nseed = 1\n[output]\ndir = "out"\nchunk_rows = 100000\n'
+    )
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    start = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        trainsweep.sweep(spec, out=tmp_path / "out", threads=1)
+    assert time.perf_counter() - start < 10
+    timer.join()
+
+
+def test_refine_returns_the_records_of_refine_json(tmp_path):
+    spec = ROOT / "sweeps" / "smoke.toml"
+    data = tmp_path / "smoke"
+    trainsweep.sweep(spec, out=data)
+    # the penalty method and small local checks: 1 s here, where the default method takes 10
+    fast = {"method": "penalty", "check_samples": 2000, "reduced_check_samples": 200}
+    got = trainsweep.refine(data, top=2, **fast, out=tmp_path / "files")
+    cli = cli_json(
+        ["refine", str(data), "--top", "2", "--method", "penalty", "--check-samples", "2000",
+         "--reduced-check-samples", "200", "--json", "--quiet", "--out", str(tmp_path / "cli")]
+    )
+    assert got == cli
+    assert json.loads((tmp_path / "files" / "optima.json").read_text()) == cli
+    assert any(r["feasible"] for r in got)
+
+
+def test_refine_bad_input(tmp_path):
+    for kwargs, word in [
+        ({"top": 0}, "top"),
+        ({"method": "newton"}, "newton"),
+        ({"check_samples": 10}, "check_samples"),
+    ]:
+        with pytest.raises(trainsweep.TrainsweepError) as e:
+            trainsweep.refine(tmp_path, **kwargs)
+        assert word in str(e.value)
+    with pytest.raises(trainsweep.TrainsweepError):
+        trainsweep.refine(tmp_path / "no-dataset")

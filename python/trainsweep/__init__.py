@@ -286,7 +286,20 @@ def sweep(spec, *, out=None, resume=False, threads=None, quiet=True, model=None,
     return _json.loads(text)
 
 
-def refine(dataset, top=20, *, method="reduced", threads=None, dt_s=None, model=None, out=None, quiet=True) -> list:
+def refine(
+    dataset,
+    top=20,
+    *,
+    method="reduced",
+    threads=None,
+    dt_s=None,
+    model=None,
+    out=None,
+    quiet=True,
+    check_samples=100_000,
+    reduced_check_samples=4096,
+    seed=0,
+) -> list:
     """Refines a dataset's best candidates, as ``trainsweep refine DATASET --json``; see __init__.pyi."""
     if isinstance(top, bool) or not isinstance(top, int):
         raise TrainsweepError(f"top = {top!r}: give a whole number of candidates, 1 ..= 10000")
@@ -303,5 +316,14 @@ def refine(dataset, top=20, *, method="reduced", threads=None, dt_s=None, model=
         _path(model),
         _path(out),
         bool(quiet),
+        _count("check_samples", check_samples),
+        _count("reduced_check_samples", reduced_check_samples),
+        _count("seed", seed, lo=0),
     )
     return _json.loads(text)
+
+
+def _count(name, n, lo=77):
+    if isinstance(n, bool) or not isinstance(n, int) or not lo <= n < 2**63:
+        raise TrainsweepError(f"{name} = {n!r}: give a whole number >= {lo}")
+    return n

@@ -130,6 +130,9 @@ def refine(
     model: Optional[PathLike] = None,
     out: Optional[PathLike] = None,
     quiet: bool = True,
+    check_samples: int = 100_000,
+    reduced_check_samples: int = 4096,
+    seed: int = 0,
 ) -> list[dict[str, Any]]:
     """Refine a sweep's best candidates, as ``trainsweep refine DATASET --json``.
 
@@ -137,6 +140,8 @@ def refine(
     (1 ..= 10000). method: "reduced" (default, with polish and 3 cross seeds) or "penalty".
     dt_s, model: the sweep's own (from the dataset) unless given. out: also write the files of
     ``trainsweep refine --out DIR`` there. quiet: no progress lines on stderr.
+    check_samples, reduced_check_samples, seed: the local check's samples (>= 77) and seed,
+    as ``--check-samples``, ``--reduced-check-samples``, ``--seed``.
 
     Returns the records of ``refine --json`` (optima.json): one per material and placement.
     """
