@@ -97,17 +97,20 @@ fn model_and_step(
 }
 
 /// Checks a design the way `trainsweep simulate` does: finite positive values, then the
-/// model's bounds unless `allow_out_of_bounds`. Messages start with `label` (`row 3: ...`).
+/// model's bounds unless `allow_out_of_bounds`. Messages start with `label()` (`row 3: ...`),
+/// built only for a design that fails.
 fn check_design(
     d: &Design,
     params: &Params,
     allow_out_of_bounds: bool,
-    label: &str,
+    label: impl Fn() -> String,
 ) -> Result<(), Error> {
-    d.check_values(&format!("{label}: "))?;
+    if d.check_values("").is_err() {
+        d.check_values(&format!("{}: ", label()))?;
+    }
     if !allow_out_of_bounds {
-        d.check_bounds(&params.bounds)
-            .map_err(|e| match e {
+        d.check_bounds(&params.bounds).map_err(|e| {
+            let e = match e {
                 Error::OutOfBounds {
                     name,
                     value,
@@ -124,8 +127,9 @@ fn check_design(
                     hint: ", or allow_out_of_bounds=True to evaluate it anyway",
                 },
                 e => e,
-            })
-            .map_err(|e| e.context(label))?;
+            };
+            e.context(label())
+        })?;
     }
     Ok(())
 }
@@ -275,7 +279,7 @@ fn evaluate_columns(
         let m = materials.get(row, "material").map_err(py_err)?;
         let p = placements.get(row, "placement").map_err(py_err)?;
         let d = Design::from_array(x, m, p);
-        check_design(&d, &params, allow_out_of_bounds, &format!("row {row}")).map_err(py_err)?;
+        check_design(&d, &params, allow_out_of_bounds, || format!("row {row}")).map_err(py_err)?;
         designs.push(d);
     }
 
@@ -338,7 +342,10 @@ fn simulate_design(
     let p: Placement = placement.parse().map_err(py_err)?;
     let design = Design::from_array(x, m, p);
     let (params, sim) = model_and_step(model, dt_s).map_err(py_err)?;
-    check_design(&design, &params, allow_out_of_bounds, "design").map_err(py_err)?;
+    check_design(&design, &params, allow_out_of_bounds, || {
+        "design".to_string()
+    })
+    .map_err(py_err)?;
     let job = SimulateJob::new(params, design, sim);
     let (json, traj) = py
         .detach(|| {

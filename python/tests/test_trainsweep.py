@@ -78,7 +78,12 @@ def smoke(tmp_path_factory):
     )
     assert done.returncode == 0, done.stderr
     table = ds.dataset(out, format="parquet", partitioning="hive").to_table()
+    table = table.replace_schema_metadata({"dir": str(out)})
     return table.sort_by([("material", "ascending"), ("placement", "ascending"), ("sample_id", "ascending")])
+
+
+def smoke_dir(table: pa.Table) -> Path:
+    return Path(table.schema.metadata[b"dir"].decode())
 
 
 def some_rows(table: pa.Table, n: int = 300) -> pa.Table:
@@ -230,6 +235,20 @@ def test_dict_pyarrow_polars_pandas_give_the_same_table(smoke):
             assert got.equals(expected), what
         else:
             assert got.equals(base), what
+
+
+def test_the_sweeps_dataset_read_with_polars_and_pandas_works_as_it_comes(smoke):
+    out = smoke_dir(smoke)
+    frames = {
+        "polars hive": pl.read_parquet(f"{out}/**/*.parquet", hive_partitioning=True),
+        "pandas directory": pd.read_parquet(out),  # material is categorical
+    }
+    base = trainsweep.evaluate(smoke)
+    for what, frame in frames.items():
+        got = trainsweep.evaluate(frame)
+        assert got.num_rows == smoke.num_rows, what
+        order = [("material", "ascending"), ("placement", "ascending"), ("tank_length_m", "ascending")]
+        assert plain(got).sort_by(order).equals(plain(base).sort_by(order)), what
 
 
 def test_a_frame_read_back_from_the_sweeps_parquet_works_as_it_comes(smoke, tmp_path):
