@@ -348,6 +348,7 @@ def test_bad_keywords():
         ({"dt_s": "fast"}, "dt_s"),
         ({"threads": 0}, "threads"),
         ({"threads": 1.5}, "threads"),
+        ({"threads": 10**6}, "threads"),
         ({"material": "wood"}, "wood"),
         ({"material": 3}, "material"),
         ({"model": "/nonexistent/model.toml"}, "/nonexistent/model.toml"),

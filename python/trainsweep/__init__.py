@@ -158,8 +158,8 @@ def _path(model):
 def _threads(threads):
     if threads is None:
         return None
-    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-        raise TrainsweepError(f"threads = {threads!r}: give a whole number >= 1, or None for one per core")
+    if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 1024:
+        raise TrainsweepError(f"threads = {threads!r}: give a whole number 1 ..= 1024, or None for one per core")
     return threads
 
 

@@ -61,7 +61,8 @@ def evaluate(
     model: a model TOML file (docs/model.md) overriding fixed parameters, bounds or densities.
     allow_out_of_bounds: evaluate designs outside the model's bounds (their ``bounds`` margin
         is negative and ``bounds`` is among their violations) instead of raising.
-    threads: worker threads (default: one per core). The result does not depend on it.
+    threads: worker threads, 1 ..= 1024 (default: one per core). The result does not depend
+        on it.
 
     Returns one row per input row, in order: ``material``, ``placement``, the six design
     columns, then every result column of the sweep's dataset with its name, type and value
