@@ -357,7 +357,7 @@ fn simulate_design(
             })
         })
         .map_err(py_err)?;
-    let traj = trajectory.then(|| [traj.t_s, traj.x_m, traj.v_m_s, traj.a_m_s2]);
+    let traj = trajectory.then_some([traj.t_s, traj.x_m, traj.v_m_s, traj.a_m_s2]);
     Ok((json, traj))
 }
 
