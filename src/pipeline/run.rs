@@ -311,8 +311,8 @@ fn refine_stage(
     Ok((set, refined))
 }
 
-/// 3. The catalogue search of every material and placement, with that group's optimum as
-/// the ideal.
+/// 3. The catalogue search of every material and placement, each with its group's optimum
+///    as the ideal.
 fn parts_stage(
     job: &RunJob,
     sim: SimOptions,
