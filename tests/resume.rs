@@ -5,6 +5,10 @@
 //! Every comparison is against an uninterrupted run of the same spec, byte for byte: each
 //! sweep writes into a directory called `d` (relative, under its own working directory), so the
 //! spec stored in the footers is the same and so are the files.
+//!
+//! The disk faults need a small tmpfs, so root (and a system that lets it mount one). Without
+//! them those tests say they skipped and why, unless `TRAINSWEEP_REQUIRE_ROOT` is set (CI sets
+//! it: CI runs as root), then they fail with what is missing.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -550,23 +554,46 @@ fn a_sweep_made_with_a_model_file_is_resumed_from_what_verify_prints() {
     assert_eq!(again["groups"], full["groups"]);
 }
 
+/// A test that needs what `why` says is missing: a failure when `TRAINSWEEP_REQUIRE_ROOT` is
+/// set (CI), else a note that it skipped.
+fn cannot_run(why: &str) {
+    assert!(
+        std::env::var_os("TRAINSWEEP_REQUIRE_ROOT").is_none(),
+        "this test must run here (TRAINSWEEP_REQUIRE_ROOT is set) but {why}"
+    );
+    eprintln!("skipped: {why} (TRAINSWEEP_REQUIRE_ROOT=1 makes this a failure)");
+}
+
+/// Bytes free for an unprivileged user on the file system holding `dir`.
+#[cfg(unix)]
+fn free_bytes(dir: &Path) -> u64 {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).unwrap();
+    // SAFETY: statvfs is plain data, for which all zero bytes are a valid value.
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    // SAFETY: `c` is a valid NUL-terminated path and `st` a struct of the right type to fill.
+    assert_eq!(unsafe { libc::statvfs(c.as_ptr(), &mut st) }, 0);
+    st.f_bavail as u64 * st.f_frsize as u64
+}
+
 #[cfg(unix)]
 #[test]
 fn an_output_larger_than_the_free_space_is_refused_with_both_numbers_unless_forced() {
     let w = Work::new(SMALL);
-    let free = {
-        use std::os::unix::ffi::OsStrExt;
-        let c = std::ffi::CString::new(w.root.as_os_str().as_bytes()).unwrap();
-        let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
-        // SAFETY: a valid path and a zeroed struct to fill.
-        assert_eq!(unsafe { libc::statvfs(c.as_ptr(), &mut st) }, 0);
-        st.f_bavail as u64 * st.f_frsize as u64
-    };
+    // On a small tmpfs over the working directory (as root) the disk is small wherever the
+    // test runs; otherwise the temporary directory's own disk, if a sweep can outgrow it.
+    let fs = Tmpfs::mount(&w.root, "16m");
+    let free = free_bytes(&w.root);
     // Twice the free space at about 104 bytes per row, over 14 rows per design point.
     let samples = (2 * free / 104 / 14).max(1000);
-    if samples * 14 > 90_000_000_000 {
-        eprintln!("skipped: {free} bytes free is more than a sweep can fill");
-        return;
+    if let Err(why) = &fs {
+        if samples * 14 > 90_000_000_000 {
+            let dir = w.root.display();
+            cannot_run(&format!(
+                "{why}, and the {free} bytes free on {dir} are more than a sweep can fill"
+            ));
+            return;
+        }
     }
     let spec = SMALL.replace("samples = 6000", &format!("samples = {samples}"));
     std::fs::write(&w.spec, spec).unwrap();
@@ -581,19 +608,32 @@ fn an_output_larger_than_the_free_space_is_refused_with_both_numbers_unless_forc
     assert!(!w.dir().exists(), "nothing was written");
 }
 
-/// A small tmpfs, mounted while the guard lives (needs root; `None` otherwise).
+/// A small tmpfs, mounted while the guard lives (needs root; else why it could not be).
 struct Tmpfs(PathBuf);
 
 impl Tmpfs {
-    fn mount(at: &Path, size: &str) -> Option<Tmpfs> {
+    fn mount(at: &Path, size: &str) -> Result<Tmpfs, String> {
+        // SAFETY: geteuid has no preconditions and cannot fail.
+        let uid = unsafe { libc::geteuid() };
+        if uid != 0 {
+            return Err(format!(
+                "it runs as uid {uid}, not root, so it cannot mount a tmpfs"
+            ));
+        }
         std::fs::create_dir_all(at).unwrap();
-        let ok = Command::new("mount")
+        let out = Command::new("mount")
             .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
             .arg(at)
-            .stderr(Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success());
-        ok.then(|| Tmpfs(at.to_path_buf()))
+            .output()
+            .map_err(|e| format!("`mount` could not be run ({e})"))?;
+        if !out.status.success() {
+            return Err(format!(
+                "`mount -t tmpfs` failed as root ({}: {})",
+                out.status,
+                String::from_utf8_lossy(&out.stderr).trim()
+            ));
+        }
+        Ok(Tmpfs(at.to_path_buf()))
     }
 
     fn remount(&self, opt: &str) {
@@ -634,12 +674,13 @@ fn a_read_only_directory_is_a_clear_error_and_loses_no_finished_chunk() {
     let w = Work::new(SMALL);
     // As root, permission bits do not stop writes: a tmpfs remounted read-only does. As
     // another user, the permission bits do.
+    // SAFETY: geteuid has no preconditions and cannot fail.
     let root = unsafe { libc::geteuid() } == 0;
     let fs = if root {
         match Tmpfs::mount(&w.dir(), "64m") {
-            Some(fs) => Some(fs),
-            None => {
-                eprintln!("skipped: running as root and cannot mount a tmpfs here");
+            Ok(fs) => Some(fs),
+            Err(why) => {
+                cannot_run(&why);
                 return;
             }
         }
@@ -680,9 +721,12 @@ fn a_full_disk_stops_the_sweep_cleanly_and_resume_finishes_it_once_there_is_room
     let want = reference(SMALL);
     let total: u64 = files(&want.dir()).values().map(|b| b.len() as u64).sum();
     let w = Work::new(SMALL);
-    let Some(fs) = Tmpfs::mount(&w.dir(), &format!("{}", total / 3)) else {
-        eprintln!("skipped: cannot mount a tmpfs here (needs root)");
-        return;
+    let fs = match Tmpfs::mount(&w.dir(), &format!("{}", total / 3)) {
+        Ok(fs) => fs,
+        Err(why) => {
+            cannot_run(&why);
+            return;
+        }
     };
     // The budget check sees the small disk first.
     let out = w.sweep_cmd(&[]).output().unwrap();
