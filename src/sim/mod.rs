@@ -32,7 +32,8 @@ pub use batch::{evaluate_many, evaluate_many_with, KernelPath};
 use crate::model::{Derived, Design, Margins, Params, Violations};
 
 /// The default RK4 step (s): the largest whose finish-time error stays at or below 1e-6 s over
-/// a few thousand designs spread over the Table 2 box (see the README and `tests/step.rs`).
+/// a few thousand designs spread over the Table 2 box (see the README and
+/// `tests/step_accuracy.rs`).
 pub const DEFAULT_DT_S: f64 = 0.006;
 
 /// Smallest accepted RK4 step (s). The step study (README) puts the worst finish-time error at

@@ -3,7 +3,8 @@
 //!
 //! Designs come from a Halton sequence (bases 2, 3, 5, 7, 11, 13 for the six variables), each
 //! point simulated with every material, so every material sees the whole box. Used by
-//! `examples/step_study.rs` (the measurement in the README) and `tests/step.rs` (its check).
+//! `examples/step_study.rs` (the measurement in the README) and `tests/step_accuracy.rs` (its
+//! check).
 
 use super::{simulate, SimOptions};
 use crate::model::{Design, Material, Params, Placement, Var};
