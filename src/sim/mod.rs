@@ -29,6 +29,7 @@ pub mod study;
 
 pub use batch::{evaluate_many, evaluate_many_with, KernelPath};
 
+use crate::error::{Error, Result};
 use crate::model::{Derived, Design, Margins, Params, Violations};
 
 /// The default RK4 step (s): the largest whose finish-time error stays at or below 1e-6 s over
@@ -180,8 +181,8 @@ impl SimOptions {
     /// let err = SimOptions::with_dt(1e-5).check(&slow, "--dt").unwrap_err().to_string();
     /// assert!(err.contains("max_time_s = 5000"), "{err}");
     /// ```
-    pub fn check(&self, p: &Params, field: &str) -> crate::Result<()> {
-        let bad = |reason: String| crate::Error::InvalidValue {
+    pub fn check(&self, p: &Params, field: &str) -> Result<()> {
+        let bad = |reason: String| Error::InvalidValue {
             what: field.to_string(),
             value: fmt_step(self.dt_s),
             reason,
