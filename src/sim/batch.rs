@@ -30,7 +30,10 @@
 #[cfg(target_arch = "x86_64")]
 use super::simd::{Avx2, Avx2Token, Avx512, Avx512Token, Sse2, Sse2Token};
 use super::simd::{Portable, Simd};
-use super::{coast_after, finish_evaluation, CoastMethod, Evaluation, SimOptions, Thrust, Train};
+use super::{
+    coast_after, finish_evaluation, CoastMethod, Evaluation, SimOptions, Thrust, ThrustResult,
+    Train,
+};
 use crate::model::{Derived, Design, Params};
 
 /// Most lanes any path keeps in flight.
@@ -205,6 +208,30 @@ impl Lanes {
     }
 }
 
+/// What the kernel is asked: the model, the designs and the options, and what finishes a design.
+#[derive(Clone, Copy)]
+struct Job<'a> {
+    p: &'a Params,
+    designs: &'a [Design],
+    opts: &'a SimOptions,
+}
+
+impl Job<'_> {
+    /// Design `index`, whose thrust stage is over: its coast and constraints into `out[index]`.
+    #[inline(always)]
+    fn finish(
+        &self,
+        index: usize,
+        train: &Train,
+        derived: Derived,
+        done: ThrustResult,
+        out: &mut [Evaluation],
+    ) {
+        let outcome = coast_after(train, self.opts, done, &mut ());
+        out[index] = finish_evaluation(self.p, &self.designs[index], derived, outcome);
+    }
+}
+
 /// A design whose step reached the end of thrust (x1 >= L_a), waiting for the cut of that step
 /// to be located together with others, one design per vector lane ([`cut_many`]). Its lane has
 /// already been given the next design.
@@ -214,6 +241,23 @@ struct Cut {
     /// them.
     start: (f64, f64, f64),
     end: (f64, f64, f64, f64),
+}
+
+/// The waiting designs' steps and constants, one design per lane, as [`cut_many`] works on
+/// them.
+#[derive(Clone, Copy)]
+struct CutLanes<V> {
+    /// The step's start.
+    x: V,
+    v: V,
+    a: V,
+    /// The step's end.
+    x1: V,
+    v1: V,
+    la: V,
+    big_m: V,
+    apg_patm: V,
+    ode: Ode<V>,
 }
 
 /// The end of thrust of up to `V::W` designs at once. Locating the cut is a chain of dependent
@@ -228,138 +272,201 @@ struct Cut {
 /// goes through `Thrust::advance` and the scalar loop instead. Each finished design gets its
 /// coast and constraints.
 #[inline(always)]
-fn cut_many<V: Simd>(
-    tk: V::Token,
-    p: &Params,
-    designs: &[Design],
-    opts: &SimOptions,
-    cuts: &mut [Option<Cut>],
-    out: &mut [Evaluation],
-) {
+fn cut_many<V: Simd>(tk: V::Token, job: Job<'_>, cuts: &mut [Option<Cut>], out: &mut [Evaluation]) {
     const { assert!(V::W <= 8, "the gather arrays hold 8 lanes") };
     let n = cuts.len();
     debug_assert!(n <= V::W && cuts.iter().all(Option::is_some));
     if n == 0 {
         return;
     }
-    let dt = opts.dt_s;
-    // Gather the lanes; unused lanes repeat the last waiting design (their results are dropped).
-    let mut g = [[0.0f64; 8]; 12];
-    for lane in 0..V::W {
-        let c = cuts[lane.min(n - 1)].as_ref().expect("a waiting design");
-        let tr = &c.slot.train;
-        let (x, v, a) = c.start;
-        let (x1, v1, _, _) = c.end;
-        let vals = [
+    let c = CutLanes::gather(tk, cuts);
+    let h = V::splat(tk, job.opts.dt_s);
+    let guess = h.mul(c.hermite_fraction(tk, h));
+    let hs = c.root_in_step(tk, h, guess);
+    let at_cut = c.state_at_cut(tk, hs, job.p.wheel_mass_kg);
+    finish_cuts(job, cuts, &at_cut, out);
+}
+
+impl<V: Simd> CutLanes<V> {
+    /// The waiting designs into lanes; unused lanes repeat the last waiting design (their
+    /// results are dropped).
+    #[inline(always)]
+    fn gather(tk: V::Token, cuts: &[Option<Cut>]) -> Self {
+        let n = cuts.len();
+        let mut g = [[0.0f64; 8]; 12];
+        for lane in 0..V::W {
+            let c = cuts[lane.min(n - 1)].as_ref().expect("a waiting design");
+            let tr = &c.slot.train;
+            let (x, v, a) = c.start;
+            let (x1, v1, _, _) = c.end;
+            let vals = [
+                x,
+                v,
+                a,
+                x1,
+                v1,
+                tr.q,
+                tr.b,
+                tr.s,
+                tr.kk,
+                tr.la,
+                tr.big_m,
+                tr.apg_patm,
+            ];
+            for (col, val) in g.iter_mut().zip(vals) {
+                col[lane] = val;
+            }
+        }
+        let [x, v, a, x1, v1, q, b, s, kk, la, big_m, apg_patm] = g.map(|c| V::load(tk, &c));
+        CutLanes {
             x,
             v,
             a,
             x1,
             v1,
-            tr.q,
-            tr.b,
-            tr.s,
-            tr.kk,
-            tr.la,
-            tr.big_m,
-            tr.apg_patm,
-        ];
-        for (col, val) in g.iter_mut().zip(vals) {
-            col[lane] = val;
+            la,
+            big_m,
+            apg_patm,
+            ode: Ode { q, b, s, kk },
         }
     }
-    let [x, v, a, x1, v1, q, b, s, kk, la, big_m, apg_patm] = g.map(|c| V::load(tk, &c));
-    let k = |c: f64| V::splat(tk, c);
-    let (zero, one, half) = (k(0.0), k(1.0), k(0.5));
-    let h = k(dt);
-    let ode = Ode { q, b, s, kk };
 
-    // `hermite_fraction(x, v, x1, v1, dt, la)`.
-    let span = x1.sub(x);
-    let mut th = V::select(span.gt(zero), la.sub(x).div(span).clamp(zero, one), half);
-    let mut going = V::all(tk);
-    for _ in 0..3 {
-        let (t2, t3) = (th.mul(th), th.mul(th).mul(th));
-        let pos = k(2.0)
-            .mul(t3)
-            .sub(k(3.0).mul(t2))
-            .add(one)
-            .mul(x)
-            .add(t3.sub(k(2.0).mul(t2)).add(th).mul(h).mul(v))
-            .add(k(-2.0).mul(t3).add(k(3.0).mul(t2)).mul(x1))
-            .add(t3.sub(t2).mul(h).mul(v1));
-        let dpos = k(6.0)
-            .mul(t2)
-            .sub(k(6.0).mul(th))
-            .mul(x)
-            .add(k(3.0).mul(t2).sub(k(4.0).mul(th)).add(one).mul(h).mul(v))
-            .add(k(-6.0).mul(t2).add(k(6.0).mul(th)).mul(x1))
-            .add(k(3.0).mul(t2).sub(k(2.0).mul(th)).mul(h).mul(v1));
-        going = V::and_not(going, dpos.le(zero));
-        if V::bits(going) == 0 {
-            break;
+    /// `hermite_fraction(x, v, x1, v1, dt, la)`: the guess at the fraction of the step `h`
+    /// where x crosses L_a.
+    #[inline(always)]
+    fn hermite_fraction(&self, tk: V::Token, h: V) -> V {
+        let CutLanes {
+            x, v, x1, v1, la, ..
+        } = *self;
+        let k = |c: f64| V::splat(tk, c);
+        let (zero, one, half) = (k(0.0), k(1.0), k(0.5));
+        let span = x1.sub(x);
+        let mut th = V::select(span.gt(zero), la.sub(x).div(span).clamp(zero, one), half);
+        let mut going = V::all(tk);
+        for _ in 0..3 {
+            let (t2, t3) = (th.mul(th), th.mul(th).mul(th));
+            let pos = k(2.0)
+                .mul(t3)
+                .sub(k(3.0).mul(t2))
+                .add(one)
+                .mul(x)
+                .add(t3.sub(k(2.0).mul(t2)).add(th).mul(h).mul(v))
+                .add(k(-2.0).mul(t3).add(k(3.0).mul(t2)).mul(x1))
+                .add(t3.sub(t2).mul(h).mul(v1));
+            let dpos = k(6.0)
+                .mul(t2)
+                .sub(k(6.0).mul(th))
+                .mul(x)
+                .add(k(3.0).mul(t2).sub(k(4.0).mul(th)).add(one).mul(h).mul(v))
+                .add(k(-6.0).mul(t2).add(k(6.0).mul(th)).mul(x1))
+                .add(k(3.0).mul(t2).sub(k(2.0).mul(th)).mul(h).mul(v1));
+            going = V::and_not(going, dpos.le(zero));
+            if V::bits(going) == 0 {
+                break;
+            }
+            let next = th.sub(pos.sub(la).div(dpos)).clamp(zero, one);
+            th = V::select(going, next, th);
         }
-        let next = th.sub(pos.sub(la).div(dpos)).clamp(zero, one);
-        th = V::select(going, next, th);
+        th
     }
-    let guess = h.mul(th);
 
-    // `root_in_step(|h| (xe - la, ve), x - la, dt, guess)`.
-    let (mut lo, mut hi) = (zero, h);
-    let neg_at_lo = x.sub(la).lt(zero);
-    let mut t = guess.clamp(zero, h);
-    let mut root = t;
-    let mut going = V::all(tk);
-    let tol = k(4.0 * f64::EPSILON).mul(h);
-    for _ in 0..40 {
-        let (xe, ve, _) = ode.rk4(x, v, a, t);
-        let (val, der) = (xe.sub(la), ve);
-        let hit = V::and(going, val.eq(zero));
-        root = V::select(hit, t, root);
-        going = V::and_not(going, hit);
-        let neg = val.lt(zero);
-        let same = V::or(
-            V::and(neg, neg_at_lo),
-            V::and_not(V::not(tk, neg), neg_at_lo),
+    /// `root_in_step(|h| (xe - la, ve), x - la, dt, guess)`: the step length `hs` in `0..=h`
+    /// that lands on L_a.
+    #[inline(always)]
+    fn root_in_step(&self, tk: V::Token, h: V, guess: V) -> V {
+        let CutLanes {
+            x, v, a, la, ode, ..
+        } = *self;
+        let k = |c: f64| V::splat(tk, c);
+        let (zero, half) = (k(0.0), k(0.5));
+        let (mut lo, mut hi) = (zero, h);
+        let neg_at_lo = x.sub(la).lt(zero);
+        let mut t = guess.clamp(zero, h);
+        let mut root = t;
+        let mut going = V::all(tk);
+        let tol = k(4.0 * f64::EPSILON).mul(h);
+        for _ in 0..40 {
+            let (xe, ve, _) = ode.rk4(x, v, a, t);
+            let (val, der) = (xe.sub(la), ve);
+            let hit = V::and(going, val.eq(zero));
+            root = V::select(hit, t, root);
+            going = V::and_not(going, hit);
+            let neg = val.lt(zero);
+            let same = V::or(
+                V::and(neg, neg_at_lo),
+                V::and_not(V::not(tk, neg), neg_at_lo),
+            );
+            lo = V::select(V::and(going, same), t, lo);
+            hi = V::select(V::and_not(going, same), t, hi);
+            let mut next = t.sub(val.div(der));
+            let inside = V::and(next.gt(lo), next.lt(hi));
+            next = V::select(inside, next, half.mul(lo.add(hi)));
+            let done = V::and(going, next.sub(t).abs_cmp().le(tol));
+            root = V::select(done, next, root);
+            going = V::and_not(going, done);
+            t = V::select(going, next, t);
+            if V::bits(going) == 0 {
+                break;
+            }
+        }
+        V::select(going, t, root)
+    }
+
+    /// The state at the cut `hs`: speed, traction and the speed peak inside the cut step
+    /// (`peak(v, a, ae, hs)`), per lane: `[hs, ve, ft, pk]`.
+    #[inline(always)]
+    fn state_at_cut(&self, tk: V::Token, hs: V, wheel_mass_kg: f64) -> [[f64; 8]; 4] {
+        let CutLanes {
+            x,
+            v,
+            a,
+            la,
+            big_m,
+            apg_patm,
+            ode,
+            ..
+        } = *self;
+        let Ode { q, b, s, kk } = ode;
+        let (zero, half) = (V::splat(tk, 0.0), V::splat(tk, 0.5));
+        let (_, ve, _) = ode.rk4(x, v, a, hs);
+        let pe = q.div(b.add(la));
+        let ae = pe.sub(s).sub(kk.mul(ve).mul(ve));
+        let ft = big_m
+            .mul(pe)
+            .sub(apg_patm)
+            .sub(V::splat(tk, wheel_mass_kg).mul(ae));
+        let tau = a.mul(hs).div(a.sub(ae));
+        let pk = V::select(
+            V::and(a.gt(zero), ae.lt(zero)),
+            v.add(half.mul(a).mul(tau)),
+            zero,
         );
-        lo = V::select(V::and(going, same), t, lo);
-        hi = V::select(V::and_not(going, same), t, hi);
-        let mut next = t.sub(val.div(der));
-        let inside = V::and(next.gt(lo), next.lt(hi));
-        next = V::select(inside, next, half.mul(lo.add(hi)));
-        let done = V::and(going, next.sub(t).abs_cmp().le(tol));
-        root = V::select(done, next, root);
-        going = V::and_not(going, done);
-        t = V::select(going, next, t);
-        if V::bits(going) == 0 {
-            break;
+        let mut r = [[0.0f64; 8]; 4];
+        for (col, val) in r.iter_mut().zip([hs, ve, ft, pk]) {
+            val.store(col);
         }
+        r
     }
-    let hs = V::select(going, t, root);
+}
 
-    // The state at the cut: speed, acceleration, traction and the speed peak inside the cut
-    // step (`peak(v, a, ae, hs)`).
-    let (_, ve, _) = ode.rk4(x, v, a, hs);
-    let pe = q.div(b.add(la));
-    let ae = pe.sub(s).sub(kk.mul(ve).mul(ve));
-    let ft = big_m.mul(pe).sub(apg_patm).sub(k(p.wheel_mass_kg).mul(ae));
-    let tau = a.mul(hs).div(a.sub(ae));
-    let pk = V::select(
-        V::and(a.gt(zero), ae.lt(zero)),
-        v.add(half.mul(a).mul(tau)),
-        zero,
-    );
-    let mut r = [[0.0f64; 8]; 4];
-    for (col, val) in r.iter_mut().zip([hs, ve, ft, pk]) {
-        val.store(col);
-    }
-
-    for (lane, cut) in cuts.iter_mut().take(n).enumerate() {
+/// Each waiting design's end of thrust from its lane of `at_cut` (`[hs, ve, ft, pk]`), then
+/// its coast and constraints; a design whose cut step holds something else too goes through
+/// `Thrust::advance` and the scalar loop.
+#[inline(always)]
+fn finish_cuts(
+    job: Job<'_>,
+    cuts: &mut [Option<Cut>],
+    at_cut: &[[f64; 8]; 4],
+    out: &mut [Evaluation],
+) {
+    let dt = job.opts.dt_s;
+    for (lane, cut) in cuts.iter_mut().enumerate() {
         let Cut {
             mut slot,
             start,
             end,
         } = cut.take().expect("a waiting design");
+        let r = at_cut;
         let (hs, ve, ft, pk) = (r[0][lane], r[1][lane], r[2][lane], r[3][lane]);
         let tr = &slot.train;
         let th = &mut slot.thrust;
@@ -369,7 +476,7 @@ fn cut_many<V: Simd>(
             // wide loads would wait for the narrow stores).
             let o = &th.out;
             let te = th.t + hs;
-            super::ThrustResult {
+            ThrustResult {
                 outcome: super::Outcome {
                     status: super::Status::Ok,
                     t_thrust_end_s: Some(te),
@@ -389,9 +496,7 @@ fn cut_many<V: Simd>(
                 None => th.run(tr, dt, (x, v, a), &mut ()),
             }
         };
-        let outcome = coast_after(tr, opts, done, &mut ());
-        let index = slot.index;
-        out[index] = finish_evaluation(p, &designs[index], slot.derived, outcome);
+        job.finish(slot.index, tr, slot.derived, done, out);
     }
 }
 
@@ -483,21 +588,20 @@ fn rk4_many<V: Simd, const U: usize>(
 
 /// Feeds designs to lanes in index order, finishing on the spot those that never start.
 struct Feeder<'a> {
-    p: &'a Params,
-    designs: &'a [Design],
-    opts: &'a SimOptions,
+    job: Job<'a>,
     next: usize,
 }
 
 impl Feeder<'_> {
     fn refill(&mut self, lanes: &mut Lanes, lane: usize, out: &mut [Evaluation]) {
-        while self.next < self.designs.len() {
+        let Job { p, designs, opts } = self.job;
+        while self.next < designs.len() {
             let index = self.next;
             self.next += 1;
-            let d = &self.designs[index];
-            let derived = Derived::new(self.p, d);
-            let train = Train::new(self.p, d, &derived);
-            match Thrust::start(&train, self.opts.dt_s, &mut ()) {
+            let d = &designs[index];
+            let derived = Derived::new(p, d);
+            let train = Train::new(p, d, &derived);
+            match Thrust::start(&train, opts.dt_s, &mut ()) {
                 Ok((thrust, a0)) => {
                     let slot = Slot {
                         index,
@@ -508,10 +612,7 @@ impl Feeder<'_> {
                     lanes.load(lane, slot, a0);
                     return;
                 }
-                Err(done) => {
-                    let outcome = coast_after(&train, self.opts, done, &mut ());
-                    out[index] = finish_evaluation(self.p, d, derived, outcome);
-                }
+                Err(done) => self.job.finish(index, &train, derived, done, out),
             }
         }
         lanes.park(lane);
@@ -554,28 +655,29 @@ pub fn evaluate_many_with(
         }
         return;
     }
+    let job = Job { p, designs, opts };
     #[cfg(target_arch = "x86_64")]
     const DETECTED: &str = "is_available detected the instruction set";
     match path {
-        KernelPath::Portable => run::<Portable<4>, 4>((), p, designs, opts, out),
+        KernelPath::Portable => run::<Portable<4>, 4>((), job, out),
         #[cfg(target_arch = "x86_64")]
         KernelPath::Sse2 => {
             let tk = Sse2Token::detect().expect(DETECTED);
             // SAFETY: `run_sse2` is compiled for SSE2, and the token proves this CPU has it.
-            unsafe { run_sse2(tk, p, designs, opts, out) }
+            unsafe { run_sse2(tk, job, out) }
         }
         #[cfg(target_arch = "x86_64")]
         KernelPath::Avx2 => {
             let tk = Avx2Token::detect().expect(DETECTED);
             // SAFETY: `run_avx2` is compiled for AVX2, and the token proves this CPU has it.
-            unsafe { run_avx2(tk, p, designs, opts, out) }
+            unsafe { run_avx2(tk, job, out) }
         }
         #[cfg(target_arch = "x86_64")]
         KernelPath::Avx512 => {
             let tk = Avx512Token::detect().expect(DETECTED);
             // SAFETY: `run_avx512` is compiled for AVX-512F, and the token proves this CPU has
             // it.
-            unsafe { run_avx512(tk, p, designs, opts, out) }
+            unsafe { run_avx512(tk, job, out) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         _ => unreachable!("only the portable path is available here"),
@@ -586,232 +688,323 @@ pub fn evaluate_many_with(
 /// is `unsafe` only because of the `#[target_feature]`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "sse2")]
-fn run_sse2(
-    tk: Sse2Token,
-    p: &Params,
-    designs: &[Design],
-    opts: &SimOptions,
-    out: &mut [Evaluation],
-) {
-    run::<Sse2, 8>(tk, p, designs, opts, out)
+fn run_sse2(tk: Sse2Token, job: Job<'_>, out: &mut [Evaluation]) {
+    run::<Sse2, 8>(tk, job, out)
 }
 
 /// The AVX2 kernel: [`run`] compiled for AVX2, which the token proves this CPU has.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn run_avx2(
-    tk: Avx2Token,
-    p: &Params,
-    designs: &[Design],
-    opts: &SimOptions,
-    out: &mut [Evaluation],
-) {
-    run::<Avx2, 4>(tk, p, designs, opts, out)
+fn run_avx2(tk: Avx2Token, job: Job<'_>, out: &mut [Evaluation]) {
+    run::<Avx2, 4>(tk, job, out)
 }
 
 /// The AVX-512 kernel: [`run`] compiled for AVX-512F, which the token proves this CPU has.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn run_avx512(
-    tk: Avx512Token,
-    p: &Params,
-    designs: &[Design],
-    opts: &SimOptions,
-    out: &mut [Evaluation],
-) {
-    run::<Avx512, 4>(tk, p, designs, opts, out)
+fn run_avx512(tk: Avx512Token, job: Job<'_>, out: &mut [Evaluation]) {
+    run::<Avx512, 4>(tk, job, out)
+}
+
+/// The constants of a step, splatted once per batch.
+struct StepConsts<V: Simd> {
+    tk: V::Token,
+    dt: f64,
+    /// `dt`, `0.5 dt` and `dt / 6`, as [`rk4_many`] takes them.
+    h: (V, V, V),
+    zero: V,
+    half: V,
+    /// The wheels' mass, for the traction.
+    mw: V,
+    max_time: V,
+    /// A plain step must leave the count below the kernel's cap (`Thrust::advance` stops
+    /// there).
+    last_free_step: V,
+}
+
+impl<V: Simd> StepConsts<V> {
+    #[inline(always)]
+    fn new(tk: V::Token, p: &Params, dt: f64) -> Self {
+        let k = |c: f64| V::splat(tk, c);
+        StepConsts {
+            tk,
+            dt,
+            h: (k(dt), k(0.5 * dt), k(dt / 6.0)),
+            zero: k(0.0),
+            half: k(0.5),
+            mw: k(p.wheel_mass_kg),
+            max_time: k(p.max_time_s),
+            last_free_step: k(f64::from(super::MAX_STEPS - 1)),
+        }
+    }
 }
 
 /// The kernel over `U` vectors of `V::W` lanes (inlined into each path's function, so it is
 /// compiled for that path's instruction set).
 #[inline(always)]
-fn run<V: Simd, const U: usize>(
-    tk: V::Token,
-    p: &Params,
-    designs: &[Design],
-    opts: &SimOptions,
-    out: &mut [Evaluation],
-) {
+fn run<V: Simd, const U: usize>(tk: V::Token, job: Job<'_>, out: &mut [Evaluation]) {
     let n = V::W * U;
     debug_assert!(n <= LANES);
-    let dt = opts.dt_s;
     let mut lanes = Lanes::idle();
-    let mut feeder = Feeder {
-        p,
-        designs,
-        opts,
-        next: 0,
-    };
+    let mut feeder = Feeder { job, next: 0 };
     for lane in 0..n {
         feeder.refill(&mut lanes, lane, out);
     }
-    let k = |c: f64| V::splat(tk, c);
-    let (vdt, h2, h6) = (k(dt), k(0.5 * dt), k(dt / 6.0));
-    let (zero, half, mw) = (k(0.0), k(0.5), k(p.wheel_mass_kg));
-    let max_time = k(p.max_time_s);
-    // A plain step must leave the count below the kernel's cap (`Thrust::advance` stops there).
-    let last_free_step = k(f64::from(super::MAX_STEPS - 1));
-    let lane_bits = (1u64 << V::W) - 1;
-    // A step's end, kept only for the lanes that leave the vector path.
-    let (mut x1s, mut v1s, mut a1s, mut ft1s) = (
-        Col([0.0; LANES]),
-        Col([0.0; LANES]),
-        Col([0.0; LANES]),
-        Col([0.0; LANES]),
-    );
+    let (mut cuts, mut ends) = (Default::default(), [Col([0.0; LANES]); 4]);
+    let mut batch = Batch {
+        job,
+        lanes: &mut lanes,
+        feeder: &mut feeder,
+        cuts: &mut cuts,
+        waiting: 0,
+        ends: &mut ends,
+        out,
+    };
+    let c = StepConsts::new(tk, job.p, job.opts.dt_s);
+    while batch.lanes.active != 0 {
+        batch.step::<V, U>(&c);
+    }
+    batch.cut_waiting::<V>(tk);
+}
 
-    // Designs at the end of thrust, waiting for their cut ([`cut_many`]).
-    let mut cuts: [Option<Cut>; 8] = Default::default();
-    let mut waiting = 0;
+/// The kernel's state: the lanes, the designs still to come, the designs at the end of thrust
+/// waiting for their cut ([`cut_many`]), and the results. Borrowed, each from its own local in
+/// [`run`]: the lanes and the feeder are handed to [`Feeder::refill`], which is not inlined,
+/// and a struct holding them whole would keep everything else in it (the count of waiting
+/// designs, the results' slice) in memory too, reloaded after every call (measured: 0.5 % more
+/// instructions on the AVX2 path).
+struct Batch<'a, 'b> {
+    job: Job<'a>,
+    lanes: &'b mut Lanes,
+    feeder: &'b mut Feeder<'a>,
+    /// `cuts[..waiting]` wait for their cut.
+    cuts: &'b mut [Option<Cut>; 8],
+    waiting: usize,
+    /// A step's end (x1, v1, a1, traction), kept only for the lanes that leave the vector path.
+    ends: &'b mut [Col; 4],
+    out: &'b mut [Evaluation],
+}
 
-    while lanes.active != 0 {
-        // Every vector's step first (idle lanes step harmless numbers), then each vector's
-        // bookkeeping: the steps only read the lanes, and a vector's bookkeeping only changes
-        // its own lanes.
-        let load = |lanes: &Lanes, k: usize| {
-            let o = k * V::W;
-            let ode = Ode {
-                q: V::load(tk, &lanes.q.0[o..]),
-                b: V::load(tk, &lanes.b.0[o..]),
-                s: V::load(tk, &lanes.s.0[o..]),
-                kk: V::load(tk, &lanes.kk.0[o..]),
-            };
-            let (x, v, a) = (
-                V::load(tk, &lanes.x.0[o..]),
-                V::load(tk, &lanes.v.0[o..]),
-                V::load(tk, &lanes.a.0[o..]),
-            );
-            (ode, x, v, a)
-        };
+impl Batch<'_, '_> {
+    /// One step of every busy lane. Every vector's step first (idle lanes step harmless
+    /// numbers), then each vector's bookkeeping: the steps only read the lanes, and a vector's
+    /// bookkeeping only changes its own lanes.
+    #[inline(always)]
+    fn step<V: Simd, const U: usize>(&mut self, c: &StepConsts<V>) {
+        let lane_bits = (1u64 << V::W) - 1;
         // Interleaved only while every vector holds a design: at a batch's tail (or in a
         // batch smaller than the lanes) the vectors without one are skipped instead.
         let interleave =
-            V::INTERLEAVE && (0..U).all(|k| (lanes.active >> (k * V::W)) & lane_bits != 0);
+            V::INTERLEAVE && (0..U).all(|k| (self.lanes.active >> (k * V::W)) & lane_bits != 0);
         let ends = if interleave {
-            let mut ode = [Ode {
-                q: zero,
-                b: zero,
-                s: zero,
-                kk: zero,
-            }; U];
-            let (mut xs, mut vs, mut as_) = ([zero; U], [zero; U], [zero; U]);
-            for k in 0..U {
-                (ode[k], xs[k], vs[k], as_[k]) = load(&lanes, k);
-            }
-            rk4_many(&ode, &xs, &vs, &as_, (vdt, h2, h6))
+            self.lanes.rk4_all::<V, U>(c)
         } else {
-            [(zero, zero, zero); U]
+            [(c.zero, c.zero, c.zero); U]
         };
-        for (k, &end) in ends.iter().enumerate() {
+        // By index, not by iterator: `k < U` then bounds the lanes' offsets at compile time (no
+        // bounds checks in the loop; measured: fewer instructions than `enumerate`).
+        #[allow(clippy::needless_range_loop)]
+        for k in 0..U {
             let o = k * V::W;
-            let busy = (lanes.active >> o) & lane_bits;
+            let busy = (self.lanes.active >> o) & lane_bits;
             if busy == 0 {
                 continue;
             }
-            let l = &mut lanes;
-            // Loaded again rather than kept from the interleaved step: keeping all `U` vectors'
-            // inputs live across the step measured slower (they spill).
-            let (ode, x, v, a) = load(l, k);
-            // The operations of `rk4_step`, `Train::accel_from` and `Train::traction_from`, in
-            // the same order.
-            let (x1, v1, p1) = if interleave {
-                end
-            } else {
-                ode.rk4_with(x, v, a, vdt, h2, h6)
-            };
-            let a1 = ode.accel_from(p1, v1);
-            let big_m = V::load(tk, &l.big_m.0[o..]);
-            let apg_patm = V::load(tk, &l.apg_patm.0[o..]);
-            let ft1 = big_m.mul(p1).sub(apg_patm).sub(mw.mul(a1));
-            let t = V::load(tk, &l.t.0[o..]);
-            let t1 = t.add(vdt);
-
-            // A plain step: still moving forward, inside the thrust stage (and before the
-            // finish line) and the time limit, and every number finite (their sum is finite
-            // only if each one is).
-            let x_end = V::load(tk, &l.x_end.0[o..]);
-            let mut plain = V::and(v1.gt(zero), x1.lt(x_end));
-            plain = V::and(plain, V::and(max_time.ge(t1), x1.add(a1).add(ft1).finite()));
-            // The step that reaches the kernel's step cap goes through the scalar path too.
-            let steps = V::load(tk, &l.steps.0[o..]);
-            plain = V::and(plain, last_free_step.gt(steps));
-
-            // Commit the plain lanes; the others keep the step's start for the scalar path.
-            x1.store_masked(plain, &mut l.x.0[o..]);
-            v1.store_masked(plain, &mut l.v.0[o..]);
-            a1.store_masked(plain, &mut l.a.0[o..]);
-            t1.store_masked(plain, &mut l.t.0[o..]);
-            steps
-                .add(V::splat(tk, 1.0))
-                .store_masked(plain, &mut l.steps.0[o..]);
-            let mt = V::load(tk, &l.max_traction.0[o..]);
-            ft1.store_masked(V::and(plain, ft1.gt(mt)), &mut l.max_traction.0[o..]);
-            // The speed maximum: `max(v_max, v1, peak(v, a, a1, dt))`, where the speed peaks
-            // inside the step when the acceleration turns from + to - (rare: the division
-            // runs only when a lane has such a step).
-            let mut v_top = v1;
-            let peaks = V::and(plain, V::and(a.gt(zero), a1.lt(zero)));
-            if V::bits(peaks) != 0 {
-                let tau = a.mul(vdt).div(a.sub(a1));
-                let pk = v.add(half.mul(a).mul(tau));
-                v_top = V::select(V::and(peaks, pk.gt(v1)), pk, v1);
-            }
-            let vm = V::load(tk, &l.v_max.0[o..]);
-            v_top.store_masked(V::and(plain, v_top.gt(vm)), &mut l.v_max.0[o..]);
-
-            let mut events = busy & !u64::from(V::bits(plain));
-            if events == 0 {
-                continue;
-            }
-            x1.store(&mut x1s.0[o..]);
-            v1.store(&mut v1s.0[o..]);
-            a1.store(&mut a1s.0[o..]);
-            ft1.store(&mut ft1s.0[o..]);
-            while events != 0 {
-                let i = o + events.trailing_zeros() as usize;
-                events &= events - 1;
-                let l = &mut lanes;
-                let slot = l.slots[i].as_mut().expect("a busy lane holds a design");
-                let th = &mut slot.thrust;
-                th.t = l.t.0[i];
-                th.out.steps = l.steps.0[i] as u32;
-                th.out.max_traction_n = l.max_traction.0[i];
-                th.out.v_max_m_s = l.v_max.0[i];
-                let (x1, v1, a1, ft1) = (x1s.0[i], v1s.0[i], a1s.0[i], ft1s.0[i]);
-                if x1 >= slot.train.la && x1.is_finite() {
-                    // The end of thrust: wait for the cut with other designs; the lane takes
-                    // the next design now.
-                    let slot = l.slots[i].take().expect("a busy lane holds a design");
-                    cuts[waiting] = Some(Cut {
-                        slot,
-                        start: (l.x.0[i], l.v.0[i], l.a.0[i]),
-                        end: (x1, v1, a1, ft1),
-                    });
-                    waiting += 1;
-                    feeder.refill(&mut lanes, i, out);
-                    if waiting == V::W {
-                        cut_many::<V>(tk, p, designs, opts, &mut cuts[..waiting], out);
-                        waiting = 0;
-                    }
-                    continue;
-                }
-                let state = (&mut l.x.0[i], &mut l.v.0[i], &mut l.a.0[i]);
-                match th.advance(&slot.train, dt, state, x1, v1, a1, ft1, &mut ()) {
-                    None => {
-                        let th = &slot.thrust;
-                        (l.t.0[i], l.steps.0[i]) = (th.t, f64::from(th.out.steps));
-                        l.max_traction.0[i] = th.out.max_traction_n;
-                        l.v_max.0[i] = th.out.v_max_m_s;
-                    }
-                    Some(done) => {
-                        let outcome = coast_after(&slot.train, opts, done, &mut ());
-                        let index = slot.index;
-                        out[index] = finish_evaluation(p, &designs[index], slot.derived, outcome);
-                        feeder.refill(&mut lanes, i, out);
-                    }
-                }
+            let (end, plain) = self.lanes.commit_plain(c, k, interleave, ends[k]);
+            let events = busy & !u64::from(V::bits(plain));
+            if events != 0 {
+                self.take_events(c, o, events, end);
             }
         }
     }
-    cut_many::<V>(tk, p, designs, opts, &mut cuts[..waiting], out);
+
+    /// The lanes of `events` (bits from lane `o`), whose step holds something: each leaves the
+    /// vector path with its step's end `end` (x1, v1, a1, traction).
+    #[inline(always)]
+    fn take_events<V: Simd>(&mut self, c: &StepConsts<V>, o: usize, mut events: u64, end: [V; 4]) {
+        for (col, val) in self.ends.iter_mut().zip(end) {
+            val.store(&mut col.0[o..]);
+        }
+        while events != 0 {
+            let i = o + events.trailing_zeros() as usize;
+            events &= events - 1;
+            self.take_event::<V>(c.tk, c.dt, i);
+        }
+    }
+
+    /// Lane `i`'s step with something in it: its running results back into its thrust state,
+    /// then the end of thrust waits for its cut, and anything else goes through the scalar
+    /// kernel.
+    #[inline(always)]
+    fn take_event<V: Simd>(&mut self, tk: V::Token, dt: f64, i: usize) {
+        let l = &mut self.lanes;
+        let slot = l.slots[i].as_mut().expect("a busy lane holds a design");
+        let th = &mut slot.thrust;
+        th.t = l.t.0[i];
+        th.out.steps = l.steps.0[i] as u32;
+        th.out.max_traction_n = l.max_traction.0[i];
+        th.out.v_max_m_s = l.v_max.0[i];
+        let e = &self.ends;
+        let (x1, v1, a1, ft1) = (e[0].0[i], e[1].0[i], e[2].0[i], e[3].0[i]);
+        if x1 >= slot.train.la && x1.is_finite() {
+            self.wait_for_cut::<V>(tk, i, (x1, v1, a1, ft1));
+        } else {
+            self.advance_lane(dt, i, (x1, v1, a1, ft1));
+        }
+    }
+
+    /// Lane `i`'s design reached the end of thrust: it waits for the cut with other designs
+    /// (located once `V::W` of them wait), and the lane takes the next design now.
+    #[inline(always)]
+    fn wait_for_cut<V: Simd>(&mut self, tk: V::Token, i: usize, end: (f64, f64, f64, f64)) {
+        let l = &mut self.lanes;
+        let slot = l.slots[i].take().expect("a busy lane holds a design");
+        self.cuts[self.waiting] = Some(Cut {
+            slot,
+            start: (l.x.0[i], l.v.0[i], l.a.0[i]),
+            end,
+        });
+        self.waiting += 1;
+        self.feeder.refill(self.lanes, i, self.out);
+        if self.waiting == V::W {
+            self.cut_waiting::<V>(tk);
+        }
+    }
+
+    /// The cuts of the designs waiting for one, and their results.
+    #[inline(always)]
+    fn cut_waiting<V: Simd>(&mut self, tk: V::Token) {
+        let job = self.job;
+        cut_many::<V>(tk, job, &mut self.cuts[..self.waiting], self.out);
+        self.waiting = 0;
+    }
+
+    /// Lane `i`'s step, ending at `(x1, v1, a1, ft1)`, through the scalar kernel's
+    /// `Thrust::advance`; when the design's thrust stage is over, its results, and the lane
+    /// takes the next design.
+    #[inline(always)]
+    fn advance_lane(&mut self, dt: f64, i: usize, (x1, v1, a1, ft1): (f64, f64, f64, f64)) {
+        let l = &mut self.lanes;
+        let slot = l.slots[i].as_mut().expect("a busy lane holds a design");
+        let th = &mut slot.thrust;
+        let state = (&mut l.x.0[i], &mut l.v.0[i], &mut l.a.0[i]);
+        match th.advance(&slot.train, dt, state, x1, v1, a1, ft1, &mut ()) {
+            None => {
+                let th = &slot.thrust;
+                (l.t.0[i], l.steps.0[i]) = (th.t, f64::from(th.out.steps));
+                l.max_traction.0[i] = th.out.max_traction_n;
+                l.v_max.0[i] = th.out.v_max_m_s;
+            }
+            Some(done) => {
+                let job = self.job;
+                job.finish(slot.index, &slot.train, slot.derived, done, self.out);
+                self.feeder.refill(self.lanes, i, self.out);
+            }
+        }
+    }
+}
+
+impl Lanes {
+    /// Vector `k`'s equation of motion and state.
+    #[inline(always)]
+    fn vectors<V: Simd>(&self, tk: V::Token, k: usize) -> (Ode<V>, V, V, V) {
+        let o = k * V::W;
+        let ode = Ode {
+            q: V::load(tk, &self.q.0[o..]),
+            b: V::load(tk, &self.b.0[o..]),
+            s: V::load(tk, &self.s.0[o..]),
+            kk: V::load(tk, &self.kk.0[o..]),
+        };
+        let (x, v, a) = (
+            V::load(tk, &self.x.0[o..]),
+            V::load(tk, &self.v.0[o..]),
+            V::load(tk, &self.a.0[o..]),
+        );
+        (ode, x, v, a)
+    }
+
+    /// The step of the first `U` vectors, interleaved ([`rk4_many`]): `(x1, v1, p1)` each.
+    #[inline(always)]
+    fn rk4_all<V: Simd, const U: usize>(&self, c: &StepConsts<V>) -> [(V, V, V); U] {
+        let zero = c.zero;
+        let mut ode = [Ode {
+            q: zero,
+            b: zero,
+            s: zero,
+            kk: zero,
+        }; U];
+        let (mut xs, mut vs, mut as_) = ([zero; U], [zero; U], [zero; U]);
+        for k in 0..U {
+            (ode[k], xs[k], vs[k], as_[k]) = self.vectors(c.tk, k);
+        }
+        rk4_many(&ode, &xs, &vs, &as_, c.h)
+    }
+
+    /// Vector `k`'s step (`stepped` when it was `interleaved`, else taken here), and the commit
+    /// of its plain lanes: the step's end (x1, v1, a1, traction) and the plain lanes' mask. The
+    /// other lanes keep the step's start for the scalar path.
+    #[inline(always)]
+    fn commit_plain<V: Simd>(
+        &mut self,
+        c: &StepConsts<V>,
+        k: usize,
+        interleaved: bool,
+        stepped: (V, V, V),
+    ) -> ([V; 4], V::M) {
+        let (tk, o) = (c.tk, k * V::W);
+        let (vdt, h2, h6) = c.h;
+        // Loaded again rather than kept from the interleaved step: keeping all `U` vectors'
+        // inputs live across the step measured slower (they spill).
+        let (ode, x, v, a) = self.vectors(tk, k);
+        // The operations of `rk4_step`, `Train::accel_from` and `Train::traction_from`, in
+        // the same order.
+        let (x1, v1, p1) = if interleaved {
+            stepped
+        } else {
+            ode.rk4_with(x, v, a, vdt, h2, h6)
+        };
+        let a1 = ode.accel_from(p1, v1);
+        let big_m = V::load(tk, &self.big_m.0[o..]);
+        let apg_patm = V::load(tk, &self.apg_patm.0[o..]);
+        let ft1 = big_m.mul(p1).sub(apg_patm).sub(c.mw.mul(a1));
+        let t = V::load(tk, &self.t.0[o..]);
+        let t1 = t.add(vdt);
+
+        // A plain step: still moving forward, inside the thrust stage (and before the
+        // finish line) and the time limit, and every number finite (their sum is finite
+        // only if each one is).
+        let x_end = V::load(tk, &self.x_end.0[o..]);
+        let mut plain = V::and(v1.gt(c.zero), x1.lt(x_end));
+        plain = V::and(
+            plain,
+            V::and(c.max_time.ge(t1), x1.add(a1).add(ft1).finite()),
+        );
+        // The step that reaches the kernel's step cap goes through the scalar path too.
+        let steps = V::load(tk, &self.steps.0[o..]);
+        plain = V::and(plain, c.last_free_step.gt(steps));
+
+        // Commit the plain lanes; the others keep the step's start for the scalar path.
+        x1.store_masked(plain, &mut self.x.0[o..]);
+        v1.store_masked(plain, &mut self.v.0[o..]);
+        a1.store_masked(plain, &mut self.a.0[o..]);
+        t1.store_masked(plain, &mut self.t.0[o..]);
+        steps
+            .add(V::splat(tk, 1.0))
+            .store_masked(plain, &mut self.steps.0[o..]);
+        let mt = V::load(tk, &self.max_traction.0[o..]);
+        ft1.store_masked(V::and(plain, ft1.gt(mt)), &mut self.max_traction.0[o..]);
+        // The speed maximum: `max(v_max, v1, peak(v, a, a1, dt))`, where the speed peaks
+        // inside the step when the acceleration turns from + to - (rare: the division
+        // runs only when a lane has such a step).
+        let mut v_top = v1;
+        let peaks = V::and(plain, V::and(a.gt(c.zero), a1.lt(c.zero)));
+        if V::bits(peaks) != 0 {
+            let tau = a.mul(vdt).div(a.sub(a1));
+            let pk = v.add(c.half.mul(a).mul(tau));
+            v_top = V::select(V::and(peaks, pk.gt(v1)), pk, v1);
+        }
+        let vm = V::load(tk, &self.v_max.0[o..]);
+        v_top.store_masked(V::and(plain, v_top.gt(vm)), &mut self.v_max.0[o..]);
+        ([x1, v1, a1, ft1], plain)
+    }
 }
