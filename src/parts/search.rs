@@ -679,6 +679,20 @@ pub struct RealisticTrain {
 }
 
 impl RealisticTrain {
+    /// ` (true pressure 70.1 .. 83.9 kPa)`: the band the true pressure lies in at this
+    /// train's gauge setting, for a train searched with an uncertainty box; else empty.
+    pub fn true_pressure_note(&self) -> String {
+        self.uncertainty
+            .map(|u| u.band(self.p0_gauge_pa))
+            .map_or(String::new(), |b| {
+                format!(
+                    " (true pressure {:.1} .. {:.1} kPa)",
+                    b.lo / 1e3,
+                    b.hi / 1e3
+                )
+            })
+    }
+
     /// The finish time (s).
     pub fn t_finish_s(&self) -> f64 {
         self.evaluation.outcome.t_finish_s.unwrap_or(f64::NAN)

@@ -230,7 +230,6 @@ pub(crate) fn text_report(st: &Study, params: &Params) -> String {
 fn parts_text(train: Option<&crate::parts::RealisticTrain>, skipped: bool) -> String {
     match train {
         Some(t) => {
-            let band = t.uncertainty.map(|u| u.band(t.p0_gauge_pa));
             format!(
                 "\nRobust realistic train: {} piston {}, tube cut to {:.1} mm; set the gauge to \
                  {:.1} kPa ({:.2} psi){}; worst case {:.6} s, nominal {:.6} s\n\n{}",
@@ -239,11 +238,7 @@ fn parts_text(train: Option<&crate::parts::RealisticTrain>, skipped: bool) -> St
                 t.tank_length_m * 1e3,
                 t.p0_gauge_pa / 1e3,
                 t.p0_gauge_pa / PSI_PA,
-                band.map_or(String::new(), |b| format!(
-                    " (true pressure {:.1} .. {:.1} kPa)",
-                    b.lo / 1e3,
-                    b.hi / 1e3
-                )),
+                t.true_pressure_note(),
                 t.objective_t_finish_s(),
                 t.t_finish_s(),
                 crate::parts::PartsList::from_train(t).to_markdown()

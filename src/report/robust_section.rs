@@ -196,7 +196,6 @@ impl RobustSection<'_> {
             );
             return;
         };
-        let band = t.uncertainty.map(|u| u.band(t.p0_gauge_pa));
         let _ = writeln!(
             s,
             "The fastest catalogue train that is robust for the same box: {}, piston {}, \
@@ -208,11 +207,7 @@ impl RobustSection<'_> {
             t.tank_length_m * 1e3,
             t.p0_gauge_pa / 1e3,
             t.p0_gauge_pa / crate::robust::PSI_PA,
-            band.map_or(String::new(), |b| format!(
-                " (true pressure {:.1} .. {:.1} kPa)",
-                b.lo / 1e3,
-                b.hi / 1e3
-            )),
+            t.true_pressure_note(),
             t.objective_t_finish_s(),
             t.t_finish_s(),
             t.evaluation.outcome.x_stop_m,
