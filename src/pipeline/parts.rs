@@ -65,6 +65,17 @@ pub struct PartsResult {
 }
 
 /// Searches the catalogue for every material and placement of the job.
+///
+/// ```no_run
+/// use trainsweep::parts::{Catalogue, SearchOptions};
+/// use trainsweep::pipeline::{self, PartsJob, Quiet};
+/// use trainsweep::{Material, Params};
+/// let mut job = PartsJob::new(Params::default(), Catalogue::embedded(), SearchOptions::default());
+/// job.materials = vec![Material::GalvanizedSteel];
+/// let result = pipeline::parts(&job, &Quiet).unwrap();
+/// let w = &result.winners[0];
+/// println!("{} s with {}", w.train.t_finish_s(), w.list.to_markdown());
+/// ```
 pub fn parts(job: &PartsJob, obs: &dyn Observer) -> Result<PartsResult> {
     job.options.sim.check(&job.params, "--dt")?;
     obs.say(&format!(

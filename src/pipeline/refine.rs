@@ -59,6 +59,24 @@ pub struct RefineResult {
 }
 
 /// Reads the candidates and refines them (nominal model).
+///
+/// ```no_run
+/// use std::path::Path;
+/// use trainsweep::pipeline::{self, Log, RefineJob};
+/// use trainsweep::refine::RefineOptions;
+/// let dataset = Path::new("out/default");
+/// let (params, sim) = pipeline::dataset_inputs(dataset, None, None, None, "dt_s").unwrap();
+/// let job = RefineJob {
+///     dataset: dataset.to_path_buf(),
+///     top: 20,
+///     params,
+///     options: RefineOptions { sim, ..RefineOptions::default() },
+///     threads: None,
+/// };
+/// let result = pipeline::refine(&job, &Log::new("refine")).unwrap();
+/// result.write(Path::new("out/refine")).unwrap();
+/// println!("{}", result.text(false));
+/// ```
 pub fn refine(job: &RefineJob, obs: &dyn Observer) -> Result<RefineResult> {
     job.options.validate()?;
     let pool = super::thread_pool(job.threads)?;

@@ -54,6 +54,28 @@ pub struct RobustResult {
 
 /// Refines nominally, runs the robust study and searches the catalogue with the robust
 /// objective.
+///
+/// ```no_run
+/// use std::path::Path;
+/// use trainsweep::parts::Catalogue;
+/// use trainsweep::pipeline::{self, Quiet, RobustJob};
+/// use trainsweep::robust::{self, StudyOptions, Uncertainty, PSI_PA};
+/// let dataset = Path::new("out/default");
+/// let (params, sim) = pipeline::dataset_inputs(dataset, None, None, None, "dt_s").unwrap();
+/// let job = RobustJob {
+///     dataset: dataset.to_path_buf(),
+///     top: 20,
+///     params,
+///     uncertainty: Uncertainty { gauge_error_pa: 0.5 * PSI_PA, ..Uncertainty::default() },
+///     options: robust::default_options(sim),
+///     study: StudyOptions::default(),
+///     catalogue: Some(Catalogue::embedded()),
+///     threads: None,
+/// };
+/// let result = pipeline::robust(&job, &Quiet).unwrap();
+/// result.write(Path::new("out/robust")).unwrap();
+/// assert!(result.success());
+/// ```
 pub fn robust(job: &RobustJob, obs: &dyn Observer) -> Result<RobustResult> {
     job.uncertainty.validate(&job.params)?;
     job.options.validate()?;

@@ -151,6 +151,14 @@ fn fastest_nominal(searches: &[SearchReport]) -> Option<&RealisticTrain> {
 /// Runs the main job: sweep, refine, parts, robust, report. Every input is checked before any
 /// work starts. A stop request during the sweep returns [`crate::Error::Interrupted`]; running
 /// the same job again continues the sweep where it stopped, and reuses it when it is complete.
+///
+/// ```no_run
+/// use std::path::Path;
+/// use trainsweep::pipeline::{self, Log, RunJob};
+/// let job = RunJob::default_in(Path::new("out/run")).unwrap();
+/// let result = pipeline::run(&job, &Log::new("run")).unwrap();
+/// println!("{} ({})", result.report.display(), result.success());
+/// ```
 pub fn run(job: &RunJob, obs: &dyn Observer) -> Result<RunResult> {
     let robust_model = match job.uncertainty {
         Some(unc) => Some(RobustModel::new(&job.params, unc)?),

@@ -94,6 +94,15 @@ fn chunk_name(plan: &Plan, id: u64) -> String {
 
 /// Checks every chunk of `plan` in `dir`: footers, identity, counts, row count and (when
 /// `deep`) the CRC-32 of the data.
+///
+/// ```no_run
+/// use std::path::Path;
+/// use trainsweep::pipeline::{self, VerifyJob};
+/// let dir = Path::new("out/smoke");
+/// let plan = VerifyJob { dir: dir.to_path_buf(), spec: None }.plan("verify").unwrap();
+/// let v = pipeline::verify(&plan, dir, true).unwrap();
+/// print!("{}", v.text());
+/// ```
 pub fn verify(plan: &Plan, dir: &Path, deep: bool) -> Result<Verification> {
     let s = survey(plan, dir, &|_| deep, &|| false)?;
     let (valid, _, _) = s.counts();
