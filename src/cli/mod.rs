@@ -34,8 +34,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// The main job: sweep (built-in default spec), refine, build from real parts, and write
-    /// the report (report.md with tables, plots and the parts list).
+    /// The main job: sweep (built-in default spec), refine, build from real parts, robust
+    /// design, and write the report (report.md with tables, plots and the parts list).
     Run(run::Args),
     /// Simulate one design: results table, constraint report, x(t)/v(t) plot and CSV.
     Simulate(simulate::Args),
