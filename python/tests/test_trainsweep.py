@@ -506,20 +506,16 @@ def test_sweep_bad_input(tmp_path):
     assert "samples" in str(e.value)
 
 
-def test_ctrl_c_stops_a_sweep_and_keeps_what_is_finished(tmp_path):
-    import signal
-
-    spec = tmp_path / "big.toml"
-    spec.write_text(
-        'name = "big"\nsampler = "lhs"\nsamples = 400000\nseed = 1\n[output]\ndir = "out"\nchunk_rows = 100000\n'
-    )
-    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    start = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
-        trainsweep.sweep(spec, out=tmp_path / "out", threads=1)
-    assert time.perf_counter() - start < 10
-    timer.join()
+def test_ctrl_c_stops_a_sweep_within_a_second_and_resume_finishes_it(tmp_path):
+    keys = {"name": "big", "sampler": "lhs", "samples": 400_000, "seed": 1,
+            "output": {"keep": "all", "chunk_rows": 100_000}}
+    late = interrupted_after(1.5, lambda: trainsweep.sweep(keys, out=tmp_path / "out", threads=1))
+    assert late < 1.0, late
+    kept = parquet_hashes(tmp_path / "out")
+    assert kept, "the chunks finished before Ctrl-C are kept"
+    summary = trainsweep.sweep(keys, out=tmp_path / "out", resume=True)
+    assert summary["files_resumed"] == len(kept)
+    assert summary["rows"] == 400_000 * 14
 
 
 def test_refine_returns_the_records_of_refine_json(tmp_path):
@@ -549,3 +545,153 @@ def test_refine_bad_input(tmp_path):
         assert word in str(e.value)
     with pytest.raises(trainsweep.TrainsweepError):
         trainsweep.refine(tmp_path / "no-dataset")
+
+
+# -- sweep: the command line's files, a dict spec, shards ----------------------------------
+
+
+def parquet_hashes(root: Path) -> dict:
+    """sha256 of every Parquet file under root, by its path inside root."""
+    import hashlib
+
+    return {
+        str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*.parquet"))
+    }
+
+
+SMOKE_KEYS = {
+    "name": "smoke",
+    "sampler": "lhs",
+    "samples": 2000,
+    "seed": 1,
+    "output": {"keep": "all", "chunk_rows": 1500, "row_group_rows": 500},
+}
+
+
+def test_sweep_writes_the_clis_bytes_and_verify_passes(tmp_path):
+    spec = ROOT / "sweeps" / "smoke.toml"
+    trainsweep.sweep(spec, out=tmp_path / "py")
+    cli_json(["sweep", str(spec), "--out", str(tmp_path / "cli"), "--quiet", "--json"])
+    py, cli = parquet_hashes(tmp_path / "py"), parquet_hashes(tmp_path / "cli")
+    assert len(py) > 14 and py == cli
+    done = subprocess.run(
+        [str(binary()), "verify", str(tmp_path / "py")], cwd=ROOT, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+
+
+def test_a_dict_spec_is_the_file_spec(tmp_path):
+    trainsweep.sweep(SMOKE_KEYS, out=tmp_path / "dict")
+    trainsweep.sweep(ROOT / "sweeps" / "smoke.toml", out=tmp_path / "file")
+    assert parquet_hashes(tmp_path / "dict") == parquet_hashes(tmp_path / "file")
+    with pytest.raises(trainsweep.TrainsweepError) as e:
+        trainsweep.sweep({**SMOKE_KEYS, "samples": 0}, out=tmp_path / "bad")
+    assert "spec (a dict)" in str(e.value) and "samples" in str(e.value)
+    with pytest.raises(trainsweep.TrainsweepError) as e:
+        trainsweep.sweep({**SMOKE_KEYS, "seed": None}, out=tmp_path / "bad")
+    assert "None" in str(e.value)
+    with pytest.raises(trainsweep.TrainsweepError) as e:
+        trainsweep.sweep({**SMOKE_KEYS, "sampels": 10}, out=tmp_path / "bad")
+    assert "sampels" in str(e.value)
+    assert not (tmp_path / "bad").exists()
+
+
+def test_the_union_of_the_shards_is_the_whole_sweep(tmp_path):
+    trainsweep.sweep(SMOKE_KEYS, out=tmp_path / "whole")
+    trainsweep.sweep(SMOKE_KEYS, out=tmp_path / "shards", shard=(0, 2))
+    part = parquet_hashes(tmp_path / "shards")
+    trainsweep.sweep(SMOKE_KEYS, out=tmp_path / "shards", shard="1/2", resume=True)
+    whole, union = parquet_hashes(tmp_path / "whole"), parquet_hashes(tmp_path / "shards")
+    assert 0 < len(part) < len(whole) and union == whole
+    for bad in ["2/2", (1,), "x"]:
+        with pytest.raises(trainsweep.TrainsweepError) as e:
+            trainsweep.sweep(SMOKE_KEYS, out=tmp_path / "bad", shard=bad)
+        assert "shard" in str(e.value)
+
+
+# -- robust ----------------------------------------------------------------------------------
+
+
+def test_robust_returns_the_records_of_robust_json(tmp_path):
+    data = tmp_path / "smoke"
+    trainsweep.sweep(SMOKE_KEYS, out=data)
+    fast = ["--top", "1", "--draws", "500", "--no-trade-off", "--no-parts", "--check-samples", "100"]
+    cli = cli_json(["robust", str(data), *fast, "--gauge-psi", "0.5", "--cr-rel", "0.1",
+                    "--json", "--quiet", "--out", str(tmp_path / "cli")])
+    got = trainsweep.robust(
+        data, gauge_psi=0.5, cr_rel=0.1, top=1, draws=500, trade_off=False, parts=False,
+        check_samples=100, out=tmp_path / "py",
+    )
+    assert got == cli and len(got) == 14
+    assert json.loads((tmp_path / "py" / "robust.json").read_text()) == cli
+    for kwargs, word in [
+        ({"gauge_psi": 50.0}, "gauge"),
+        ({"cr_rel": float("nan")}, "cr_rel"),
+        ({"top": 0}, "top"),
+        ({"check_samples": 5}, "check_samples"),
+        ({"catalogue": tmp_path / "none.csv"}, "none.csv"),
+    ]:
+        with pytest.raises(trainsweep.TrainsweepError) as e:
+            trainsweep.robust(data, **kwargs)
+        assert word in str(e.value), str(e.value)
+
+
+# -- Ctrl-C ----------------------------------------------------------------------------------
+
+
+def random_designs(n: int, seed: int = 1) -> dict:
+    rng = np.random.default_rng(seed)
+    return {
+        "tank_length_m": rng.uniform(0.2, 0.3, n),
+        "tank_radius_m": rng.uniform(0.05, 0.2, n),
+        "p0_gauge_pa": rng.uniform(70e3, 200e3, n),
+        "gear_radius_m": rng.uniform(0.002, 0.01, n),
+        "stroke_m": rng.uniform(0.1, 0.5, n),
+        "piston_radius_m": rng.uniform(0.02, 0.04, n),
+    }
+
+
+def interrupted_after(delay_s: float, call) -> float:
+    """Seconds from a SIGINT sent `delay_s` into `call()` to its KeyboardInterrupt."""
+    import signal
+
+    sent = []
+
+    def send():
+        sent.append(time.perf_counter())
+        os.kill(os.getpid(), signal.SIGINT)
+
+    timer = threading.Timer(delay_s, send)
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            call()
+    finally:
+        timer.join()
+    return time.perf_counter() - sent[0]
+
+
+def test_ctrl_c_stops_evaluate_within_a_second():
+    designs = random_designs(3_000_000)  # about 5 s on one thread here
+    late = interrupted_after(
+        0.5, lambda: trainsweep.evaluate(designs, material="pvc", placement="behind", threads=1)
+    )
+    assert late < 1.0, late
+
+
+def test_ctrl_c_stops_refine_at_once_and_writes_nothing(tmp_path):
+    data = tmp_path / "smoke"
+    trainsweep.sweep(SMOKE_KEYS, out=data)
+    late = interrupted_after(0.3, lambda: trainsweep.refine(data, out=tmp_path / "files"))
+    assert late < 1.0, late
+    assert not (tmp_path / "files").exists()
+
+
+def test_a_result_of_several_batches_keeps_the_rows_in_order():
+    designs = random_designs(70_000, seed=3)  # two record batches of the engine
+    whole = trainsweep.evaluate(designs, material="copper", placement="underneath", threads=2)
+    assert whole.num_rows == 70_000
+    tail = {k: v[65_530:65_550] for k, v in designs.items()}
+    part = trainsweep.evaluate(tail, material="copper", placement="underneath", threads=1)
+    assert whole.slice(65_530, 20).combine_chunks().equals(part.combine_chunks())

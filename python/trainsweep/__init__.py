@@ -1,22 +1,27 @@
 """The trainsweep engine from Python.
 
-``evaluate`` runs the batch kernel over a table of designs and returns the sweep's own
-result columns as a ``pyarrow.Table``; ``simulate`` runs one design and returns the
-``trainsweep simulate --json`` object. Bad input raises ``TrainsweepError`` (a
-``ValueError``) with the message the command line gives; a bug in trainsweep raises
-``InternalError`` (a ``RuntimeError``).
+``evaluate`` runs the batch RK4 kernel over a table of designs and returns the sweep's own
+result columns as a ``pyarrow.Table``; ``simulate`` runs one design; ``sweep``, ``refine``
+and ``robust`` are the command line's stages, returning what their ``--json`` prints.
+
+Units are SI and are part of every column name: ``_m`` metres, ``_pa`` pascals (gauge),
+``_s`` seconds, ``_m_s`` m/s, ``_n`` newtons, ``_kg`` kilograms, ``_m3`` cubic metres.
+
+Bad input raises ``TrainsweepError`` (a ``ValueError``) with the message the command line
+gives; a bug in trainsweep raises ``InternalError`` (a ``RuntimeError``). Every call releases
+the GIL while the engine works, and Ctrl-C raises ``KeyboardInterrupt`` within a second.
 """
 
 from __future__ import annotations
 
 import json as _json
 import os as _os
-from collections.abc import Mapping as _Mapping
+from typing import Any, Literal, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as _np
 import pyarrow as _pa
-import pyarrow.compute as _pc
 
+from . import _inputs as _in
 from . import _trainsweep
 from ._trainsweep import InternalError, TrainsweepError, __version__
 
@@ -29,257 +34,157 @@ __all__ = [
     "__version__",
     "evaluate",
     "refine",
+    "robust",
     "simulate",
     "sweep",
 ]
 
-_vars, _materials, _placements = _trainsweep.names()
-#: The six design variables, in the order and with the names of the dataset's columns.
-DESIGN_COLUMNS: tuple = tuple(_vars)
-#: Canonical material names (aliases such as "stainless" are accepted too).
-MATERIALS: tuple = tuple(_materials)
-#: Piston placements.
-PLACEMENTS: tuple = tuple(_placements)
-del _vars, _materials, _placements
+#: The six design variables in dataset order: tank_length_m (m), tank_radius_m (m),
+#: p0_gauge_pa (Pa, gauge), gear_radius_m (m), stroke_m (m), piston_radius_m (m).
+DESIGN_COLUMNS: Tuple[str, ...] = _in.DESIGN_COLUMNS
+#: Canonical tube material names (case-insensitive aliases such as "stainless" work too).
+MATERIALS: Tuple[str, ...] = _in.MATERIALS
+#: Piston placements: behind (a caboose) or underneath.
+PLACEMENTS: Tuple[str, ...] = _in.PLACEMENTS
 
-
-def _is_text(t: _pa.DataType) -> bool:
-    return (
-        _pa.types.is_string(t)
-        or _pa.types.is_large_string(t)
-        or (hasattr(_pa.types, "is_string_view") and _pa.types.is_string_view(t))
-    )
-
-
-def _as_table(designs) -> _pa.Table:
-    """Whatever holds the designs, as a pyarrow Table (columns left as they are)."""
-    if isinstance(designs, _pa.Table):
-        return designs
-    if isinstance(designs, _pa.RecordBatch):
-        return _pa.Table.from_batches([designs])
-    if isinstance(designs, _Mapping):
-        arrays = {}
-        for name, values in designs.items():
-            arrays[str(name)] = _column_from_values(str(name), values)
-        lengths = {name: len(a) for name, a in arrays.items()}
-        if len(set(lengths.values())) > 1:
-            raise TrainsweepError(
-                "the columns have different lengths: "
-                + ", ".join(f"{n} has {k}" for n, k in lengths.items())
-                + "; give every column one value per design"
-            )
-        return _pa.table(arrays) if arrays else _pa.table({})
-    if hasattr(designs, "__arrow_c_stream__"):
-        # Polars, pandas (>= 2.2), DuckDB, nanoarrow, ...: the Arrow PyCapsule interface.
-        return _pa.table(designs)
-    if hasattr(designs, "to_arrow"):  # an older Polars
-        return _as_table(designs.to_arrow())
-    try:
-        import pandas as pd  # noqa: PLC0415
-    except ImportError:  # pragma: no cover
-        pd = None
-    if pd is not None and isinstance(designs, pd.DataFrame):
-        return _pa.Table.from_pandas(designs, preserve_index=False)
-    raise TrainsweepError(
-        f"designs: a {type(designs).__name__} is not a table of designs; give a dict of "
-        "1-D arrays or lists, a pyarrow Table or RecordBatch, or a Polars or pandas DataFrame"
-    )
-
-
-def _column_from_values(name: str, values):
-    """One column of a dict of designs, as a pyarrow array."""
-    if isinstance(values, (_pa.Array, _pa.ChunkedArray)):
-        return values
-    if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):
-        raise TrainsweepError(
-            f"column {name}: a {type(values).__name__} is not a column; give a 1-D array or "
-            "list with one value per design"
-        )
-    if isinstance(values, _np.ndarray) and values.ndim != 1:
-        raise TrainsweepError(
-            f"column {name}: a {values.ndim}-D array is not a column; give a 1-D array"
-        )
-    try:
-        return _pa.array(values)
-    except (_pa.ArrowException, TypeError, ValueError, OverflowError) as e:
-        raise TrainsweepError(
-            f"column {name}: cannot read its values as one type ({e}); give numbers for the "
-            "design variables and names for material and placement"
-        ) from None
-
-
-def _numbers(table: _pa.Table, name: str) -> _pa.Array:
-    if name not in table.column_names:
-        raise TrainsweepError(
-            f"column {name} is missing; the design columns are " + ", ".join(DESIGN_COLUMNS)
-        )
-    col = table.column(name)
-    t = col.type
-    if _pa.types.is_dictionary(t):
-        t = t.value_type
-    if not (_pa.types.is_integer(t) or _pa.types.is_floating(t) or _pa.types.is_decimal(t)):
-        if _pa.types.is_null(t) and len(col) > 0:
-            raise TrainsweepError(f"row 0: {name} is missing (null); give a number")
-        if not _pa.types.is_null(t):
-            raise TrainsweepError(
-                f"column {name} holds {col.type} values; give numbers (any integer or float type)"
-            )
-    try:
-        return _pc.cast(col, _pa.float64()).combine_chunks()
-    except _pa.ArrowException as e:  # pragma: no cover - decimals too large, ...
-        raise TrainsweepError(f"column {name}: cannot read it as float64: {e}") from None
-
-
-def _names(table: _pa.Table, name: str):
-    """A text column (string, large string, dictionary/categorical) as a string array, or None."""
-    if name not in table.column_names:
-        return None
-    col = table.column(name)
-    t = col.type
-    value_type = t.value_type if _pa.types.is_dictionary(t) else t
-    if _pa.types.is_null(t) and len(col) > 0:
-        raise TrainsweepError(f"row 0: {name} is missing (null); give a name")
-    if not (_is_text(value_type) or _pa.types.is_null(t)):
-        raise TrainsweepError(
-            f"column {name} holds {col.type} values; give names such as "
-            + ", ".join((MATERIALS if name == "material" else PLACEMENTS)[:2])
-        )
-    if _pa.types.is_dictionary(t):
-        # decoded chunk by chunk: a categorical's values may be a string view or large string
-        chunks = [c.dictionary.cast(_pa.string()).take(c.indices) for c in col.chunks]
-        return _pa.chunked_array(chunks, type=_pa.string()).combine_chunks()
-    return _pc.cast(col, _pa.string()).combine_chunks()
-
-
-def _path(model):
-    return None if model is None else _os.fspath(model)
-
-
-def _threads(threads):
-    if threads is None:
-        return None
-    if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 1024:
-        raise TrainsweepError(f"threads = {threads!r}: give a whole number 1 ..= 1024, or None for one per core")
-    return threads
-
-
-def _step(dt_s):
-    if dt_s is None:
-        return None
-    try:
-        return float(dt_s)
-    except (TypeError, ValueError):
-        raise TrainsweepError(f"dt_s = {dt_s!r}: not a number; give a step in s, e.g. 0.006") from None
-
-
-def _keyword_name(what: str, value):
-    if value is None:
-        return None
-    if not isinstance(value, str):
-        raise TrainsweepError(f"{what} = {value!r}: give a name as a str")
-    return value
+#: Designs: a dict of 1-D arrays or lists, a pyarrow Table or RecordBatch, a Polars or
+#: pandas DataFrame, or anything with ``__arrow_c_stream__``.
+Designs = Union[Mapping[str, Union[Sequence[Any], _np.ndarray, _pa.Array]], _pa.Table, Any]
+PathLike = Union[str, "_os.PathLike[str]"]
 
 
 def evaluate(
-    designs,
+    designs: Designs,
     *,
-    material=None,
-    placement=None,
-    dt_s=None,
-    model=None,
-    allow_out_of_bounds=False,
-    threads=None,
+    material: Optional[str] = None,
+    placement: Optional[str] = None,
+    dt_s: Optional[float] = None,
+    model: Optional[PathLike] = None,
+    allow_out_of_bounds: bool = False,
+    threads: Optional[int] = None,
 ) -> _pa.Table:
-    """Evaluates every design (one row each) with the batch kernel; see __init__.pyi."""
-    table = _as_table(designs)
-    columns = [_numbers(table, name) for name in DESIGN_COLUMNS]
-    material = _keyword_name("material", material)
-    placement = _keyword_name("placement", placement)
-    material_column = None if material is not None else _names(table, "material")
-    placement_column = None if placement is not None else _names(table, "placement")
-    batch = _trainsweep.evaluate_columns(
+    """Evaluate every design with the batch RK4 kernel, exactly as a sweep does.
+
+    designs: a table with the six ``DESIGN_COLUMNS`` (any integer or float type) and, unless
+        given as keywords, ``material`` and ``placement`` (string, large string, dictionary
+        or categorical). A dict of 1-D arrays or lists, a pyarrow Table or RecordBatch, a
+        Polars or pandas DataFrame, or anything with ``__arrow_c_stream__``. Other columns are
+        ignored, so a frame read back from a sweep's Parquet works as it comes.
+    material, placement: one value for every row (overrides the columns).
+    dt_s: RK4 step in s (default 0.006; 1e-5 .. 0.1).
+    model: a model TOML file (docs/model.md) overriding fixed parameters, bounds or densities.
+    allow_out_of_bounds: evaluate designs outside the model's bounds (their ``bounds`` margin
+        is negative and ``bounds`` is among their violations) instead of raising.
+    threads: worker threads, 1 ..= 1024 (default: one per core). The result does not depend
+        on it.
+
+    Returns one row per input row, in order: ``material``, ``placement``, the six design
+    columns, then every result column of the sweep's dataset with its name, type and value
+    (``feasible``, ``status``, ``violations``, each ``*_margin_*``, ``t_finish_s`` in s (null
+    when the finish is not reached), ``x_stop_m``, ``v_max_m_s``, ``t_thrust_end_s``,
+    ``mass_kg``, ``tank_volume_m3``, ``train_height_m``, ``train_length_m``,
+    ``max_traction_n``). Text columns are dictionary<int8, string>.
+
+    Raises TrainsweepError naming the column and row: a missing column, a wrong type, a null,
+    NaN, infinity, zero or negative value, a value out of bounds, an unknown material or
+    placement, a bad dt_s, model or threads.
+    """
+    table = _in.as_table(designs)
+    columns = [_in.numbers(table, name) for name in DESIGN_COLUMNS]
+    material = _in.keyword_name("material", material)
+    placement = _in.keyword_name("placement", placement)
+    batches = _trainsweep.evaluate_columns(
         columns,
-        material_column,
-        placement_column,
+        None if material is not None else _in.names(table, "material"),
+        None if placement is not None else _in.names(table, "placement"),
         material,
         placement,
-        _step(dt_s),
-        _path(model),
+        _in.step(dt_s),
+        _in.path(model),
         bool(allow_out_of_bounds),
-        _threads(threads),
+        _in.threads(threads),
     )
-    return _pa.Table.from_batches([batch])
+    return _pa.Table.from_batches(batches)
 
 
 def simulate(
-    design,
+    design: Mapping[str, Any],
     *,
-    material=None,
-    placement=None,
-    dt_s=None,
-    model=None,
-    allow_out_of_bounds=False,
-    trajectory=False,
+    material: Optional[str] = None,
+    placement: Optional[str] = None,
+    dt_s: Optional[float] = None,
+    model: Optional[PathLike] = None,
+    allow_out_of_bounds: bool = False,
+    trajectory: bool = False,
 ) -> dict:
-    """Simulates one design, as ``trainsweep simulate --json``; see __init__.pyi."""
-    if not isinstance(design, _Mapping):
-        raise TrainsweepError(
-            f"design: a {type(design).__name__} is not a design; give a dict with "
-            + ", ".join(DESIGN_COLUMNS)
-        )
-    known = set(DESIGN_COLUMNS) | {"material", "placement"}
-    unknown = sorted(str(k) for k in design if k not in known)
-    if unknown:
-        raise TrainsweepError(
-            f"design: unknown key {unknown[0]!r}; the keys are " + ", ".join(sorted(known))
-        )
-    x = []
-    for name in DESIGN_COLUMNS:
-        if name not in design:
-            raise TrainsweepError(f"design: {name} is missing; give all of " + ", ".join(DESIGN_COLUMNS))
-        v = design[name]
-        if isinstance(v, (bool, _np.bool_)) or isinstance(v, (str, bytes)):
-            raise TrainsweepError(f"design: {name} = {v!r} is not a number")
-        try:
-            x.append(float(v))
-        except (TypeError, ValueError):
-            raise TrainsweepError(f"design: {name} = {v!r} is not a number") from None
-    names = {}
-    for key, given in (("material", material), ("placement", placement)):
-        value = given if given is not None else design.get(key)
-        if value is None:
-            raise TrainsweepError(f"design: {key} is missing; give it in the design or as {key}=")
-        names[key] = _keyword_name(key, value)
+    """Simulate one design: the object ``trainsweep simulate --json`` prints.
+
+    design: the six ``DESIGN_COLUMNS`` as numbers (m, Pa gauge), and ``material`` and
+        ``placement`` unless given as keywords (keywords win).
+    dt_s, model, allow_out_of_bounds: as for ``evaluate``.
+    trajectory: also return ``"trajectory"``: a dict of float64 NumPy arrays ``t`` (s),
+        ``x`` (m), ``v`` (m/s), ``a`` (m/s^2), the recorded samples of the race.
+
+    Raises TrainsweepError with the command line's message (``design: tank_length_m = ...``).
+    """
+    x = _in.design_values(design)
     text, traj = _trainsweep.simulate_design(
         x,
-        names["material"],
-        names["placement"],
-        _step(dt_s),
-        _path(model),
+        _in.design_name(design, "material", material),
+        _in.design_name(design, "placement", placement),
+        _in.step(dt_s),
+        _in.path(model),
         bool(allow_out_of_bounds),
         bool(trajectory),
     )
     result = _json.loads(text)
     if trajectory:
-        t, xs, v, a = traj
         result["trajectory"] = {
-            "t": _np.asarray(t, dtype=_np.float64),
-            "x": _np.asarray(xs, dtype=_np.float64),
-            "v": _np.asarray(v, dtype=_np.float64),
-            "a": _np.asarray(a, dtype=_np.float64),
+            key: _np.asarray(values, dtype=_np.float64)
+            for key, values in zip(("t", "x", "v", "a"), traj)
         }
     return result
 
 
-def sweep(spec, *, out=None, resume=False, threads=None, quiet=True, model=None, allow_out_of_bounds=False, yes=False) -> dict:
-    """Runs a sweep spec into its Parquet dataset, as ``trainsweep sweep SPEC --json``; see __init__.pyi."""
+def sweep(
+    spec: Union[PathLike, Mapping[str, Any]],
+    *,
+    out: Optional[PathLike] = None,
+    resume: bool = False,
+    shard: Union[str, Tuple[int, int], None] = None,
+    threads: Optional[int] = None,
+    quiet: bool = True,
+    model: Optional[PathLike] = None,
+    allow_out_of_bounds: bool = False,
+    yes: bool = False,
+) -> dict:
+    """Run a sweep spec (docs/sweeps.md) into its Parquet dataset, as ``trainsweep sweep``.
+
+    spec: the spec file (TOML), or a dict of its keys (``{"sampler": {"kind": "lhs",
+        "samples": 1000}, "output": {"keep": "all"}}``; ``name`` defaults to "sweep"), checked
+        key by key as a file is.
+    out: the dataset directory (default: the spec's output.dir).
+    resume: keep the valid chunk files already there and write only the rest.
+    shard: write only shard I of N, ``"I/N"`` or ``(I, N)`` counted from 0, as ``--shard``
+        (default: the whole sweep; the union of all N shards is the whole dataset).
+    threads: worker threads (default: one per core); the dataset does not depend on it.
+    quiet: no progress lines on stderr. model, allow_out_of_bounds: as for ``evaluate``.
+    yes: confirm a sweep of more than 10^10 rows.
+
+    Returns the summary, the object ``trainsweep sweep --json`` prints (also written to the
+    dataset's summary file). The files are the command line's, byte for byte. Ctrl-C stops
+    the sweep as it stops the command: every finished chunk is kept and resume=True goes on.
+    """
+    spec_path, spec_json = _in.spec_source(spec)
     text = _trainsweep.sweep_spec(
-        _os.fspath(spec),
-        _path(out),
+        spec_path,
+        spec_json,
+        _in.path(out),
         bool(resume),
-        _threads(threads),
+        _in.shard(shard),
+        _in.threads(threads),
         bool(quiet),
-        _path(model),
+        _in.path(model),
         bool(allow_out_of_bounds),
         bool(yes),
     )
@@ -287,43 +192,114 @@ def sweep(spec, *, out=None, resume=False, threads=None, quiet=True, model=None,
 
 
 def refine(
-    dataset,
-    top=20,
+    dataset: PathLike,
+    top: int = 20,
     *,
-    method="reduced",
-    threads=None,
-    dt_s=None,
-    model=None,
-    out=None,
-    quiet=True,
-    check_samples=100_000,
-    reduced_check_samples=4096,
-    seed=0,
+    method: Literal["reduced", "penalty"] = "reduced",
+    threads: Optional[int] = None,
+    dt_s: Optional[float] = None,
+    model: Optional[PathLike] = None,
+    out: Optional[PathLike] = None,
+    quiet: bool = True,
+    check_samples: int = 100_000,
+    reduced_check_samples: int = 4096,
+    seed: int = 0,
 ) -> list:
-    """Refines a dataset's best candidates, as ``trainsweep refine DATASET --json``; see __init__.pyi."""
-    if isinstance(top, bool) or not isinstance(top, int):
-        raise TrainsweepError(f"top = {top!r}: give a whole number of candidates, 1 ..= 10000")
-    if not 1 <= top <= 10_000:
-        raise TrainsweepError(f"top = {top}: give 1 ..= 10000 candidates per material and placement")
+    """Refine a sweep's best candidates, as ``trainsweep refine DATASET --json``.
+
+    dataset: the sweep's dataset directory. top: candidates per material and placement
+    (1 ..= 10000). method: "reduced" (default, with polish and 3 cross seeds) or "penalty".
+    dt_s (s), model: the sweep's own (from the dataset) unless given. out: also write the
+    files of ``trainsweep refine --out DIR`` there. quiet: no progress lines on stderr.
+    check_samples, reduced_check_samples, seed: the local check's samples (>= 77) and seed,
+    as ``--check-samples``, ``--reduced-check-samples``, ``--seed``.
+
+    Returns the records of ``refine --json`` (optima.json): one per material and placement,
+    with the optimum's design, ``t_finish_s`` and margins. Ctrl-C raises KeyboardInterrupt at
+    once; the stage then finishes in the background and writes nothing.
+    """
+    _in.check_top(top)
     if not isinstance(method, str):
         raise TrainsweepError(f"method = {method!r}: give reduced or penalty")
     text = _trainsweep.refine_dataset(
         _os.fspath(dataset),
         top,
         method,
-        _threads(threads),
-        _step(dt_s),
-        _path(model),
-        _path(out),
+        _in.threads(threads),
+        _in.step(dt_s),
+        _in.path(model),
+        _in.path(out),
         bool(quiet),
-        _count("check_samples", check_samples),
-        _count("reduced_check_samples", reduced_check_samples),
-        _count("seed", seed, lo=0),
+        _in.count("check_samples", check_samples),
+        _in.count("reduced_check_samples", reduced_check_samples),
+        _in.count("seed", seed, lo=0),
     )
     return _json.loads(text)
 
 
-def _count(name, n, lo=77):
-    if isinstance(n, bool) or not isinstance(n, int) or not lo <= n < 2**63:
-        raise TrainsweepError(f"{name} = {n!r}: give a whole number >= {lo}")
-    return n
+def robust(
+    dataset: PathLike,
+    *,
+    gauge_psi: float = 1.0,
+    cr_rel: float = 0.0,
+    cd_rel: float = 0.0,
+    mu_rel: float = 0.0,
+    top: int = 20,
+    draws: int = 100_000,
+    seed: int = 0,
+    trade_off: bool = True,
+    catalogue: Optional[PathLike] = None,
+    parts: bool = True,
+    check_samples: int = 100_000,
+    threads: Optional[int] = None,
+    dt_s: Optional[float] = None,
+    model: Optional[PathLike] = None,
+    out: Optional[PathLike] = None,
+    quiet: bool = True,
+) -> list:
+    """The fastest train of every material and placement that obeys every rule under
+    uncertainty, as ``trainsweep robust DATASET --json`` (docs/robust.md).
+
+    gauge_psi: gauge reading error E in psi (the true pressure is anywhere in setting ± E).
+    cr_rel, cd_rel, mu_rel: relative errors of C_r, C_d and mu_s (0.2 = ±20 %).
+    top: candidates per material and placement read from the dataset (1 ..= 10000).
+    draws: Monte Carlo draws per design (0 skips the validation). seed: of the draws and the
+    local checks. trade_off: run the trade-off (gauge error 0..3 psi, C_r error 0..20 %).
+    catalogue: a parts catalogue (TOML or CSV) for the robust realistic train (default: the
+    built-in one); parts=False skips the parts search. check_samples: designs of each
+    robust optimum's local check (>= 77). threads, dt_s, model, out, quiet: as for
+    ``refine``.
+
+    Returns the records of ``robust --json``: one per material and placement. Ctrl-C raises
+    KeyboardInterrupt at once; the stage then finishes in the background and writes nothing.
+    """
+    _in.check_top(top)
+    uncertainty = [
+        _in.real(name, value)
+        for name, value in (
+            ("gauge_psi", gauge_psi),
+            ("cr_rel", cr_rel),
+            ("cd_rel", cd_rel),
+            ("mu_rel", mu_rel),
+        )
+    ]
+    settings = {
+        "top": top,
+        "draws": _in.count("draws", draws, lo=0),
+        "seed": _in.count("seed", seed, lo=0),
+        "trade_off": bool(trade_off),
+        "catalogue": _in.path(catalogue),
+        "parts": bool(parts),
+        "check_samples": _in.count("check_samples", check_samples),
+    }
+    text = _trainsweep.robust_dataset(
+        _os.fspath(dataset),
+        uncertainty,
+        settings,
+        _in.threads(threads),
+        _in.step(dt_s),
+        _in.path(model),
+        _in.path(out),
+        bool(quiet),
+    )
+    return _json.loads(text)

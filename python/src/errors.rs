@@ -1,0 +1,59 @@
+//! The package's two exception types and the engine's errors as them.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use pyo3::create_exception;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::PyErr;
+
+use trainsweep::Error;
+
+create_exception!(
+    trainsweep,
+    TrainsweepError,
+    PyValueError,
+    "Bad input: the message names the column or field, the row, the value and the fix (the CLI's exit code 2)."
+);
+create_exception!(
+    trainsweep,
+    InternalError,
+    PyRuntimeError,
+    "A bug in trainsweep, not the input's fault (the CLI's exit code 70)."
+);
+
+/// The engine's error as the Python exception of its kind, with the CLI's message.
+pub fn py_err(e: Error) -> PyErr {
+    if e.exit_code() == trainsweep::error::EXIT_INTERNAL {
+        InternalError::new_err(e.to_string())
+    } else {
+        TrainsweepError::new_err(e.to_string())
+    }
+}
+
+/// Bad input found by this module.
+pub fn bad(message: String) -> PyErr {
+    TrainsweepError::new_err(message)
+}
+
+/// Runs `f`, turning a panic into [`Error::Internal`] instead of unwinding into Python.
+pub fn guarded<T>(what: &str, f: impl FnOnce() -> Result<T, Error>) -> Result<T, Error> {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(payload) => {
+            let msg = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "a panic".to_string());
+            Err(Error::Internal(format!("{what} panicked: {msg}")))
+        }
+    }
+}
+
+/// Whether `e` is (or wraps) the engine's [`Error::Interrupted`].
+pub fn is_interrupted(e: &Error) -> bool {
+    match e {
+        Error::Context { inner, .. } => is_interrupted(inner),
+        e => matches!(e, Error::Interrupted { .. }),
+    }
+}

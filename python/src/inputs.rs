@@ -1,0 +1,97 @@
+//! The inputs every call shares: the model and step, the engine's checks of one design, the
+//! thread count.
+
+use std::path::PathBuf;
+
+use pyo3::PyResult;
+
+use crate::errors::bad;
+use trainsweep::{Design, Error, Params, SimOptions, DEFAULT_DT_S};
+
+/// The model (`model`: a TOML file, or the built-in one) and the checked step.
+pub fn model_and_step(
+    model: Option<PathBuf>,
+    dt_s: Option<f64>,
+) -> Result<(Params, SimOptions), Error> {
+    let params = model_file(&model)?.unwrap_or_default();
+    let sim = SimOptions::with_dt(dt_s.unwrap_or(DEFAULT_DT_S));
+    let field = match &model {
+        Some(path) => format!("dt_s (with model {})", path.display()),
+        None => "dt_s".to_string(),
+    };
+    sim.check(&params, &field)?;
+    Ok((params, sim))
+}
+
+/// Checks a design the way `trainsweep simulate` does: finite positive values, then the
+/// model's bounds unless `allow_out_of_bounds`. Messages start with `label()` (`row 3: ...`),
+/// built only for a design that fails.
+pub fn check_design(
+    d: &Design,
+    params: &Params,
+    allow_out_of_bounds: bool,
+    label: impl Fn() -> String,
+) -> Result<(), Error> {
+    if d.check_values("").is_err() {
+        d.check_values(&format!("{}: ", label()))?;
+    }
+    if !allow_out_of_bounds {
+        d.check_bounds(&params.bounds).map_err(|e| {
+            let e = match e {
+                Error::OutOfBounds {
+                    name,
+                    value,
+                    lo,
+                    hi,
+                    unit,
+                    ..
+                } => Error::OutOfBounds {
+                    name,
+                    value,
+                    lo,
+                    hi,
+                    unit,
+                    hint: ", or allow_out_of_bounds=True to evaluate it anyway",
+                },
+                e => e,
+            };
+            e.context(label())
+        })?;
+    }
+    Ok(())
+}
+
+/// The thread count: `None` is one per core; 0 is refused (the Python layer has checked the
+/// type and the upper end).
+pub fn threads(threads: Option<usize>) -> PyResult<Option<usize>> {
+    if threads == Some(0) {
+        return Err(bad(
+            "threads = 0: give at least 1, or None for one per core".to_string(),
+        ));
+    }
+    Ok(threads)
+}
+
+/// The model of a call: the file's, or `None` for the dataset's or the built-in one.
+pub fn model_file(model: &Option<PathBuf>) -> Result<Option<Params>, Error> {
+    model
+        .as_ref()
+        .map(|path| Params::from_file(path).map_err(|e| e.context("model")))
+        .transpose()
+}
+
+/// The model and step of a call on a dataset: the dataset's own, unless `model` or `dt_s` is
+/// given (then checked against the dataset as the CLI checks `--model` and `--dt`).
+pub fn dataset_model(
+    dataset: &std::path::Path,
+    model: &Option<PathBuf>,
+    dt_s: Option<f64>,
+) -> Result<(Params, SimOptions), Error> {
+    let params = model_file(model)?;
+    trainsweep::pipeline::dataset_inputs(dataset, params, model.as_deref(), dt_s, "dt_s")
+}
+
+/// JSON text of a result's JSON value.
+pub fn json_text(value: &serde_json::Value) -> Result<String, Error> {
+    serde_json::to_string(value).map_err(|e| Error::Internal(format!("cannot write the JSON: {e}")))
+}

@@ -1,0 +1,105 @@
+//! `refine`: a dataset's best candidates polished by Nelder-Mead, as `trainsweep refine`.
+
+use std::path::PathBuf;
+
+use pyo3::prelude::*;
+
+use crate::errors::{bad, py_err};
+use crate::inputs::{dataset_model, json_text, threads as check_threads};
+use crate::interrupt::abandonable;
+use trainsweep::pipeline::{self, RefineJob};
+use trainsweep::refine::{CheckOptions, Method, RefineOptions};
+
+/// Refines a dataset's best candidates, as `trainsweep refine DATASET --json` (its files are
+/// written to `out` when given); returns the JSON array's text.
+#[pyfunction]
+#[pyo3(signature = (dataset, top, method, threads, dt_s, model, out, quiet, check_samples, reduced_check_samples, seed))]
+#[allow(clippy::too_many_arguments)]
+pub fn refine_dataset(
+    py: Python<'_>,
+    dataset: PathBuf,
+    top: usize,
+    method: String,
+    threads: Option<usize>,
+    dt_s: Option<f64>,
+    model: Option<PathBuf>,
+    out: Option<PathBuf>,
+    quiet: bool,
+    check_samples: usize,
+    reduced_check_samples: usize,
+    seed: u64,
+) -> PyResult<String> {
+    for (name, n) in [
+        ("check_samples", check_samples),
+        ("reduced_check_samples", reduced_check_samples),
+    ] {
+        check_samples_at_least_77(name, n)?;
+    }
+    let threads = check_threads(threads)?;
+    check_top(top)?;
+    let method = match method.as_str() {
+        "reduced" => Method::Reduced,
+        "penalty" => Method::Penalty,
+        _ => {
+            return Err(bad(format!(
+                "method = {method:?} is not known; use one of: reduced, penalty"
+            )))
+        }
+    };
+    let result = abandonable(py, "refine", move || {
+        let (params, sim) = dataset_model(&dataset, &model, dt_s)?;
+        let plain = method == Method::Penalty;
+        let options = RefineOptions {
+            method,
+            polish: !plain,
+            cross_seeds: if plain { 0 } else { 3 },
+            sim,
+            check: CheckOptions {
+                samples: check_samples,
+                reduced_samples: reduced_check_samples,
+                seed,
+                ..CheckOptions::default()
+            },
+            ..RefineOptions::default()
+        };
+        let job = RefineJob {
+            dataset,
+            top,
+            params,
+            options,
+            threads,
+        };
+        if quiet {
+            pipeline::refine(&job, &pipeline::Quiet)
+        } else {
+            pipeline::refine(&job, &pipeline::Log::new("refine"))
+        }
+    })?;
+    py.detach(|| {
+        if let Some(dir) = &out {
+            result.write(dir)?;
+        }
+        json_text(&result.json())
+    })
+    .map_err(py_err)
+}
+
+/// `top`: candidates per material and placement, as `--top` takes them.
+pub fn check_top(top: usize) -> PyResult<()> {
+    if !(1..=10_000).contains(&top) {
+        return Err(bad(format!(
+            "top = {top}: give 1 ..= 10000 candidates per material and placement"
+        )));
+    }
+    Ok(())
+}
+
+/// A local check's sample count: at least 77, one per corner and more.
+pub fn check_samples_at_least_77(name: &str, n: usize) -> PyResult<()> {
+    if n < 77 {
+        return Err(bad(format!(
+            "{name} = {n}: give at least 77 (the local check samples every corner)"
+        )));
+    }
+    Ok(())
+}

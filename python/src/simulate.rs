@@ -1,0 +1,48 @@
+//! `simulate`: one design, as `trainsweep simulate --json`, with its trajectory.
+
+use std::path::PathBuf;
+
+use pyo3::prelude::*;
+
+use crate::errors::{guarded, py_err};
+use crate::inputs::{check_design, model_and_step};
+use trainsweep::pipeline::{self, SimulateJob};
+use trainsweep::{Design, Error, Material, Placement};
+
+/// Simulates one design as `trainsweep simulate --json` does: returns the JSON object's text
+/// and, with `trajectory`, the recorded (t, x, v, a) samples.
+#[pyfunction]
+#[pyo3(signature = (x, material, placement, dt_s, model, allow_out_of_bounds, trajectory))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+pub fn simulate_design(
+    py: Python<'_>,
+    x: [f64; 6],
+    material: String,
+    placement: String,
+    dt_s: Option<f64>,
+    model: Option<PathBuf>,
+    allow_out_of_bounds: bool,
+    trajectory: bool,
+) -> PyResult<(String, Option<[Vec<f64>; 4]>)> {
+    let m: Material = material.parse().map_err(py_err)?;
+    let p: Placement = placement.parse().map_err(py_err)?;
+    let design = Design::from_array(x, m, p);
+    let (params, sim) = model_and_step(model, dt_s).map_err(py_err)?;
+    check_design(&design, &params, allow_out_of_bounds, || {
+        "design".to_string()
+    })
+    .map_err(py_err)?;
+    let job = SimulateJob::new(params, design, sim);
+    let (json, traj) = py
+        .detach(|| {
+            guarded("simulate", || {
+                let s = pipeline::simulate(&job);
+                let json = serde_json::to_string(&s.json)
+                    .map_err(|e| Error::Internal(format!("cannot write the JSON: {e}")))?;
+                Ok((json, s.trajectory))
+            })
+        })
+        .map_err(py_err)?;
+    let traj = trajectory.then_some([traj.t_s, traj.x_m, traj.v_m_s, traj.a_m_s2]);
+    Ok((json, traj))
+}

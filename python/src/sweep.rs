@@ -1,0 +1,106 @@
+//! `sweep`: a spec (a file, or the keys of one as JSON) into its Parquet dataset, exactly as
+//! `trainsweep sweep` writes it.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use pyo3::prelude::*;
+
+use crate::errors::bad;
+use crate::inputs::{model_file, threads as check_threads};
+use crate::interrupt::interruptible;
+use trainsweep::pipeline::{self, SweepJob};
+use trainsweep::sweep::{Progress, RunOptions, Shard, Spec};
+use trainsweep::Error;
+
+/// What names a spec given as a dict in messages.
+const DICT_SPEC: &str = "spec (a dict)";
+
+/// Runs a sweep spec into its Parquet dataset, as `trainsweep sweep SPEC`; returns the
+/// summary's JSON text (`--json`). `spec_json` is the spec's keys as JSON when the caller gave
+/// a dict (then `spec` is `None`).
+#[pyfunction]
+#[pyo3(signature = (spec, spec_json, out, resume, shard, threads, quiet, model, allow_out_of_bounds, yes))]
+#[allow(clippy::too_many_arguments)]
+pub fn sweep_spec(
+    py: Python<'_>,
+    spec: Option<PathBuf>,
+    spec_json: Option<String>,
+    out: Option<PathBuf>,
+    resume: bool,
+    shard: Option<String>,
+    threads: Option<usize>,
+    quiet: bool,
+    model: Option<PathBuf>,
+    allow_out_of_bounds: bool,
+    yes: bool,
+) -> PyResult<String> {
+    let threads = check_threads(threads)?;
+    let shard = match shard.as_deref().map(Shard::parse).transpose() {
+        Ok(s) => s.filter(|s| s.count > 1), // 0/1 is the whole sweep
+        Err(e) => return Err(bad(format!("shard: {e}"))),
+    };
+    // Ctrl-C stops the sweep the way SIGINT stops `trainsweep sweep`: every finished chunk
+    // file is kept, and resume=True continues.
+    interruptible(py, "sweep", |stop| {
+        let params = model_file(&model)?.unwrap_or_default();
+        let mut s = read_spec(spec.as_deref(), spec_json.as_deref())?;
+        if let Some(dir) = &out {
+            s.output.dir = dir.clone();
+        }
+        s.allow_out_of_bounds = allow_out_of_bounds;
+        s.model_file = model.clone();
+        let name = s.path.display().to_string();
+        let job = SweepJob {
+            confirmed: yes,
+            options: RunOptions {
+                threads,
+                progress: if quiet {
+                    Progress::Hidden
+                } else {
+                    Progress::Log(Duration::from_secs(60))
+                },
+                resume,
+                shard,
+                force: false,
+                stop: Some(stop.clone()),
+            },
+            ..SweepJob::new(s, params)
+        };
+        run(&job, quiet)
+            .map(|summary| summary.to_json())
+            .map_err(|e| e.context(format!("sweep {name}")))
+    })
+}
+
+/// The spec of a file, or of a dict's keys (JSON text, turned into the TOML the file would
+/// hold so that every key is checked as in a file).
+fn read_spec(path: Option<&Path>, json: Option<&str>) -> Result<Spec, Error> {
+    match (path, json) {
+        (Some(path), _) => Spec::from_file(path),
+        (None, Some(json)) => {
+            let value: toml::Value = serde_json::from_str(json).map_err(|e| {
+                Error::Input(format!(
+                    "{DICT_SPEC}: {e}; give the spec file's keys with str, int, float, bool, \
+                     list or dict values (no None)"
+                ))
+            })?;
+            let text = toml::to_string(&value).map_err(|e| {
+                Error::Input(format!("{DICT_SPEC}: cannot be written as TOML: {e}"))
+            })?;
+            Spec::from_toml(Path::new(DICT_SPEC), &text)
+        }
+        (None, None) => Err(Error::Internal("sweep_spec: no spec given".into())),
+    }
+}
+
+fn run(job: &SweepJob, quiet: bool) -> Result<trainsweep::sweep::Summary, Error> {
+    if quiet {
+        let plan = job.plan(&pipeline::Quiet)?;
+        pipeline::sweep(&plan, &job.options, &pipeline::Quiet)
+    } else {
+        let log = pipeline::Log::new("sweep");
+        let plan = job.plan(&log)?;
+        pipeline::sweep(&plan, &job.options, &log)
+    }
+}

@@ -1,0 +1,250 @@
+"""What the public calls share: designs of any kind as Arrow columns, and the checks of the
+keywords, each raising TrainsweepError with a message that names the value and the fix."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from . import _trainsweep
+from ._trainsweep import TrainsweepError
+
+_vars, _materials, _placements = _trainsweep.names()
+DESIGN_COLUMNS: tuple = tuple(_vars)
+MATERIALS: tuple = tuple(_materials)
+PLACEMENTS: tuple = tuple(_placements)
+del _vars, _materials, _placements
+
+
+def is_text(t: pa.DataType) -> bool:
+    return (
+        pa.types.is_string(t)
+        or pa.types.is_large_string(t)
+        or (hasattr(pa.types, "is_string_view") and pa.types.is_string_view(t))
+    )
+
+
+def as_table(designs) -> pa.Table:
+    """Whatever holds the designs, as a pyarrow Table (columns left as they are)."""
+    if isinstance(designs, pa.Table):
+        return designs
+    if isinstance(designs, pa.RecordBatch):
+        return pa.Table.from_batches([designs])
+    if isinstance(designs, Mapping):
+        arrays = {}
+        for name, values in designs.items():
+            arrays[str(name)] = column_from_values(str(name), values)
+        lengths = {name: len(a) for name, a in arrays.items()}
+        if len(set(lengths.values())) > 1:
+            raise TrainsweepError(
+                "the columns have different lengths: "
+                + ", ".join(f"{n} has {k}" for n, k in lengths.items())
+                + "; give every column one value per design"
+            )
+        return pa.table(arrays) if arrays else pa.table({})
+    if hasattr(designs, "__arrow_c_stream__"):
+        # Polars, pandas (>= 2.2), DuckDB, nanoarrow, ...: the Arrow PyCapsule interface.
+        return pa.table(designs)
+    if hasattr(designs, "to_arrow"):  # an older Polars
+        return as_table(designs.to_arrow())
+    try:
+        import pandas as pd  # noqa: PLC0415
+    except ImportError:  # pragma: no cover
+        pd = None
+    if pd is not None and isinstance(designs, pd.DataFrame):
+        return pa.Table.from_pandas(designs, preserve_index=False)
+    raise TrainsweepError(
+        f"designs: a {type(designs).__name__} is not a table of designs; give a dict of "
+        "1-D arrays or lists, a pyarrow Table or RecordBatch, or a Polars or pandas DataFrame"
+    )
+
+
+def column_from_values(name: str, values):
+    """One column of a dict of designs, as a pyarrow array."""
+    if isinstance(values, (pa.Array, pa.ChunkedArray)):
+        return values
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):
+        raise TrainsweepError(
+            f"column {name}: a {type(values).__name__} is not a column; give a 1-D array or "
+            "list with one value per design"
+        )
+    if isinstance(values, np.ndarray) and values.ndim != 1:
+        raise TrainsweepError(
+            f"column {name}: a {values.ndim}-D array is not a column; give a 1-D array"
+        )
+    try:
+        return pa.array(values)
+    except (pa.ArrowException, TypeError, ValueError, OverflowError) as e:
+        raise TrainsweepError(
+            f"column {name}: cannot read its values as one type ({e}); give numbers for the "
+            "design variables and names for material and placement"
+        ) from None
+
+
+def numbers(table: pa.Table, name: str) -> pa.Array:
+    if name not in table.column_names:
+        raise TrainsweepError(
+            f"column {name} is missing; the design columns are " + ", ".join(DESIGN_COLUMNS)
+        )
+    col = table.column(name)
+    t = col.type
+    if pa.types.is_dictionary(t):
+        t = t.value_type
+    if not (pa.types.is_integer(t) or pa.types.is_floating(t) or pa.types.is_decimal(t)):
+        if pa.types.is_null(t) and len(col) > 0:
+            raise TrainsweepError(f"row 0: {name} is missing (null); give a number")
+        if not pa.types.is_null(t):
+            raise TrainsweepError(
+                f"column {name} holds {col.type} values; give numbers (any integer or float type)"
+            )
+    try:
+        return pc.cast(col, pa.float64()).combine_chunks()
+    except pa.ArrowException as e:  # pragma: no cover - decimals too large, ...
+        raise TrainsweepError(f"column {name}: cannot read it as float64: {e}") from None
+
+
+def names(table: pa.Table, name: str):
+    """A text column (string, large string, dictionary/categorical) as a string array, or None."""
+    if name not in table.column_names:
+        return None
+    col = table.column(name)
+    t = col.type
+    value_type = t.value_type if pa.types.is_dictionary(t) else t
+    if pa.types.is_null(t) and len(col) > 0:
+        raise TrainsweepError(f"row 0: {name} is missing (null); give a name")
+    if not (is_text(value_type) or pa.types.is_null(t)):
+        raise TrainsweepError(
+            f"column {name} holds {col.type} values; give names such as "
+            + ", ".join((MATERIALS if name == "material" else PLACEMENTS)[:2])
+        )
+    if pa.types.is_dictionary(t):
+        # decoded chunk by chunk: a categorical's values may be a string view or large string
+        chunks = [c.dictionary.cast(pa.string()).take(c.indices) for c in col.chunks]
+        return pa.chunked_array(chunks, type=pa.string()).combine_chunks()
+    return pc.cast(col, pa.string()).combine_chunks()
+
+
+def path(model):
+    return None if model is None else os.fspath(model)
+
+
+def threads(threads):
+    if threads is None:
+        return None
+    if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 1024:
+        raise TrainsweepError(f"threads = {threads!r}: give a whole number 1 ..= 1024, or None for one per core")
+    return threads
+
+
+def step(dt_s):
+    if dt_s is None:
+        return None
+    try:
+        return float(dt_s)
+    except (TypeError, ValueError):
+        raise TrainsweepError(f"dt_s = {dt_s!r}: not a number; give a step in s, e.g. 0.006") from None
+
+
+def keyword_name(what: str, value):
+    if value is None:
+        return None
+    if not isinstance(value, str):
+        raise TrainsweepError(f"{what} = {value!r}: give a name as a str")
+    return value
+
+
+def shard(shard):
+    """``"I/N"`` or ``(I, N)`` as the ``I/N`` text ``--shard`` takes; None is the whole sweep."""
+    if shard is None:
+        return None
+    if isinstance(shard, str):
+        return shard
+    if isinstance(shard, (tuple, list)) and len(shard) == 2 and all(
+        isinstance(k, int) and not isinstance(k, bool) for k in shard
+    ):
+        return f"{shard[0]}/{shard[1]}"
+    raise TrainsweepError(
+        f"shard = {shard!r}: give \"I/N\" or (I, N), shard I of N counted from 0, e.g. (0, 4)"
+    )
+
+
+def check_top(top):
+    if isinstance(top, bool) or not isinstance(top, int):
+        raise TrainsweepError(f"top = {top!r}: give a whole number of candidates, 1 ..= 10000")
+    if not 1 <= top <= 10_000:
+        raise TrainsweepError(f"top = {top}: give 1 ..= 10000 candidates per material and placement")
+
+
+def real(name, v):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise TrainsweepError(f"{name} = {v!r}: give a number")
+    return float(v)
+
+
+def count(name, n, lo=77):
+    if isinstance(n, bool) or not isinstance(n, int) or not lo <= n < 2**63:
+        raise TrainsweepError(f"{name} = {n!r}: give a whole number >= {lo}")
+    return n
+
+
+def design_values(design) -> list:
+    """The six numbers of one design (a dict), in DESIGN_COLUMNS order."""
+    if not isinstance(design, Mapping):
+        raise TrainsweepError(
+            f"design: a {type(design).__name__} is not a design; give a dict with "
+            + ", ".join(DESIGN_COLUMNS)
+        )
+    known = set(DESIGN_COLUMNS) | {"material", "placement"}
+    unknown = sorted(str(k) for k in design if k not in known)
+    if unknown:
+        raise TrainsweepError(
+            f"design: unknown key {unknown[0]!r}; the keys are " + ", ".join(sorted(known))
+        )
+    x = []
+    for name in DESIGN_COLUMNS:
+        if name not in design:
+            raise TrainsweepError(
+                f"design: {name} is missing; give all of " + ", ".join(DESIGN_COLUMNS)
+            )
+        v = design[name]
+        if isinstance(v, (bool, np.bool_, str, bytes)):
+            raise TrainsweepError(f"design: {name} = {v!r} is not a number")
+        try:
+            x.append(float(v))
+        except (TypeError, ValueError):
+            raise TrainsweepError(f"design: {name} = {v!r} is not a number") from None
+    return x
+
+
+def design_name(design, key: str, given):
+    """The material or placement of one design: the keyword, else the design's key."""
+    value = given if given is not None else design.get(key)
+    if value is None:
+        raise TrainsweepError(f"design: {key} is missing; give it in the design or as {key}=")
+    return keyword_name(key, value)
+
+
+def spec_source(spec):
+    """A spec as (path, None) for a file or (None, JSON text) for a dict of its keys."""
+    if isinstance(spec, Mapping):
+        keys = {str(k): v for k, v in spec.items()}
+        keys.setdefault("name", "sweep")
+        try:
+            return None, json.dumps(keys, allow_nan=False)
+        except (TypeError, ValueError) as e:
+            raise TrainsweepError(
+                f"spec (a dict): {e}; give the spec file's keys with str, int, float, bool, "
+                "list or dict values"
+            ) from None
+    try:
+        return os.fspath(spec), None
+    except TypeError:
+        raise TrainsweepError(
+            f"spec: a {type(spec).__name__} is not a spec; give the path of a spec file or a "
+            "dict of its keys"
+        ) from None

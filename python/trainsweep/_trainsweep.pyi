@@ -1,0 +1,68 @@
+"""Stubs of the compiled engine module (python/src/); call the functions of ``trainsweep``,
+which check their arguments and turn them into what these take."""
+
+from typing import Any, Optional, Sequence
+
+import pyarrow as pa
+
+__version__: str
+
+class TrainsweepError(ValueError): ...
+class InternalError(RuntimeError): ...
+
+def names() -> tuple[list[str], list[str], list[str]]: ...
+def evaluate_columns(
+    columns: Sequence[pa.Array],
+    material_column: Optional[pa.Array],
+    placement_column: Optional[pa.Array],
+    material: Optional[str],
+    placement: Optional[str],
+    dt_s: Optional[float],
+    model: Optional[str],
+    allow_out_of_bounds: bool,
+    threads: Optional[int],
+) -> list[pa.RecordBatch]: ...
+def simulate_design(
+    x: Sequence[float],
+    material: str,
+    placement: str,
+    dt_s: Optional[float],
+    model: Optional[str],
+    allow_out_of_bounds: bool,
+    trajectory: bool,
+) -> tuple[str, Optional[tuple[list[float], list[float], list[float], list[float]]]]: ...
+def sweep_spec(
+    spec: Optional[str],
+    spec_json: Optional[str],
+    out: Optional[str],
+    resume: bool,
+    shard: Optional[str],
+    threads: Optional[int],
+    quiet: bool,
+    model: Optional[str],
+    allow_out_of_bounds: bool,
+    yes: bool,
+) -> str: ...
+def refine_dataset(
+    dataset: str,
+    top: int,
+    method: str,
+    threads: Optional[int],
+    dt_s: Optional[float],
+    model: Optional[str],
+    out: Optional[str],
+    quiet: bool,
+    check_samples: int,
+    reduced_check_samples: int,
+    seed: int,
+) -> str: ...
+def robust_dataset(
+    dataset: str,
+    uncertainty: Sequence[float],
+    settings: dict[str, Any],
+    threads: Optional[int],
+    dt_s: Optional[float],
+    model: Optional[str],
+    out: Optional[str],
+    quiet: bool,
+) -> str: ...
