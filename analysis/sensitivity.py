@@ -5,9 +5,10 @@
 
 1. A Saltelli sample (SALib's `sample.sobol`, first-order and total indices only, so
    N x (D + 2) rows) over the Table 2 box of the six design variables.
-2. The rows become a design table (`DIR/designs.csv`, with `design_id` = row), which
-   `trainsweep sweep` evaluates through `sampler = "table"` for every material, with one piston
-   placement (`--placement`, default `behind`: the placement of the model's optimum).
+2. `trainsweep.evaluate` (the Python package, python/) runs the sample through the engine's
+   batch kernel for every material, with one piston placement (`--placement`, default
+   `behind`: the placement of the model's optimum), with no file in between: the rows a
+   sweep of the same designs would write (`sampler = "table"`), in the sample's order.
 3. Per material, SALib's `analyze.sobol` gives the first-order (S1) and total (ST) indices,
    with 95 % bootstrap confidence half-widths, of `t_finish_s`, `x_stop_m`, every constraint
    margin and `feasible` (0 or 1).
@@ -32,9 +33,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import shutil
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -45,7 +43,7 @@ matplotlib.use("Agg")  # files only, no display
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import pyarrow.dataset as pads  # noqa: E402
+import trainsweep  # noqa: E402
 from SALib.analyze import sobol as sobol_analyze  # noqa: E402
 from SALib.sample import sobol as sobol_sample  # noqa: E402
 
@@ -126,68 +124,13 @@ def finish_time(t: np.ndarray) -> np.ndarray | None:
     return np.where(done, t, t[done].max())
 
 
-def find_binary(given: str | None) -> Path:
-    for cand in (
-        given,
-        os.environ.get("TRAINSWEEP_BIN"),
-        ROOT / "target" / "release" / "trainsweep",
-        shutil.which("trainsweep"),
-    ):
-        if cand and Path(cand).is_file():
-            return Path(cand)
-    sys.exit(
-        "error: no trainsweep binary found; build it with `cargo build --release`, "
-        "or pass --trainsweep PATH (or set TRAINSWEEP_BIN)"
-    )
-
-
-def write_table(x: np.ndarray, path: Path) -> None:
-    """The design table: design_id (= row) and the six variables, exactly (repr round-trips)."""
-    with path.open("w") as f:
-        f.write("design_id," + ",".join(VARIABLES) + "\n")
-        for i, row in enumerate(x):
-            f.write(f"{i}," + ",".join(repr(float(v)) for v in row) + "\n")
-
-
-def evaluate(
-    binary: Path, x: np.ndarray, materials: list[str], placement: str, out: Path
-) -> dict[str, dict[str, np.ndarray]]:
-    """Runs the design table through `trainsweep sweep`; per material, each output by row."""
-    table = out / "designs.csv"
-    write_table(x, table)
-    spec = out / "sensitivity.toml"
-    spec.write_text(
-        'name = "sensitivity"\nsampler = "table"\ndesigns = "designs.csv"\n'
-        f"materials = {json.dumps(materials)}\nplacements = [{json.dumps(placement)}]\n"
-    )
-    data = out / "sweep"
-    if data.exists():
-        shutil.rmtree(data)
-    summary = data.with_name(data.name + ".summary.json")
-    if summary.exists():
-        summary.unlink()
-    run = subprocess.run(
-        [str(binary), "sweep", str(spec), "--out", str(data), "--quiet"],
-        capture_output=True,
-        text=True,
-    )
-    if run.returncode != 0:
-        sys.exit(f"error: trainsweep sweep failed ({run.returncode}):\n{run.stderr.strip()}")
-    cols = ["design_id", *OUTPUTS]
-    t = pads.dataset(data, format="parquet", partitioning="hive").to_table(
-        columns=[*cols, "material"]
-    )
+def evaluate(x: np.ndarray, materials: list[str], placement: str) -> dict[str, dict[str, np.ndarray]]:
+    """The sample through the engine: per material, each output by row (in the sample's order)."""
+    designs = {name: x[:, k] for k, name in enumerate(VARIABLES)}
     res: dict[str, dict[str, np.ndarray]] = {}
-    mat = np.asarray(t.column("material").to_pylist())
-    ids = t.column("design_id").to_numpy()
     for m in materials:
-        sel = np.flatnonzero(mat == m)
-        order = sel[np.argsort(ids[sel], kind="stable")]
-        if not np.array_equal(ids[order], np.arange(len(x))):
-            sys.exit(f"error: the dataset of {m} does not hold every design row once")
-        res[m] = {
-            c: t.column(c).to_numpy(zero_copy_only=False)[order].astype(float) for c in OUTPUTS
-        }
+        t = trainsweep.evaluate(designs, material=m, placement=placement)
+        res[m] = {c: t.column(c).to_numpy().astype(float) for c in OUTPUTS}
     return res
 
 
@@ -303,20 +246,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("out/sensitivity"),
                     help="output directory (default: out/sensitivity)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the sample and the bootstrap")
-    ap.add_argument("--trainsweep", help="the trainsweep binary (default: target/release)")
     args = ap.parse_args(argv)
     n = args.samples
     if n < 2 or n & (n - 1):
         ap.error(f"--samples {n} must be a power of two of at least 2 (Sobol balance)")
     materials = [m for m in MATERIALS if m in args.materials]
-    binary = find_binary(args.trainsweep)
     args.out.mkdir(parents=True, exist_ok=True)
 
     t0 = time.perf_counter()
     prob = problem()
     x = saltelli(prob, n, args.seed)
     t1 = time.perf_counter()
-    data = evaluate(binary, x, materials, args.placement, args.out)
+    data = evaluate(x, materials, args.placement)
     t2 = time.perf_counter()
     results = {m: analyse(prob, data[m], args.seed) for m in materials}
     t3 = time.perf_counter()

@@ -1,5 +1,7 @@
-"""The sensitivity script: SALib's indices on Ishigami's function (known in closed form), and a
-small real run through `trainsweep sweep` with the table sampler."""
+"""The sensitivity script: SALib's indices on Ishigami's function (known in closed form), a
+small real run through `trainsweep.evaluate`, and its rows against `trainsweep sweep` with
+the table sampler (the script's way before the Python package: the same outputs, so the same
+indices)."""
 
 from __future__ import annotations
 
@@ -91,12 +93,9 @@ def binary() -> Path:
     return path
 
 
-def test_a_small_real_run_writes_the_indices_of_every_output(tmp_path, binary, capsys):
+def test_a_small_real_run_writes_the_indices_of_every_output(tmp_path, capsys):
     out = tmp_path / "sens"
-    code = sensitivity.main(
-        ["--samples", "256", "--materials", "copper", "pvc", "--out", str(out),
-         "--trainsweep", str(binary)]
-    )
+    code = sensitivity.main(["--samples", "256", "--materials", "copper", "pvc", "--out", str(out)])
     assert code == 0
     res = json.loads((out / "sensitivity.json").read_text())
     assert list(res) == ["pvc", "copper"]
@@ -120,7 +119,46 @@ def test_a_small_real_run_writes_the_indices_of_every_output(tmp_path, binary, c
     assert run["rows"] == 256 * 8 and run["placement"] == "behind"
     assert run["top_total_index"]["pvc"]["feasible"] is None
     assert (out / "sensitivity.png").read_bytes()[:4] == b"\x89PNG"
-    # the sweep's rows are exactly the design table's
-    table = (out / "designs.csv").read_text().splitlines()
-    assert len(table) == 256 * 8 + 1 and table[0].startswith("design_id,tank_length_m")
     assert "copper" in capsys.readouterr().out
+
+
+def table_sweep(binary: Path, x: np.ndarray, materials: list[str], placement: str, out: Path):
+    """The sample as a design table through `trainsweep sweep` (sampler = "table"): per
+    material, each output by row."""
+    import pyarrow.dataset as pads
+
+    out.mkdir(parents=True)
+    with (out / "designs.csv").open("w") as f:
+        f.write("design_id," + ",".join(sensitivity.VARIABLES) + "\n")
+        for i, row in enumerate(x):
+            f.write(f"{i}," + ",".join(repr(float(v)) for v in row) + "\n")
+    spec = out / "sensitivity.toml"
+    spec.write_text(
+        'name = "sensitivity"\nsampler = "table"\ndesigns = "designs.csv"\n'
+        f"materials = {json.dumps(materials)}\nplacements = [{json.dumps(placement)}]\n"
+    )
+    subprocess.run([str(binary), "sweep", str(spec), "--out", str(out / "data"), "--quiet"],
+                   check=True, capture_output=True)
+    t = pads.dataset(out / "data", format="parquet", partitioning="hive").to_table()
+    mat = np.asarray(t.column("material").to_pylist())
+    ids = t.column("design_id").to_numpy()
+    res = {}
+    for m in materials:
+        sel = np.flatnonzero(mat == m)
+        order = sel[np.argsort(ids[sel], kind="stable")]
+        assert np.array_equal(ids[order], np.arange(len(x)))
+        res[m] = {c: t.column(c).to_numpy(zero_copy_only=False)[order].astype(float)
+                  for c in sensitivity.OUTPUTS}
+    return res
+
+
+def test_the_outputs_and_indices_are_those_of_a_table_sweep(tmp_path, binary):
+    prob = sensitivity.problem()
+    x = sensitivity.saltelli(prob, 128, seed=3)
+    materials = ["copper", "aluminum_6061"]
+    got = sensitivity.evaluate(x, materials, "underneath")
+    want = table_sweep(binary, x, materials, "underneath", tmp_path / "table")
+    for m in materials:
+        for c in sensitivity.OUTPUTS:
+            np.testing.assert_array_equal(got[m][c], want[m][c], err_msg=f"{m} {c}")
+        assert sensitivity.analyse(prob, got[m], 0) == sensitivity.analyse(prob, want[m], 0)
