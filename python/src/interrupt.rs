@@ -3,8 +3,8 @@
 //! within a second and other Python threads run meanwhile.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc;
 use std::sync::Arc;
-use std::thread::JoinHandle;
 use std::time::Duration;
 
 use pyo3::prelude::*;
@@ -28,19 +28,20 @@ pub fn interruptible<T: Send>(
     let stop: Stop = Arc::new(AtomicUsize::new(0));
     let mut interrupt: Option<PyErr> = None;
     let result = std::thread::scope(|s| {
-        let run = s.spawn(|| guarded(what, || work(&stop)));
-        while !run.is_finished() {
-            if interrupt.is_none() {
-                interrupt = wait_for_signal(py).err();
-                if interrupt.is_some() {
+        let (tx, rx) = mpsc::channel();
+        let mut rx = Some(rx);
+        let stop = &stop;
+        s.spawn(move || tx.send(guarded(what, || work(stop))));
+        loop {
+            match wait(py, &mut rx) {
+                Waited::Done(r) => break r,
+                Waited::Signal(e) if interrupt.is_none() => {
                     stop.store(2, Ordering::SeqCst);
+                    interrupt = Some(e);
                 }
-            } else {
-                py.detach(|| std::thread::sleep(Duration::from_millis(20)));
+                Waited::Signal(_) | Waited::Nothing => {}
             }
         }
-        run.join()
-            .unwrap_or_else(|_| Err(Error::Internal(format!("the {what} thread panicked"))))
     });
     match (interrupt, result) {
         (_, Err(e)) if !is_interrupted(&e) => Err(py_err(e)),
@@ -58,20 +59,48 @@ pub fn abandonable<T: Send + 'static>(
     what: &'static str,
     work: impl FnOnce() -> Result<T, Error> + Send + 'static,
 ) -> PyResult<T> {
-    let run: JoinHandle<Result<T, Error>> = std::thread::spawn(move || guarded(what, work));
-    while !run.is_finished() {
-        wait_for_signal(py)?;
+    let (tx, rx) = mpsc::channel();
+    let mut rx = Some(rx);
+    std::thread::spawn(move || tx.send(guarded(what, work)));
+    loop {
+        match wait(py, &mut rx) {
+            Waited::Done(r) => return r.map_err(py_err),
+            Waited::Signal(e) => return Err(e),
+            Waited::Nothing => {}
+        }
     }
-    run.join()
-        .unwrap_or_else(|_| Err(Error::Internal(format!("the {what} thread panicked"))))
-        .map_err(py_err)
 }
 
-/// Sleeps 20 ms without the GIL, then runs Python's signal handlers (`KeyboardInterrupt` on
-/// Ctrl-C).
-fn wait_for_signal(py: Python<'_>) -> PyResult<()> {
-    py.detach(|| std::thread::sleep(Duration::from_millis(20)));
-    py.check_signals()
+type Receiver<T> = mpsc::Receiver<Result<T, Error>>;
+
+/// What 20 ms of waiting for a worker's result brought.
+enum Waited<T> {
+    Done(Result<T, Error>),
+    /// Python's signal handlers raised (`KeyboardInterrupt` on Ctrl-C).
+    Signal(PyErr),
+    Nothing,
+}
+
+/// Waits up to 20 ms without the GIL for the worker's result; then, if there is none, runs
+/// Python's signal handlers.
+fn wait<T: Send>(py: Python<'_>, rx: &mut Option<Receiver<T>>) -> Waited<T> {
+    // The receiver goes into the GIL-free closure and back: it is Send, not Sync.
+    let r = rx.take().expect("the receiver is put back after each wait");
+    let (r, got) = py.detach(move || {
+        let got = r.recv_timeout(Duration::from_millis(20));
+        (r, got)
+    });
+    *rx = Some(r);
+    match got {
+        Ok(r) => Waited::Done(r),
+        Err(mpsc::RecvTimeoutError::Disconnected) => Waited::Done(Err(Error::Internal(
+            "a worker thread stopped without a result".into(),
+        ))),
+        Err(mpsc::RecvTimeoutError::Timeout) => match py.check_signals() {
+            Ok(()) => Waited::Nothing,
+            Err(e) => Waited::Signal(e),
+        },
+    }
 }
 
 /// The error a stopped call returns from its thread.
