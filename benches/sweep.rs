@@ -13,6 +13,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughpu
 use parquet::arrow::arrow_writer::ArrowWriterOptions;
 use parquet::arrow::ArrowWriter;
 use parquet::file::properties::WriterProperties;
+use rayon::prelude::*;
 use trainsweep::sweep::{self, Compression, Plan, RunOptions, Spec};
 use trainsweep::{evaluate_many, store, Design, Evaluation, Params};
 
@@ -154,5 +155,46 @@ fn writer(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, stages, writer, end_to_end);
+/// Every row of the 2^17-point sweep (7 materials x 2 placements, 1,835,008 designs) on two
+/// threads: the kernel alone (`evaluate_many` in slices of 256, what `evaluate` runs), and
+/// `pipeline::evaluate_rows`, which `trainsweep.evaluate` in Python calls (one run per design
+/// point for both placements, then the record batches). `python/bench/evaluate_throughput.py`
+/// times the same rows from Python and as a sweep.
+fn two_threads(c: &mut Criterion) {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = plan(1 << 17, tmp.path());
+    let mut designs = Vec::new();
+    for &m in &p.spec.materials {
+        for &placement in &p.spec.placements {
+            for j in 0..p.spec.designs() {
+                designs.push(Design::from_array(p.sampler.point(j), m, placement));
+            }
+        }
+    }
+    let pool = trainsweep::pipeline::thread_pool(Some(2)).unwrap();
+    let filler = trainsweep::evaluate(&p.params, &Design::TABLE4, &p.sim);
+    let mut out = vec![filler; designs.len()];
+    let mut g = c.benchmark_group("two_threads");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(designs.len() as u64));
+    g.bench_function("evaluate_many", |b| {
+        b.iter(|| {
+            pool.install(|| {
+                designs
+                    .par_chunks(256)
+                    .zip(out.par_chunks_mut(256))
+                    .for_each(|(d, o)| evaluate_many(&p.params, d, &p.sim, o))
+            })
+        })
+    });
+    g.bench_function("evaluate_rows", |b| {
+        b.iter(|| {
+            pool.install(|| trainsweep::pipeline::evaluate_rows(&p.params, &designs, &p.sim, None))
+                .unwrap()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, stages, writer, end_to_end, two_threads);
 criterion_main!(benches);

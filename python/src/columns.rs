@@ -1,15 +1,10 @@
-//! The Arrow columns the Python layer hands over (six float64 columns, two string columns)
-//! and the material/placement dictionary of the result.
+//! The Arrow columns the Python layer hands over (six float64 columns, two string columns).
 
-use std::sync::Arc;
-
-use arrow_array::types::Int8Type;
-use arrow_array::{
-    make_array, Array, ArrayRef, DictionaryArray, Float64Array, Int8Array, StringArray,
-};
+use arrow_array::{make_array, Array, Float64Array, StringArray};
 use arrow_data::ArrayData;
 use arrow_pyarrow::PyArrowType;
 use pyo3::PyResult;
+use rayon::prelude::*;
 
 use crate::errors::{bad, py_err};
 use trainsweep::Error;
@@ -72,6 +67,43 @@ impl<T: Copy + std::str::FromStr<Err = Error>> Names<T> {
         Ok(Names::Column(col))
     }
 
+    /// Every row's value, each distinct name parsed once per run of equal names (in parallel,
+    /// on the current pool); `None` where the row's is missing or unknown ([`Names::get`] says
+    /// why).
+    pub fn resolve(&self, rows: usize) -> Vec<Option<T>>
+    where
+        T: Send + Sync,
+    {
+        match self {
+            Names::All(v) => vec![Some(*v); rows],
+            Names::Column(c) => {
+                let mut out = vec![None; rows];
+                out.par_chunks_mut(1 << 14)
+                    .enumerate()
+                    .for_each(|(k, part)| {
+                        let mut last: Option<(&str, Option<T>)> = None;
+                        for (i, slot) in part.iter_mut().enumerate() {
+                            let row = (k << 14) + i;
+                            if c.is_null(row) {
+                                continue;
+                            }
+                            let s = c.value(row);
+                            *slot = match last {
+                                Some((l, v)) if l == s => v,
+                                _ => {
+                                    let v = s.parse().ok();
+                                    last = Some((s, v));
+                                    v
+                                }
+                            };
+                        }
+                    });
+                out
+            }
+        }
+    }
+
+    /// Row `row`'s value, or why it has none.
     pub fn get(&self, row: usize, name: &str) -> Result<T, Error> {
         match self {
             Names::All(v) => Ok(*v),
@@ -84,11 +116,4 @@ impl<T: Copy + std::str::FromStr<Err = Error>> Names<T> {
                 .map_err(|e: Error| e.context(format!("row {row}"))),
         }
     }
-}
-
-pub fn name_dictionary(keys: Vec<i8>, names: Vec<&'static str>) -> ArrayRef {
-    Arc::new(DictionaryArray::<Int8Type>::new(
-        Int8Array::from(keys),
-        Arc::new(StringArray::from(names)),
-    ))
 }

@@ -1,39 +1,35 @@
-//! `evaluate`: a table of designs through the batch kernel, as the sweep's result columns.
-
-use std::sync::Arc;
+//! `evaluate`: a table of designs through the batch kernel, as the sweep's result columns
+//! ([`pipeline::evaluate_rows`]).
 
 use arrow_array::{Array, Float64Array, RecordBatch};
 use arrow_data::ArrayData;
 use arrow_pyarrow::PyArrowType;
-use arrow_schema::{DataType, Field, Schema};
 use pyo3::prelude::*;
 use rayon::prelude::*;
 
-use crate::columns::{float_column, name_dictionary, Names};
+use crate::columns::{float_column, Names};
 use crate::errors::{bad, InternalError};
 use crate::inputs::{check_design, model_and_step, threads as check_threads};
-use crate::interrupt::{interruptible, is_set, stopped, Stop};
+use crate::interrupt::interruptible;
 use trainsweep::pipeline;
-use trainsweep::{
-    evaluate, evaluate_many, Design, Error, Evaluation, Material, Params, Placement, SimOptions,
-    Var,
-};
+use trainsweep::{Design, Error, Material, Params, Placement, Var};
 
-/// Designs per call of the batch kernel: the same slices whatever the number of threads.
-const SLICE: usize = 256;
-/// Rows per record batch of the result: Ctrl-C is looked at between them, and only one
-/// batch's `Evaluation`s are held beside the output.
-const CHUNK: usize = 256 * SLICE;
-
-/// The designs of one call, not yet checked.
+/// The designs of one call, as the caller's columns.
 struct Columns {
     x: Vec<Float64Array>,
     materials: Names<Material>,
     placements: Names<Placement>,
 }
 
-/// Evaluates the designs of the columns; returns the sweep's record batches of them (one per
-/// [`CHUNK`] rows, at least one) with a `material` column in front and no `sample_id`.
+/// The designs of one call, each row's names resolved: what the kernel reads row by row.
+struct Rows<'a> {
+    x: &'a [Float64Array],
+    materials: Vec<Option<Material>>,
+    placements: Vec<Option<Placement>>,
+}
+
+/// Evaluates the designs of the columns; returns the record batches of
+/// [`pipeline::evaluate_rows`].
 #[pyfunction]
 #[pyo3(signature = (columns, material_column, placement_column, material, placement, dt_s, model, allow_out_of_bounds, threads))]
 #[allow(clippy::too_many_arguments)]
@@ -80,95 +76,80 @@ pub fn evaluate_columns(
     };
     let (params, sim) = model_and_step(model, dt_s).map_err(crate::errors::py_err)?;
     let batches = interruptible(py, "evaluate", |stop| {
-        let designs = cols.designs(&params, allow_out_of_bounds)?;
-        let pool = pipeline::thread_pool(threads)?;
-        pool.install(|| evaluate_chunks(&params, &designs, &sim, stop))
+        pipeline::thread_pool(threads)?.install(|| {
+            let rows = cols.rows();
+            cols.check(&rows, &params, allow_out_of_bounds)?;
+            let design = |row| rows.design(row).expect("every row was checked");
+            pipeline::evaluate_rows_of(&params, rows.len(), &design, &sim, Some(stop))
+        })
     })?;
     Ok(batches.into_iter().map(PyArrowType).collect())
 }
 
 impl Columns {
-    /// Every row as a design, each checked as `trainsweep simulate` checks one (the first bad
-    /// row is the error).
-    fn designs(&self, params: &Params, allow_out_of_bounds: bool) -> Result<Vec<Design>, Error> {
-        let rows = self.x[0].len();
-        let mut designs = Vec::with_capacity(rows);
-        for row in 0..rows {
-            let mut x = [0.0; 6];
-            for (k, (c, v)) in self.x.iter().zip(Var::ALL).enumerate() {
-                if c.is_null(row) {
-                    return Err(Error::Input(format!(
-                        "row {row}: {} is missing (null); give a number in {}",
-                        v.name(),
-                        v.unit()
-                    )));
-                }
-                x[k] = c.value(row);
+    fn rows(&self) -> Rows<'_> {
+        let n = self.x[0].len();
+        Rows {
+            x: &self.x,
+            materials: self.materials.resolve(n),
+            placements: self.placements.resolve(n),
+        }
+    }
+
+    /// Checks every row as `trainsweep simulate` checks one design; the first bad row is the
+    /// error. The rows are checked in parallel, and again in order only when one is bad.
+    fn check(
+        &self,
+        rows: &Rows<'_>,
+        params: &Params,
+        allow_out_of_bounds: bool,
+    ) -> Result<(), Error> {
+        let check = |row| self.check_row(rows, row, params, allow_out_of_bounds);
+        match (0..rows.len()).into_par_iter().try_for_each(check) {
+            Ok(()) => Ok(()),
+            Err(_) => Err((0..rows.len())
+                .find_map(|row| check(row).err())
+                .expect("a bad row")),
+        }
+    }
+
+    fn check_row(
+        &self,
+        rows: &Rows<'_>,
+        row: usize,
+        params: &Params,
+        allow_out_of_bounds: bool,
+    ) -> Result<(), Error> {
+        for (c, v) in self.x.iter().zip(Var::ALL) {
+            if c.is_null(row) {
+                return Err(Error::Input(format!(
+                    "row {row}: {} is missing (null); give a number in {}",
+                    v.name(),
+                    v.unit()
+                )));
             }
-            let m = self.materials.get(row, "material")?;
-            let p = self.placements.get(row, "placement")?;
-            let d = Design::from_array(x, m, p);
-            check_design(&d, params, allow_out_of_bounds, || format!("row {row}"))?;
-            designs.push(d);
         }
-        Ok(designs)
+        let Some(d) = rows.design(row) else {
+            self.materials.get(row, "material")?;
+            self.placements.get(row, "placement")?;
+            unreachable!("a row without a name has an error");
+        };
+        check_design(&d, params, allow_out_of_bounds, || format!("row {row}"))
     }
 }
 
-/// The designs through the batch kernel in [`CHUNK`]s, each a record batch, on the current
-/// thread pool; stops between chunks once `stop` is set.
-fn evaluate_chunks(
-    params: &Params,
-    designs: &[Design],
-    sim: &SimOptions,
-    stop: &Stop,
-) -> Result<Vec<RecordBatch>, Error> {
-    let filler = evaluate(params, &Design::TABLE4, sim);
-    let mut evals: Vec<Evaluation> = Vec::with_capacity(designs.len().min(CHUNK));
-    let mut batches = Vec::with_capacity(designs.len().div_ceil(CHUNK).max(1));
-    for (k, chunk) in designs.chunks(CHUNK).enumerate() {
-        if is_set(stop) {
-            return Err(stopped((k * CHUNK) as u64, designs.len() as u64));
-        }
-        evals.clear();
-        evals.resize(chunk.len(), filler);
-        chunk
-            .par_chunks(SLICE)
-            .zip(evals.par_chunks_mut(SLICE))
-            .for_each(|(d, out)| evaluate_many(params, d, sim, out));
-        batches.push(result_batch(&evals)?);
+impl Rows<'_> {
+    fn len(&self) -> usize {
+        self.materials.len()
     }
-    if batches.is_empty() {
-        batches.push(result_batch(&[])?);
-    }
-    Ok(batches)
-}
 
-/// The sweep's record batch of `evals` with the material in front (a sweep's is its
-/// partition directory) and no `sample_id`.
-fn result_batch(evals: &[Evaluation]) -> Result<RecordBatch, Error> {
-    let ids: Vec<u64> = (0..evals.len() as u64).collect();
-    let batch = trainsweep::store::record_batch(evals, &ids);
-    let material = name_dictionary(
-        evals
-            .iter()
-            .map(|e| e.design.material.index() as i8)
-            .collect(),
-        Material::ALL.map(|m| m.name()).to_vec(),
-    );
-    let schema = batch.schema();
-    let mut fields = vec![Field::new(
-        "material",
-        DataType::Dictionary(Box::new(DataType::Int8), Box::new(DataType::Utf8)),
-        false,
-    )];
-    let mut arrays = vec![material];
-    for (f, a) in schema.fields().iter().zip(batch.columns()) {
-        if f.name() != "sample_id" {
-            fields.push(f.as_ref().clone());
-            arrays.push(a.clone());
-        }
+    /// Row `row` as a design; `None` if its material or placement is missing or unknown.
+    fn design(&self, row: usize) -> Option<Design> {
+        let x = std::array::from_fn(|k| self.x[k].value(row));
+        Some(Design::from_array(
+            x,
+            self.materials[row]?,
+            self.placements[row]?,
+        ))
     }
-    RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
-        .map_err(|e| Error::Internal(format!("cannot assemble the result: {e}")))
 }

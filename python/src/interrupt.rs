@@ -102,17 +102,3 @@ fn wait<T: Send>(py: Python<'_>, rx: &mut Option<Receiver<T>>) -> Waited<T> {
         },
     }
 }
-
-/// The error a stopped call returns from its thread.
-pub fn stopped(done: u64, total: u64) -> Error {
-    Error::Interrupted {
-        signal: 2,
-        done,
-        total,
-    }
-}
-
-/// Whether Ctrl-C was pressed.
-pub fn is_set(stop: &Stop) -> bool {
-    stop.load(Ordering::Relaxed) != 0
-}

@@ -4,6 +4,7 @@
 //! | stage | function | options | result | files (see each module) |
 //! |---|---|---|---|---|
 //! | simulate one design | [`simulate()`] | [`SimulateJob`] | [`Simulated`] | trajectory, plot, `result.json` |
+//! | evaluate a table of designs | [`evaluate_rows()`] | the designs | Arrow record batches | none |
 //! | sweep into Parquet | [`sweep()`] | [`SweepJob`] | [`crate::sweep::Summary`] | the dataset |
 //! | check a dataset | [`verify()`] | [`VerifyJob`] | [`Verification`] | none |
 //! | refine the best candidates | [`refine()`] | [`RefineJob`] | [`RefineResult`] | `optima.json`, `report.txt`, ... |
@@ -28,6 +29,7 @@
 //! assert_eq!(sim.json["violations"], serde_json::json!(["height", "width", "wheel_slip"]));
 //! ```
 
+pub mod evaluate;
 mod observe;
 pub mod parts;
 pub mod refine;
@@ -37,6 +39,7 @@ pub mod simulate;
 pub mod sweep;
 pub mod verify;
 
+pub use evaluate::{evaluate_rows, evaluate_rows_of};
 pub use observe::{Log, Observer, Quiet};
 pub use parts::{parts, PartsJob, PartsResult, Winner};
 pub use refine::{dataset_inputs, refine, RefineJob, RefineResult};

@@ -57,4 +57,4 @@ pub use shard::Shard;
 pub use spec::{Compression, Keep, SamplerSpec, Spec};
 pub use summary::{shard_summary_path, summarize, Fastest, Group, Summary};
 pub use survey::{adopt_file_settings, survey, ChunkState, Survey};
-pub use worker::with_placement;
+pub use worker::{with_outcome, with_placement};

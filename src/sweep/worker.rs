@@ -13,8 +13,8 @@ use super::schedule::{Gate, Schedule};
 use super::screen::{screen, MAX_PLACEMENTS};
 use super::spec::Keep;
 use super::summary::Group;
-use crate::model::{violation_of, Design, Margins, Params, Placement, Violations};
-use crate::sim::{evaluate, evaluate_many, Evaluation, Status};
+use crate::model::{violation_of, Derived, Design, Margins, Params, Placement, Violations};
+use crate::sim::{evaluate, evaluate_many, finish_evaluation, Evaluation, Outcome, Status};
 use crate::store;
 
 /// A kept row of `keep = "top"`, ranked by (finish time, design point), or for the least
@@ -123,6 +123,14 @@ pub fn with_placement(params: &Params, e: &Evaluation, placement: Placement) -> 
         margins,
         violations: margins.violations(o.status == Status::Ok),
     }
+}
+
+/// The evaluation of `d` given the run (`outcome`) of its design point with either
+/// placement, exactly as [`evaluate`] gives it: the run does not depend on the placement (see
+/// [`with_placement`]), so only the derived quantities and the constraints are computed.
+#[inline]
+pub fn with_outcome(params: &Params, d: &Design, outcome: Outcome) -> Evaluation {
+    finish_evaluation(params, d, Derived::new(params, d), outcome)
 }
 
 impl Scratch {
