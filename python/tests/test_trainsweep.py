@@ -695,3 +695,12 @@ def test_a_result_of_several_batches_keeps_the_rows_in_order():
     tail = {k: v[65_530:65_550] for k, v in designs.items()}
     part = trainsweep.evaluate(tail, material="copper", placement="underneath", threads=1)
     assert whole.slice(65_530, 20).combine_chunks().equals(part.combine_chunks())
+
+
+def test_the_package_is_python_3_9_syntax():
+    """The wheel is abi3 for CPython >= 3.9 (the tests run on a newer one): no newer syntax."""
+    import ast
+
+    package = Path(trainsweep.__file__).parent
+    for path in [*package.glob("*.py"), *package.glob("*.pyi")]:
+        ast.parse(path.read_text(), filename=str(path), feature_version=(3, 9))
