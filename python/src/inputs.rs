@@ -91,7 +91,20 @@ pub fn dataset_model(
     trainsweep::pipeline::dataset_inputs(dataset, params, model.as_deref(), dt_s, "dt_s")
 }
 
-/// JSON text of a result's JSON value.
-pub fn json_text(value: &serde_json::Value) -> Result<String, Error> {
-    serde_json::to_string(value).map_err(|e| Error::Internal(format!("cannot write the JSON: {e}")))
+/// A stage's result written to `out` (when given, with `write`) and its JSON (`json`) as
+/// text, without the GIL.
+pub fn written_json(
+    py: pyo3::Python<'_>,
+    out: Option<&std::path::Path>,
+    write: impl FnOnce(&std::path::Path) -> Result<(), Error> + Send,
+    json: impl FnOnce() -> serde_json::Value + Send,
+) -> PyResult<String> {
+    py.detach(|| {
+        if let Some(dir) = out {
+            write(dir)?;
+        }
+        serde_json::to_string(&json())
+            .map_err(|e| Error::Internal(format!("cannot write the JSON: {e}")))
+    })
+    .map_err(crate::errors::py_err)
 }

@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 
-use crate::errors::{bad, py_err};
-use crate::inputs::{dataset_model, json_text, threads as check_threads};
+use crate::errors::bad;
+use crate::inputs::{dataset_model, threads as check_threads, written_json};
 use crate::interrupt::abandonable;
 use trainsweep::pipeline::{self, RefineJob};
 use trainsweep::refine::{CheckOptions, Method, RefineOptions};
@@ -69,19 +69,14 @@ pub fn refine_dataset(
             options,
             threads,
         };
-        if quiet {
-            pipeline::refine(&job, &pipeline::Quiet)
-        } else {
-            pipeline::refine(&job, &pipeline::Log::new("refine"))
-        }
+        pipeline::refine(&job, &*pipeline::observer(quiet, "refine"))
     })?;
-    py.detach(|| {
-        if let Some(dir) = &out {
-            result.write(dir)?;
-        }
-        json_text(&result.json())
-    })
-    .map_err(py_err)
+    written_json(
+        py,
+        out.as_deref(),
+        |dir| result.write(dir),
+        || result.json(),
+    )
 }
 
 /// `top`: candidates per material and placement, as `--top` takes them.

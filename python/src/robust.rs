@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 
-use crate::errors::{bad, py_err};
-use crate::inputs::{dataset_model, json_text, threads as check_threads};
+use crate::errors::bad;
+use crate::inputs::{dataset_model, threads as check_threads, written_json};
 use crate::interrupt::abandonable;
 use crate::refine::{check_samples_at_least_77, check_top};
 use trainsweep::parts::Catalogue;
@@ -95,17 +95,12 @@ pub fn robust_dataset(
             catalogue,
             threads,
         };
-        if quiet {
-            pipeline::robust(&job, &pipeline::Quiet)
-        } else {
-            pipeline::robust(&job, &pipeline::Log::new("robust"))
-        }
+        pipeline::robust(&job, &*pipeline::observer(quiet, "robust"))
     })?;
-    py.detach(|| {
-        if let Some(dir) = &out {
-            result.write(dir)?;
-        }
-        json_text(&result.json())
-    })
-    .map_err(py_err)
+    written_json(
+        py,
+        out.as_deref(),
+        |dir| result.write(dir),
+        || result.json(),
+    )
 }

@@ -67,7 +67,9 @@ pub fn sweep_spec(
             },
             ..SweepJob::new(s, params)
         };
-        run(&job, quiet)
+        let obs = pipeline::observer(quiet, "sweep");
+        job.plan(&*obs)
+            .and_then(|plan| pipeline::sweep(&plan, &job.options, &*obs))
             .map(|summary| summary.to_json())
             .map_err(|e| e.context(format!("sweep {name}")))
     })
@@ -91,16 +93,5 @@ fn read_spec(path: Option<&Path>, json: Option<&str>) -> Result<Spec, Error> {
             Spec::from_toml(Path::new(DICT_SPEC), &text)
         }
         (None, None) => Err(Error::Internal("sweep_spec: no spec given".into())),
-    }
-}
-
-fn run(job: &SweepJob, quiet: bool) -> Result<trainsweep::sweep::Summary, Error> {
-    if quiet {
-        let plan = job.plan(&pipeline::Quiet)?;
-        pipeline::sweep(&plan, &job.options, &pipeline::Quiet)
-    } else {
-        let log = pipeline::Log::new("sweep");
-        let plan = job.plan(&log)?;
-        pipeline::sweep(&plan, &job.options, &log)
     }
 }

@@ -43,6 +43,18 @@ FLAGS = {
 }
 
 
+def random_designs(n: int, seed: int = 1) -> dict:
+    rng = np.random.default_rng(seed)
+    return {
+        "tank_length_m": rng.uniform(0.2, 0.3, n),
+        "tank_radius_m": rng.uniform(0.05, 0.2, n),
+        "p0_gauge_pa": rng.uniform(70e3, 200e3, n),
+        "gear_radius_m": rng.uniform(0.002, 0.01, n),
+        "stroke_m": rng.uniform(0.1, 0.5, n),
+        "piston_radius_m": rng.uniform(0.02, 0.04, n),
+    }
+
+
 def binary() -> Path:
     target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
     path = Path(os.environ.get("TRAINSWEEP_BIN", target / "release" / "trainsweep"))
@@ -158,15 +170,8 @@ def test_the_result_has_the_sweep_schemas_columns_and_types():
 
 
 def test_evaluate_agrees_with_simulate_json(tmp_path):
-    rng = np.random.default_rng(7)
-    n = 12
     designs = {
-        "tank_length_m": rng.uniform(0.2, 0.3, n),
-        "tank_radius_m": rng.uniform(0.05, 0.2, n),
-        "p0_gauge_pa": rng.uniform(70e3, 200e3, n),
-        "gear_radius_m": rng.uniform(0.002, 0.01, n),
-        "stroke_m": rng.uniform(0.1, 0.5, n),
-        "piston_radius_m": rng.uniform(0.02, 0.04, n),
+        **random_designs(12, seed=7),
         "material": ["pvc", "acrylic", "galvanized_steel", "stainless_steel", "titanium", "copper"] * 2,
         "placement": ["behind", "underneath"] * 6,
     }
@@ -387,16 +392,7 @@ def test_odd_inputs_do_not_crash():
 
 
 def test_another_thread_runs_while_evaluate_works():
-    n = 300_000
-    rng = np.random.default_rng(1)
-    designs = {
-        "tank_length_m": rng.uniform(0.2, 0.3, n),
-        "tank_radius_m": rng.uniform(0.05, 0.2, n),
-        "p0_gauge_pa": rng.uniform(70e3, 200e3, n),
-        "gear_radius_m": rng.uniform(0.002, 0.01, n),
-        "stroke_m": rng.uniform(0.1, 0.5, n),
-        "piston_radius_m": rng.uniform(0.02, 0.04, n),
-    }
+    designs = random_designs(300_000)
     ticks = []
     done = threading.Event()
 
@@ -638,18 +634,6 @@ def test_robust_returns_the_records_of_robust_json(tmp_path):
 
 
 # -- Ctrl-C ----------------------------------------------------------------------------------
-
-
-def random_designs(n: int, seed: int = 1) -> dict:
-    rng = np.random.default_rng(seed)
-    return {
-        "tank_length_m": rng.uniform(0.2, 0.3, n),
-        "tank_radius_m": rng.uniform(0.05, 0.2, n),
-        "p0_gauge_pa": rng.uniform(70e3, 200e3, n),
-        "gear_radius_m": rng.uniform(0.002, 0.01, n),
-        "stroke_m": rng.uniform(0.1, 0.5, n),
-        "piston_radius_m": rng.uniform(0.02, 0.04, n),
-    }
 
 
 def interrupted_after(delay_s: float, call) -> float:

@@ -100,11 +100,7 @@ pub struct Quiet {
 impl Quiet {
     /// Progress lines prefixed with the command's name, or none.
     pub fn observer(&self, command: &str) -> Box<dyn trainsweep::pipeline::Observer> {
-        if self.quiet {
-            Box::new(trainsweep::pipeline::Quiet)
-        } else {
-            Box::new(trainsweep::pipeline::Log::new(command))
-        }
+        trainsweep::pipeline::observer(self.quiet, command)
     }
 }
 

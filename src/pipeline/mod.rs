@@ -40,7 +40,7 @@ pub mod sweep;
 pub mod verify;
 
 pub use evaluate::{evaluate_rows, evaluate_rows_of};
-pub use observe::{Log, Observer, Quiet};
+pub use observe::{observer, Log, Observer, Quiet};
 pub use parts::{parts, PartsJob, PartsResult, Winner};
 pub use refine::{dataset_inputs, refine, RefineJob, RefineResult};
 pub use robust::{robust, RobustJob, RobustResult};

@@ -17,6 +17,15 @@ pub trait Observer: Sync {
     fn stoppable_stage_done(&self) {}
 }
 
+/// The observer of a command: [`Quiet`] when `quiet`, else a [`Log`] prefixed `command`.
+pub fn observer(quiet: bool, command: &str) -> Box<dyn Observer> {
+    if quiet {
+        Box::new(Quiet)
+    } else {
+        Box::new(Log::new(command))
+    }
+}
+
 /// Progress lines on stderr: `PREFIX [  12.3 s] message`, the time since the observer was made.
 #[derive(Debug, Clone)]
 pub struct Log {
