@@ -21,13 +21,54 @@ create_exception!(
     "A bug in trainsweep, not the input's fault (the CLI's exit code 70)."
 );
 
-/// The engine's error as the Python exception of its kind, with the CLI's message.
+/// The engine's error as the Python exception of its kind, with the CLI's message, its
+/// flags named as this package's keywords.
 pub fn py_err(e: Error) -> PyErr {
+    let message = keywords(&e.to_string());
     if e.exit_code() == trainsweep::error::EXIT_INTERNAL {
-        InternalError::new_err(e.to_string())
+        InternalError::new_err(message)
     } else {
-        TrainsweepError::new_err(e.to_string())
+        TrainsweepError::new_err(message)
     }
+}
+
+/// The command line's flags that the engine's messages name as a fix, and the keyword
+/// arguments that do the same here.
+const FLAGS: [(&str, &str); 14] = [
+    ("--allow-out-of-bounds", "allow_out_of_bounds=True"),
+    ("--check-samples", "check_samples="),
+    ("--gauge-psi", "gauge_psi="),
+    ("--cr-rel", "cr_rel="),
+    ("--cd-rel", "cd_rel="),
+    ("--mu-rel", "mu_rel="),
+    ("--resume", "resume=True"),
+    ("--threads", "threads="),
+    ("--shard", "shard="),
+    ("--model", "model="),
+    ("--top", "top="),
+    ("--out", "out="),
+    ("--yes", "yes=True"),
+    ("--dt", "dt_s="),
+];
+
+/// `message` with each of [`FLAGS`] (a whole flag, not a prefix of a longer one) replaced
+/// (`python/tests`: `test_messages_name_keywords_not_flags`).
+fn keywords(message: &str) -> String {
+    let mut out = message.to_string();
+    for (flag, keyword) in FLAGS {
+        let mut from = 0;
+        while let Some(at) = out[from..].find(flag).map(|i| from + i) {
+            let end = at + flag.len();
+            let whole = !out[end..].starts_with(|c: char| c.is_ascii_alphanumeric() || c == '-');
+            if whole {
+                out.replace_range(at..end, keyword);
+                from = at + keyword.len();
+            } else {
+                from = end;
+            }
+        }
+    }
+    out
 }
 
 /// Bad input found by this module.

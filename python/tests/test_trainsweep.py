@@ -491,6 +491,15 @@ def test_sweep_returns_the_summary_of_sweep_json(tmp_path):
     assert again["files_resumed"] == got["files"] and again["rows_evaluated"] == 0
 
 
+def test_messages_name_keywords_not_flags(tmp_path):
+    trainsweep.sweep(SMOKE_KEYS, out=tmp_path / "d")
+    with pytest.raises(trainsweep.TrainsweepError) as e:
+        trainsweep.sweep(SMOKE_KEYS, out=tmp_path / "d")
+    message = str(e.value)
+    assert "resume=True" in message and "out=" in message, message
+    assert "--resume" not in message and "--out" not in message, message
+
+
 def test_sweep_bad_input(tmp_path):
     with pytest.raises(trainsweep.TrainsweepError) as e:
         trainsweep.sweep(tmp_path / "missing.toml")
