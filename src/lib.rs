@@ -62,7 +62,7 @@ pub use error::{Error, Result};
 pub use model::{
     Bounds, Constraint, Derived, Design, Margins, Material, Params, Placement, Var, Violations,
 };
-pub use sim::batch::{evaluate_many, evaluate_many_with, KernelPath};
+pub use sim::batch::{evaluate_many, evaluate_many_with, KernelPath, KERNEL_ENV};
 pub use sim::{
     evaluate, evaluate_derived, record, record_derived, simulate, CoastMethod, Evaluation, Outcome,
     SimOptions, Status, Trajectory, DEFAULT_DT_S,

@@ -65,11 +65,43 @@ proptest! {
     }
 }
 
-#[test]
-fn every_kernel_path_this_cpu_has_matches_the_scalar_kernel_field_for_field() {
+/// Every path this CPU has against the scalar kernel on `designs`, bit for bit on every field.
+fn check_every_path(p: &Params, designs: &[Design], opts: &SimOptions, what: &str) {
     use trainsweep::{evaluate_many_with, KernelPath};
+    let scalar: Vec<Evaluation> = designs.iter().map(|d| evaluate(p, d, opts)).collect();
+    for path in KernelPath::available() {
+        let mut out = vec![scalar[0]; designs.len()];
+        evaluate_many_with(path, p, designs, opts, &mut out);
+        for (i, (a, b)) in scalar.iter().zip(&out).enumerate() {
+            // Bit for bit: the shortest round-trip text tells -0 from +0 (== does not), and
+            // NaN from NaN.
+            if format!("{a:?}") != format!("{b:?}") {
+                panic!(
+                    "{what}, path {path}, design {i}: {:?}\n{a:?}\n{b:?}",
+                    designs[i]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn every_kernel_path_this_cpu_has_matches_the_scalar_kernel_bit_for_bit_on_a_hundred_thousand_designs(
+) {
+    use trainsweep::{Constraint, KernelPath, Status};
     let p = Params::default();
-    let mut designs = box_designs(&p, 400);
+    // The box's 64 corners and 7 200 Halton points, all seven materials, both placements:
+    // 101 696 designs.
+    let mut designs = box_designs(&p, 7200);
+    let under: Vec<Design> = designs
+        .iter()
+        .map(|d| Design {
+            placement: Placement::Underneath,
+            ..*d
+        })
+        .collect();
+    designs.extend(under);
+    assert!(designs.len() >= 100_000);
     // Beyond the box as well: no-starts, stalls, absurd sizes and non-finite numbers.
     let lhs = box_designs(&p, 60);
     for (k, d) in lhs.iter().enumerate() {
@@ -81,30 +113,34 @@ fn every_kernel_path_this_cpu_has_matches_the_scalar_kernel_field_for_field() {
     assert!(paths.contains(&KernelPath::Portable));
     #[cfg(target_arch = "x86_64")]
     assert!(paths.contains(&KernelPath::Sse2));
-    for opts in [SimOptions::default(), SimOptions::with_dt(0.02)] {
-        let scalar: Vec<Evaluation> = designs.iter().map(|d| evaluate(&p, d, &opts)).collect();
-        for &path in &paths {
-            let mut out = vec![scalar[0]; designs.len()];
-            evaluate_many_with(path, &p, &designs, &opts, &mut out);
-            for (i, (a, b)) in scalar.iter().zip(&out).enumerate() {
-                assert_eq!(a, b, "path {path}, design {i}: {:?}", designs[i]);
-                // Bit for bit: the shortest round-trip text tells -0 from +0 (== does not).
-                assert_eq!(
-                    format!("{a:?}"),
-                    format!("{b:?}"),
-                    "path {path}, design {i}"
-                );
-            }
-        }
+    check_every_path(&p, &designs, &SimOptions::default(), "dt 0.006");
+    check_every_path(
+        &p,
+        &designs[..20_000],
+        &SimOptions::with_dt(0.02),
+        "dt 0.02",
+    );
+    // The mix covers every outcome the kernel has, so every branch was compared.
+    let e: Vec<Evaluation> = designs
+        .iter()
+        .map(|d| evaluate(&p, d, &SimOptions::default()))
+        .collect();
+    for status in [Status::Ok, Status::NoStart, Status::Stall] {
+        assert!(e.iter().any(|e| e.outcome.status == status), "{status}");
     }
-    assert_eq!(KernelPath::best(), *paths.last().unwrap());
+    assert!(e.iter().any(|e| e.feasible()));
+    assert!(e
+        .iter()
+        .any(|e| e.violations.contains(Constraint::WheelSlip)));
+    if std::env::var_os(trainsweep::KERNEL_ENV).is_none() {
+        assert_eq!(KernelPath::best(), *paths.last().unwrap());
+    }
 }
 
 #[test]
 fn every_kernel_path_agrees_when_the_finish_line_lies_inside_the_thrust_stage() {
     // A finish line before L_a sends the end of thrust back through the scalar event code
     // (the batch kernel's fallback from its vector cut); with the default line it never does.
-    use trainsweep::{evaluate_many_with, KernelPath};
     for finish in [0.4, 1.0, 2.5] {
         let p = Params {
             finish_line_m: finish,
@@ -121,17 +157,6 @@ fn every_kernel_path_agrees_when_the_finish_line_lies_inside_the_thrust_stage() 
             inside > 100,
             "finish {finish}: {inside} designs finish during thrust"
         );
-        for path in KernelPath::available() {
-            let mut out = vec![scalar[0]; designs.len()];
-            evaluate_many_with(path, &p, &designs, &opts, &mut out);
-            for (i, (a, b)) in scalar.iter().zip(&out).enumerate() {
-                assert_eq!(a, b, "finish {finish}, path {path}, design {i}");
-                assert_eq!(
-                    format!("{a:?}"),
-                    format!("{b:?}"),
-                    "finish {finish}, path {path}"
-                );
-            }
-        }
+        check_every_path(&p, &designs, &opts, &format!("finish {finish}"));
     }
 }

@@ -108,3 +108,46 @@ fn shared_flags_take_the_same_range_on_every_command() {
         );
     }
 }
+
+#[test]
+fn a_forced_kernel_path_that_is_unknown_exits_2_naming_the_variable_and_the_choices() {
+    let out = bin()
+        .args(["simulate", "--json"])
+        .env("TRAINSWEEP_KERNEL", "avx9")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        err.starts_with("error: TRAINSWEEP_KERNEL = avx9: not a kernel path; use one of: portable, sse2, avx2, avx512 (this CPU has portable"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    let help = String::from_utf8(bin().arg("--help").output().unwrap().stdout).unwrap();
+    assert!(help.contains("TRAINSWEEP_KERNEL"), "{help}");
+}
+
+#[test]
+fn every_kernel_path_this_cpu_has_can_be_forced_and_gives_the_same_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |path: Option<&str>| {
+        let mut cmd = bin();
+        cmd.args(["simulate", "--preset", "table4", "--json"])
+            .current_dir(dir.path());
+        match path {
+            Some(p) => cmd.env("TRAINSWEEP_KERNEL", p),
+            None => cmd.env_remove("TRAINSWEEP_KERNEL"),
+        };
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.code().is_some_and(|c| c <= 1),
+            "{path:?}: {out:?}"
+        );
+        out.stdout
+    };
+    let widest = run(None);
+    assert!(!widest.is_empty());
+    for path in trainsweep::KernelPath::available() {
+        assert_eq!(run(Some(path.name())), widest, "{path}");
+    }
+}

@@ -76,8 +76,11 @@ pub fn bad(message: String) -> PyErr {
     TrainsweepError::new_err(message)
 }
 
-/// Runs `f`, turning a panic into [`Error::Internal`] instead of unwinding into Python.
+/// Runs `f`, turning a panic into [`Error::Internal`] instead of unwinding into Python. A
+/// kernel path forced by `TRAINSWEEP_KERNEL` that this CPU lacks is the caller's error, said
+/// first (as the CLI says it).
 pub fn guarded<T>(what: &str, f: impl FnOnce() -> Result<T, Error>) -> Result<T, Error> {
+    trainsweep::KernelPath::from_env()?;
     match catch_unwind(AssertUnwindSafe(f)) {
         Ok(r) => r,
         Err(payload) => {

@@ -22,7 +22,10 @@ Exit codes:
   2         bad input or an I/O error: the message names the file, the field, the value and the fix
   70        an internal error, a bug in trainsweep: the message says what to report
   130, 143  stopped by SIGINT (Ctrl-C) or SIGTERM: every finished result is on disk; run the same command again to resume
-A closed stdout (| head) ends the program quietly.";
+A closed stdout (| head) ends the program quietly.
+
+Environment:
+  TRAINSWEEP_KERNEL  force the kernel's instruction set: portable, sse2, avx2 or avx512 (default: the widest this CPU has; the results are the same bits on every one)";
 
 /// Finds the fastest buildable compressed-air model train.
 #[derive(Debug, Parser)]
@@ -82,6 +85,8 @@ pub(crate) fn answer(yes: bool) -> ExitCode {
 
 /// Runs the chosen subcommand.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    // A forced kernel path this CPU lacks is bad input, told before any work starts.
+    trainsweep::KernelPath::from_env()?;
     match cli.command {
         Command::Run(args) => run::run(args),
         Command::Simulate(args) => simulate::run(args),

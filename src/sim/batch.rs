@@ -1,32 +1,37 @@
 //! The batch kernel: many designs stepped side by side in explicit SIMD registers.
 //!
-//! One RK4 step of one design is a chain of four dependent divisions (the pressure term
-//! `q / (b + x)` at the three inner stages and at the step's end) and a few dozen dependent
-//! multiplies and adds, so a single design leaves the CPU waiting on latency. Here the lanes'
-//! state is held as struct-of-arrays and each step runs over `U` vectors of [`Simd::W`] lanes
-//! (AVX-512: 4 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2), written stage by stage across the
-//! vectors ([`rk4_many`]) so that their independent chains lie side by side where the
-//! out-of-order core can overlap them, enough to keep the
-//! divider busy. The bookkeeping is vectorised too: a plain step (no event inside it) is
-//! committed through masks, with the step count, the traction maximum, the speed maximum and
-//! the clock updated in the registers. Only a lane whose step holds something (the end of
-//! thrust, a stall, the speed peak, the time limit, a number leaving f64's range) leaves the
-//! vector path: it goes through the scalar kernel's own [`Thrust::advance`], which handles the
-//! event inside the step exactly as [`evaluate`](super::evaluate) does. The one exception is
-//! the commonest event, the end of thrust: the design waits, its lane takes the next design at
-//! once, and the cuts of `W` waiting designs are located together in one vector
-//! ([`cut_many`], a lane-for-lane copy of `Thrust::event`'s first branch that must be kept in
-//! step with it; `tests/batch.rs` compares every field on every path). A design whose thrust
-//! stage is over gets its coast (closed form) and constraints.
+//! One RK4 step of one design is a long chain of dependent operations (the division of the
+//! pressure term `q / (b + x)` at the three inner stages and at the step's end, and a few
+//! dozen multiplies and adds), so a single design leaves the CPU
+//! waiting on latency. Here the lanes' state is held as struct-of-arrays and each step runs
+//! over `U` vectors of [`Simd::W`] lanes (AVX-512: 4 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2) taken
+//! together as one [`Multi`], so that each operation of the step runs on all of them before the
+//! next and their independent chains lie side by side where the out-of-order core can overlap
+//! them. The bookkeeping is vectorised too: a plain step (no event inside it) is committed
+//! through masks, with the step count, the traction maximum, the speed maximum and the clock
+//! updated in the registers. Only a lane whose step holds something (the end of thrust, a
+//! stall, the time limit, a number leaving f64's range) leaves the vector path: it goes through
+//! the scalar kernel's own [`Thrust::advance`], which handles the event inside the step exactly
+//! as [`evaluate`](super::evaluate) does. The one exception is the commonest event, the end of
+//! thrust: the design waits, its lane takes the next design at once, and the cuts of `W`
+//! waiting designs are located together in one vector ([`cut_many`], which runs the scalar
+//! kernel's own [`cut_at`] on vectors). A design whose thrust stage is over gets its coast
+//! (closed form) and constraints.
 //!
-//! Every floating-point operation is the scalar kernel's, in the same order, with no fused
-//! multiply-add and no approximate reciprocal ([`super::simd`]), so the results are
-//! bit-identical to [`evaluate`](super::evaluate) on each design, on every code path
-//! (`tests/batch.rs` checks every field of every design on each path this CPU can run).
+//! The physics is not written here: the equations ([`super::ode`]) and the events
+//! ([`super::events`]) are generic over the lane type, and the scalar kernel runs them on
+//! `f64`. Every path therefore computes the scalar kernel's operations in the same order, with
+//! no fused multiply-add and no approximate reciprocal ([`super::simd`]), and the results are bit-identical to
+//! [`evaluate`](super::evaluate) on each design, on every code path (`tests/batch.rs` checks
+//! every field of every design on each path this CPU can run).
 //!
 //! The path is chosen at run time ([`KernelPath::best`]): the widest instruction set the CPU
-//! has, so one binary runs on any x86-64 (and, through the portable path, anywhere else).
+//! has (or the one `TRAINSWEEP_KERNEL` names), so one binary runs on any x86-64 (and, through
+//! the portable path, anywhere else).
 
+use super::events::{cut_at, peak};
+use super::multi::Multi;
+use super::ode::{Ode, Traction};
 #[cfg(target_arch = "x86_64")]
 use super::simd::{Avx2, Avx2Token, Avx512, Avx512Token, Sse2, Sse2Token};
 use super::simd::{Portable, Simd};
@@ -34,7 +39,13 @@ use super::{
     coast_after, finish_evaluation, CoastMethod, Evaluation, SimOptions, Thrust, ThrustResult,
     Train,
 };
+use crate::error::{Error, Result};
 use crate::model::{Derived, Design, Params};
+
+/// The environment variable that forces a kernel path ([`KernelPath::best`]): `portable`,
+/// `sse2`, `avx2` or `avx512`. Every path gives the same bits; forcing one reproduces another
+/// CPU's timing, or checks that claim.
+pub const KERNEL_ENV: &str = "TRAINSWEEP_KERNEL";
 
 /// Most lanes any path keeps in flight.
 pub const LANES: usize = 32;
@@ -101,15 +112,71 @@ impl KernelPath {
         Self::ALL.into_iter().filter(|p| p.is_available()).collect()
     }
 
-    /// The widest path this CPU can run: what [`evaluate_many`] uses.
+    /// The widest path this CPU can run.
+    pub fn widest() -> KernelPath {
+        Self::ALL
+            .into_iter()
+            .rev()
+            .find(|p| p.is_available())
+            .unwrap_or(KernelPath::Portable)
+    }
+
+    /// What [`evaluate_many`] uses: the path [`KERNEL_ENV`] names, else the widest.
+    ///
+    /// # Panics
+    /// When [`KERNEL_ENV`] names a path this CPU lacks or none at all (the CLI and the Python
+    /// package check it first with [`KernelPath::from_env`], which says so as an error).
     pub fn best() -> KernelPath {
         static BEST: std::sync::OnceLock<KernelPath> = std::sync::OnceLock::new();
-        *BEST.get_or_init(|| {
-            Self::ALL
-                .into_iter()
-                .rev()
-                .find(|p| p.is_available())
-                .unwrap_or(KernelPath::Portable)
+        *BEST.get_or_init(|| match Self::from_env() {
+            Ok(forced) => forced.unwrap_or_else(Self::widest),
+            Err(e) => panic!("{e}"),
+        })
+    }
+
+    /// The path [`KERNEL_ENV`] forces: `None` when it is unset or empty.
+    pub fn from_env() -> Result<Option<KernelPath>> {
+        Self::forced(std::env::var(KERNEL_ENV).ok().as_deref())
+    }
+
+    /// The path a value of [`KERNEL_ENV`] forces, checked against this CPU.
+    ///
+    /// ```
+    /// use trainsweep::KernelPath;
+    /// assert_eq!(KernelPath::forced(None).unwrap(), None);
+    /// assert_eq!(KernelPath::forced(Some("portable")).unwrap(), Some(KernelPath::Portable));
+    /// let err = KernelPath::forced(Some("avx9")).unwrap_err().to_string();
+    /// assert!(err.starts_with("TRAINSWEEP_KERNEL = avx9: not a kernel path;"), "{err}");
+    /// assert!(err.contains("portable, sse2, avx2, avx512"), "{err}");
+    /// ```
+    pub fn forced(value: Option<&str>) -> Result<Option<KernelPath>> {
+        let Some(value) = value.filter(|v| !v.is_empty()) else {
+            return Ok(None);
+        };
+        let names = |paths: &[KernelPath]| -> String {
+            paths
+                .iter()
+                .map(|p| p.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let here = names(&Self::available());
+        let reason = match Self::ALL.into_iter().find(|p| p.name() == value) {
+            Some(path) if path.is_available() => return Ok(Some(path)),
+            Some(path) => format!(
+                "this CPU cannot run the {path} kernel; use one it has: {here} (or unset \
+                 {KERNEL_ENV} for the widest)"
+            ),
+            None => format!(
+                "not a kernel path; use one of: {} (this CPU has {here}; or unset {KERNEL_ENV} \
+                 for the widest)",
+                names(&Self::ALL)
+            ),
+        };
+        Err(Error::InvalidValue {
+            what: KERNEL_ENV.to_string(),
+            value: value.to_string(),
+            reason,
         })
     }
 }
@@ -255,19 +322,17 @@ struct CutLanes<V> {
     x1: V,
     v1: V,
     la: V,
-    big_m: V,
-    apg_patm: V,
+    traction: Traction<V>,
     ode: Ode<V>,
 }
 
 /// The end of thrust of up to `V::W` designs at once. Locating the cut is a chain of dependent
-/// divisions (a Newton iteration on RK4 sub-steps) that a single design runs at the divider's
+/// operations (a Newton iteration on RK4 sub-steps) that a single design runs at their
 /// latency; one vector runs `V::W` of them in the same time.
 ///
-/// These are the operations of `Thrust::event`'s first branch (the Hermite guess, the
-/// safeguarded Newton iteration on the step length, the state at the cut), lane for lane in
-/// the same order, and each lane iterates exactly as often as the scalar loop would: a lane
-/// that is done keeps its values through the masks. A design for which the scalar code takes
+/// The cut is [`cut_at`], the very function `Thrust::event`'s first branch runs on one design,
+/// here on a vector of them: each lane iterates exactly as often as it would alone (a lane that
+/// is done keeps its values through the masks). A design for which the scalar code takes
 /// another branch (the train stalls inside the cut step, or the finish line lies before L_a)
 /// goes through `Thrust::advance` and the scalar loop instead. Each finished design gets its
 /// coast and constraints.
@@ -279,11 +344,13 @@ fn cut_many<V: Simd>(tk: V::Token, job: Job<'_>, cuts: &mut [Option<Cut>], out: 
     if n == 0 {
         return;
     }
-    let c = CutLanes::gather(tk, cuts);
+    let c = CutLanes::gather(tk, cuts, job.p.wheel_mass_kg);
     let h = V::splat(tk, job.opts.dt_s);
-    let guess = h.mul(c.hermite_fraction(tk, h));
-    let hs = c.root_in_step(tk, h, guess);
-    let at_cut = c.state_at_cut(tk, hs, job.p.wheel_mass_kg);
+    let cut = cut_at(c.ode, c.traction, (c.x, c.v, c.a), (c.x1, c.v1), h, c.la);
+    let mut at_cut = [[0.0f64; 8]; 4];
+    for (col, val) in at_cut.iter_mut().zip([cut.hs, cut.ve, cut.ft, cut.pk]) {
+        val.store(col);
+    }
     finish_cuts(job, cuts, &at_cut, out);
 }
 
@@ -291,7 +358,7 @@ impl<V: Simd> CutLanes<V> {
     /// The waiting designs into lanes; unused lanes repeat the last waiting design (their
     /// results are dropped).
     #[inline(always)]
-    fn gather(tk: V::Token, cuts: &[Option<Cut>]) -> Self {
+    fn gather(tk: V::Token, cuts: &[Option<Cut>], wheel_mass_kg: f64) -> Self {
         let n = cuts.len();
         let mut g = [[0.0f64; 8]; 12];
         for lane in 0..V::W {
@@ -325,127 +392,13 @@ impl<V: Simd> CutLanes<V> {
             x1,
             v1,
             la,
-            big_m,
-            apg_patm,
+            traction: Traction {
+                big_m,
+                apg_patm,
+                mw: V::splat(tk, wheel_mass_kg),
+            },
             ode: Ode { q, b, s, kk },
         }
-    }
-
-    /// `hermite_fraction(x, v, x1, v1, dt, la)`: the guess at the fraction of the step `h`
-    /// where x crosses L_a.
-    #[inline(always)]
-    fn hermite_fraction(&self, tk: V::Token, h: V) -> V {
-        let CutLanes {
-            x, v, x1, v1, la, ..
-        } = *self;
-        let k = |c: f64| V::splat(tk, c);
-        let (zero, one, half) = (k(0.0), k(1.0), k(0.5));
-        let span = x1.sub(x);
-        let mut th = V::select(span.gt(zero), la.sub(x).div(span).clamp(zero, one), half);
-        let mut going = V::all(tk);
-        for _ in 0..3 {
-            let (t2, t3) = (th.mul(th), th.mul(th).mul(th));
-            let pos = k(2.0)
-                .mul(t3)
-                .sub(k(3.0).mul(t2))
-                .add(one)
-                .mul(x)
-                .add(t3.sub(k(2.0).mul(t2)).add(th).mul(h).mul(v))
-                .add(k(-2.0).mul(t3).add(k(3.0).mul(t2)).mul(x1))
-                .add(t3.sub(t2).mul(h).mul(v1));
-            let dpos = k(6.0)
-                .mul(t2)
-                .sub(k(6.0).mul(th))
-                .mul(x)
-                .add(k(3.0).mul(t2).sub(k(4.0).mul(th)).add(one).mul(h).mul(v))
-                .add(k(-6.0).mul(t2).add(k(6.0).mul(th)).mul(x1))
-                .add(k(3.0).mul(t2).sub(k(2.0).mul(th)).mul(h).mul(v1));
-            going = V::and_not(going, dpos.le(zero));
-            if V::bits(going) == 0 {
-                break;
-            }
-            let next = th.sub(pos.sub(la).div(dpos)).clamp(zero, one);
-            th = V::select(going, next, th);
-        }
-        th
-    }
-
-    /// `root_in_step(|h| (xe - la, ve), x - la, dt, guess)`: the step length `hs` in `0..=h`
-    /// that lands on L_a.
-    #[inline(always)]
-    fn root_in_step(&self, tk: V::Token, h: V, guess: V) -> V {
-        let CutLanes {
-            x, v, a, la, ode, ..
-        } = *self;
-        let k = |c: f64| V::splat(tk, c);
-        let (zero, half) = (k(0.0), k(0.5));
-        let (mut lo, mut hi) = (zero, h);
-        let neg_at_lo = x.sub(la).lt(zero);
-        let mut t = guess.clamp(zero, h);
-        let mut root = t;
-        let mut going = V::all(tk);
-        let tol = k(4.0 * f64::EPSILON).mul(h);
-        for _ in 0..40 {
-            let (xe, ve, _) = ode.rk4(x, v, a, t);
-            let (val, der) = (xe.sub(la), ve);
-            let hit = V::and(going, val.eq(zero));
-            root = V::select(hit, t, root);
-            going = V::and_not(going, hit);
-            let neg = val.lt(zero);
-            let same = V::or(
-                V::and(neg, neg_at_lo),
-                V::and_not(V::not(tk, neg), neg_at_lo),
-            );
-            lo = V::select(V::and(going, same), t, lo);
-            hi = V::select(V::and_not(going, same), t, hi);
-            let mut next = t.sub(val.div(der));
-            let inside = V::and(next.gt(lo), next.lt(hi));
-            next = V::select(inside, next, half.mul(lo.add(hi)));
-            let done = V::and(going, next.sub(t).abs_cmp().le(tol));
-            root = V::select(done, next, root);
-            going = V::and_not(going, done);
-            t = V::select(going, next, t);
-            if V::bits(going) == 0 {
-                break;
-            }
-        }
-        V::select(going, t, root)
-    }
-
-    /// The state at the cut `hs`: speed, traction and the speed peak inside the cut step
-    /// (`peak(v, a, ae, hs)`), per lane: `[hs, ve, ft, pk]`.
-    #[inline(always)]
-    fn state_at_cut(&self, tk: V::Token, hs: V, wheel_mass_kg: f64) -> [[f64; 8]; 4] {
-        let CutLanes {
-            x,
-            v,
-            a,
-            la,
-            big_m,
-            apg_patm,
-            ode,
-            ..
-        } = *self;
-        let Ode { q, b, s, kk } = ode;
-        let (zero, half) = (V::splat(tk, 0.0), V::splat(tk, 0.5));
-        let (_, ve, _) = ode.rk4(x, v, a, hs);
-        let pe = q.div(b.add(la));
-        let ae = pe.sub(s).sub(kk.mul(ve).mul(ve));
-        let ft = big_m
-            .mul(pe)
-            .sub(apg_patm)
-            .sub(V::splat(tk, wheel_mass_kg).mul(ae));
-        let tau = a.mul(hs).div(a.sub(ae));
-        let pk = V::select(
-            V::and(a.gt(zero), ae.lt(zero)),
-            v.add(half.mul(a).mul(tau)),
-            zero,
-        );
-        let mut r = [[0.0f64; 8]; 4];
-        for (col, val) in r.iter_mut().zip([hs, ve, ft, pk]) {
-            val.store(col);
-        }
-        r
     }
 }
 
@@ -498,92 +451,6 @@ fn finish_cuts(
         };
         job.finish(slot.index, tr, slot.derived, done, out);
     }
-}
-
-/// The thrust stage's equation of motion on vectors of designs (no closures: a closure is not
-/// compiled for the caller's instruction set, so the intrinsics in it would not be inlined).
-#[derive(Clone, Copy)]
-struct Ode<V> {
-    q: V,
-    b: V,
-    s: V,
-    kk: V,
-}
-
-impl<V: Simd> Ode<V> {
-    /// `Train::accel_from`.
-    #[inline(always)]
-    fn accel_from(self, p: V, v: V) -> V {
-        p.sub(self.s).sub(self.kk.mul(v).mul(v))
-    }
-
-    /// `rk4_step(Train::accel, x, v, a, h)` and the pressure term `q / (b + x1)` at its end,
-    /// with a step length per lane.
-    #[inline(always)]
-    fn rk4(self, x: V, v: V, a: V, h: V) -> (V, V, V) {
-        let tk = h.token();
-        let (h2, h6) = (V::splat(tk, 0.5).mul(h), h.div(V::splat(tk, 6.0)));
-        self.rk4_with(x, v, a, h, h2, h6)
-    }
-
-    /// [`Ode::rk4`] given `h2 = 0.5 h` and `h6 = h / 6` (the main loop's are computed once).
-    #[inline(always)]
-    fn rk4_with(self, x: V, v: V, a: V, h: V, h2: V, h6: V) -> (V, V, V) {
-        let two = V::splat(h.token(), 2.0);
-        let v2 = v.add(h2.mul(a));
-        let a2 = self.accel_from(self.q.div(self.b.add(x.add(h2.mul(v)))), v2);
-        let v3 = v.add(h2.mul(a2));
-        let a3 = self.accel_from(self.q.div(self.b.add(x.add(h2.mul(v2)))), v3);
-        let v4 = v.add(h.mul(a3));
-        let a4 = self.accel_from(self.q.div(self.b.add(x.add(h.mul(v3)))), v4);
-        let xe = x.add(h6.mul(v.add(two.mul(v2)).add(two.mul(v3)).add(v4)));
-        let ve = v.add(h6.mul(a.add(two.mul(a2)).add(two.mul(a3)).add(a4)));
-        (xe, ve, self.q.div(self.b.add(xe)))
-    }
-}
-
-/// [`Ode::rk4_with`] on `U` vectors at once, stage by stage across the vectors, so that their
-/// independent chains of divisions lie side by side in the instruction stream (one vector's
-/// step is a chain of dependent divisions; written one vector after another, the out-of-order
-/// window does not reach far enough to overlap them). Each lane's operations are exactly
-/// [`Ode::rk4_with`]'s.
-#[inline(always)]
-fn rk4_many<V: Simd, const U: usize>(
-    ode: &[Ode<V>; U],
-    x: &[V; U],
-    v: &[V; U],
-    a: &[V; U],
-    (h, h2, h6): (V, V, V),
-) -> [(V, V, V); U] {
-    let two = V::splat(h.token(), 2.0);
-    let z = V::splat(h.token(), 0.0);
-    let (mut v2, mut p2, mut p3, mut a2) = ([z; U], [z; U], [z; U], [z; U]);
-    let (mut v3, mut p4, mut a3, mut v4) = ([z; U], [z; U], [z; U], [z; U]);
-    let (mut xe, mut ve) = ([z; U], [z; U]);
-    for u in 0..U {
-        v2[u] = v[u].add(h2.mul(a[u]));
-        p2[u] = ode[u].q.div(ode[u].b.add(x[u].add(h2.mul(v[u]))));
-        p3[u] = ode[u].q.div(ode[u].b.add(x[u].add(h2.mul(v2[u]))));
-    }
-    for u in 0..U {
-        a2[u] = ode[u].accel_from(p2[u], v2[u]);
-        v3[u] = v[u].add(h2.mul(a2[u]));
-        p4[u] = ode[u].q.div(ode[u].b.add(x[u].add(h.mul(v3[u]))));
-    }
-    for u in 0..U {
-        a3[u] = ode[u].accel_from(p3[u], v3[u]);
-        v4[u] = v[u].add(h.mul(a3[u]));
-        xe[u] = x[u].add(h6.mul(v[u].add(two.mul(v2[u])).add(two.mul(v3[u])).add(v4[u])));
-    }
-    for u in 0..U {
-        let a4 = ode[u].accel_from(p4[u], v4[u]);
-        ve[u] = v[u].add(h6.mul(a[u].add(two.mul(a2[u])).add(two.mul(a3[u])).add(a4)));
-    }
-    let mut out = [(z, z, z); U];
-    for u in 0..U {
-        out[u] = (xe[u], ve[u], ode[u].q.div(ode[u].b.add(xe[u])));
-    }
-    out
 }
 
 /// Feeds designs to lanes in index order, finishing on the spot those that never start.
@@ -713,7 +580,6 @@ struct StepConsts<V: Simd> {
     /// `dt`, `0.5 dt` and `dt / 6`, as [`rk4_many`] takes them.
     h: (V, V, V),
     zero: V,
-    half: V,
     /// The wheels' mass, for the traction.
     mw: V,
     max_time: V,
@@ -731,7 +597,6 @@ impl<V: Simd> StepConsts<V> {
             dt,
             h: (k(dt), k(0.5 * dt), k(dt / 6.0)),
             zero: k(0.0),
-            half: k(0.5),
             mw: k(p.wheel_mass_kg),
             max_time: k(p.max_time_s),
             last_free_step: k(f64::from(super::MAX_STEPS - 1)),
@@ -905,7 +770,8 @@ impl Batch<'_, '_> {
 }
 
 impl Lanes {
-    /// Vector `k`'s equation of motion and state.
+    /// Vector `k`'s equation of motion and state (the vector type `V` may be several vectors
+    /// side by side, a [`Multi`], loaded from `k = 0`).
     #[inline(always)]
     fn vectors<V: Simd>(&self, tk: V::Token, k: usize) -> (Ode<V>, V, V, V) {
         let o = k * V::W;
@@ -923,21 +789,18 @@ impl Lanes {
         (ode, x, v, a)
     }
 
-    /// The step of the first `U` vectors, interleaved ([`rk4_many`]): `(x1, v1, p1)` each.
+    /// The step of the first `U` vectors, as one [`Multi`]: each operation of the step on all
+    /// of them before the next, so that their independent dependency chains lie side by side in
+    /// the instruction stream (one vector's step is one long chain; written one vector after
+    /// another, the out-of-order window does not reach far enough to overlap them).
+    /// `(x1, v1, p1)` each.
     #[inline(always)]
     fn rk4_all<V: Simd, const U: usize>(&self, c: &StepConsts<V>) -> [(V, V, V); U] {
-        let zero = c.zero;
-        let mut ode = [Ode {
-            q: zero,
-            b: zero,
-            s: zero,
-            kk: zero,
-        }; U];
-        let (mut xs, mut vs, mut as_) = ([zero; U], [zero; U], [zero; U]);
-        for k in 0..U {
-            (ode[k], xs[k], vs[k], as_[k]) = self.vectors(c.tk, k);
-        }
-        rk4_many(&ode, &xs, &vs, &as_, c.h)
+        let (ode, x, v, a) = self.vectors::<Multi<V, U>>(c.tk, 0);
+        let (h, h2, h6) = c.h;
+        let h = (Multi([h; U]), Multi([h2; U]), Multi([h6; U]));
+        let (xe, ve, pe) = ode.rk4_with(x, v, a, h);
+        std::array::from_fn(|k| (xe.0[k], ve.0[k], pe.0[k]))
     }
 
     /// Vector `k`'s step (`stepped` when it was `interleaved`, else taken here), and the commit
@@ -952,21 +815,23 @@ impl Lanes {
         stepped: (V, V, V),
     ) -> ([V; 4], V::M) {
         let (tk, o) = (c.tk, k * V::W);
-        let (vdt, h2, h6) = c.h;
+        let vdt = c.h.0;
         // Loaded again rather than kept from the interleaved step: keeping all `U` vectors'
         // inputs live across the step measured slower (they spill).
         let (ode, x, v, a) = self.vectors(tk, k);
-        // The operations of `rk4_step`, `Train::accel_from` and `Train::traction_from`, in
-        // the same order.
+        // The scalar loop's step (`Thrust::run`), on vectors.
         let (x1, v1, p1) = if interleaved {
             stepped
         } else {
-            ode.rk4_with(x, v, a, vdt, h2, h6)
+            ode.rk4_with(x, v, a, c.h)
         };
         let a1 = ode.accel_from(p1, v1);
-        let big_m = V::load(tk, &self.big_m.0[o..]);
-        let apg_patm = V::load(tk, &self.apg_patm.0[o..]);
-        let ft1 = big_m.mul(p1).sub(apg_patm).sub(c.mw.mul(a1));
+        let traction = Traction {
+            big_m: V::load(tk, &self.big_m.0[o..]),
+            apg_patm: V::load(tk, &self.apg_patm.0[o..]),
+            mw: c.mw,
+        };
+        let ft1 = traction.at(p1, a1);
         let t = V::load(tk, &self.t.0[o..]);
         let t1 = t.add(vdt);
 
@@ -993,16 +858,10 @@ impl Lanes {
             .store_masked(plain, &mut self.steps.0[o..]);
         let mt = V::load(tk, &self.max_traction.0[o..]);
         ft1.store_masked(V::and(plain, ft1.gt(mt)), &mut self.max_traction.0[o..]);
-        // The speed maximum: `max(v_max, v1, peak(v, a, a1, dt))`, where the speed peaks
-        // inside the step when the acceleration turns from + to - (rare: the division
-        // runs only when a lane has such a step).
-        let mut v_top = v1;
-        let peaks = V::and(plain, V::and(a.gt(c.zero), a1.lt(c.zero)));
-        if V::bits(peaks) != 0 {
-            let tau = a.mul(vdt).div(a.sub(a1));
-            let pk = v.add(c.half.mul(a).mul(tau));
-            v_top = V::select(V::and(peaks, pk.gt(v1)), pk, v1);
-        }
+        // The speed maximum: `max(v_max, v1, peak(v, a, a1, dt))` (the peak is 0 where the
+        // acceleration does not turn from + to -, and v1 > 0 in a plain step).
+        let pk = peak(v, a, a1, vdt);
+        let v_top = V::select(pk.gt(v1), pk, v1);
         let vm = V::load(tk, &self.v_max.0[o..]);
         v_top.store_masked(V::and(plain, v_top.gt(vm)), &mut self.v_max.0[o..]);
         ([x1, v1, a1, ft1], plain)

@@ -15,7 +15,9 @@
 //! The RK4 coast integrates the same equation with the thrust stage's step, locating the finish
 //! and the stop inside their steps; it exists to cross-check the closed form.
 
-use super::{rk4_step, root_in_step, Outcome, Sink, Train};
+use super::events::locate_x;
+use super::ode::{self, step_lengths, Field};
+use super::{halt_in_step, Outcome, Sink, Train};
 
 /// Coast results.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,28 +80,20 @@ pub(crate) fn rk4<S: Sink>(
     steps: &mut u32,
     sink: &mut S,
 ) -> CoastEnd {
-    let f = |_x: f64, v: f64| tr.coast_accel(v);
+    let f = tr.coast();
+    let h = step_lengths(dt);
     let (mut t, mut x, mut v) = (t1, x1, v1);
-    let mut a = f(x, v);
+    let mut a = f.accel(x, v);
     let mut t_finish = if x >= tr.finish { Some(t) } else { None };
     loop {
-        let (xn, vn) = rk4_step(f, x, v, a, dt);
+        let (xn, vn) = ode::rk4(f, x, v, a, h);
         *steps += 1;
         if vn <= 0.0 {
-            let hs = root_in_step(
-                |h| {
-                    let (xe, ve) = rk4_step(f, x, v, a, h);
-                    (ve, f(xe, ve))
-                },
-                v,
-                dt,
-                dt * v / (v - vn),
-            );
-            let (xs, _) = rk4_step(f, x, v, a, hs);
+            let (hs, xs) = halt_in_step(f, (x, v, a), vn, dt);
             if t_finish.is_none() && xs >= tr.finish {
-                t_finish = Some(t + super::locate_x(f, x, v, a, hs, xs, 0.0, tr.finish));
+                t_finish = Some(t + locate_x(f, (x, v, a), (xs, 0.0), hs, tr.finish));
             }
-            sink.point(t + hs, xs, 0.0, f(xs, 0.0));
+            sink.point(t + hs, xs, 0.0, f.accel(xs, 0.0));
             return CoastEnd {
                 t_finish,
                 x_stop: xs,
@@ -107,12 +101,12 @@ pub(crate) fn rk4<S: Sink>(
             };
         }
         if t_finish.is_none() && xn >= tr.finish {
-            t_finish = Some(t + super::locate_x(f, x, v, a, dt, xn, vn, tr.finish));
+            t_finish = Some(t + locate_x(f, (x, v, a), (xn, vn), dt, tr.finish));
         }
         t += dt;
         x = xn;
         v = vn;
-        a = f(x, v);
+        a = f.accel(x, v);
         sink.point(t, x, v, a);
         if *steps >= super::MAX_STEPS {
             // The kernel's hard cap (the caller marks the run `StepLimit`): stop where it is.
@@ -167,7 +161,7 @@ pub(crate) fn sample<S: Sink>(
         if let Some(tf) = finish {
             if finish_pending && tf <= t {
                 let (x, v) = at(tf - t1);
-                sink.event(tf, x, v, tr.coast_accel(v));
+                sink.event(tf, x, v, tr.coast().accel(x, v));
                 finish_pending = false;
             }
         }
@@ -176,7 +170,7 @@ pub(crate) fn sample<S: Sink>(
         } else {
             at(t - t1)
         };
-        sink.point(t, x, v, tr.coast_accel(v));
+        sink.point(t, x, v, tr.coast().accel(x, v));
     }
 }
 

@@ -18,16 +18,27 @@
 //! - **finish** and **stop**: in the coast, from the closed form (or by the same root finder on
 //!   RK4 steps when the RK4 coast is selected).
 //!
+//! Every formula is written once, over a lane type: the equations of motion and the traction
+//! in [`ode`], the event cuts in [`events`]. This module runs them on `f64`, one design at a
+//! time; [`batch`] runs the same functions on vectors of designs, so the two agree bit for bit
+//! by construction.
+//!
 //! [`evaluate`] is the sweep path: it allocates nothing, keeps the state on the stack and reduces
 //! results in place (event times, maxima). [`record`] runs the very same loop with a recorder
 //! attached and returns the trajectory for plots and CSV.
 
 pub mod batch;
 pub mod coast;
+mod events;
+mod multi;
+mod ode;
 mod simd;
 pub mod study;
 
 pub use batch::{evaluate_many, evaluate_many_with, KernelPath};
+
+use events::{cut_at, locate_x, peak, root_in_step, Halt};
+use ode::{CoastOde, Ode, Traction};
 
 use crate::error::{Error, Result};
 use crate::model::{Derived, Design, Margins, Params, Violations};
@@ -317,35 +328,34 @@ impl Train {
         }
     }
 
-    /// Thrust-stage acceleration.
+    /// The thrust stage's equation of motion ([`ode`]).
     #[inline(always)]
-    pub fn accel(&self, x: f64, v: f64) -> f64 {
-        self.accel_from(self.q / (self.b + x), v)
+    pub fn ode(&self) -> Ode<f64> {
+        Ode {
+            q: self.q,
+            b: self.b,
+            s: self.s,
+            kk: self.kk,
+        }
     }
 
-    /// Thrust-stage acceleration from the pressure term `p = q / (b + x)`.
+    /// The traction law ([`ode::Traction`]).
     #[inline(always)]
-    pub fn accel_from(&self, p: f64, v: f64) -> f64 {
-        p - self.s - self.kk * v * v
+    pub fn traction(&self) -> Traction<f64> {
+        Traction {
+            big_m: self.big_m,
+            apg_patm: self.apg_patm,
+            mw: self.mw,
+        }
     }
 
-    /// Traction F_t = A_p G (P - P_atm) - m_w a, given the acceleration a at (x, v).
+    /// The coast stage's equation of motion ([`ode::CoastOde`]).
     #[inline(always)]
-    pub fn traction(&self, x: f64, a: f64) -> f64 {
-        self.traction_from(self.q / (self.b + x), a)
-    }
-
-    /// Traction from the pressure term `p = q / (b + x)` (shared with the acceleration, so a
-    /// step needs one division for both) and the acceleration `a`.
-    #[inline(always)]
-    pub fn traction_from(&self, p: f64, a: f64) -> f64 {
-        self.big_m * p - self.apg_patm - self.mw * a
-    }
-
-    /// Coast-stage acceleration.
-    #[inline(always)]
-    pub fn coast_accel(&self, v: f64) -> f64 {
-        -(self.kc * v * v + self.cc)
+    pub fn coast(&self) -> CoastOde<f64> {
+        CoastOde {
+            kc: self.kc,
+            cc: self.cc,
+        }
     }
 
     /// Whether every constant is usable (guards against absurd inputs).
@@ -366,80 +376,6 @@ impl Train {
             && self.b > 0.0
             && self.la > 0.0
     }
-}
-
-/// One classical RK4 step of x'' = f(x, x'), given f at the start (`a0`).
-#[inline(always)]
-pub(crate) fn rk4_step(f: impl Fn(f64, f64) -> f64, x: f64, v: f64, a0: f64, h: f64) -> (f64, f64) {
-    let h2 = 0.5 * h;
-    let v2 = v + h2 * a0;
-    let a2 = f(x + h2 * v, v2);
-    let v3 = v + h2 * a2;
-    let a3 = f(x + h2 * v2, v3);
-    let v4 = v + h * a3;
-    let a4 = f(x + h * v3, v4);
-    let x1 = x + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
-    let v1 = v + h / 6.0 * (a0 + 2.0 * a2 + 2.0 * a3 + a4);
-    (x1, v1)
-}
-
-/// Root of `g` on `(0, h]` where `g(0)` and `g(h)` differ in sign: safeguarded Newton from
-/// `guess`, with `g` returning `(value, derivative)`. Converges to rounding in a few iterations
-/// because the derivative of an RK4 step with respect to its length is the end speed (or
-/// acceleration) to O(h^4).
-#[inline]
-pub(crate) fn root_in_step(g: impl Fn(f64) -> (f64, f64), g0: f64, h: f64, guess: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0, h);
-    let neg_at_lo = g0 < 0.0;
-    let mut t = guess.clamp(0.0, h);
-    for _ in 0..40 {
-        let (val, der) = g(t);
-        if val == 0.0 {
-            return t;
-        }
-        if (val < 0.0) == neg_at_lo {
-            lo = t;
-        } else {
-            hi = t;
-        }
-        let mut next = t - val / der;
-        if !(next > lo && next < hi) {
-            next = 0.5 * (lo + hi);
-        }
-        if (next - t).abs() <= 4.0 * f64::EPSILON * h {
-            return next;
-        }
-        t = next;
-    }
-    t
-}
-
-/// Where the cubic Hermite interpolant of x on a step of length h reaches `target`, as a step
-/// fraction in [0, 1]: the starting guess for the step-cutting Newton iteration.
-#[inline]
-fn hermite_fraction(x0: f64, v0: f64, x1: f64, v1: f64, h: f64, target: f64) -> f64 {
-    let span = x1 - x0;
-    let mut th = if span > 0.0 {
-        ((target - x0) / span).clamp(0.0, 1.0)
-    } else {
-        0.5
-    };
-    for _ in 0..3 {
-        let (t2, t3) = (th * th, th * th * th);
-        let p = (2.0 * t3 - 3.0 * t2 + 1.0) * x0
-            + (t3 - 2.0 * t2 + th) * h * v0
-            + (-2.0 * t3 + 3.0 * t2) * x1
-            + (t3 - t2) * h * v1;
-        let dp = (6.0 * t2 - 6.0 * th) * x0
-            + (3.0 * t2 - 4.0 * th + 1.0) * h * v0
-            + (-6.0 * t2 + 6.0 * th) * x1
-            + (3.0 * t2 - 2.0 * th) * h * v1;
-        if dp <= 0.0 {
-            break;
-        }
-        th = (th - (p - target) / dp).clamp(0.0, 1.0);
-    }
-    th
 }
 
 /// Receives the points of a run. The sweep path uses `()`, which compiles to nothing.
@@ -498,8 +434,8 @@ pub(crate) struct ThrustResult {
 }
 
 /// The thrust stage as a state machine, so the scalar loop ([`thrust`]) and the lane-interleaved
-/// batch kernel ([`batch`]) share the event handling and bookkeeping (except the end of thrust,
-/// which the batch kernel locates for a vector of designs in `batch::cut_many`): the caller
+/// batch kernel ([`batch`]) share the event handling and bookkeeping (the end of thrust, which
+/// the batch kernel locates for a vector of designs, runs the same [`cut_at`]): the caller
 /// computes one RK4 step `(x1, v1)` and the acceleration `a1` there, and [`Thrust::advance`]
 /// either commits it or handles the event inside it. The integration state (x, v, a) stays with
 /// the caller (locals in the scalar loop, lane arrays in the batch kernel).
@@ -528,11 +464,12 @@ impl Thrust {
             max_traction_n: 0.0,
             steps: 0,
         };
-        let a_rest = tr.accel(0.0, 0.0);
+        let p_rest = tr.ode().pressure(0.0);
+        let a_rest = tr.ode().accel_from(p_rest, 0.0);
         if !(tr.f_rest > 0.0) || !tr.is_finite() || !(dt > 0.0) {
             // The train does not move: the drive cannot beat rolling resistance at rest. The
             // wheels then carry the static drive force A_p G P0_gauge (a = 0).
-            let static_drive = tr.big_m * tr.q / tr.b - tr.apg_patm;
+            let static_drive = tr.traction().at(p_rest, 0.0);
             out.max_traction_n = if static_drive.is_finite() {
                 static_drive.max(0.0)
             } else {
@@ -544,7 +481,7 @@ impl Thrust {
                 coast_from: None,
             });
         }
-        out.max_traction_n = tr.traction(0.0, a_rest);
+        out.max_traction_n = tr.traction().at(p_rest, a_rest);
         sink.point(0.0, 0.0, 0.0, a_rest);
         Ok((Thrust { t: 0.0, out }, a_rest))
     }
@@ -611,38 +548,28 @@ impl Thrust {
         v1: f64,
         sink: &mut S,
     ) -> Option<ThrustResult> {
-        let f = |x: f64, v: f64| tr.accel(x, v);
+        let ode = tr.ode();
         let out = &mut self.out;
         let t = self.t;
         if x1 >= tr.la && x1.is_finite() {
-            // Cut the step at the end of thrust. `batch::cut_many` repeats this branch lane for
-            // lane in vectors: a change here must be made there too (tests/batch.rs).
-            let guess = dt * hermite_fraction(x, v, x1, v1, dt, tr.la);
-            let hs = root_in_step(
-                |h| {
-                    let (xe, ve) = rk4_step(f, x, v, a, h);
-                    (xe - tr.la, ve)
-                },
-                x - tr.la,
-                dt,
-                guess,
-            );
-            let (xe, ve) = rk4_step(f, x, v, a, hs);
-            if ve > 0.0 {
+            // Cut the step at the end of thrust: the code the batch kernel runs on a vector of
+            // waiting designs (`batch::cut_many`), here on one.
+            let cut = cut_at(ode, tr.traction(), (x, v, a), (x1, v1), dt, tr.la);
+            if cut.ve > 0.0 {
                 if tr.finish <= tr.la && x < tr.finish {
-                    out.t_finish_s = Some(t + locate_x(f, x, v, a, hs, xe, ve, tr.finish));
+                    let end = (cut.xe, cut.ve);
+                    out.t_finish_s = Some(t + locate_x(ode, (x, v, a), end, cut.hs, tr.finish));
                 }
-                let ae = f(tr.la, ve);
-                let te = t + hs;
-                sink.event(te, tr.la, ve, ae);
-                out.max_traction_n = out.max_traction_n.max(tr.traction(tr.la, ae));
-                out.v_max_m_s = out.v_max_m_s.max(ve).max(peak(v, a, ae, hs));
+                let te = t + cut.hs;
+                sink.event(te, tr.la, cut.ve, cut.ae);
+                out.max_traction_n = out.max_traction_n.max(cut.ft);
+                out.v_max_m_s = out.v_max_m_s.max(cut.ve).max(cut.pk);
                 out.t_thrust_end_s = Some(te);
-                out.v_thrust_end_m_s = Some(ve);
+                out.v_thrust_end_m_s = Some(cut.ve);
                 out.status = Status::Ok;
                 return Some(ThrustResult {
                     outcome: *out,
-                    coast_from: Some((te, tr.la, ve)),
+                    coast_from: Some((te, tr.la, cut.ve)),
                 });
             }
             // Otherwise the train stalled inside this step before reaching L_a.
@@ -655,22 +582,12 @@ impl Thrust {
                 out.t_stop_s = t;
             } else {
                 // Stall: locate v = 0 inside the step.
-                let guess = if v > v1 { dt * v / (v - v1) } else { dt };
-                let hs = root_in_step(
-                    |h| {
-                        let (xe, ve) = rk4_step(f, x, v, a, h);
-                        (ve, f(xe, ve))
-                    },
-                    v,
-                    dt,
-                    guess,
-                );
-                let (xs, _) = rk4_step(f, x, v, a, hs);
+                let (hs, xs) = halt_in_step(ode, (x, v, a), v1, dt);
                 sink.event(t + hs, xs, 0.0, 0.0);
                 out.x_stop_m = xs.max(0.0);
                 out.t_stop_s = t + hs;
                 if tr.finish < xs && x < tr.finish {
-                    out.t_finish_s = Some(t + locate_x(f, x, v, a, hs, xs, 0.0, tr.finish));
+                    out.t_finish_s = Some(t + locate_x(ode, (x, v, a), (xs, 0.0), hs, tr.finish));
                 }
             }
             return Some(ThrustResult {
@@ -680,14 +597,30 @@ impl Thrust {
         }
         // The finish line is crossed during thrust (only when it lies before L_a).
         if x < tr.finish && x1 >= tr.finish {
-            out.t_finish_s = Some(t + locate_x(f, x, v, a, dt, x1, v1, tr.finish));
+            out.t_finish_s = Some(t + locate_x(ode, (x, v, a), (x1, v1), dt, tr.finish));
         }
         None
     }
 }
 
+/// Where the step of length `dt` from `(x, v, a)`, whose end speed `v1` is not positive, comes
+/// to rest under `f`: the time into the step and the position there.
+#[inline]
+pub(crate) fn halt_in_step<F: ode::Field<f64>>(
+    f: F,
+    start: (f64, f64, f64),
+    v1: f64,
+    dt: f64,
+) -> (f64, f64) {
+    let (x, v, a) = start;
+    let guess = if v > v1 { dt * v / (v - v1) } else { dt };
+    let hs = root_in_step(&Halt { f, start }, v, dt, guess);
+    let (xs, _) = ode::rk4(f, x, v, a, ode::step_lengths(hs));
+    (hs, xs)
+}
+
 /// Integrates the thrust stage with fixed-step RK4, cutting the last step at L_a. The scalar
-/// reference path.
+/// path.
 #[inline]
 fn thrust<S: Sink>(tr: &Train, dt: f64, sink: &mut S) -> ThrustResult {
     let (mut th, a0) = match Thrust::start(tr, dt, sink) {
@@ -698,7 +631,8 @@ fn thrust<S: Sink>(tr: &Train, dt: f64, sink: &mut S) -> ThrustResult {
 }
 
 impl Thrust {
-    /// Integrates from the state `(x, v, a)` to the end of the thrust stage: the scalar loop.
+    /// Integrates from the state `(x, v, a)` to the end of the thrust stage: the scalar loop,
+    /// the batch kernel's step at width 1.
     #[inline(always)]
     pub fn run<S: Sink>(
         &mut self,
@@ -707,54 +641,17 @@ impl Thrust {
         (mut x, mut v, mut a): (f64, f64, f64),
         sink: &mut S,
     ) -> ThrustResult {
-        let f = |x: f64, v: f64| tr.accel(x, v);
+        let (ode, traction) = (tr.ode(), tr.traction());
+        let h = ode::step_lengths(dt);
         loop {
-            let (x1, v1) = rk4_step(f, x, v, a, dt);
-            let p1 = tr.q / (tr.b + x1);
-            let a1 = tr.accel_from(p1, v1);
-            let ft1 = tr.traction_from(p1, a1);
+            let (x1, v1, p1) = ode.rk4_with(x, v, a, h);
+            let a1 = ode.accel_from(p1, v1);
+            let ft1 = traction.at(p1, a1);
             let state = (&mut x, &mut v, &mut a);
             if let Some(done) = self.advance(tr, dt, state, x1, v1, a1, ft1, sink) {
                 return done;
             }
         }
-    }
-}
-
-/// Time into a step of length `h` (from (x, v) with acceleration `a`) at which the RK4 solution
-/// reaches `target`; `(x1, v1)` is the step's end.
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn locate_x(
-    f: impl Fn(f64, f64) -> f64 + Copy,
-    x: f64,
-    v: f64,
-    a: f64,
-    h: f64,
-    x1: f64,
-    v1: f64,
-    target: f64,
-) -> f64 {
-    let guess = h * hermite_fraction(x, v, x1, v1, h, target);
-    root_in_step(
-        |s| {
-            let (xe, ve) = rk4_step(f, x, v, a, s);
-            (xe - target, ve)
-        },
-        x - target,
-        h,
-        guess,
-    )
-}
-
-/// Peak speed inside a step where the acceleration changes sign from + to - (quadratic model).
-#[inline(always)]
-fn peak(v0: f64, a0: f64, a1: f64, h: f64) -> f64 {
-    if a0 > 0.0 && a1 < 0.0 {
-        let tau = a0 * h / (a0 - a1);
-        v0 + 0.5 * a0 * tau
-    } else {
-        0.0
     }
 }
 

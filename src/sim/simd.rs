@@ -4,7 +4,9 @@
 //! Every arithmetic method is one IEEE-754 operation, correctly rounded, on every lane: `add`,
 //! `sub`, `mul`, `div`. No fused multiply-add and no approximate reciprocal, so a kernel written
 //! over this trait computes, lane for lane, exactly what the scalar code computes with the same
-//! operations in the same order, whichever implementation runs.
+//! operations in the same order, whichever implementation runs: `f64` itself (width 1: the
+//! scalar kernel is this code on one design), plain arrays, SSE2, AVX2, AVX-512, or several
+//! vectors side by side ([`super::multi`]).
 //!
 //! Soundness is in the types. Each implementation has a zero-sized token
 //! ([`Simd::Token`]: [`Sse2Token`], [`Avx2Token`], [`Avx512Token`]) whose only constructor is
@@ -97,6 +99,84 @@ pub(crate) trait Simd: Copy {
     fn clamp(self, lo: Self, hi: Self) -> Self {
         let x = Self::select(self.lt(lo), lo, self);
         Self::select(x.gt(hi), hi, x)
+    }
+}
+
+/// One lane: the scalar kernel is the batch kernel at width 1.
+impl Simd for f64 {
+    const W: usize = 1;
+    /// Plain `f64` runs on any CPU: nothing to prove.
+    type Token = ();
+    type M = bool;
+    #[inline(always)]
+    fn load((): (), p: &[f64]) -> Self {
+        p[0]
+    }
+    #[inline(always)]
+    fn store(self, p: &mut [f64]) {
+        p[0] = self;
+    }
+    #[inline(always)]
+    fn splat((): (), x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn token(self) {}
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        self + o
+    }
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        self - o
+    }
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        self * o
+    }
+    #[inline(always)]
+    fn div(self, o: Self) -> Self {
+        self / o
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> bool {
+        self >= o
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn finite(self) -> bool {
+        self.is_finite()
+    }
+    #[inline(always)]
+    fn and(a: bool, b: bool) -> bool {
+        a & b
+    }
+    #[inline(always)]
+    fn or(a: bool, b: bool) -> bool {
+        a | b
+    }
+    #[inline(always)]
+    fn and_not(a: bool, b: bool) -> bool {
+        a & !b
+    }
+    #[inline(always)]
+    fn bits(m: bool) -> u32 {
+        m as u32
+    }
+    #[inline(always)]
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        if m {
+            a
+        } else {
+            b
+        }
     }
 }
 
