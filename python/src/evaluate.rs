@@ -1,14 +1,13 @@
 //! `evaluate`: a table of designs through the batch kernel, as the sweep's result columns
 //! ([`pipeline::evaluate_rows`]).
 
-use arrow_array::{Array, Float64Array, RecordBatch};
+use arrow_array::RecordBatch;
 use arrow_data::ArrayData;
 use arrow_pyarrow::PyArrowType;
 use pyo3::prelude::*;
 use rayon::prelude::*;
 
-use crate::columns::{float_column, Names};
-use crate::errors::{bad, InternalError};
+use crate::columns::{Names, Numbers, TextColumn};
 use crate::inputs::{check_design, model_and_step, threads as check_threads};
 use crate::interrupt::interruptible;
 use trainsweep::pipeline;
@@ -16,14 +15,14 @@ use trainsweep::{Design, Error, Material, Params, Placement, Var};
 
 /// The designs of one call, as the caller's columns.
 struct Columns {
-    x: Vec<Float64Array>,
+    x: Numbers,
     materials: Names<Material>,
     placements: Names<Placement>,
 }
 
 /// The designs of one call, each row's names resolved: what the kernel reads row by row.
 struct Rows<'a> {
-    x: &'a [Float64Array],
+    x: &'a Numbers,
     materials: Vec<Option<Material>>,
     placements: Vec<Option<Placement>>,
 }
@@ -35,9 +34,9 @@ struct Rows<'a> {
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate_columns(
     py: Python<'_>,
-    columns: Vec<PyArrowType<ArrayData>>,
-    material_column: Option<PyArrowType<ArrayData>>,
-    placement_column: Option<PyArrowType<ArrayData>>,
+    columns: Vec<Vec<PyArrowType<ArrayData>>>,
+    material_column: Option<TextColumn>,
+    placement_column: Option<TextColumn>,
     material: Option<String>,
     placement: Option<String>,
     dt_s: Option<f64>,
@@ -45,30 +44,9 @@ pub fn evaluate_columns(
     allow_out_of_bounds: bool,
     threads: Option<usize>,
 ) -> PyResult<Vec<PyArrowType<RecordBatch>>> {
-    if columns.len() != Var::ALL.len() {
-        return Err(InternalError::new_err(format!(
-            "expected {} design columns, got {}",
-            Var::ALL.len(),
-            columns.len()
-        )));
-    }
     let threads = check_threads(threads)?;
-    let x: Vec<Float64Array> = columns
-        .iter()
-        .zip(Var::ALL)
-        .map(|(c, v)| float_column(&c.0, v.name()))
-        .collect::<PyResult<_>>()?;
-    let rows = x[0].len();
-    for (c, v) in x.iter().zip(Var::ALL) {
-        if c.len() != rows {
-            return Err(bad(format!(
-                "column {} has {} rows where {} has {rows}",
-                v.name(),
-                c.len(),
-                Var::ALL[0].name()
-            )));
-        }
-    }
+    let x = Numbers::new(columns)?;
+    let rows = x.rows();
     let cols = Columns {
         x,
         materials: Names::new(material, material_column, "material", rows)?,
@@ -76,7 +54,7 @@ pub fn evaluate_columns(
     };
     let (params, sim) = model_and_step(model, dt_s).map_err(crate::errors::py_err)?;
     let batches = interruptible(py, "evaluate", |stop| {
-        pipeline::thread_pool(threads)?.install(|| {
+        crate::inputs::pool(threads)?.install(|| {
             let rows = cols.rows();
             cols.check(&rows, &params, allow_out_of_bounds)?;
             let design = |row| rows.design(row).expect("every row was checked");
@@ -88,7 +66,7 @@ pub fn evaluate_columns(
 
 impl Columns {
     fn rows(&self) -> Rows<'_> {
-        let n = self.x[0].len();
+        let n = self.x.rows();
         Rows {
             x: &self.x,
             materials: self.materials.resolve(n),
@@ -120,14 +98,13 @@ impl Columns {
         params: &Params,
         allow_out_of_bounds: bool,
     ) -> Result<(), Error> {
-        for (c, v) in self.x.iter().zip(Var::ALL) {
-            if c.is_null(row) {
-                return Err(Error::Input(format!(
-                    "row {row}: {} is missing (null); give a number in {}",
-                    v.name(),
-                    v.unit()
-                )));
-            }
+        if let Some(k) = self.x.null_at(row) {
+            let v = Var::ALL[k];
+            return Err(Error::Input(format!(
+                "row {row}: {} is missing (null); give a number in {}",
+                v.name(),
+                v.unit()
+            )));
         }
         let Some(d) = rows.design(row) else {
             self.materials.get(row, "material")?;
@@ -145,7 +122,7 @@ impl Rows<'_> {
 
     /// Row `row` as a design; `None` if its material or placement is missing or unknown.
     fn design(&self, row: usize) -> Option<Design> {
-        let x = std::array::from_fn(|k| self.x[k].value(row));
+        let x = self.x.values(row);
         Some(Design::from_array(
             x,
             self.materials[row]?,

@@ -108,3 +108,22 @@ pub fn written_json(
     })
     .map_err(crate::errors::py_err)
 }
+
+/// The worker pool of `threads` threads (`None`: one per core), made once per count and kept:
+/// a fresh pool per call would pay for its threads, and for their memory arenas' first
+/// touches, on every call.
+pub fn pool(threads: Option<usize>) -> Result<std::sync::Arc<rayon::ThreadPool>, Error> {
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    static POOLS: OnceLock<Mutex<HashMap<Option<usize>, Arc<rayon::ThreadPool>>>> = OnceLock::new();
+    let mut pools = POOLS
+        .get_or_init(Default::default)
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    if let Some(p) = pools.get(&threads) {
+        return Ok(p.clone());
+    }
+    let p = Arc::new(trainsweep::pipeline::thread_pool(threads)?);
+    pools.insert(threads, p.clone());
+    Ok(p)
+}

@@ -89,7 +89,7 @@ def evaluate(
     NaN, infinity, zero or negative value, a value out of bounds, an unknown material or
     placement, a bad dt_s, model or threads.
     """
-    table = _in.as_table(designs)
+    table = _in.lined_up(_in.as_table(designs))
     columns = [_in.numbers(table, name) for name in DESIGN_COLUMNS]
     material = _in.keyword_name("material", material)
     placement = _in.keyword_name("placement", placement)

@@ -29,16 +29,22 @@ def is_text(t: pa.DataType) -> bool:
     )
 
 
+#: The columns `evaluate` reads; a table's other columns are never converted or copied.
+COLUMNS = (*DESIGN_COLUMNS, "material", "placement")
+
+
 def as_table(designs) -> pa.Table:
-    """Whatever holds the designs, as a pyarrow Table (columns left as they are)."""
-    if isinstance(designs, pa.Table):
-        return designs
+    """Whatever holds the designs, as a pyarrow Table of the columns evaluate reads (the
+    others are dropped before any conversion, so a wide frame costs no copy of them)."""
     if isinstance(designs, pa.RecordBatch):
-        return pa.Table.from_batches([designs])
+        designs = pa.Table.from_batches([designs])
+    if isinstance(designs, pa.Table):
+        return designs.select([c for c in designs.column_names if c in COLUMNS])
     if isinstance(designs, Mapping):
         arrays = {}
         for name, values in designs.items():
-            arrays[str(name)] = column_from_values(str(name), values)
+            if str(name) in COLUMNS:
+                arrays[str(name)] = column_from_values(str(name), values)
         lengths = {name: len(a) for name, a in arrays.items()}
         if len(set(lengths.values())) > 1:
             raise TrainsweepError(
@@ -47,17 +53,23 @@ def as_table(designs) -> pa.Table:
                 + "; give every column one value per design"
             )
         return pa.table(arrays) if arrays else pa.table({})
-    if hasattr(designs, "__arrow_c_stream__"):
-        # Polars, pandas (>= 2.2), DuckDB, nanoarrow, ...: the Arrow PyCapsule interface.
-        return pa.table(designs)
-    if hasattr(designs, "to_arrow"):  # an older Polars
+    columns = getattr(designs, "columns", None)
+    if columns is not None and hasattr(designs, "__arrow_c_stream__"):
+        # Polars (select) or pandas (indexing) first keeps only what is read, without a copy;
+        # then the Arrow PyCapsule interface (also DuckDB, nanoarrow, ...).
+        keep = [c for c in columns if c in COLUMNS]
+        designs = designs.select(keep) if hasattr(designs, "select") else designs[keep]
+    if hasattr(designs, "to_arrow"):  # Polars: its chunks as they are
         return as_table(designs.to_arrow())
+    if hasattr(designs, "__arrow_c_stream__"):
+        return pa.table(designs)
     try:
         import pandas as pd  # noqa: PLC0415
     except ImportError:  # pragma: no cover
         pd = None
     if pd is not None and isinstance(designs, pd.DataFrame):
-        return pa.Table.from_pandas(designs, preserve_index=False)
+        keep = [c for c in designs.columns if c in COLUMNS]
+        return pa.Table.from_pandas(designs[keep], preserve_index=False)
     raise TrainsweepError(
         f"designs: a {type(designs).__name__} is not a table of designs; give a dict of "
         "1-D arrays or lists, a pyarrow Table or RecordBatch, or a Polars or pandas DataFrame"
@@ -86,7 +98,9 @@ def column_from_values(name: str, values):
         ) from None
 
 
-def numbers(table: pa.Table, name: str) -> pa.Array:
+def numbers(table: pa.Table, name: str) -> list:
+    """A design column as float64 chunks (the table's own when already float64), which line
+    up with the other columns' (see `lined_up`)."""
     if name not in table.column_names:
         raise TrainsweepError(
             f"column {name} is missing; the design columns are " + ", ".join(DESIGN_COLUMNS)
@@ -103,13 +117,22 @@ def numbers(table: pa.Table, name: str) -> pa.Array:
                 f"column {name} holds {col.type} values; give numbers (any integer or float type)"
             )
     try:
-        return pc.cast(col, pa.float64()).combine_chunks()
+        if col.type != pa.float64():
+            col = pc.cast(col, pa.float64())
+        return col.chunks
     except pa.ArrowException as e:  # pragma: no cover - decimals too large, ...
         raise TrainsweepError(f"column {name}: cannot read it as float64: {e}") from None
 
 
+def lined_up(table: pa.Table) -> pa.Table:
+    """The table with its columns' chunks covering the same rows (slices, not copies)."""
+    return pa.Table.from_batches(table.to_batches(), schema=table.schema)
+
+
 def names(table: pa.Table, name: str):
-    """A text column (string, large string, dictionary/categorical) as a string array, or None."""
+    """A text column (string, large string, string view, dictionary or categorical) as
+    (int32 indices, string dictionary): each distinct name is handed over and parsed once;
+    None when the table has no such column."""
     if name not in table.column_names:
         return None
     col = table.column(name)
@@ -122,11 +145,12 @@ def names(table: pa.Table, name: str):
             f"column {name} holds {col.type} values; give names such as "
             + ", ".join((MATERIALS if name == "material" else PLACEMENTS)[:2])
         )
-    if pa.types.is_dictionary(t):
-        # decoded chunk by chunk: a categorical's values may be a string view or large string
-        chunks = [c.dictionary.cast(pa.string()).take(c.indices) for c in col.chunks]
-        return pa.chunked_array(chunks, type=pa.string()).combine_chunks()
-    return pc.cast(col, pa.string()).combine_chunks()
+    if pa.types.is_null(t):
+        col = col.cast(pa.string())
+    if not pa.types.is_dictionary(col.type):
+        col = pc.dictionary_encode(col)
+    one = col.unify_dictionaries().combine_chunks() if col.num_chunks != 1 else col.chunk(0)
+    return one.indices.cast(pa.int32()), one.dictionary.cast(pa.string())
 
 
 def path(model):

@@ -12,9 +12,9 @@ class InternalError(RuntimeError): ...
 
 def names() -> tuple[list[str], list[str], list[str]]: ...
 def evaluate_columns(
-    columns: Sequence[pa.Array],
-    material_column: Optional[pa.Array],
-    placement_column: Optional[pa.Array],
+    columns: Sequence[Sequence[pa.Array]],
+    material_column: Optional[tuple[pa.Array, pa.Array]],
+    placement_column: Optional[tuple[pa.Array, pa.Array]],
     material: Optional[str],
     placement: Optional[str],
     dt_s: Optional[float],

@@ -139,9 +139,10 @@ fn distinct_points(
             u32::MAX
         ))
     })?;
-    let mut keyed: Vec<(u64, u32)> = (0..n)
+    // (32 bits of hash, row) in one u64, so that the sort moves and compares single words
+    let mut keyed: Vec<u64> = (0..n)
         .into_par_iter()
-        .map(|r| (point_hash(&design(r as usize)), r))
+        .map(|r| (point_hash(&design(r as usize)) >> 32) << 32 | r as u64)
         .collect();
     keyed.par_sort_unstable();
     let first = first_rows(rows, &keyed, design);
@@ -158,24 +159,23 @@ fn distinct_points(
     Ok((firsts, slot))
 }
 
-/// Per row, the first row of its design point, from the rows sorted by (hash, row).
+/// Per row, the first row of its design point, from the rows sorted by (hash, row), each
+/// packed as `hash << 32 | row`.
 ///
 /// Each row of a hash group is paired with the group's first row, and the pairs are
 /// compared in the order of their later row: a sweep's twins (the same point with the other
 /// placement, a fixed number of rows on) are then read in two ascending streams rather than
 /// at random. A pair that differs (a hash collision, or several points behind one hash)
 /// sends its row to the exact comparison with every distinct point of its group.
-fn first_rows(
-    rows: usize,
-    keyed: &[(u64, u32)],
-    design: &(dyn Fn(usize) -> Design + Sync),
-) -> Vec<u32> {
+fn first_rows(rows: usize, keyed: &[u64], design: &(dyn Fn(usize) -> Design + Sync)) -> Vec<u32> {
+    let hash = |k: u64| (k >> 32) as u32;
+    let row = |k: u64| k as u32;
     let mut first: Vec<u32> = (0..rows as u32).collect();
     // (later row, the group's first row, the group's hash)
-    let mut pairs: Vec<(u32, u32, u64)> = keyed
-        .chunk_by(|a, b| a.0 == b.0)
+    let mut pairs: Vec<(u32, u32, u32)> = keyed
+        .chunk_by(|&a, &b| hash(a) == hash(b))
         .filter(|g| g.len() > 1)
-        .flat_map(|g| g[1..].iter().map(move |&(h, r)| (r, g[0].1, h)))
+        .flat_map(|g| g[1..].iter().map(move |&k| (row(k), row(g[0]), hash(k))))
         .collect();
     pairs.par_sort_unstable();
     let same: Vec<bool> = pairs
@@ -191,12 +191,12 @@ fn first_rows(
         }
     }
     for (r, h) in unsure {
-        let group = &keyed[keyed.partition_point(|k| k.0 < h)..];
+        let group = &keyed[keyed.partition_point(|&k| hash(k) < h)..];
         let d = design(r as usize);
         let same = group
             .iter()
-            .take_while(|k| k.0 == h && k.1 < r)
-            .map(|k| k.1)
+            .take_while(|&&k| hash(k) == h && row(k) < r)
+            .map(|&k| row(k))
             .find(|&g| first[g as usize] == g && same_point(&design(g as usize), &d));
         first[r as usize] = same.unwrap_or(r);
     }
@@ -312,7 +312,7 @@ mod tests {
         let p = Params::default();
         let base = box_designs(&p, 2); // 66 x 7 distinct points
         let designs: Vec<Design> = [&base[..], &base[..10], &base[40..50]].concat();
-        let keyed: Vec<(u64, u32)> = (0..designs.len() as u32).map(|r| (0, r)).collect();
+        let keyed: Vec<u64> = (0..designs.len() as u64).collect(); // hash 0, row r
         let first = first_rows(designs.len(), &keyed, &|r| designs[r]);
         let want: Vec<u32> = (0..base.len() as u32).chain(0..10).chain(40..50).collect();
         assert_eq!(first, want);
