@@ -102,7 +102,8 @@ impl Numbers {
 pub type TextColumn = (PyArrowType<ArrayData>, PyArrowType<ArrayData>);
 
 /// Where each design's material or placement comes from: one value for every row, or a
-/// dictionary-encoded column.
+/// dictionary-encoded column. (One of each per call: the size of the variants is no matter.)
+#[allow(clippy::large_enum_variant)]
 pub enum Names<T> {
     All(T),
     Column {
