@@ -600,7 +600,7 @@ mod tests {
             e.contains("--print-spec") && e.contains("--print-model"),
             "{e}"
         );
-        let e = fix(&["engine version: 0.3.0 -> 0.4.0"]);
+        let e = fix(&["engine version: 0.3.0 -> 0.5.0"]);
         assert!(e.contains("finish it with that version"), "{e}");
     }
 
