@@ -431,8 +431,20 @@ def test_simulate_trajectory_matches_the_csv(tmp_path):
     csv = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
     got = trainsweep.simulate(DESIGN, material="pvc", placement="underneath", trajectory=True)
     traj = got.pop("trajectory")
+    events = traj.pop("events")
     assert set(traj) == {"t", "x", "v", "a"}
     assert all(isinstance(a, np.ndarray) and a.dtype == np.float64 for a in traj.values())
+    # each event is a recorded sample: the end of thrust at the stroke's length of track, the
+    # finish line at 10 m, the stop at rest where the run came to rest
+    t, x, v = traj["t"], traj["x"], traj["v"]
+    assert t[events["thrust_end"]] == got["t_thrust_end_s"]
+    assert x[events["thrust_end"]] == pytest.approx(got["thrust_length_m"], abs=1e-9)
+    if got["t_finish_s"] is None:
+        assert events["finish"] is None
+    else:
+        assert x[events["finish"]] == pytest.approx(10.0, abs=1e-9)
+    assert events["stop"] == len(t) - 1 and v[-1] == 0.0
+    assert x[-1] == pytest.approx(got["x_stop_m"], abs=1e-12)
     assert len(traj["t"]) == len(csv) > 10
     cols = csv.dtype.names
     np.testing.assert_allclose(traj["t"], csv[cols[0]], rtol=0, atol=1e-9)
@@ -697,3 +709,14 @@ def test_the_package_is_python_3_9_syntax():
     package = Path(trainsweep.__file__).parent
     for path in [*package.glob("*.py"), *package.glob("*.pyi")]:
         ast.parse(path.read_text(), filename=str(path), feature_version=(3, 9))
+
+
+def test_the_trajectorys_events_of_a_train_that_finishes():
+    design = {"tank_length_m": 0.25, "tank_radius_m": 0.09, "p0_gauge_pa": 110e3,
+              "gear_radius_m": 0.004, "stroke_m": 0.3, "piston_radius_m": 0.03}
+    got = trainsweep.simulate(design, material="copper", placement="behind", trajectory=True)
+    t, x = got["trajectory"]["t"], got["trajectory"]["x"]
+    events = got["trajectory"]["events"]
+    assert got["t_finish_s"] is not None
+    assert t[events["finish"]] == got["t_finish_s"] and x[events["finish"]] == pytest.approx(10.0)
+    assert events["thrust_end"] < events["finish"] < events["stop"] == len(t) - 1

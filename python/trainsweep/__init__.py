@@ -123,7 +123,9 @@ def simulate(
         ``placement`` unless given as keywords (keywords win).
     dt_s, model, allow_out_of_bounds: as for ``evaluate``.
     trajectory: also return ``"trajectory"``: a dict of float64 NumPy arrays ``t`` (s),
-        ``x`` (m), ``v`` (m/s), ``a`` (m/s^2), the recorded samples of the race.
+        ``x`` (m), ``v`` (m/s), ``a`` (m/s^2), the recorded samples of the race, and
+        ``events``: the index in those arrays of ``thrust_end``, ``finish`` and ``stop``
+        (None for an event the run does not have), e.g. ``x[events["finish"]]``.
 
     Raises TrainsweepError with the command line's message (``design: tank_length_m = ...``).
     """
@@ -139,11 +141,26 @@ def simulate(
     )
     result = _json.loads(text)
     if trajectory:
-        result["trajectory"] = {
+        arrays = {
             key: _np.asarray(values, dtype=_np.float64)
             for key, values in zip(("t", "x", "v", "a"), traj)
         }
+        arrays["events"] = {
+            name: _event_index(arrays["t"], result.get(key))
+            for name, key in (("thrust_end", "t_thrust_end_s"), ("finish", "t_finish_s"),
+                              ("stop", "t_stop_s"))
+        }
+        result["trajectory"] = arrays
     return result
+
+
+def _event_index(t, at):
+    """The index of the recorded sample at time `at` (the recorder keeps every event's), or
+    None when the run has no such event."""
+    if at is None:
+        return None
+    i = int(_np.searchsorted(t, at))
+    return i if i < len(t) and t[i] == at else None
 
 
 def sweep(
