@@ -61,7 +61,10 @@ impl Numbers {
             starts.push(starts[c] + len);
             chunks.push(chunk.try_into().expect("six columns"));
         }
-        let nulls = chunks.iter().flatten().any(|c: &Float64Array| c.null_count() > 0);
+        let nulls = chunks
+            .iter()
+            .flatten()
+            .any(|c: &Float64Array| c.null_count() > 0);
         Ok(Numbers {
             starts,
             chunks,

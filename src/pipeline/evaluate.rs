@@ -15,15 +15,14 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::model::{Design, Material, Params};
-use crate::sim::{evaluate, evaluate_many, Evaluation, Outcome, SimOptions};
+use crate::sim::batch::evaluate_all_into;
+use crate::sim::{evaluate, Evaluation, Outcome, SimOptions};
 use crate::store;
 use crate::sweep::with_outcome;
 
 /// Rows per record batch of the result: a stop is looked at between batches, and one batch's
 /// evaluations are all that is held beside the result.
 pub const BATCH_ROWS: usize = 65_536;
-/// Designs per call of the batch kernel: the same slices whatever the number of threads.
-const SLICE: usize = 256;
 
 /// Evaluates every design, on the current rayon pool (see [`super::thread_pool`]), and
 /// returns one row per design in order, in record batches of [`BATCH_ROWS`] rows (at least
@@ -113,10 +112,7 @@ impl Runs {
             points.clear();
             points.extend(chunk.iter().map(|&r| design(r as usize)));
             let out = &mut evals[..chunk.len()];
-            points
-                .par_chunks(SLICE)
-                .zip(out.par_chunks_mut(SLICE))
-                .for_each(|(d, o)| evaluate_many(params, d, sim, o));
+            evaluate_all_into(params, &points, sim, out);
             outcomes.extend(out.iter().map(|e| e.outcome));
         }
         Ok(Runs { outcomes, slot })

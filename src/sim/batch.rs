@@ -503,6 +503,44 @@ pub fn evaluate_many(p: &Params, designs: &[Design], opts: &SimOptions, out: &mu
     evaluate_many_with(KernelPath::best(), p, designs, opts, out);
 }
 
+/// Designs per kernel call in [`evaluate_all_into`]: the same slices whatever the number of
+/// threads.
+pub const SLICE: usize = 256;
+
+/// Evaluates every design on the current rayon pool and returns them in order:
+/// [`evaluate_many`] over [`SLICE`]s of the designs spread over the threads, the same results
+/// as [`evaluate`](super::evaluate) on each.
+///
+/// ```
+/// use trainsweep::sim::batch::evaluate_all;
+/// use trainsweep::{evaluate, Design, Params, SimOptions};
+/// let (p, opts) = (Params::default(), SimOptions::default());
+/// let all = evaluate_all(&p, &[Design::TABLE4; 600], &opts);
+/// assert_eq!(all[599], evaluate(&p, &Design::TABLE4, &opts));
+/// ```
+pub fn evaluate_all(p: &Params, designs: &[Design], opts: &SimOptions) -> Vec<Evaluation> {
+    let Some(first) = designs.first() else {
+        return Vec::new();
+    };
+    let mut out = vec![super::evaluate(p, first, opts); designs.len()];
+    evaluate_all_into(p, designs, opts, &mut out);
+    out
+}
+
+/// [`evaluate_all`] into `out` (same length).
+pub fn evaluate_all_into(
+    p: &Params,
+    designs: &[Design],
+    opts: &SimOptions,
+    out: &mut [Evaluation],
+) {
+    use rayon::prelude::*;
+    designs
+        .par_chunks(SLICE)
+        .zip(out.par_chunks_mut(SLICE))
+        .for_each(|(d, o)| evaluate_many(p, d, opts, o));
+}
+
 /// [`evaluate_many`] on a given path (for tests and benchmarks).
 ///
 /// # Panics

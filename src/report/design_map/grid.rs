@@ -3,11 +3,11 @@
 
 use std::ops::Range as Span;
 
-use rayon::prelude::*;
 
 use super::window::windows;
 use super::GRID;
 use crate::model::{Constraint, Design, Params, Var};
+use crate::sim::batch::evaluate_all;
 use crate::sim::{evaluate, Evaluation, SimOptions};
 
 /// The evaluated slice.
@@ -46,15 +46,15 @@ impl Slice {
                 .collect()
         };
         let (xs, ys) = (lin(&wx), lin(&wy));
-        let evals: Vec<Evaluation> = (0..GRID * GRID)
-            .into_par_iter()
+        let designs: Vec<Design> = (0..GRID * GRID)
             .map(|k| {
                 let mut d = *best;
                 d.set(x, xs[k % GRID]);
                 d.set(y, ys[k / GRID]);
-                evaluate(params, &d, sim)
+                d
             })
             .collect();
+        let evals = evaluate_all(params, &designs, sim);
         Slice {
             x,
             y,

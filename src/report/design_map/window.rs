@@ -4,11 +4,11 @@
 
 use std::ops::Range as Span;
 
-use rayon::prelude::*;
 
 use super::MIN_WINDOW;
 use crate::model::{Design, Params, Var};
-use crate::sim::{evaluate, SimOptions};
+use crate::sim::batch::evaluate_all;
+use crate::sim::SimOptions;
 
 /// Points per axis of the coarse grid that finds the feasible region.
 const COARSE: usize = 81;
@@ -38,16 +38,18 @@ pub(super) fn windows(
     let (rx, ry) = (params.bounds.get(x), params.bounds.get(y));
     let at =
         |r: crate::model::Range, i: usize| r.lo + (r.hi - r.lo) * i as f64 / (COARSE - 1) as f64;
-    let feasible: Vec<(f64, f64)> = (0..COARSE * COARSE)
-        .into_par_iter()
-        .filter_map(|k| {
-            let (px, py) = (at(rx, k % COARSE), at(ry, k / COARSE));
+    let designs: Vec<Design> = (0..COARSE * COARSE)
+        .map(|k| {
             let mut d = *best;
-            d.set(x, px);
-            d.set(y, py);
-            evaluate(params, &d, sim).feasible().then_some((px, py))
+            d.set(x, at(rx, k % COARSE));
+            d.set(y, at(ry, k / COARSE));
+            d
         })
         .collect();
+    let feasible = evaluate_all(params, &designs, sim)
+        .into_iter()
+        .filter(|e| e.feasible())
+        .map(|e| (e.design.get(x), e.design.get(y)));
     let (mut x0, mut x1, mut y0, mut y1) = (best.get(x), best.get(x), best.get(y), best.get(y));
     for (px, py) in feasible {
         x0 = x0.min(px);
