@@ -3,7 +3,6 @@
 
 use std::ops::Range as Span;
 
-
 use super::window::windows;
 use super::GRID;
 use crate::model::{Constraint, Design, Params, Var};

@@ -4,7 +4,6 @@
 
 use std::ops::Range as Span;
 
-
 use super::MIN_WINDOW;
 use crate::model::{Design, Params, Var};
 use crate::sim::batch::evaluate_all;
