@@ -4,7 +4,7 @@
 
 Each `# %%` cell runs on its own in Jupyter or VS Code. The sweep is a Latin hypercube over
 Table 2's box for two materials, every row kept; Polars reads the hive-partitioned Parquet
-(`material=.../placement=.../part-*.parquet`) lazily, and the plot shows, in the tank radius
+(`material=.../part-*.parquet`, with `placement` a column), and the plot shows, in the tank radius
 and pressure plane, which designs obey every rule, coloured by finish time, with the
 fastest one marked.
 """
@@ -56,13 +56,16 @@ def main(argv: list[str] | None = None) -> pl.DataFrame:
     # %% Plot the feasible region of each material, piston behind.
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharey=True, layout="constrained")
     everything = rows.filter(pl.col("placement") == "behind").collect()
+    # one colour scale for both panels: the colour bar holds for each
+    shown = everything.filter(pl.col("feasible"))["t_finish_s"]
+    scale = {"vmin": shown.min(), "vmax": shown.max()} if shown.len() else {}
     for ax, material in zip(axes, spec["materials"]):
         allrows = everything.filter(pl.col("material") == material)
         ok = allrows.filter(pl.col("feasible"))
         ax.scatter(allrows["tank_radius_m"], allrows["p0_gauge_pa"] / 1e3, s=1, c="0.85",
                    rasterized=True, label="breaks a rule")
         dots = ax.scatter(ok["tank_radius_m"], ok["p0_gauge_pa"] / 1e3, s=4,
-                          c=ok["t_finish_s"], cmap="viridis_r", label="feasible")
+                          c=ok["t_finish_s"], cmap="viridis_r", label="feasible", **scale)
         best = ok.sort("t_finish_s").head(1)
         if best.height:
             ax.scatter(best["tank_radius_m"], best["p0_gauge_pa"] / 1e3, s=120, marker="*",

@@ -177,8 +177,8 @@ def sweep(
 ) -> dict:
     """Run a sweep spec (docs/sweeps.md) into its Parquet dataset, as ``trainsweep sweep``.
 
-    spec: the spec file (TOML), or a dict of its keys (``{"sampler": {"kind": "lhs",
-        "samples": 1000}, "output": {"keep": "all"}}``; ``name`` defaults to "sweep"), checked
+    spec: the spec file (TOML, docs/sweeps.md), or a dict of its keys (``{"sampler": "lhs",
+        "samples": 1000, "output": {"keep": "all"}}``; ``name`` defaults to "sweep"), checked
         key by key as a file is.
     out: the dataset directory (default: the spec's output.dir).
     resume: keep the valid chunk files already there and write only the rest.
