@@ -303,6 +303,16 @@ pub(crate) fn key_at(text: &str, offset: usize) -> Option<String> {
     let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
     let before: Vec<&str> = text[..line_start].lines().collect();
     let this = &text[line_start..offset];
+    // A table where a value belongs: the error points at its header, `[sampler]` (or
+    // `[a.b]`), which names the key itself.
+    if this.trim().is_empty() {
+        let header = text[offset..].trim_start().strip_prefix('[');
+        if let Some(inner) = header.and_then(|h| h.split(']').next()) {
+            if !inner.starts_with('[') && !inner.trim().is_empty() {
+                return Some(inner.trim().to_string());
+            }
+        }
+    }
     let key_of = |l: &str| -> Option<String> {
         let l = l.trim_start();
         if l.starts_with('#') || l.starts_with('[') {
@@ -372,6 +382,12 @@ mod tests {
         assert_eq!(
             key_at(text, text.find("1.5").unwrap()).as_deref(),
             Some("output.zstd_level")
+        );
+        let header = "name = \"x\"\n[sampler]\nkind = \"lhs\"\n";
+        assert_eq!(
+            key_at(header, header.find("[sampler]").unwrap()).as_deref(),
+            Some("sampler"),
+            "a table where a value belongs is named by its own header"
         );
         let list = "materials = [\n  \"pvc\",\n  3,\n]\n";
         assert_eq!(

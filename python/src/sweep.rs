@@ -90,8 +90,30 @@ fn read_spec(path: Option<&Path>, json: Option<&str>) -> Result<Spec, Error> {
             let text = toml::to_string(&value).map_err(|e| {
                 Error::Input(format!("{DICT_SPEC}: cannot be written as TOML: {e}"))
             })?;
-            Spec::from_toml(Path::new(DICT_SPEC), &text)
+            Spec::from_toml(Path::new(DICT_SPEC), &text).map_err(without_place)
         }
         (None, None) => Err(Error::Internal("sweep_spec: no spec given".into())),
     }
+}
+
+/// A dict spec's error without the line and column, which point into the TOML made from the
+/// dict rather than into anything the caller wrote (`spec (a dict):3:11: samples = 0 ...`).
+fn without_place(e: Error) -> Error {
+    if e.exit_code() != 2 {
+        return e;
+    }
+    let text = e.to_string();
+    let Some(rest) = text
+        .strip_prefix(DICT_SPEC)
+        .and_then(|r| r.strip_prefix(':'))
+    else {
+        return e;
+    };
+    let place: usize = rest
+        .split(':')
+        .take(2)
+        .take_while(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()))
+        .map(|p| p.len() + 1)
+        .sum();
+    Error::Input(format!("{DICT_SPEC}: {}", rest[place..].trim_start()))
 }

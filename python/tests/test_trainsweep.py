@@ -604,7 +604,10 @@ def test_a_dict_spec_is_the_file_spec(tmp_path):
     assert parquet_hashes(tmp_path / "dict") == parquet_hashes(tmp_path / "file")
     with pytest.raises(trainsweep.TrainsweepError) as e:
         trainsweep.sweep({**SMOKE_KEYS, "samples": 0}, out=tmp_path / "bad")
-    assert "spec (a dict)" in str(e.value) and "samples" in str(e.value)
+    assert str(e.value).startswith("spec (a dict): samples = 0"), str(e.value)
+    with pytest.raises(trainsweep.TrainsweepError) as e:
+        trainsweep.sweep({"sampler": {"kind": "lhs"}}, out=tmp_path / "bad")
+    assert str(e.value).startswith("spec (a dict): sampler = "), str(e.value)
     with pytest.raises(trainsweep.TrainsweepError) as e:
         trainsweep.sweep({**SMOKE_KEYS, "seed": None}, out=tmp_path / "bad")
     assert "None" in str(e.value)
