@@ -682,8 +682,9 @@ def interrupted_after(delay_s: float, call) -> float:
 
 def test_ctrl_c_stops_evaluate_within_a_second():
     designs = random_designs(3_000_000)  # about 5 s on one thread here
+    # 1.5 s in, the kernel is running (it looks at Ctrl-C between batches of 65,536 rows)
     late = interrupted_after(
-        0.5, lambda: trainsweep.evaluate(designs, material="pvc", placement="behind", threads=1)
+        1.5, lambda: trainsweep.evaluate(designs, material="pvc", placement="behind", threads=1)
     )
     assert late < 1.0, late
 
