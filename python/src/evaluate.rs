@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use rayon::prelude::*;
 
 use crate::columns::{Names, Numbers, TextColumn};
-use crate::inputs::{check_design, model_and_step, threads as check_threads};
+use crate::inputs::{check_design, model_and_step};
 use crate::interrupt::interruptible;
 use trainsweep::pipeline;
 use trainsweep::{Design, Error, Material, Params, Placement, Var};
@@ -44,7 +44,6 @@ pub fn evaluate_columns(
     allow_out_of_bounds: bool,
     threads: Option<usize>,
 ) -> PyResult<Vec<PyArrowType<RecordBatch>>> {
-    let threads = check_threads(threads)?;
     let x = Numbers::new(columns)?;
     let rows = x.rows();
     let cols = Columns {

@@ -5,7 +5,6 @@ use std::path::PathBuf;
 
 use pyo3::PyResult;
 
-use crate::errors::bad;
 use trainsweep::{Design, Error, Params, SimOptions, DEFAULT_DT_S};
 
 /// The model (`model`: a TOML file, or the built-in one) and the checked step.
@@ -59,17 +58,6 @@ pub fn check_design(
         })?;
     }
     Ok(())
-}
-
-/// The thread count: `None` is one per core; 0 is refused (the Python layer has checked the
-/// type and the upper end).
-pub fn threads(threads: Option<usize>) -> PyResult<Option<usize>> {
-    if threads == Some(0) {
-        return Err(bad(
-            "threads = 0: give at least 1, or None for one per core".to_string(),
-        ));
-    }
-    Ok(threads)
 }
 
 /// The model of a call: the file's, or `None` for the dataset's or the built-in one.

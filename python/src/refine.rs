@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 
 use crate::errors::bad;
-use crate::inputs::{dataset_model, threads as check_threads, written_json};
+use crate::inputs::{dataset_model, written_json};
 use crate::interrupt::abandonable;
 use trainsweep::pipeline::{self, RefineJob};
 use trainsweep::refine::{CheckOptions, Method, RefineOptions};
@@ -29,14 +29,6 @@ pub fn refine_dataset(
     reduced_check_samples: usize,
     seed: u64,
 ) -> PyResult<String> {
-    for (name, n) in [
-        ("check_samples", check_samples),
-        ("reduced_check_samples", reduced_check_samples),
-    ] {
-        check_samples_at_least_77(name, n)?;
-    }
-    let threads = check_threads(threads)?;
-    check_top(top)?;
     let method = match method.as_str() {
         "reduced" => Method::Reduced,
         "penalty" => Method::Penalty,
@@ -77,24 +69,4 @@ pub fn refine_dataset(
         |dir| result.write(dir),
         || result.json(),
     )
-}
-
-/// `top`: candidates per material and placement, as `--top` takes them.
-pub fn check_top(top: usize) -> PyResult<()> {
-    if !(1..=10_000).contains(&top) {
-        return Err(bad(format!(
-            "top = {top}: give 1 ..= 10000 candidates per material and placement"
-        )));
-    }
-    Ok(())
-}
-
-/// A local check's sample count: at least 77, one per corner and more.
-pub fn check_samples_at_least_77(name: &str, n: usize) -> PyResult<()> {
-    if n < 77 {
-        return Err(bad(format!(
-            "{name} = {n}: give at least 77 (the local check samples every corner)"
-        )));
-    }
-    Ok(())
 }

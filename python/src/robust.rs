@@ -6,9 +6,8 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 
 use crate::errors::bad;
-use crate::inputs::{dataset_model, threads as check_threads, written_json};
+use crate::inputs::{dataset_model, written_json};
 use crate::interrupt::abandonable;
-use crate::refine::{check_samples_at_least_77, check_top};
 use trainsweep::parts::Catalogue;
 use trainsweep::pipeline::{self, RobustJob};
 use trainsweep::refine::{CheckOptions, RefineOptions};
@@ -43,9 +42,6 @@ pub fn robust_dataset(
     out: Option<PathBuf>,
     quiet: bool,
 ) -> PyResult<String> {
-    check_top(settings.top)?;
-    check_samples_at_least_77("check_samples", settings.check_samples)?;
-    let threads = check_threads(threads)?;
     let [gauge_psi, cr_rel, cd_rel, mu_rel] = uncertainty;
     for (name, v) in [
         ("gauge_psi", gauge_psi),

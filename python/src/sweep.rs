@@ -7,7 +7,7 @@ use std::time::Duration;
 use pyo3::prelude::*;
 
 use crate::errors::bad;
-use crate::inputs::{model_file, threads as check_threads};
+use crate::inputs::model_file;
 use crate::interrupt::interruptible;
 use trainsweep::pipeline::{self, SweepJob};
 use trainsweep::sweep::{Progress, RunOptions, Shard, Spec};
@@ -35,7 +35,6 @@ pub fn sweep_spec(
     allow_out_of_bounds: bool,
     yes: bool,
 ) -> PyResult<String> {
-    let threads = check_threads(threads)?;
     let shard = match shard.as_deref().map(Shard::parse).transpose() {
         Ok(s) => s.filter(|s| s.count > 1), // 0/1 is the whole sweep
         Err(e) => return Err(bad(format!("shard: {e}"))),

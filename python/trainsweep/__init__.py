@@ -247,9 +247,9 @@ def refine(
         _in.path(model),
         _in.path(out),
         bool(quiet),
-        _in.count("check_samples", check_samples),
-        _in.count("reduced_check_samples", reduced_check_samples),
-        _in.count("seed", seed, lo=0),
+        _in.check_samples("check_samples", check_samples),
+        _in.check_samples("reduced_check_samples", reduced_check_samples),
+        _in.count("seed", seed),
     )
     return _json.loads(text)
 
@@ -302,12 +302,12 @@ def robust(
     ]
     settings = {
         "top": top,
-        "draws": _in.count("draws", draws, lo=0),
-        "seed": _in.count("seed", seed, lo=0),
+        "draws": _in.count("draws", draws),
+        "seed": _in.count("seed", seed),
         "trade_off": bool(trade_off),
         "catalogue": _in.path(catalogue),
         "parts": bool(parts),
-        "check_samples": _in.count("check_samples", check_samples),
+        "check_samples": _in.check_samples("check_samples", check_samples),
     }
     text = _trainsweep.robust_dataset(
         _os.fspath(dataset),

@@ -210,10 +210,15 @@ def real(name, v):
     return float(v)
 
 
-def count(name, n, lo=77):
+def count(name, n, lo=0, why=""):
     if isinstance(n, bool) or not isinstance(n, int) or not lo <= n < 2**63:
-        raise TrainsweepError(f"{name} = {n!r}: give a whole number >= {lo}")
+        raise TrainsweepError(f"{name} = {n!r}: give a whole number >= {lo}{why}")
     return n
+
+
+def check_samples(name, n):
+    """A local check's sample count: at least 77, for the corners and axis points it holds."""
+    return count(name, n, lo=77, why=" (the local check samples every corner)")
 
 
 def design_values(design) -> list:
