@@ -22,6 +22,7 @@ use crate::model::{Design, Params, Var};
 use crate::sim::study::halton;
 use crate::sim::{Evaluation, SimOptions};
 
+use super::lockstep::lockstep_here;
 use super::model::{Model, Nominal};
 use super::pressure::best_pressure_for;
 
@@ -138,7 +139,7 @@ pub fn local_check(
 
 /// [`local_check`] for any [`Model`] (its bounds clip the box, its batch evaluation runs the
 /// samples).
-pub fn local_check_for<M: Model + ?Sized>(
+pub fn local_check_for<M: Model + Sync + ?Sized>(
     model: &M,
     optimum: &Evaluation,
     sim: &SimOptions,
@@ -184,7 +185,7 @@ pub fn reduced_check(
 }
 
 /// [`reduced_check`] for any [`Model`].
-pub fn reduced_check_for<M: Model + ?Sized>(
+pub fn reduced_check_for<M: Model + Sync + ?Sized>(
     model: &M,
     optimum: &Evaluation,
     sim: &SimOptions,
@@ -194,15 +195,12 @@ pub fn reduced_check_for<M: Model + ?Sized>(
     let b = check_box(model.params(), &center, opts.half_width);
     let seed = opts.seed;
     scan(optimum, opts.reduced_samples.max(77), opts, |s, e| {
-        let mut evals = 0u64;
-        let out = (s..e)
-            .map(|i| {
-                let ch = best_pressure_for(model, &sample(&center, &b, i, seed), sim);
-                evals += u64::from(ch.evals);
-                ch.eval
-            })
-            .collect();
-        (out, evals)
+        // The samples' root finds side by side on this thread (scan spreads the chunks).
+        let found = lockstep_here(model, sim, (s..e).collect(), |f, i| {
+            best_pressure_for(f, &sample(&center, &b, i, seed), sim)
+        });
+        let evals = found.iter().map(|ch| u64::from(ch.evals)).sum();
+        (found.into_iter().map(|ch| ch.eval).collect(), evals)
     })
 }
 

@@ -54,6 +54,7 @@
 pub mod candidates;
 pub mod check;
 pub mod handout;
+pub mod lockstep;
 pub mod model;
 pub mod nelder_mead;
 pub mod objective;
@@ -65,6 +66,8 @@ pub mod root;
 use std::cell::Cell;
 
 use rayon::prelude::*;
+
+use lockstep::lockstep;
 
 use crate::error::{Error, Result};
 use crate::model::{Constraint, Design, Material, Params, Placement, Range, Var};
@@ -630,39 +633,37 @@ fn pick(p: &Params, refined: &[Refined]) -> (Option<usize>, Option<usize>) {
     (best, miss)
 }
 
-/// Searches every `(group, candidate)` task in parallel; results per group, in task order.
-fn search_all<M: Model + ?Sized>(
+/// Searches every `(group, candidate)` task side by side ([`lockstep`]); results per group, in
+/// task order.
+fn search_all<M: Model + Sync + ?Sized>(
     m: &M,
     tasks: &[(usize, &Candidate)],
     groups: usize,
     opts: &RefineOptions,
 ) -> Result<Vec<Vec<Refined>>> {
-    let done: Vec<(usize, Refined)> = tasks
-        .par_iter()
-        .map(|&(g, c)| search_one(m, c, opts).map(|r| (g, r)))
-        .collect::<Result<_>>()?;
+    let done = lockstep(m, &opts.sim, tasks, |f, &(g, c)| {
+        search_one(f, c, opts).map(|r| (g, r))
+    });
     let mut per_group: Vec<Vec<Refined>> = vec![Vec::new(); groups];
-    for (g, r) in done {
+    for done in done {
+        let (g, r) = done?;
         per_group[g].push(r);
     }
     Ok(per_group)
 }
 
-/// Polishes the `(group, index)` results in parallel, in place.
-fn polish_jobs<M: Model + ?Sized>(
+/// Polishes the `(group, index)` results side by side, in place.
+fn polish_jobs<M: Model + Sync + ?Sized>(
     m: &M,
     per_group: &mut [Vec<Refined>],
     jobs: &[(usize, usize)],
     opts: &RefineOptions,
 ) {
-    let polished: Vec<Refined> = jobs
-        .par_iter()
-        .map(|&(g, i)| {
-            let mut r = per_group[g][i].clone();
-            polish_refined_for(m, &mut r, opts);
-            r
-        })
-        .collect();
+    let polished = lockstep(m, &opts.sim, jobs, |f, &(g, i)| {
+        let mut r = per_group[g][i].clone();
+        polish_refined_for(f, &mut r, opts);
+        r
+    });
     for (&(g, i), r) in jobs.iter().zip(polished) {
         per_group[g][i] = r;
     }
@@ -674,7 +675,7 @@ fn polish_jobs<M: Model + ?Sized>(
 /// already within [`SEED_DISTANCE`] (unit coordinates, largest difference) of one of the
 /// group's results are dropped; of the rest, the `opts.cross_seeds` with the lowest reduced
 /// cost at the seed itself are searched.
-fn cross_seeds<M: Model + ?Sized>(
+fn cross_seeds<M: Model + Sync + ?Sized>(
     m: &M,
     candidates: &CandidateSet,
     per_group: &[Vec<Refined>],
@@ -693,31 +694,31 @@ fn cross_seeds<M: Model + ?Sized>(
         })
         .filter(|&(_, h)| bests[h].is_some())
         .collect();
-    let scored: Vec<(usize, f64, Candidate, u64)> = jobs
-        .par_iter()
-        .filter_map(|&(g, h)| {
-            let gc = &candidates.groups[g];
-            let space = Space::new(p, gc.material, gc.placement);
-            let mut d = bests[h]?.eval.design;
-            d.material = gc.material;
-            d.placement = gc.placement;
-            let u = reduced_coords(&space, &d);
-            let near = per_group[g].iter().any(|r| {
-                let v = reduced_coords(&space, &r.eval.design);
-                u.iter().zip(&v).all(|(a, b)| (a - b).abs() < SEED_DISTANCE)
-            });
-            if near {
-                return None;
-            }
-            let (cost, ch) = reduced_cost(m, &space, &u, opts);
-            let source = Source::Seed {
-                material: candidates.groups[h].material,
-                placement: candidates.groups[h].placement,
-            };
-            let c = Candidate::from_evaluation(p, &ch.eval, source);
-            Some((g, cost, c, u64::from(ch.evals)))
-        })
-        .collect();
+    let scored: Vec<(usize, f64, Candidate, u64)> = lockstep(m, &opts.sim, &jobs, |f, &(g, h)| {
+        let gc = &candidates.groups[g];
+        let space = Space::new(p, gc.material, gc.placement);
+        let mut d = bests[h]?.eval.design;
+        d.material = gc.material;
+        d.placement = gc.placement;
+        let u = reduced_coords(&space, &d);
+        let near = per_group[g].iter().any(|r| {
+            let v = reduced_coords(&space, &r.eval.design);
+            u.iter().zip(&v).all(|(a, b)| (a - b).abs() < SEED_DISTANCE)
+        });
+        if near {
+            return None;
+        }
+        let (cost, ch) = reduced_cost(f, &space, &u, opts);
+        let source = Source::Seed {
+            material: candidates.groups[h].material,
+            placement: candidates.groups[h].placement,
+        };
+        let c = Candidate::from_evaluation(p, &ch.eval, source);
+        Some((g, cost, c, u64::from(ch.evals)))
+    })
+    .into_iter()
+    .flatten()
+    .collect();
     let mut evals = vec![0u64; candidates.groups.len()];
     for s in &scored {
         evals[s.0] += s.3;
@@ -777,42 +778,79 @@ pub fn exploration_starts(
 }
 
 /// [`exploration_starts`] for any [`Model`].
-pub fn exploration_starts_for<M: Model + ?Sized>(
+pub fn exploration_starts_for<M: Model + Sync + ?Sized>(
     m: &M,
     material: Material,
     placement: Placement,
     opts: &RefineOptions,
 ) -> (Vec<Candidate>, u64) {
-    let p = m.params();
+    let mut one = explore_groups(m, &[(material, placement)], opts);
+    one.pop().expect("one result per group")
+}
+
+/// One screening run's end: its cost, its corner, where it ended and its kernel runs.
+type ScreenEnd = (f64, u64, Vec<f64>, u64);
+
+/// [`exploration_starts_for`] of every group at once: all the screening runs side by side
+/// ([`lockstep`]), then each group's pick.
+fn explore_groups<M: Model + Sync + ?Sized>(
+    m: &M,
+    groups: &[(Material, Placement)],
+    opts: &RefineOptions,
+) -> Vec<(Vec<Candidate>, u64)> {
     if opts.explore == 0 || opts.method != Method::Reduced {
-        return (Vec::new(), 0);
+        return vec![(Vec::new(), 0); groups.len()];
     }
-    let space = Space::new(p, material, placement);
+    let p = m.params();
     let screen = NmOptions {
         max_iters: EXPLORE_SCREEN_ITERS,
         max_restarts: 0,
         ..opts.nm
     };
-    let mut ends: Vec<(f64, u64, Vec<f64>, u64)> = (0..32u64)
-        .into_par_iter()
-        .filter_map(|i| {
-            let u0: [f64; 5] = std::array::from_fn(|k| {
-                if i & (1 << k) == 0 {
-                    EXPLORE_LEVEL
-                } else {
-                    1.0 - EXPLORE_LEVEL
-                }
-            });
-            let evals = Cell::new(0u64);
-            let f = |u: &[f64]| {
-                let (c, ch) = reduced_cost(m, &space, u, opts);
-                evals.set(evals.get() + u64::from(ch.evals));
-                c
-            };
-            let r = minimize_unit_box(f, &u0, &screen).ok()?;
-            Some((r.cost, i, r.x, evals.get()))
+    let runs: Vec<(usize, u64)> = (0..groups.len())
+        .flat_map(|g| (0..32u64).map(move |i| (g, i)))
+        .collect();
+    let ends: Vec<Option<ScreenEnd>> = lockstep(m, &opts.sim, &runs, |f, &(g, i)| {
+        let space = Space::new(p, groups[g].0, groups[g].1);
+        let u0: [f64; 5] = std::array::from_fn(|k| {
+            if i & (1 << k) == 0 {
+                EXPLORE_LEVEL
+            } else {
+                1.0 - EXPLORE_LEVEL
+            }
+        });
+        let evals = Cell::new(0u64);
+        let cost = |u: &[f64]| {
+            let (c, ch) = reduced_cost(f, &space, u, opts);
+            evals.set(evals.get() + u64::from(ch.evals));
+            c
+        };
+        let r = minimize_unit_box(cost, &u0, &screen).ok()?;
+        Some((r.cost, i, r.x, evals.get()))
+    });
+    let per_group: Vec<(Space, Vec<ScreenEnd>)> = ends
+        .chunks(32)
+        .zip(groups)
+        .map(|(ends, &(mat, pl))| {
+            (
+                Space::new(p, mat, pl),
+                ends.iter().flatten().cloned().collect(),
+            )
         })
         .collect();
+    lockstep(m, &opts.sim, &per_group, |f, (space, ends)| {
+        pick_ends(f, space, ends.clone(), opts)
+    })
+}
+
+/// The `opts.explore` best distinct screening ends of one group, as starts, and the kernel
+/// runs used (the screening's and the starts' own).
+fn pick_ends<M: Model + ?Sized>(
+    m: &M,
+    space: &Space,
+    mut ends: Vec<ScreenEnd>,
+    opts: &RefineOptions,
+) -> (Vec<Candidate>, u64) {
     let mut evals: u64 = ends.iter().map(|e| e.3).sum();
     ends.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     let mut kept: Vec<&[f64]> = Vec::new();
@@ -829,10 +867,10 @@ pub fn exploration_starts_for<M: Model + ?Sized>(
             continue;
         }
         kept.push(u);
-        let (_, ch) = reduced_cost(m, &space, u, opts);
+        let (_, ch) = reduced_cost(m, space, u, opts);
         evals += u64::from(ch.evals);
         out.push(Candidate::from_evaluation(
-            p,
+            m.params(),
             &ch.eval,
             Source::Explore { index: *i },
         ));
@@ -874,18 +912,20 @@ pub fn refine(p: &Params, candidates: &CandidateSet, opts: &RefineOptions) -> Re
 /// [`refine`] for any [`Model`], without the handout's recipe (its `handout` is empty): the
 /// same starts, searches, polish, cross-seeding and local checks, every evaluation made by
 /// `m`.
-pub fn refine_with<M: Model + ?Sized>(
+pub fn refine_with<M: Model + Sync + ?Sized>(
     m: &M,
     candidates: &CandidateSet,
     opts: &RefineOptions,
 ) -> Result<RefineReport> {
     opts.validate()?;
     opts.sim.check(m.params(), "refine option sim.dt_s")?;
-    let (explore, mut setup_evals): (Vec<Vec<Candidate>>, Vec<u64>) = candidates
+    let group_keys: Vec<(Material, Placement)> = candidates
         .groups
-        .par_iter()
-        .map(|g| exploration_starts_for(m, g.material, g.placement, opts))
-        .unzip();
+        .iter()
+        .map(|g| (g.material, g.placement))
+        .collect();
+    let (explore, mut setup_evals): (Vec<Vec<Candidate>>, Vec<u64>) =
+        explore_groups(m, &group_keys, opts).into_iter().unzip();
     let tasks: Vec<(usize, &Candidate)> = candidates
         .groups
         .iter()
@@ -954,7 +994,7 @@ pub fn refine_with<M: Model + ?Sized>(
 }
 
 /// Picks a group's optimum and proves it, restarting from faster designs the check finds.
-fn finish_group<M: Model + ?Sized>(
+fn finish_group<M: Model + Sync + ?Sized>(
     m: &M,
     gc: &GroupCandidates,
     mut refined: Vec<Refined>,
@@ -988,7 +1028,8 @@ fn finish_group<M: Model + ?Sized>(
         };
         check_restarts += 1;
         let start = Candidate::from_evaluation(p, &faster, Source::CheckRestart);
-        refined.push(refine_one_for(m, &start, opts)?);
+        let mut again = lockstep(m, &opts.sim, &[start], |f, s| refine_one_for(f, s, opts));
+        refined.push(again.pop().expect("one result")?);
         (best, closest_miss) = pick(p, &refined);
     }
     let active = best.map_or_else(Vec::new, |i| active_constraints(p, &refined[i].eval));

@@ -12,6 +12,10 @@
 //!   first guess of the pressure root find;
 //! - how many kernel runs one evaluation costs ([`Model::runs_per_eval`]), for the counters.
 //!
+//! The stages that work in parallel ask for `M: Model + Sync`; inside them every search runs
+//! as a [`lockstep`](super::lockstep) task, whose model (a `Fiber`) batches its evaluations
+//! with the other tasks'.
+//!
 //! An evaluation must keep the meaning the optimiser relies on: margins positive or zero when
 //! satisfied, `outcome.t_finish_s` the time to minimise, and, for fixed other variables, the
 //! wheel-slip and track-end margins falling and the finish margin rising with
@@ -23,7 +27,7 @@ use crate::model::{Derived, Design, Params};
 use crate::sim::{evaluate, evaluate_many, Evaluation, SimOptions};
 
 /// The train as an optimiser sees it (see the module docs).
-pub trait Model: Sync {
+pub trait Model {
     /// Bounds (the search space) and the scales of the margins.
     fn params(&self) -> &Params;
 
