@@ -32,13 +32,15 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{Assembly, Catalogue, Cylinder, Parts, Reject, Tube, RULE_MAX_GAUGE_PA};
 use crate::error::{Error, Result};
 use crate::model::{Constraint, Design, Material, Params, Placement};
 use crate::robust::{Corner, Uncertainty};
+use crate::model::Derived;
+use crate::sim::batch::{blank, evaluate_many_derived};
+use crate::sim::lockstep::{side_by_side_par, Asker};
 use crate::sim::{evaluate, Evaluation, SimOptions, Status};
 
 /// What set the train's pressure (or an edge of its pressure window).
@@ -237,40 +239,127 @@ impl Fail {
 }
 
 /// The evaluation context shared by every combination: the scan's (coarser step, looser
-/// tolerance) or the polish's.
+/// tolerance) or the polish's, and the kernel it runs on.
+#[derive(Clone, Copy)]
 struct Ctx<'a> {
     p: &'a Params,
     opts: &'a SearchOptions,
     sim: SimOptions,
     pressure_tol_pa: f64,
-    /// The robust objective's box and its corner parameters (slow, far, slip).
-    robust: Option<(Uncertainty, [Params; 3])>,
+    /// The robust objective's box.
+    robust: Option<Uncertainty>,
+    /// The nominal parameters and the robust corners' ([`Models`]).
+    models: &'a Models,
+    /// The lockstep scheduler of a task, or `None` to evaluate here, one train at a time.
+    kernel: Option<&'a Asker<'a, Query, Evaluation>>,
+}
+
+/// The parameters a search evaluates with: nominal, then the slow, far and slip corners of the
+/// robust objective (copies of the nominal ones without it).
+type Models = [Params; 4];
+const NOMINAL: usize = 0;
+const SLOW: usize = 1;
+const FAR: usize = 2;
+const SLIP: usize = 3;
+
+/// The models of a search.
+fn models(p: &Params, opts: &SearchOptions) -> Models {
+    let corner = |c: Corner| opts.uncertainty.map_or_else(|| p.clone(), |u| u.corner_params(p, c));
+    [p.clone(), corner(Corner::Slow), corner(Corner::Far), corner(Corner::Slip)]
+}
+
+/// One train a lockstep task asks the kernel for: the index of its model in [`Models`], the
+/// design and its derived quantities from the real parts.
+#[derive(Clone, Copy)]
+struct Query {
+    model: usize,
+    design: Design,
+    derived: Derived,
+}
+
+/// Evaluates a batch of queries with the batch kernel, one call per model.
+fn answer(models: &Models, sim: &SimOptions, qs: &[Query]) -> Vec<Evaluation> {
+    let mut out = vec![blank(); qs.len()];
+    for (m, params) in models.iter().enumerate() {
+        let mine: Vec<usize> = (0..qs.len()).filter(|&i| qs[i].model == m).collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let designs: Vec<Design> = mine.iter().map(|&i| qs[i].design).collect();
+        let derived: Vec<Derived> = mine.iter().map(|&i| qs[i].derived).collect();
+        let mut got = vec![blank(); mine.len()];
+        evaluate_many_derived(params, &designs, &derived, sim, &mut got);
+        for (&i, e) in mine.iter().zip(got) {
+            out[i] = e;
+        }
+    }
+    out
 }
 
 impl<'a> Ctx<'a> {
-    fn new(p: &'a Params, opts: &'a SearchOptions, sim: SimOptions, tol: f64) -> Self {
-        let robust = opts
-            .uncertainty
-            .map(|u| (u, Corner::ALL.map(|c| u.corner_params(p, c))));
+    fn new(
+        p: &'a Params,
+        opts: &'a SearchOptions,
+        models: &'a Models,
+        sim: SimOptions,
+        tol: f64,
+    ) -> Self {
         Ctx {
             p,
             opts,
             sim,
             pressure_tol_pa: tol,
-            robust,
+            robust: opts.uncertainty,
+            models,
+            kernel: None,
+        }
+    }
+
+    /// `f` on every item side by side ([`side_by_side_par`]), each with this context on its
+    /// task's scheduler: the same results as `f(self, item)` on each.
+    fn lockstep<T: Sync, R: Send>(
+        &self,
+        items: &[T],
+        f: impl Fn(&Ctx<'_>, &T) -> R + Sync,
+    ) -> Vec<R> {
+        // The fields one by one: a context with a scheduler is not `Sync`.
+        let (p, opts, sim, tol, models) = (self.p, self.opts, self.sim, self.pressure_tol_pa, self.models);
+        side_by_side_par(
+            items,
+            |qs| answer(models, &sim, qs),
+            |k, item| {
+                let ctx = Ctx {
+                    kernel: Some(k),
+                    ..Ctx::new(p, opts, models, sim, tol)
+                };
+                f(&ctx, item)
+            },
+        )
+    }
+
+    /// Train `a` with model `m` of [`Models`] at length `lt` and pressure `p0`.
+    fn run(&self, m: usize, a: &Assembly, lt: f64, p0: f64, runs: &mut u64) -> Evaluation {
+        *runs += 1;
+        let params = &self.models[m];
+        match self.kernel {
+            None => a.evaluate(params, lt, p0, &self.sim),
+            Some(k) => k.ask(Query {
+                model: m,
+                design: a.design(lt, p0),
+                derived: a.derived(params, lt, p0),
+            }),
         }
     }
 
     fn eval(&self, a: &Assembly, lt: f64, p0: f64, runs: &mut u64) -> Evaluation {
-        *runs += 1;
-        a.evaluate(self.p, lt, p0, &self.sim)
+        self.run(NOMINAL, a, lt, p0, runs)
     }
 
     /// The best pressure at length `lt` under the search's objective.
     fn best_pressure(&self, a: &Assembly, lt: f64, runs: &mut u64) -> Result<Point, Fail> {
         match &self.robust {
             None => self.nominal_best_pressure(a, lt, runs),
-            Some((u, q)) => self.robust_best_pressure(a, lt, u, q, runs),
+            Some(u) => self.robust_best_pressure(a, lt, u, runs),
         }
     }
 
@@ -283,14 +372,11 @@ impl<'a> Ctx<'a> {
         a: &Assembly,
         lt: f64,
         u: &Uncertainty,
-        q: &[Params; 3],
         runs: &mut u64,
     ) -> Result<Point, Fail> {
-        let [slow, far, slip] = q;
-        let run = |params: &Params, p0: f64, runs: &mut u64| {
-            *runs += 1;
-            a.evaluate(params, lt, p0, &self.sim)
-        };
+        let (slow, far, slip) = (SLOW, FAR, SLIP);
+        let run = |m: usize, p0: f64, runs: &mut u64| self.run(m, a, lt, p0, runs);
+        let far_is_slip = self.models[far] == self.models[slip];
         let range = self.p.bounds.p0_gauge_pa;
         let two_e = 2.0 * u.gauge_error_pa;
         let floor = range.lo + two_e;
@@ -299,7 +385,7 @@ impl<'a> Ctx<'a> {
         } else {
             (range.hi, Limit::TableBound)
         };
-        let p_slip = a.derived(slip, lt, range.lo).p0_gauge_max_pa;
+        let p_slip = a.derived(&self.models[slip], lt, range.lo).p0_gauge_max_pa;
         if p_slip < cap {
             cap = p_slip;
             limit = Limit::WheelSlip;
@@ -321,7 +407,7 @@ impl<'a> Ctx<'a> {
             (cap, e_slip, limit) = (pp, ee, Limit::WheelSlip);
         }
         let target = self.p.track_end_m;
-        let mut e_far = if far == slip {
+        let mut e_far = if far_is_slip {
             e_slip
         } else {
             run(far, cap, runs)
@@ -347,7 +433,7 @@ impl<'a> Ctx<'a> {
             return Err(Fail::NoFinish);
         }
         let ok = |e: &Evaluation| e.violations.is_empty();
-        let e_slip = if far == slip {
+        let e_slip = if far_is_slip {
             e_far
         } else {
             run(slip, cap, runs)
@@ -1027,8 +1113,9 @@ impl Search<'_> {
             dt_s: opts.sim.dt_s * opts.scan_dt_factor,
             ..opts.sim
         };
-        let ctx = Ctx::new(self.p, opts, sim, opts.scan_pressure_tol_pa);
-        let scans: Vec<ScanResult> = combos.par_iter().map(|c| scan(&ctx, &c.assembly)).collect();
+        let models = models(self.p, opts);
+        let ctx = Ctx::new(self.p, opts, &models, sim, opts.scan_pressure_tol_pa);
+        let scans: Vec<ScanResult> = ctx.lockstep(combos, |ctx, c| scan(ctx, &c.assembly));
         stats.kernel_runs += scans.iter().map(|s| s.runs).sum::<u64>();
         for s in &scans {
             match (&s.best, s.fail) {
@@ -1072,15 +1159,13 @@ impl Search<'_> {
             None => Vec::new(),
         };
         stats.polished = polish_set.len();
-        let ctx = Ctx::new(self.p, opts, opts.sim, opts.pressure_tol_pa);
-        let polished: Vec<(usize, Option<Point>, u64)> = polish_set
-            .par_iter()
-            .map(|&i| {
-                let start = scans[i].best.expect("feasible");
-                let (pt, runs) = polish(&ctx, &combos[i].assembly, start);
-                (i, pt, runs)
-            })
-            .collect();
+        let models = models(self.p, opts);
+        let ctx = Ctx::new(self.p, opts, &models, opts.sim, opts.pressure_tol_pa);
+        let polished: Vec<(usize, Option<Point>, u64)> = ctx.lockstep(&polish_set, |ctx, &i| {
+            let start = scans[i].best.expect("feasible");
+            let (pt, runs) = polish(ctx, &combos[i].assembly, start);
+            (i, pt, runs)
+        });
         stats.kernel_runs += polished.iter().map(|x| x.2).sum::<u64>();
         polished.into_iter().map(|(i, pt, _)| (i, pt)).collect()
     }

@@ -22,7 +22,7 @@ use crate::model::{Design, Params, Var};
 use crate::sim::study::halton;
 use crate::sim::{Evaluation, SimOptions};
 
-use super::lockstep::lockstep_here;
+use super::fiber::lockstep_here;
 use super::model::{Model, Nominal};
 use super::pressure::best_pressure_for;
 

@@ -54,7 +54,7 @@
 pub mod candidates;
 pub mod check;
 pub mod handout;
-pub mod lockstep;
+pub mod fiber;
 pub mod model;
 pub mod nelder_mead;
 pub mod objective;
@@ -67,7 +67,7 @@ use std::cell::Cell;
 
 use rayon::prelude::*;
 
-use lockstep::lockstep;
+use fiber::lockstep;
 
 use crate::error::{Error, Result};
 use crate::model::{Constraint, Design, Material, Params, Placement, Range, Var};

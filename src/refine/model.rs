@@ -13,7 +13,7 @@
 //! - how many kernel runs one evaluation costs ([`Model::runs_per_eval`]), for the counters.
 //!
 //! The stages that work in parallel ask for `M: Model + Sync`; inside them every search runs
-//! as a [`lockstep`](super::lockstep) task, whose model (a `Fiber`) batches its evaluations
+//! as a [`lockstep`](crate::sim::lockstep) task, whose model (a [`Fiber`](super::fiber::Fiber)) batches its evaluations
 //! with the other tasks'.
 //!
 //! An evaluation must keep the meaning the optimiser relies on: margins positive or zero when

@@ -103,57 +103,77 @@ pub fn trade_off(
         groups: vec![group.clone()],
         dataset: None,
     };
-    let mut points = Vec::new();
-    for axis in [TradeOffAxis::Gauge, TradeOffAxis::RollingResistance] {
-        let values: &[f64] = match axis {
-            TradeOffAxis::Gauge => &GAUGE_PSI,
-            TradeOffAxis::RollingResistance => &ROLLING_REL,
-        };
-        let mut previous: Option<Evaluation> = None;
-        let mut dead = false;
-        for &value in values {
-            let unc = match axis {
-                TradeOffAxis::Gauge => Uncertainty {
-                    gauge_error_pa: value * PSI_PA,
-                    ..base
-                },
-                TradeOffAxis::RollingResistance => Uncertainty {
-                    rolling_resistance_rel: value,
-                    ..base
-                },
-            };
-            if dead {
-                points.push(TradeOffPoint {
-                    axis,
-                    value,
-                    uncertainty: unc,
-                    optimum: None,
-                    ran: false,
-                    check_passed: true,
-                });
-                continue;
-            }
-            let mut starts: Vec<Evaluation> = seeds.to_vec();
-            starts.extend(previous);
-            let s = super::with_seeds(p, &set, &starts);
-            let r = robust_refine(p, &s, unc, opts, None)?;
-            let g = &r.groups[0];
-            previous = g.optimum.map(|o| o.nominal);
-            dead = g.optimum.is_none();
-            points.push(TradeOffPoint {
-                axis,
-                value,
-                uncertainty: unc,
-                optimum: g.optimum,
-                ran: true,
-                check_passed: g.check_passed(),
-            });
-        }
-    }
+    // The two axes are independent chains (each point seeded by the one before it): side by
+    // side on the pool.
+    let chain = |axis| axis_points(p, &set, base, opts, seeds, axis);
+    let (gauge, rolling) = rayon::join(
+        || chain(TradeOffAxis::Gauge),
+        || chain(TradeOffAxis::RollingResistance),
+    );
+    let mut points = gauge?;
+    points.extend(rolling?);
     Ok(TradeOff {
         material: group.material,
         placement: group.placement,
         base,
         points,
     })
+}
+
+/// The points of one axis in order, each seeded by the optimum before it; once one has no
+/// robust design, the larger errors are not run.
+fn axis_points(
+    p: &Params,
+    set: &CandidateSet,
+    base: Uncertainty,
+    opts: &RefineOptions,
+    seeds: &[Evaluation],
+    axis: TradeOffAxis,
+) -> Result<Vec<TradeOffPoint>> {
+    let values: &[f64] = match axis {
+        TradeOffAxis::Gauge => &GAUGE_PSI,
+        TradeOffAxis::RollingResistance => &ROLLING_REL,
+    };
+    let mut points = Vec::new();
+    let mut previous: Option<Evaluation> = None;
+    let mut dead = false;
+    for &value in values {
+        let unc = match axis {
+            TradeOffAxis::Gauge => Uncertainty {
+                gauge_error_pa: value * PSI_PA,
+                ..base
+            },
+            TradeOffAxis::RollingResistance => Uncertainty {
+                rolling_resistance_rel: value,
+                ..base
+            },
+        };
+        if dead {
+            points.push(TradeOffPoint {
+                axis,
+                value,
+                uncertainty: unc,
+                optimum: None,
+                ran: false,
+                check_passed: true,
+            });
+            continue;
+        }
+        let mut starts: Vec<Evaluation> = seeds.to_vec();
+        starts.extend(previous);
+        let s = super::with_seeds(p, set, &starts);
+        let r = robust_refine(p, &s, unc, opts, None)?;
+        let g = &r.groups[0];
+        previous = g.optimum.map(|o| o.nominal);
+        dead = g.optimum.is_none();
+        points.push(TradeOffPoint {
+            axis,
+            value,
+            uncertainty: unc,
+            optimum: g.optimum,
+            ran: true,
+            check_passed: g.check_passed(),
+        });
+    }
+    Ok(points)
 }

@@ -280,10 +280,36 @@ impl Lanes {
 struct Job<'a> {
     p: &'a Params,
     designs: &'a [Design],
+    /// Each design's derived quantities, when given (trains built from real parts); else
+    /// [`Derived::new`].
+    derived: Option<&'a [Derived]>,
     opts: &'a SimOptions,
 }
 
-impl Job<'_> {
+impl<'a> Job<'a> {
+    fn new(
+        p: &'a Params,
+        designs: &'a [Design],
+        derived: Option<&'a [Derived]>,
+        opts: &'a SimOptions,
+    ) -> Self {
+        Job {
+            p,
+            designs,
+            derived,
+            opts,
+        }
+    }
+
+    /// Design `index` through the scalar kernel.
+    fn scalar(&self, index: usize) -> Evaluation {
+        let d = &self.designs[index];
+        match self.derived {
+            Some(ds) => super::evaluate_derived(self.p, d, ds[index], self.opts),
+            None => super::evaluate(self.p, d, self.opts),
+        }
+    }
+
     /// Design `index`, whose thrust stage is over: its coast and constraints into `out[index]`.
     #[inline(always)]
     fn finish(
@@ -461,12 +487,17 @@ struct Feeder<'a> {
 
 impl Feeder<'_> {
     fn refill(&mut self, lanes: &mut Lanes, lane: usize, out: &mut [Evaluation]) {
-        let Job { p, designs, opts } = self.job;
+        let Job {
+            p,
+            designs,
+            derived,
+            opts,
+        } = self.job;
         while self.next < designs.len() {
             let index = self.next;
             self.next += 1;
             let d = &designs[index];
-            let derived = Derived::new(p, d);
+            let derived = derived.map_or_else(|| Derived::new(p, d), |ds| ds[index]);
             let train = Train::new(p, d, &derived);
             match Thrust::start(&train, opts.dt_s, &mut ()) {
                 Ok((thrust, a0)) => {
@@ -501,6 +532,43 @@ impl Feeder<'_> {
 /// ```
 pub fn evaluate_many(p: &Params, designs: &[Design], opts: &SimOptions, out: &mut [Evaluation]) {
     evaluate_many_with(KernelPath::best(), p, designs, opts, out);
+}
+
+/// An evaluation to fill an output slice before a batch call writes every slot (the Table 4
+/// guess at the defaults, made once per process).
+pub fn blank() -> Evaluation {
+    static BLANK: std::sync::OnceLock<Evaluation> = std::sync::OnceLock::new();
+    *BLANK.get_or_init(|| {
+        super::evaluate(&Params::default(), &Design::TABLE4, &SimOptions::default())
+    })
+}
+
+/// [`evaluate_many`] with each design's derived quantities given (trains built from real
+/// parts): the same results as [`evaluate_derived`](super::evaluate_derived) on each.
+///
+/// ```
+/// use trainsweep::sim::batch::evaluate_many_derived;
+/// use trainsweep::{evaluate_derived, Derived, Design, Params, SimOptions};
+/// let (p, opts) = (Params::default(), SimOptions::default());
+/// let mut dv = Derived::new(&p, &Design::TABLE4);
+/// dv.mass_kg *= 1.1; // a heavier tube than the model's
+/// let alone = evaluate_derived(&p, &Design::TABLE4, dv, &opts);
+/// let mut out = [alone; 2];
+/// evaluate_many_derived(&p, &[Design::TABLE4; 2], &[dv; 2], &opts, &mut out);
+/// assert_eq!(out, [alone; 2]);
+/// ```
+///
+/// # Panics
+/// When `derived` or `out` is not as long as `designs`.
+pub fn evaluate_many_derived(
+    p: &Params,
+    designs: &[Design],
+    derived: &[Derived],
+    opts: &SimOptions,
+    out: &mut [Evaluation],
+) {
+    assert_eq!(designs.len(), derived.len(), "one derived per design");
+    dispatch(KernelPath::best(), Job::new(p, designs, Some(derived), opts), out);
 }
 
 /// Designs per kernel call in [`evaluate_all_into`]: the same slices whatever the number of
@@ -552,15 +620,19 @@ pub fn evaluate_many_with(
     opts: &SimOptions,
     out: &mut [Evaluation],
 ) {
-    assert_eq!(designs.len(), out.len(), "one output slot per design");
+    dispatch(path, Job::new(p, designs, None, opts), out);
+}
+
+/// Runs `job` into `out` on `path` (see [`evaluate_many_with`]).
+fn dispatch(path: KernelPath, job: Job<'_>, out: &mut [Evaluation]) {
+    assert_eq!(job.designs.len(), out.len(), "one output slot per design");
     assert!(path.is_available(), "the {path} kernel needs a CPU with it");
-    if opts.coast != CoastMethod::ClosedForm {
-        for (d, o) in designs.iter().zip(out.iter_mut()) {
-            *o = super::evaluate(p, d, opts);
+    if job.opts.coast != CoastMethod::ClosedForm {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = job.scalar(i);
         }
         return;
     }
-    let job = Job { p, designs, opts };
     #[cfg(target_arch = "x86_64")]
     const DETECTED: &str = "is_available detected the instruction set";
     match path {

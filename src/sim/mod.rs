@@ -30,6 +30,7 @@
 pub mod batch;
 pub mod coast;
 mod events;
+pub mod lockstep;
 mod multi;
 mod ode;
 mod simd;

@@ -1,0 +1,130 @@
+//! The refinement's searches side by side: each start, polish, screening run or sample's root
+//! find is a [`lockstep`](crate::sim::lockstep) task whose model is a [`Fiber`], so their
+//! evaluations fill the batch kernel's lanes together ([`Model::evaluate_many`]).
+//!
+//! A [`Fiber`] is the scheduler's model as one task sees it: an evaluation at the scheduler's
+//! [`SimOptions`] suspends the task until the batch is evaluated. Results are exactly those
+//! of running each task alone (the lockstep module says why).
+//!
+//! ```
+//! use trainsweep::refine::fiber::lockstep;
+//! use trainsweep::refine::{best_pressure_for, Nominal};
+//! use trainsweep::{Design, Params, SimOptions};
+//! let (p, sim) = (Params::default(), SimOptions::default());
+//! let d = |s: f64| Design { stroke_m: s, tank_radius_m: 0.095, gear_radius_m: 0.003, ..Design::TABLE4 };
+//! let strokes = [0.2, 0.25, 0.3];
+//! let side_by_side = lockstep(&Nominal(&p), &sim, &strokes, |m, &s| best_pressure_for(m, &d(s), &sim));
+//! for (ch, &s) in side_by_side.iter().zip(&strokes) {
+//!     assert_eq!(*ch, best_pressure_for(&Nominal(&p), &d(s), &sim)); // the same bits
+//! }
+//! ```
+
+use crate::model::{Design, Params};
+use crate::sim::batch::blank;
+use crate::sim::lockstep::{side_by_side, side_by_side_par, Asker};
+use crate::sim::{Evaluation, SimOptions};
+
+use super::model::Model;
+
+/// The model a lockstep task sees (see the module docs).
+pub struct Fiber<'a, M: ?Sized> {
+    model: &'a M,
+    sim: SimOptions,
+    kernel: &'a Asker<'a, Design, Evaluation>,
+}
+
+impl<M: Model + ?Sized> Model for Fiber<'_, M> {
+    fn params(&self) -> &Params {
+        self.model.params()
+    }
+
+    fn evaluate(&self, design: &Design, sim: &SimOptions) -> Evaluation {
+        if *sim != self.sim {
+            return self.model.evaluate(design, sim);
+        }
+        self.kernel.ask(*design)
+    }
+
+    fn evaluate_many(&self, designs: &[Design], sim: &SimOptions, out: &mut [Evaluation]) {
+        assert_eq!(designs.len(), out.len(), "one output slot per design");
+        if *sim != self.sim {
+            return self.model.evaluate_many(designs, sim, out);
+        }
+        out.copy_from_slice(&self.kernel.ask_many(designs.to_vec()));
+    }
+
+    fn slip_limit(&self, design: &Design) -> f64 {
+        self.model.slip_limit(design)
+    }
+
+    fn runs_per_eval(&self) -> u32 {
+        self.model.runs_per_eval()
+    }
+}
+
+/// One batch of designs through the model's batch evaluation.
+fn answer<M: Model + ?Sized>(model: &M, sim: &SimOptions, designs: &[Design]) -> Vec<Evaluation> {
+    let mut out = vec![blank(); designs.len()];
+    model.evaluate_many(designs, sim, &mut out);
+    out
+}
+
+/// `f` on every task side by side over the current rayon pool, results in task order: the same
+/// results as `f(model, task)` on each.
+pub fn lockstep<M, T, R>(
+    model: &M,
+    sim: &SimOptions,
+    tasks: &[T],
+    f: impl Fn(&Fiber<'_, M>, &T) -> R + Sync,
+) -> Vec<R>
+where
+    M: Model + Sync + ?Sized,
+    T: Sync,
+    R: Send,
+{
+    let sim = *sim;
+    side_by_side_par(
+        tasks,
+        |ds| answer(model, &sim, ds),
+        |kernel, t| f(&Fiber { model, sim, kernel }, t),
+    )
+}
+
+/// [`lockstep`] on the calling thread alone.
+pub fn lockstep_here<M, T, R>(
+    model: &M,
+    sim: &SimOptions,
+    tasks: Vec<T>,
+    f: impl Fn(&Fiber<'_, M>, T) -> R,
+) -> Vec<R>
+where
+    M: Model + ?Sized,
+{
+    let sim = *sim;
+    side_by_side(
+        tasks,
+        |ds| answer(model, &sim, ds),
+        |kernel, t| f(&Fiber { model, sim, kernel }, t),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::refine::Nominal;
+
+    #[test]
+    fn a_batch_request_and_single_ones_mix() {
+        let (p, sim) = (Params::default(), SimOptions::default());
+        let m = Nominal(&p);
+        let alone = m.evaluate(&Design::TABLE4, &sim);
+        let got = lockstep(&m, &sim, &[1usize, 5, 0, 3], |f, &n| {
+            let mut out = vec![alone; n];
+            f.evaluate_many(&vec![Design::TABLE4; n], &sim, &mut out);
+            (out, f.evaluate(&Design::TABLE4, &sim))
+        });
+        for (n, (many, one)) in [1, 5, 0, 3].into_iter().zip(got) {
+            assert_eq!((many, one), (vec![alone; n], alone));
+        }
+    }
+}
