@@ -62,6 +62,51 @@ pub(crate) fn keep_best(v: &mut Vec<Ranked>, k: usize) {
     }
 }
 
+/// The `k` best rows offered so far (by [`Ranked::cmp`]), gathered without holding every row:
+/// rows pile up to `2 k`, are trimmed to the `k` best, and a row behind the worst of the last
+/// trim is not taken at all (`k` rows are already better). [`Best::into_rows`] gives the rows
+/// that keeping every row and then [`keep_best`] gives.
+struct Best {
+    k: usize,
+    rows: Vec<Ranked>,
+    /// `(t, j)` of the worst row of the last trim.
+    cutoff: Option<(f64, u64)>,
+}
+
+impl Best {
+    fn new(k: usize) -> Self {
+        Best {
+            k,
+            rows: Vec::new(),
+            cutoff: None,
+        }
+    }
+
+    /// Whether a row ranked `(t, j)` may still be among the `k` best.
+    fn wants(&self, t: f64, j: u64) -> bool {
+        self.k > 0
+            && self
+                .cutoff
+                .is_none_or(|(ct, cj)| t.total_cmp(&ct).then(j.cmp(&cj)).is_lt())
+    }
+
+    fn offer(&mut self, r: Ranked) {
+        if !self.wants(r.t, r.j) {
+            return;
+        }
+        self.rows.push(r);
+        if self.rows.len() >= 2 * self.k {
+            keep_best(&mut self.rows, self.k);
+            self.cutoff = self.rows.iter().max_by(|a, b| Ranked::cmp(a, b)).map(|r| (r.t, r.j));
+        }
+    }
+
+    fn into_rows(mut self) -> Vec<Ranked> {
+        keep_best(&mut self.rows, self.k);
+        self.rows
+    }
+}
+
 /// The flag of a [`Scratch::slot`] entry that points into [`Scratch::screened`].
 const SCREENED: u32 = 1 << 31;
 
@@ -214,12 +259,12 @@ impl Scratch {
             .iter()
             .map(|&p| Group::new(batch.material, p))
             .collect();
-        let mut top: Vec<Vec<Ranked>> = Vec::new();
         let np = placements.len();
         let least_infeasible = plan.spec.output.infeasible_k > 0;
-        if let Keep::Top(_) = keep {
-            top.resize(2 * np, Vec::new());
-        }
+        let mut top: Vec<Best> = match keep {
+            Keep::Top(_) => (0..2 * np).map(|i| Best::new(top_limit(plan, i))).collect(),
+            _ => Vec::new(),
+        };
         self.evals.clear();
         self.ids.clear();
         for (i, &(j, p)) in self.rows.iter().enumerate() {
@@ -240,13 +285,13 @@ impl Scratch {
                     self.evals.push(e);
                     self.ids.push(j);
                 }
-                Keep::Top(_) if e.feasible() => top[p].push(Ranked {
+                Keep::Top(_) if e.feasible() => top[p].offer(Ranked {
                     t: e.outcome.t_finish_s.unwrap_or(f64::INFINITY),
                     j,
                     r: batch.rows.start + i as u64,
                     e,
                 }),
-                Keep::Top(_) if least_infeasible => top[np + p].push(Ranked {
+                Keep::Top(_) if least_infeasible => top[np + p].offer(Ranked {
                     t: infeasibility(&plan.params, &e),
                     j,
                     r: batch.rows.start + i as u64,
@@ -255,9 +300,7 @@ impl Scratch {
                 _ => {}
             }
         }
-        for (i, t) in top.iter_mut().enumerate() {
-            keep_best(t, top_limit(plan, i));
-        }
+        let top: Vec<Vec<Ranked>> = top.into_iter().map(Best::into_rows).collect();
         let rows = (!self.evals.is_empty()).then(|| rows_of(plan, &self.evals, &self.ids));
         Some(Done {
             batch,
