@@ -36,9 +36,9 @@ use serde::Serialize;
 
 use super::{Assembly, Catalogue, Cylinder, Parts, Reject, Tube, RULE_MAX_GAUGE_PA};
 use crate::error::{Error, Result};
+use crate::model::Derived;
 use crate::model::{Constraint, Design, Material, Params, Placement};
 use crate::robust::{Corner, Uncertainty};
-use crate::model::Derived;
 use crate::sim::batch::{blank, evaluate_many_derived};
 use crate::sim::lockstep::{side_by_side_par, Asker};
 use crate::sim::{evaluate, Evaluation, SimOptions, Status};
@@ -264,8 +264,16 @@ const SLIP: usize = 3;
 
 /// The models of a search.
 fn models(p: &Params, opts: &SearchOptions) -> Models {
-    let corner = |c: Corner| opts.uncertainty.map_or_else(|| p.clone(), |u| u.corner_params(p, c));
-    [p.clone(), corner(Corner::Slow), corner(Corner::Far), corner(Corner::Slip)]
+    let corner = |c: Corner| {
+        opts.uncertainty
+            .map_or_else(|| p.clone(), |u| u.corner_params(p, c))
+    };
+    [
+        p.clone(),
+        corner(Corner::Slow),
+        corner(Corner::Far),
+        corner(Corner::Slip),
+    ]
 }
 
 /// One train a lockstep task asks the kernel for: the index of its model in [`Models`], the
@@ -323,7 +331,13 @@ impl<'a> Ctx<'a> {
         f: impl Fn(&Ctx<'_>, &T) -> R + Sync,
     ) -> Vec<R> {
         // The fields one by one: a context with a scheduler is not `Sync`.
-        let (p, opts, sim, tol, models) = (self.p, self.opts, self.sim, self.pressure_tol_pa, self.models);
+        let (p, opts, sim, tol, models) = (
+            self.p,
+            self.opts,
+            self.sim,
+            self.pressure_tol_pa,
+            self.models,
+        );
         side_by_side_par(
             items,
             |qs| answer(models, &sim, qs),

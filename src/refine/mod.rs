@@ -53,8 +53,8 @@
 
 pub mod candidates;
 pub mod check;
-pub mod handout;
 pub mod fiber;
+pub mod handout;
 pub mod model;
 pub mod nelder_mead;
 pub mod objective;

@@ -568,7 +568,11 @@ pub fn evaluate_many_derived(
     out: &mut [Evaluation],
 ) {
     assert_eq!(designs.len(), derived.len(), "one derived per design");
-    dispatch(KernelPath::best(), Job::new(p, designs, Some(derived), opts), out);
+    dispatch(
+        KernelPath::best(),
+        Job::new(p, designs, Some(derived), opts),
+        out,
+    );
 }
 
 /// Designs per kernel call in [`evaluate_all_into`]: the same slices whatever the number of

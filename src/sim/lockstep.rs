@@ -121,9 +121,8 @@ where
         let stack = stacks
             .pop()
             .unwrap_or_else(|| DefaultStack::new(STACK_BYTES).expect("a task stack"));
-        let body = move |yielder: &Yielder<Reply<A>, Ask<Q>>, _: Reply<A>| {
-            f(&Asker { yielder }, task)
-        };
+        let body =
+            move |yielder: &Yielder<Reply<A>, Ask<Q>>, _: Reply<A>| f(&Asker { yielder }, task);
         // SAFETY: the coroutine borrows `f` and whatever the task and the questions borrow,
         // all of which outlive this function. Every coroutine lives in `live`, a local of this
         // function, and is run to completion or dropped (which unwinds it) before the function

@@ -97,7 +97,11 @@ impl Best {
         self.rows.push(r);
         if self.rows.len() >= 2 * self.k {
             keep_best(&mut self.rows, self.k);
-            self.cutoff = self.rows.iter().max_by(|a, b| Ranked::cmp(a, b)).map(|r| (r.t, r.j));
+            self.cutoff = self
+                .rows
+                .iter()
+                .max_by(|a, b| Ranked::cmp(a, b))
+                .map(|r| (r.t, r.j));
         }
     }
 
