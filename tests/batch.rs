@@ -160,3 +160,34 @@ fn every_kernel_path_agrees_when_the_finish_line_lies_inside_the_thrust_stage() 
         check_every_path(&p, &designs, &opts, &format!("finish {finish}"));
     }
 }
+
+#[test]
+fn the_batch_kernel_with_given_derived_quantities_matches_the_scalar_kernel() {
+    use trainsweep::sim::batch::evaluate_many_derived;
+    use trainsweep::{evaluate_derived, Derived};
+    let p = Params::default();
+    let opts = SimOptions::default();
+    let designs = box_designs(&p, 300);
+    // Trains of real parts: heavier or lighter tubes, thicker walls, longer pistons.
+    let derived: Vec<Derived> = designs
+        .iter()
+        .enumerate()
+        .map(|(i, d)| {
+            let mut dv = Derived::new(&p, d);
+            let f = 0.9 + 0.02 * (i % 11) as f64;
+            dv.mass_kg *= f;
+            dv.inner_radius_m *= 0.98 + 0.002 * (i % 7) as f64;
+            dv.tank_volume_m3 *= f.sqrt();
+            dv.piston_length_m *= 1.05;
+            dv
+        })
+        .collect();
+    let mut out = vec![evaluate(&p, &Design::TABLE4, &opts); designs.len()];
+    evaluate_many_derived(&p, &designs, &derived, &opts, &mut out);
+    for ((d, dv), batch) in designs.iter().zip(&derived).zip(&out) {
+        assert_eq!(&evaluate_derived(&p, d, *dv, &opts), batch, "{d:?}");
+    }
+    // Not the model's own derived quantities: some results differ from plain evaluate.
+    let plain: Vec<Evaluation> = designs.iter().map(|d| evaluate(&p, d, &opts)).collect();
+    assert!(plain.iter().zip(&out).any(|(a, b)| a.outcome != b.outcome));
+}
