@@ -187,8 +187,13 @@ where
         .collect()
 }
 
-/// [`side_by_side`] spread over the current rayon pool: one scheduler per thread, the tasks
-/// dealt out in turn (so long and short ones mix), the results in task order.
+/// Fewest tasks per scheduler when [`side_by_side_par`] splits them: their batches should fill
+/// the widest kernel's 32 lanes (four vectors of eight), or a second thread gains little.
+pub const MIN_TASKS_PER_THREAD: usize = 32;
+
+/// [`side_by_side`] spread over the current rayon pool: one scheduler per thread (fewer when
+/// there are fewer than [`MIN_TASKS_PER_THREAD`] tasks each), the tasks dealt out in turn (so
+/// long and short ones mix), the results in task order.
 pub fn side_by_side_par<Q, A, T, R>(
     tasks: &[T],
     answer: impl Fn(&[Q]) -> Vec<A> + Sync,
@@ -199,7 +204,9 @@ where
     T: Sync,
     R: Send,
 {
-    let parts = rayon::current_num_threads().clamp(1, tasks.len().max(1));
+    let parts = rayon::current_num_threads()
+        .min(tasks.len() / MIN_TASKS_PER_THREAD)
+        .max(1);
     let mut per_part: Vec<std::vec::IntoIter<R>> = (0..parts)
         .into_par_iter()
         .map(|k| {
