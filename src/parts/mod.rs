@@ -37,8 +37,8 @@ pub use catalogue::{Catalogue, Cylinder, Pinion, Rack, ToothSize, Tube};
 pub use list::{PartRow, PartsList};
 pub use robustness::{PressureWindow, Robustness, RobustnessOptions, Sensitivity, Setting};
 pub use search::{
-    realistic_search, search, Candidate, IdealGap, Limit, RealisticTrain, SearchOptions,
-    SearchReport, SearchStats,
+    realistic_search, search, search_groups, Candidate, IdealGap, Limit, RealisticTrain,
+    SearchOptions, SearchReport, SearchStats,
 };
 
 use crate::model::{Derived, Design, Material, Params, Physical, Placement, Var};

@@ -1006,6 +1006,21 @@ pub fn search(
     })
 }
 
+/// [`search()`] of several groups at once, each a `(material, placement, ideal)`, in parallel
+/// on the current rayon pool: the results in the groups' order, the same as one at a time.
+pub fn search_groups(
+    p: &Params,
+    catalogue: &Catalogue,
+    groups: &[(Material, Placement, Option<Design>)],
+    opts: &SearchOptions,
+) -> Vec<Result<SearchReport>> {
+    use rayon::prelude::*;
+    groups
+        .par_iter()
+        .map(|(m, pl, ideal)| search(p, catalogue, *m, *pl, ideal.as_ref(), opts))
+        .collect()
+}
+
 /// The inputs every stage of one [`search()`] reads.
 struct Search<'a> {
     p: &'a Params,

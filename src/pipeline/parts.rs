@@ -84,26 +84,32 @@ pub fn parts(job: &PartsJob, obs: &dyn Observer) -> Result<PartsResult> {
         job.catalogue.counts()
     ));
     let started = Instant::now();
-    let mut searches: Vec<SearchReport> = Vec::new();
-    for &m in &job.materials {
-        for &pl in &job.placements {
+    let groups: Vec<(Material, Placement, Option<Design>)> = job
+        .materials
+        .iter()
+        .flat_map(|&m| job.placements.iter().map(move |&pl| (m, pl)))
+        .map(|(m, pl)| {
             let ideal = job
                 .ideals
                 .iter()
                 .find(|d| d.material == m && d.placement == pl);
-            let r = crate::parts::search(&job.params, &job.catalogue, m, pl, ideal, &job.options)
-                .map_err(|e| e.context(format!("searching {m}, piston {pl}")))?;
-            let result = match &r.best {
-                Some(t) => format!("best {:.4} s", t.t_finish_s()),
-                None => "none feasible".into(),
-            };
-            obs.say(&format!(
-                "{m:<16} {pl:<10} {:>6} combinations, {:>5} simulated, {:>5} feasible: \
-                 {result} ({:.2} s)",
-                r.stats.distinct, r.stats.simulated, r.stats.feasible, r.stats.elapsed_s
-            ));
-            searches.push(r);
-        }
+            (m, pl, ideal.copied())
+        })
+        .collect();
+    let found = crate::parts::search_groups(&job.params, &job.catalogue, &groups, &job.options);
+    let mut searches: Vec<SearchReport> = Vec::new();
+    for (&(m, pl, _), r) in groups.iter().zip(found) {
+        let r = r.map_err(|e| e.context(format!("searching {m}, piston {pl}")))?;
+        let result = match &r.best {
+            Some(t) => format!("best {:.4} s", t.t_finish_s()),
+            None => "none feasible".into(),
+        };
+        obs.say(&format!(
+            "{m:<16} {pl:<10} {:>6} combinations, {:>5} simulated, {:>5} feasible: \
+             {result} ({:.2} s)",
+            r.stats.distinct, r.stats.simulated, r.stats.feasible, r.stats.elapsed_s
+        ));
+        searches.push(r);
     }
     let elapsed_s = started.elapsed().as_secs_f64();
     let (winners, missing) = winners(&job.params, &job.materials, &searches);

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use super::observe::Observer;
 use super::simulate::write_design;
 use crate::error::Result;
-use crate::model::{Material, Params, Placement};
+use crate::model::{Design, Material, Params, Placement};
 use crate::parts::{Catalogue, RealisticTrain, SearchOptions, SearchReport};
 use crate::refine::{self, Nominal, RefineOptions, RefineReport};
 use crate::robust::{self, output, RobustModel, Study, StudyOptions, Uncertainty, PSI_PA};
@@ -91,8 +91,17 @@ pub fn robust(job: &RobustJob, obs: &dyn Observer) -> Result<RobustResult> {
             .map_or("none".into(), |t| format!("{t:.6} s"))
     ));
     let unc = job.uncertainty;
-    let st =
-        pool.install(|| robust::study(&job.params, &set, unc, &job.options, &nominal, &job.study))?;
+    // The robust catalogue search does not depend on the study: the two side by side.
+    let (st, searches) = pool.install(|| {
+        rayon::join(
+            || robust::study(&job.params, &set, unc, &job.options, &nominal, &job.study),
+            || match &job.catalogue {
+                Some(c) => robust_parts(&job.params, c, unc, job.options.sim, &pool),
+                None => Ok(Vec::new()),
+            },
+        )
+    });
+    let st = st?;
     obs.say(&format!(
         "robust optima ({}): {} kernel runs, {} in local checks; winner {}",
         unc.describe(),
@@ -103,10 +112,7 @@ pub fn robust(job: &RobustJob, obs: &dyn Observer) -> Result<RobustResult> {
             .and_then(|g| g.worst_t_finish_s())
             .map_or("none".into(), |t| format!("{t:.6} s worst case"))
     ));
-    let searches = match &job.catalogue {
-        Some(c) => robust_parts(&job.params, c, unc, job.options.sim, &pool)?,
-        None => Vec::new(),
-    };
+    let searches = searches?;
     let result = RobustResult {
         params: job.params.clone(),
         sim: job.options.sim,
@@ -348,20 +354,22 @@ pub(crate) fn robust_parts(
         uncertainty: Some(unc),
         ..SearchOptions::default()
     };
-    let mut out = Vec::new();
-    for m in Material::ALL {
-        for pl in Placement::ALL {
-            let r = pool
-                .install(|| crate::parts::search(params, catalogue, m, pl, None, &sopts))
-                .map_err(|e| {
-                    e.context(format!(
-                        "robust search of the catalogue for {m}, piston {pl}"
-                    ))
-                })?;
-            out.push(r);
-        }
-    }
-    Ok(out)
+    let groups: Vec<(Material, Placement, Option<Design>)> = Material::ALL
+        .into_iter()
+        .flat_map(|m| Placement::ALL.map(|pl| (m, pl, None)))
+        .collect();
+    let found = pool.install(|| crate::parts::search_groups(params, catalogue, &groups, &sopts));
+    groups
+        .iter()
+        .zip(found)
+        .map(|(&(m, pl, _), r)| {
+            r.map_err(|e| {
+                e.context(format!(
+                    "robust search of the catalogue for {m}, piston {pl}"
+                ))
+            })
+        })
+        .collect()
 }
 
 /// The fastest robust realistic train (worst case) of the searches.

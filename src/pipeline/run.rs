@@ -25,7 +25,7 @@ use super::refine::write_optima;
 use super::robust::{fastest, robust_parts, study_json, text_report, write_tradeoff};
 use crate::error::Result;
 use crate::io;
-use crate::model::{Material, Params, Placement};
+use crate::model::{Design, Material, Params, Placement};
 use crate::parts::{
     self, Catalogue, PartsList, RealisticTrain, Robustness, RobustnessOptions, SearchOptions,
     SearchReport,
@@ -331,20 +331,27 @@ fn parts_stage(
         sim,
         ..SearchOptions::default()
     };
-    let mut searches = Vec::new();
-    for m in Material::ALL {
-        for pl in Placement::ALL {
+    let groups: Vec<(Material, Placement, Option<Design>)> = Material::ALL
+        .into_iter()
+        .flat_map(|m| Placement::ALL.map(|pl| (m, pl)))
+        .map(|(m, pl)| {
             let ideal = refined
                 .groups
                 .iter()
                 .find(|g| g.material == m && g.placement == pl)
                 .and_then(|g| g.optimum())
                 .map(|e| e.design);
-            let r = parts::search(&job.params, &job.catalogue, m, pl, ideal.as_ref(), &sopts)
-                .map_err(|e| e.context(format!("searching the catalogue for {m}, piston {pl}")))?;
-            searches.push(r);
-        }
-    }
+            (m, pl, ideal)
+        })
+        .collect();
+    let found = parts::search_groups(&job.params, &job.catalogue, &groups, &sopts);
+    let searches = groups
+        .iter()
+        .zip(found)
+        .map(|(&(m, pl, _), r)| {
+            r.map_err(|e| e.context(format!("searching the catalogue for {m}, piston {pl}")))
+        })
+        .collect::<Result<Vec<SearchReport>>>()?;
     match fastest_nominal(&searches) {
         Some(r) => obs.say(&format!(
             "parts: fastest realistic train {} piston {} at {:.6} s",
@@ -368,17 +375,23 @@ fn robust_stage(
     obs: &dyn Observer,
 ) -> Result<(Study, Vec<SearchReport>)> {
     let opts = robust::default_options(sim);
-    let study = pool.install(|| {
-        robust::study(
-            &job.params,
-            set,
-            unc,
-            &opts,
-            refined,
-            &StudyOptions::default(),
+    // The robust catalogue search does not depend on the study: the two side by side.
+    let (study, searches) = pool.install(|| {
+        rayon::join(
+            || {
+                robust::study(
+                    &job.params,
+                    set,
+                    unc,
+                    &opts,
+                    refined,
+                    &StudyOptions::default(),
+                )
+            },
+            || robust_parts(&job.params, &job.catalogue, unc, sim, pool),
         )
-    })?;
-    let searches = robust_parts(&job.params, &job.catalogue, unc, sim, pool)?;
+    });
+    let (study, searches) = (study?, searches?);
     let dir = job.out.join("robust");
     io::create_dir(&dir)?;
     io::write_atomic(
