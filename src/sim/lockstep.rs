@@ -46,8 +46,31 @@ use rayon::prelude::*;
 pub const WINDOW: usize = 256;
 
 /// Stack of each task. The tasks need a few kilobytes (the kernel runs on the scheduler's own
-/// stack); pages are only touched when used.
-const STACK_BYTES: usize = 256 * 1024;
+/// stack), more in a debug build; pages are only touched when used.
+const STACK_BYTES: usize = 1024 * 1024;
+
+thread_local! {
+    /// Each thread's finished tasks' stacks, for the next tasks (mapping a stack costs more
+    /// than a short task).
+    static STACKS: std::cell::RefCell<Vec<DefaultStack>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// A stack for a new task: a pooled one, or a new mapping.
+fn take_stack() -> DefaultStack {
+    STACKS
+        .with(|s| s.borrow_mut().pop())
+        .unwrap_or_else(|| DefaultStack::new(STACK_BYTES).expect("a task stack"))
+}
+
+/// A finished task's stack back to this thread's pool (at most [`WINDOW`] kept).
+fn give_stack(stack: DefaultStack) {
+    STACKS.with(|s| {
+        let mut s = s.borrow_mut();
+        if s.len() < WINDOW {
+            s.push(stack);
+        }
+    });
+}
 
 /// What a suspended task asks for.
 enum Ask<Q> {
@@ -115,12 +138,9 @@ where
 {
     let mut results: Vec<Option<R>> = (0..tasks.len()).map(|_| None).collect();
     let mut queue = tasks.into_iter().enumerate();
-    let mut stacks: Vec<DefaultStack> = Vec::new();
     let f = &f;
-    let start = |index: usize, task: T, stacks: &mut Vec<DefaultStack>| {
-        let stack = stacks
-            .pop()
-            .unwrap_or_else(|| DefaultStack::new(STACK_BYTES).expect("a task stack"));
+    let start = |index: usize, task: T| {
+        let stack = take_stack();
         let body =
             move |yielder: &Yielder<Reply<A>, Ask<Q>>, _: Reply<A>| f(&Asker { yielder }, task);
         // SAFETY: the coroutine borrows `f` and whatever the task and the questions borrow,
@@ -136,7 +156,7 @@ where
     };
     let mut live: Vec<Live<Q, A, R>> = Vec::new();
     for (i, t) in queue.by_ref().take(WINDOW) {
-        live.push(start(i, t, &mut stacks));
+        live.push(start(i, t));
     }
     let mut questions: Vec<Q> = Vec::new();
     // (live slot, first question, how many for a batch question)
@@ -162,9 +182,9 @@ where
                     // The last task moves into slot k and is resumed next.
                     let done = live.swap_remove(k);
                     results[done.index] = Some(r);
-                    stacks.push(done.co.into_stack());
+                    give_stack(done.co.into_stack());
                     if let Some((i, t)) = queue.next() {
-                        live.push(start(i, t, &mut stacks));
+                        live.push(start(i, t));
                     }
                 }
             }
