@@ -232,8 +232,11 @@ def refine(
     as ``--check-samples``, ``--reduced-check-samples``, ``--seed``.
 
     Returns the records of ``refine --json`` (optima.json): one per material and placement,
-    with the optimum's design, ``t_finish_s`` and margins. Ctrl-C raises KeyboardInterrupt at
-    once; the stage then finishes in the background and writes nothing.
+    with the optimum's design, ``t_finish_s`` and margins. A group with no feasible design
+    reports its least infeasible one (``feasible`` False), whose ``t_finish_s`` may be the
+    smallest of all: pick the record with ``winner`` True, or filter on ``feasible``. Ctrl-C
+    raises KeyboardInterrupt at once; the stage then finishes in the background and writes
+    nothing.
     """
     _in.check_top(top)
     if not isinstance(method, str):

@@ -51,6 +51,14 @@ pub struct RunReport<'a> {
     pub robust: Option<super::robust_section::RobustSection<'a>>,
 }
 
+/// A spec's label as Markdown: its path in a code span, a "(built in)" note outside it.
+fn spec_span(label: &str) -> String {
+    match label.strip_suffix(" (built in)") {
+        Some(path) => format!("`{path}` (built in)"),
+        None => format!("`{label}`"),
+    }
+}
+
 fn secs(t: Option<f64>) -> String {
     t.map_or_else(|| "-".into(), |t| format!("{t:.6} s"))
 }
@@ -66,12 +74,17 @@ impl RunReport<'_> {
             .iter()
             .map(|(name, t)| format!("{name} {t:.1} s"))
             .collect();
+        let robust = if self.robust.is_some() {
+            ", robust design"
+        } else {
+            ""
+        };
         let _ = writeln!(
             s,
-            "Sweep `{}` ({} rows), refinement of the best {} candidates per material and \
-             placement, search of the parts catalogue. Wall time {total:.1} s ({}).\n",
-            self.spec_label,
+            "Sweep of {} rows of {}, refinement of the best {} candidates per material and \
+             placement, search of the parts catalogue{robust}. Wall time {total:.1} s ({}).\n",
             self.sweep.rows,
+            spec_span(self.spec_label),
             self.refine.top_k,
             stages.join(", ")
         );
