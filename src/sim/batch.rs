@@ -631,7 +631,9 @@ pub fn evaluate_many_with(
 fn dispatch(path: KernelPath, job: Job<'_>, out: &mut [Evaluation]) {
     assert_eq!(job.designs.len(), out.len(), "one output slot per design");
     assert!(path.is_available(), "the {path} kernel needs a CPU with it");
-    if job.opts.coast != CoastMethod::ClosedForm {
+    // One design alone leaves the vector loop's lanes idle: the scalar kernel (the same bits)
+    // is faster then.
+    if job.opts.coast != CoastMethod::ClosedForm || job.designs.len() == 1 {
         for (i, o) in out.iter_mut().enumerate() {
             *o = job.scalar(i);
         }
