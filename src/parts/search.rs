@@ -23,11 +23,13 @@
 //!    `polish_window_s` of the overall scan best (and at least the `min_polished` best) are
 //!    polished; on the embedded catalogue polishing gains at most 0.03 s, so the rest cannot
 //!    win.
-//! 5. **Re-simulate** the winner with [`Assembly::evaluate`] (the very same kernel call, so the
-//!    reported numbers are the search's) and compare it with the ideal optimum, if given.
+//! 5. **Re-simulate** the winner with [`Assembly::evaluate`] (the scalar kernel, which gives the
+//!    batch kernel's bits, so the reported numbers are the search's) and compare it with the
+//!    ideal optimum, if given.
 //!
-//! Combinations run in parallel (rayon); results are reduced in catalogue order, so the answer
-//! does not depend on the number of threads.
+//! Each combination's scan and polish is a lockstep task ([`crate::sim::lockstep`]): its trains
+//! go to the batch kernel with the other combinations'. Results are reduced in catalogue
+//! order, so the answer does not depend on the number of threads.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -36,8 +38,7 @@ use serde::Serialize;
 
 use super::{Assembly, Catalogue, Cylinder, Parts, Reject, Tube, RULE_MAX_GAUGE_PA};
 use crate::error::{Error, Result};
-use crate::model::Derived;
-use crate::model::{Constraint, Design, Material, Params, Placement};
+use crate::model::{Constraint, Derived, Design, Material, Params, Placement};
 use crate::robust::{Corner, Uncertainty};
 use crate::sim::batch::{blank, evaluate_many_derived};
 use crate::sim::lockstep::{side_by_side_par, Asker};
@@ -238,20 +239,53 @@ impl Fail {
     }
 }
 
-/// The evaluation context shared by every combination: the scan's (coarser step, looser
-/// tolerance) or the polish's, and the kernel it runs on.
+/// What one stage of the search (the scan or the polish) evaluates with: its step and
+/// root tolerance, and the models.
 #[derive(Clone, Copy)]
-struct Ctx<'a> {
+struct Setting<'a> {
     p: &'a Params,
     opts: &'a SearchOptions,
     sim: SimOptions,
     pressure_tol_pa: f64,
-    /// The robust objective's box.
-    robust: Option<Uncertainty>,
     /// The nominal parameters and the robust corners' ([`Models`]).
     models: &'a Models,
-    /// The lockstep scheduler of a task, or `None` to evaluate here, one train at a time.
-    kernel: Option<&'a Asker<'a, Query, Evaluation>>,
+}
+
+impl Setting<'_> {
+    /// `f` on every item side by side ([`side_by_side_par`]), each as a lockstep task with its
+    /// own [`Ctx`]: the same results as one at a time.
+    fn lockstep<T: Sync, R: Send>(
+        &self,
+        items: &[T],
+        f: impl Fn(&Ctx<'_>, &T) -> R + Sync,
+    ) -> Vec<R> {
+        side_by_side_par(
+            items,
+            |qs| answer(self.models, &self.sim, qs),
+            |kernel, item| {
+                let ctx = Ctx {
+                    p: self.p,
+                    opts: self.opts,
+                    pressure_tol_pa: self.pressure_tol_pa,
+                    robust: self.opts.uncertainty,
+                    models: self.models,
+                    kernel,
+                };
+                f(&ctx, item)
+            },
+        )
+    }
+}
+
+/// One combination's view of its stage: the [`Setting`]'s values and its task's scheduler.
+struct Ctx<'a> {
+    p: &'a Params,
+    opts: &'a SearchOptions,
+    pressure_tol_pa: f64,
+    /// The robust objective's box.
+    robust: Option<Uncertainty>,
+    models: &'a Models,
+    kernel: &'a Asker<'a, Query, Evaluation>,
 }
 
 /// The parameters a search evaluates with: nominal, then the slow, far and slip corners of the
@@ -278,7 +312,6 @@ fn models(p: &Params, opts: &SearchOptions) -> Models {
 
 /// One train a lockstep task asks the kernel for: the index of its model in [`Models`], the
 /// design and its derived quantities from the real parts.
-#[derive(Clone, Copy)]
 struct Query {
     model: usize,
     design: Design,
@@ -304,65 +337,15 @@ fn answer(models: &Models, sim: &SimOptions, qs: &[Query]) -> Vec<Evaluation> {
     out
 }
 
-impl<'a> Ctx<'a> {
-    fn new(
-        p: &'a Params,
-        opts: &'a SearchOptions,
-        models: &'a Models,
-        sim: SimOptions,
-        tol: f64,
-    ) -> Self {
-        Ctx {
-            p,
-            opts,
-            sim,
-            pressure_tol_pa: tol,
-            robust: opts.uncertainty,
-            models,
-            kernel: None,
-        }
-    }
-
-    /// `f` on every item side by side ([`side_by_side_par`]), each with this context on its
-    /// task's scheduler: the same results as `f(self, item)` on each.
-    fn lockstep<T: Sync, R: Send>(
-        &self,
-        items: &[T],
-        f: impl Fn(&Ctx<'_>, &T) -> R + Sync,
-    ) -> Vec<R> {
-        // The fields one by one: a context with a scheduler is not `Sync`.
-        let (p, opts, sim, tol, models) = (
-            self.p,
-            self.opts,
-            self.sim,
-            self.pressure_tol_pa,
-            self.models,
-        );
-        side_by_side_par(
-            items,
-            |qs| answer(models, &sim, qs),
-            |k, item| {
-                let ctx = Ctx {
-                    kernel: Some(k),
-                    ..Ctx::new(p, opts, models, sim, tol)
-                };
-                f(&ctx, item)
-            },
-        )
-    }
-
+impl Ctx<'_> {
     /// Train `a` with model `m` of [`Models`] at length `lt` and pressure `p0`.
     fn run(&self, m: usize, a: &Assembly, lt: f64, p0: f64, runs: &mut u64) -> Evaluation {
         *runs += 1;
-        let params = &self.models[m];
-        match self.kernel {
-            None => a.evaluate(params, lt, p0, &self.sim),
-            Some(k) => k.ask(Query {
-                model: m,
-                design: a.design(lt, p0),
-                derived: a.derived(params, lt, p0),
-            }),
-        }
+        self.kernel.ask(Query {
+            model: m,
+            design: a.design(lt, p0),
+            derived: a.derived(&self.models[m], lt, p0),
+        })
     }
 
     fn eval(&self, a: &Assembly, lt: f64, p0: f64, runs: &mut u64) -> Evaluation {
@@ -388,9 +371,8 @@ impl<'a> Ctx<'a> {
         u: &Uncertainty,
         runs: &mut u64,
     ) -> Result<Point, Fail> {
-        let (slow, far, slip) = (SLOW, FAR, SLIP);
         let run = |m: usize, p0: f64, runs: &mut u64| self.run(m, a, lt, p0, runs);
-        let far_is_slip = self.models[far] == self.models[slip];
+        let far_is_slip = self.models[FAR] == self.models[SLIP];
         let range = self.p.bounds.p0_gauge_pa;
         let two_e = 2.0 * u.gauge_error_pa;
         let floor = range.lo + two_e;
@@ -399,7 +381,7 @@ impl<'a> Ctx<'a> {
         } else {
             (range.hi, Limit::TableBound)
         };
-        let p_slip = a.derived(&self.models[slip], lt, range.lo).p0_gauge_max_pa;
+        let p_slip = a.derived(&self.models[SLIP], lt, range.lo).p0_gauge_max_pa;
         if p_slip < cap {
             cap = p_slip;
             limit = Limit::WheelSlip;
@@ -408,14 +390,14 @@ impl<'a> Ctx<'a> {
             return Err(Fail::SlipsAtLowestPressure);
         }
         let slips = |e: &Evaluation| e.violations.contains(Constraint::WheelSlip);
-        let mut e_slip = run(slip, cap, runs);
+        let mut e_slip = run(SLIP, cap, runs);
         if slips(&e_slip) {
-            let lo = run(slip, floor, runs);
+            let lo = run(SLIP, floor, runs);
             if slips(&lo) {
                 return Err(Fail::SlipsAtLowestPressure);
             }
             let (pp, ee) = bisect_edge(floor, lo, cap, self.pressure_tol_pa, |x| {
-                let e = run(slip, x, runs);
+                let e = run(SLIP, x, runs);
                 (!slips(&e), e)
             });
             (cap, e_slip, limit) = (pp, ee, Limit::WheelSlip);
@@ -424,10 +406,10 @@ impl<'a> Ctx<'a> {
         let mut e_far = if far_is_slip {
             e_slip
         } else {
-            run(far, cap, runs)
+            run(FAR, cap, runs)
         };
         if e_far.outcome.x_stop_m > target {
-            let lo = run(far, floor, runs);
+            let lo = run(FAR, floor, runs);
             if lo.outcome.x_stop_m > target {
                 return Err(Fail::OvershootsAtLowestPressure);
             }
@@ -436,13 +418,13 @@ impl<'a> Ctx<'a> {
                 (cap, e_far.outcome.x_stop_m - target),
                 self.pressure_tol_pa,
                 |x| {
-                    let e = run(far, x, runs);
+                    let e = run(FAR, x, runs);
                     (e.outcome.x_stop_m - target, e)
                 },
             );
             (cap, e_far, limit) = (pp, ee, Limit::TrackEnd);
         }
-        let e_slow = run(slow, cap - two_e, runs);
+        let e_slow = run(SLOW, cap - two_e, runs);
         if e_slow.outcome.status != Status::Ok || e_slow.outcome.x_stop_m < self.p.finish_line_m {
             return Err(Fail::NoFinish);
         }
@@ -450,7 +432,7 @@ impl<'a> Ctx<'a> {
         let e_slip = if far_is_slip {
             e_far
         } else {
-            run(slip, cap, runs)
+            run(SLIP, cap, runs)
         };
         match (
             ok(&e_slow) && ok(&e_far) && ok(&e_slip),
@@ -1007,17 +989,24 @@ pub fn search(
 }
 
 /// [`search()`] of several groups at once, each a `(material, placement, ideal)`, in parallel
-/// on the current rayon pool: the results in the groups' order, the same as one at a time.
+/// on the current rayon pool: the reports in the groups' order, the same as one at a time. An
+/// error names its group after `what` ("searching the catalogue for pvc, piston behind").
 pub fn search_groups(
     p: &Params,
     catalogue: &Catalogue,
     groups: &[(Material, Placement, Option<Design>)],
     opts: &SearchOptions,
-) -> Vec<Result<SearchReport>> {
+    what: &str,
+) -> Result<Vec<SearchReport>> {
     use rayon::prelude::*;
     groups
         .par_iter()
-        .map(|(m, pl, ideal)| search(p, catalogue, *m, *pl, ideal.as_ref(), opts))
+        .map(|(m, pl, ideal)| {
+            search(p, catalogue, *m, *pl, ideal.as_ref(), opts)
+                .map_err(|e| e.context(format!("{what} {m}, piston {pl}")))
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
         .collect()
 }
 
@@ -1143,8 +1132,14 @@ impl Search<'_> {
             ..opts.sim
         };
         let models = models(self.p, opts);
-        let ctx = Ctx::new(self.p, opts, &models, sim, opts.scan_pressure_tol_pa);
-        let scans: Vec<ScanResult> = ctx.lockstep(combos, |ctx, c| scan(ctx, &c.assembly));
+        let setting = Setting {
+            p: self.p,
+            opts,
+            sim,
+            pressure_tol_pa: opts.scan_pressure_tol_pa,
+            models: &models,
+        };
+        let scans: Vec<ScanResult> = setting.lockstep(combos, |ctx, c| scan(ctx, &c.assembly));
         stats.kernel_runs += scans.iter().map(|s| s.runs).sum::<u64>();
         for s in &scans {
             match (&s.best, s.fail) {
@@ -1189,12 +1184,19 @@ impl Search<'_> {
         };
         stats.polished = polish_set.len();
         let models = models(self.p, opts);
-        let ctx = Ctx::new(self.p, opts, &models, opts.sim, opts.pressure_tol_pa);
-        let polished: Vec<(usize, Option<Point>, u64)> = ctx.lockstep(&polish_set, |ctx, &i| {
-            let start = scans[i].best.expect("feasible");
-            let (pt, runs) = polish(ctx, &combos[i].assembly, start);
-            (i, pt, runs)
-        });
+        let setting = Setting {
+            p: self.p,
+            opts,
+            sim: opts.sim,
+            pressure_tol_pa: opts.pressure_tol_pa,
+            models: &models,
+        };
+        let polished: Vec<(usize, Option<Point>, u64)> =
+            setting.lockstep(&polish_set, |ctx, &i| {
+                let start = scans[i].best.expect("feasible");
+                let (pt, runs) = polish(ctx, &combos[i].assembly, start);
+                (i, pt, runs)
+            });
         stats.kernel_runs += polished.iter().map(|x| x.2).sum::<u64>();
         polished.into_iter().map(|(i, pt, _)| (i, pt)).collect()
     }

@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::model::{Design, Material, Params};
 use crate::sim::batch::evaluate_all_into;
-use crate::sim::{evaluate, Evaluation, Outcome, SimOptions};
+use crate::sim::{Evaluation, Outcome, SimOptions};
 use crate::store;
 use crate::sweep::with_outcome;
 
@@ -103,7 +103,7 @@ impl Runs {
         stopped: &dyn Fn(usize) -> Result<()>,
     ) -> Result<Self> {
         let (firsts, slot) = distinct_points(rows, design)?;
-        let filler = evaluate(params, &Design::TABLE4, sim);
+        let filler = crate::sim::batch::blank();
         let mut outcomes = Vec::with_capacity(firsts.len());
         let mut evals = vec![filler; BATCH_ROWS.min(firsts.len())];
         let mut points = Vec::with_capacity(BATCH_ROWS.min(firsts.len()));
@@ -254,6 +254,7 @@ fn result_batch(evals: &[Evaluation]) -> Result<RecordBatch> {
 mod tests {
     use super::*;
     use crate::model::Placement;
+    use crate::sim::evaluate;
     use crate::sim::study::box_designs;
 
     /// Rows with repeated points (the same point with both placements, and exact repeats)

@@ -96,10 +96,14 @@ pub fn parts(job: &PartsJob, obs: &dyn Observer) -> Result<PartsResult> {
             (m, pl, ideal.copied())
         })
         .collect();
-    let found = crate::parts::search_groups(&job.params, &job.catalogue, &groups, &job.options);
-    let mut searches: Vec<SearchReport> = Vec::new();
-    for (&(m, pl, _), r) in groups.iter().zip(found) {
-        let r = r.map_err(|e| e.context(format!("searching {m}, piston {pl}")))?;
+    let searches = crate::parts::search_groups(
+        &job.params,
+        &job.catalogue,
+        &groups,
+        &job.options,
+        "searching",
+    )?;
+    for (&(m, pl, _), r) in groups.iter().zip(&searches) {
         let result = match &r.best {
             Some(t) => format!("best {:.4} s", t.t_finish_s()),
             None => "none feasible".into(),
@@ -109,7 +113,6 @@ pub fn parts(job: &PartsJob, obs: &dyn Observer) -> Result<PartsResult> {
              {result} ({:.2} s)",
             r.stats.distinct, r.stats.simulated, r.stats.feasible, r.stats.elapsed_s
         ));
-        searches.push(r);
     }
     let elapsed_s = started.elapsed().as_secs_f64();
     let (winners, missing) = winners(&job.params, &job.materials, &searches);

@@ -358,18 +358,15 @@ pub(crate) fn robust_parts(
         .into_iter()
         .flat_map(|m| Placement::ALL.map(|pl| (m, pl, None)))
         .collect();
-    let found = pool.install(|| crate::parts::search_groups(params, catalogue, &groups, &sopts));
-    groups
-        .iter()
-        .zip(found)
-        .map(|(&(m, pl, _), r)| {
-            r.map_err(|e| {
-                e.context(format!(
-                    "robust search of the catalogue for {m}, piston {pl}"
-                ))
-            })
-        })
-        .collect()
+    pool.install(|| {
+        crate::parts::search_groups(
+            params,
+            catalogue,
+            &groups,
+            &sopts,
+            "robust search of the catalogue for",
+        )
+    })
 }
 
 /// The fastest robust realistic train (worst case) of the searches.

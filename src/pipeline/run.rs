@@ -344,14 +344,13 @@ fn parts_stage(
             (m, pl, ideal)
         })
         .collect();
-    let found = parts::search_groups(&job.params, &job.catalogue, &groups, &sopts);
-    let searches = groups
-        .iter()
-        .zip(found)
-        .map(|(&(m, pl, _), r)| {
-            r.map_err(|e| e.context(format!("searching the catalogue for {m}, piston {pl}")))
-        })
-        .collect::<Result<Vec<SearchReport>>>()?;
+    let searches = parts::search_groups(
+        &job.params,
+        &job.catalogue,
+        &groups,
+        &sopts,
+        "searching the catalogue for",
+    )?;
     match fastest_nominal(&searches) {
         Some(r) => obs.say(&format!(
             "parts: fastest realistic train {} piston {} at {:.6} s",

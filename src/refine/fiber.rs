@@ -39,6 +39,8 @@ impl<M: Model + ?Sized> Model for Fiber<'_, M> {
     }
 
     fn evaluate(&self, design: &Design, sim: &SimOptions) -> Evaluation {
+        // Other options than the scheduler's (no caller does this) run here, on the task's
+        // stack, one at a time.
         if *sim != self.sim {
             return self.model.evaluate(design, sim);
         }

@@ -755,6 +755,10 @@ fn cross_seeds<M: Model + Sync + ?Sized>(
 /// Level of the exploration corners in unit coordinates (and 1 minus it).
 pub const EXPLORE_LEVEL: f64 = 0.1;
 
+/// The exploration corners of each group: the corners of the box of the five non-pressure
+/// variables.
+const EXPLORE_CORNERS: u64 = 1 << REDUCED_VARS.len();
+
 /// Iteration limit of the short Nelder-Mead run that screens each exploration corner.
 pub const EXPLORE_SCREEN_ITERS: u64 = 120;
 
@@ -808,7 +812,7 @@ fn explore_groups<M: Model + Sync + ?Sized>(
         ..opts.nm
     };
     let runs: Vec<(usize, u64)> = (0..groups.len())
-        .flat_map(|g| (0..32u64).map(move |i| (g, i)))
+        .flat_map(|g| (0..EXPLORE_CORNERS).map(move |i| (g, i)))
         .collect();
     let ends: Vec<Option<ScreenEnd>> = lockstep(m, &opts.sim, &runs, |f, &(g, i)| {
         let space = Space::new(p, groups[g].0, groups[g].1);
@@ -829,7 +833,7 @@ fn explore_groups<M: Model + Sync + ?Sized>(
         Some((r.cost, i, r.x, evals.get()))
     });
     let per_group: Vec<(Space, Vec<ScreenEnd>)> = ends
-        .chunks(32)
+        .chunks(EXPLORE_CORNERS as usize)
         .zip(groups)
         .map(|(ends, &(mat, pl))| {
             (
@@ -1028,8 +1032,7 @@ fn finish_group<M: Model + Sync + ?Sized>(
         };
         check_restarts += 1;
         let start = Candidate::from_evaluation(p, &faster, Source::CheckRestart);
-        let mut again = lockstep(m, &opts.sim, &[start], |f, s| refine_one_for(f, s, opts));
-        refined.push(again.pop().expect("one result")?);
+        refined.push(refine_one_for(m, &start, opts)?);
         (best, closest_miss) = pick(p, &refined);
     }
     let active = best.map_or_else(Vec::new, |i| active_constraints(p, &refined[i].eval));

@@ -7,14 +7,14 @@
 //! - the parameters whose bounds and scales define the search space ([`Model::params`]): the
 //!   unit box, the active bounds, the margin scales of the penalty;
 //! - the evaluation of one design ([`Model::evaluate`]) and of many ([`Model::evaluate_many`],
-//!   the sweep kernel's batch entry point for the local check);
+//!   the batch kernel's entry point: the local check and every lockstep batch);
 //! - the closed-form wheel-slip limit on the design's pressure ([`Model::slip_limit`]), the
 //!   first guess of the pressure root find;
 //! - how many kernel runs one evaluation costs ([`Model::runs_per_eval`]), for the counters.
 //!
 //! The stages that work in parallel ask for `M: Model + Sync`; inside them every search runs
-//! as a [`lockstep`](crate::sim::lockstep) task, whose model (a [`Fiber`](super::fiber::Fiber)) batches its evaluations
-//! with the other tasks'.
+//! as a [`lockstep`](crate::sim::lockstep) task, whose model (a
+//! [`Fiber`](super::fiber::Fiber)) batches its evaluations with the other tasks'.
 //!
 //! An evaluation must keep the meaning the optimiser relies on: margins positive or zero when
 //! satisfied, `outcome.t_finish_s` the time to minimise, and, for fixed other variables, the

@@ -613,7 +613,8 @@ pub fn evaluate_all_into(
         .for_each(|(d, o)| evaluate_many(p, d, opts, o));
 }
 
-/// [`evaluate_many`] on a given path (for tests and benchmarks).
+/// [`evaluate_many`] on a given path (for tests and benchmarks). A single design runs through
+/// the scalar kernel whatever the path (the same bits).
 ///
 /// # Panics
 /// When `path` is not available on this CPU, or `out` is not as long as `designs`.

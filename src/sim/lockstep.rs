@@ -13,8 +13,9 @@
 //! The tasks stay plain sequential code. A task gets the same answers in the same order as it
 //! would alone, and the batch kernel gives the same bits as the scalar one (`tests/batch.rs`),
 //! so every result is exactly that of running the task alone, for any batch and any number of
-//! threads. A task must not start rayon work of its own (nothing that can run one is handed an
-//! [`Asker`], which is not `Sync`).
+//! threads. A task must not start rayon work of its own: while it waited, rayon could run other
+//! jobs on the task's small stack, or block the thread that has to resume the other tasks.
+//! Nothing that can start rayon work is handed an [`Asker`], which is not `Sync`.
 //!
 //! ```
 //! use trainsweep::sim::lockstep::side_by_side;
@@ -127,7 +128,8 @@ struct Live<Q, A, R> {
 /// At most [`WINDOW`] tasks are live at once; a new one starts as soon as one finishes.
 ///
 /// # Panics
-/// When a task panics (the others are unwound), or `answer` returns the wrong number.
+/// When a task or `answer` panics (the other tasks are unwound), or `answer` returns the wrong
+/// number of answers.
 pub fn side_by_side<Q, A, T, R>(
     tasks: Vec<T>,
     mut answer: impl FnMut(&[Q]) -> Vec<A>,

@@ -11,7 +11,7 @@ use super::plan::Plan;
 use super::spec::{Compression, Keep};
 use super::with_placement;
 use crate::model::Design;
-use crate::sim::{evaluate, evaluate_many};
+use crate::sim::evaluate_many;
 
 /// Bytes per row of a file that keeps every row, zstd at a fast (negative) level, the default.
 /// Measured on this project's 2-core reference machine: `sweeps/default.toml` (28,000,000
@@ -75,7 +75,7 @@ pub fn bytes_per_row(keep: Keep, compression: Compression) -> f64 {
 pub fn pilot_feasible_rates(plan: &Plan) -> Vec<Vec<f64>> {
     let n = plan.designs().min(PILOT_POINTS);
     let placements = &plan.spec.placements;
-    let filler = evaluate(&plan.params, &Design::TABLE4, &plan.sim);
+    let filler = crate::sim::batch::blank();
     plan.spec
         .materials
         .iter()

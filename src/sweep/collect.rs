@@ -19,7 +19,7 @@ use super::progress::Reporter;
 use super::schedule::{Gate, Schedule};
 use super::spec::Keep;
 use super::summary::{self, Group};
-use super::worker::{keep_best, top_limit, Done, Ranked};
+use super::worker::{top_limit, Best, Done, Ranked};
 use crate::error::{Error, Result};
 use crate::sim::Evaluation;
 use crate::store::{self, dataset, ChunkWriter, Encoders, PendingFile};
@@ -57,12 +57,8 @@ fn chunk_metadata(plan: &Plan, chunk: &Chunk) -> Vec<KeyValue> {
 
 /// The rows a chunk keeps with `keep = "top"` (its best per placement, and its least
 /// infeasible ones when `infeasible_k` is set), in row order.
-fn top_rows(plan: &Plan, top: &mut [Vec<Ranked>]) -> Option<RecordBatch> {
-    let mut all: Vec<Ranked> = Vec::new();
-    for (i, t) in top.iter_mut().enumerate() {
-        keep_best(t, top_limit(plan, i));
-        all.append(t);
-    }
+fn top_rows(plan: &Plan, top: Vec<Best>) -> Option<RecordBatch> {
+    let mut all: Vec<Ranked> = top.into_iter().flat_map(Best::into_rows).collect();
     all.sort_unstable_by_key(|r| r.r);
     let evals: Vec<Evaluation> = all.iter().map(|r| r.e).collect();
     let ids: Vec<u64> = all.iter().map(|r| r.j).collect();
@@ -90,7 +86,12 @@ pub(crate) fn writer(
     let mut file: Option<ChunkWriter> = None;
     let mut pending_file: Option<PendingFile> = None;
     let mut chunk_groups: Vec<Group> = Vec::new();
-    let mut chunk_top: Vec<Vec<Ranked>> = vec![Vec::new(); 2 * placements.len()];
+    let new_top = || -> Vec<Best> {
+        (0..2 * placements.len())
+            .map(|i| Best::new(top_limit(plan, i)))
+            .collect()
+    };
+    let mut chunk_top: Vec<Best> = new_top();
     let mut run = || -> Result<()> {
         while let Ok(done) = rx.recv() {
             pending.insert(done.batch.id, done);
@@ -122,15 +123,12 @@ pub(crate) fn writer(
                     g.merge(d);
                 }
                 if let Keep::Top(_) = plan.spec.output.keep {
-                    for (i, (t, d)) in chunk_top.iter_mut().zip(done.top).enumerate() {
-                        t.extend(d);
-                        let k = top_limit(plan, i);
-                        if t.len() > 2 * k.max(1) {
-                            keep_best(t, k);
-                        }
+                    for (t, d) in chunk_top.iter_mut().zip(done.top) {
+                        d.into_iter().for_each(|r| t.offer(r));
                     }
                     if batch.last_in_chunk {
-                        if let Some(rows) = top_rows(plan, &mut chunk_top) {
+                        let lists = std::mem::replace(&mut chunk_top, new_top());
+                        if let Some(rows) = top_rows(plan, lists) {
                             w.write(&rows)?;
                         }
                     }

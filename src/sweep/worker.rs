@@ -14,7 +14,7 @@ use super::screen::{screen, MAX_PLACEMENTS};
 use super::spec::Keep;
 use super::summary::Group;
 use crate::model::{violation_of, Derived, Design, Margins, Params, Placement, Violations};
-use crate::sim::{evaluate, evaluate_many, finish_evaluation, Evaluation, Outcome, Status};
+use crate::sim::{evaluate_many, finish_evaluation, Evaluation, Outcome, Status};
 use crate::store;
 
 /// A kept row of `keep = "top"`, ranked by (finish time, design point), or for the least
@@ -55,7 +55,7 @@ fn infeasibility(p: &Params, e: &Evaluation) -> f64 {
 }
 
 /// Keeps the `k` best of `v`.
-pub(crate) fn keep_best(v: &mut Vec<Ranked>, k: usize) {
+fn keep_best(v: &mut Vec<Ranked>, k: usize) {
     if v.len() > k {
         v.select_nth_unstable_by(k, Ranked::cmp);
         v.truncate(k);
@@ -66,7 +66,7 @@ pub(crate) fn keep_best(v: &mut Vec<Ranked>, k: usize) {
 /// rows pile up to `2 k`, are trimmed to the `k` best, and a row behind the worst of the last
 /// trim is not taken at all (`k` rows are already better). [`Best::into_rows`] gives the rows
 /// that keeping every row and then [`keep_best`] gives.
-struct Best {
+pub(crate) struct Best {
     k: usize,
     rows: Vec<Ranked>,
     /// `(t, j)` of the worst row of the last trim.
@@ -74,7 +74,7 @@ struct Best {
 }
 
 impl Best {
-    fn new(k: usize) -> Self {
+    pub(crate) fn new(k: usize) -> Self {
         Best {
             k,
             rows: Vec::new(),
@@ -90,7 +90,7 @@ impl Best {
                 .is_none_or(|(ct, cj)| t.total_cmp(&ct).then(j.cmp(&cj)).is_lt())
     }
 
-    fn offer(&mut self, r: Ranked) {
+    pub(crate) fn offer(&mut self, r: Ranked) {
         if !self.wants(r.t, r.j) {
             return;
         }
@@ -105,7 +105,7 @@ impl Best {
         }
     }
 
-    fn into_rows(mut self) -> Vec<Ranked> {
+    pub(crate) fn into_rows(mut self) -> Vec<Ranked> {
         keep_best(&mut self.rows, self.k);
         self.rows
     }
@@ -195,7 +195,7 @@ impl Scratch {
             point_evals: Vec::with_capacity(n),
             evals: Vec::with_capacity(n),
             ids: Vec::with_capacity(n),
-            filler: evaluate(&plan.params, &Design::TABLE4, &plan.sim),
+            filler: crate::sim::batch::blank(),
         }
     }
 
@@ -369,7 +369,7 @@ mod tests {
     use super::*;
     use crate::model::{Bounds, Material};
     use crate::sample::Lhs;
-    use crate::sim::SimOptions;
+    use crate::sim::{evaluate, SimOptions};
 
     #[test]
     fn switching_the_placement_gives_exactly_what_evaluate_gives() {
