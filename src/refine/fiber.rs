@@ -113,7 +113,48 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::refine::Nominal;
+    use crate::model::{Material, Placement};
+    use crate::refine::{
+        polish_refined_for, search_one, Candidate, Nominal, RefineOptions, Source,
+    };
+
+    #[test]
+    fn whole_searches_side_by_side_end_exactly_where_they_end_alone() {
+        let p = Params::default();
+        let opts = RefineOptions::default();
+        let m = Nominal(&p);
+        let starts: Vec<Candidate> = [
+            (Material::Pvc, Placement::Behind, 0.2),
+            (Material::GalvanizedSteel, Placement::Behind, 0.35),
+            (Material::Titanium, Placement::Underneath, 0.25),
+        ]
+        .into_iter()
+        .map(|(material, placement, stroke_m)| {
+            let d = Design {
+                material,
+                placement,
+                stroke_m,
+                tank_radius_m: 0.09,
+                gear_radius_m: 0.003,
+                ..Design::TABLE4
+            };
+            Candidate::from_evaluation(&p, &m.evaluate(&d, &opts.sim), Source::Given)
+        })
+        .collect();
+        let alone = |c: &Candidate| {
+            let mut r = search_one(&m, c, &opts).unwrap();
+            polish_refined_for(&m, &mut r, &opts);
+            r
+        };
+        let side_by_side = lockstep(&m, &opts.sim, &starts, |f, c| {
+            let mut r = search_one(f, c, &opts).unwrap();
+            polish_refined_for(f, &mut r, &opts);
+            r
+        });
+        for (r, c) in side_by_side.iter().zip(&starts) {
+            assert_eq!(*r, alone(c), "the same search, evaluation for evaluation");
+        }
+    }
 
     #[test]
     fn a_batch_request_and_single_ones_mix() {
