@@ -267,7 +267,6 @@ impl Setting<'_> {
                     p: self.p,
                     opts: self.opts,
                     pressure_tol_pa: self.pressure_tol_pa,
-                    robust: self.opts.uncertainty,
                     models: self.models,
                     kernel,
                 };
@@ -282,8 +281,6 @@ struct Ctx<'a> {
     p: &'a Params,
     opts: &'a SearchOptions,
     pressure_tol_pa: f64,
-    /// The robust objective's box.
-    robust: Option<Uncertainty>,
     models: &'a Models,
     kernel: &'a Asker<'a, Query, Evaluation>,
 }
@@ -354,7 +351,7 @@ impl Ctx<'_> {
 
     /// The best pressure at length `lt` under the search's objective.
     fn best_pressure(&self, a: &Assembly, lt: f64, runs: &mut u64) -> Result<Point, Fail> {
-        match &self.robust {
+        match &self.opts.uncertainty {
             None => self.nominal_best_pressure(a, lt, runs),
             Some(u) => self.robust_best_pressure(a, lt, u, runs),
         }
@@ -1005,6 +1002,8 @@ pub fn search_groups(
             search(p, catalogue, *m, *pl, ideal.as_ref(), opts)
                 .map_err(|e| e.context(format!("{what} {m}, piston {pl}")))
         })
+        // Every group's result first, then the first error in the groups' order (collecting
+        // into a `Result` at once would report whichever failed first in time).
         .collect::<Vec<_>>()
         .into_iter()
         .collect()

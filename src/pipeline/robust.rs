@@ -15,7 +15,7 @@ use super::simulate::write_design;
 use crate::error::Result;
 use crate::model::{Design, Material, Params, Placement};
 use crate::parts::{Catalogue, RealisticTrain, SearchOptions, SearchReport};
-use crate::refine::{self, Nominal, RefineOptions, RefineReport};
+use crate::refine::{self, CandidateSet, Nominal, RefineOptions, RefineReport};
 use crate::robust::{self, output, RobustModel, Study, StudyOptions, Uncertainty, PSI_PA};
 use crate::sim::{record, SimOptions};
 use crate::{io, report};
@@ -91,17 +91,16 @@ pub fn robust(job: &RobustJob, obs: &dyn Observer) -> Result<RobustResult> {
             .map_or("none".into(), |t| format!("{t:.6} s"))
     ));
     let unc = job.uncertainty;
-    // The robust catalogue search does not depend on the study: the two side by side.
-    let (st, searches) = pool.install(|| {
-        rayon::join(
-            || robust::study(&job.params, &set, unc, &job.options, &nominal, &job.study),
-            || match &job.catalogue {
-                Some(c) => robust_parts(&job.params, c, unc, job.options.sim, &pool),
-                None => Ok(Vec::new()),
-            },
-        )
-    });
-    let st = st?;
+    let (st, searches) = study_and_parts(
+        &job.params,
+        &set,
+        unc,
+        &job.options,
+        &nominal,
+        &job.study,
+        job.catalogue.as_ref(),
+        &pool,
+    )?;
     obs.say(&format!(
         "robust optima ({}): {} kernel runs, {} in local checks; winner {}",
         unc.describe(),
@@ -112,7 +111,6 @@ pub fn robust(job: &RobustJob, obs: &dyn Observer) -> Result<RobustResult> {
             .and_then(|g| g.worst_t_finish_s())
             .map_or("none".into(), |t| format!("{t:.6} s worst case"))
     ));
-    let searches = searches?;
     let result = RobustResult {
         params: job.params.clone(),
         sim: job.options.sim,
@@ -338,6 +336,31 @@ pub(crate) fn write_tradeoff(dir: &Path, st: &Study) -> Result<()> {
         &dir.join("tradeoff.svg"),
     )?;
     Ok(())
+}
+
+/// The robust study and, with a catalogue, the robust catalogue search ([`robust_parts`])
+/// beside it on `pool` (it does not depend on the study).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn study_and_parts(
+    params: &Params,
+    set: &CandidateSet,
+    unc: Uncertainty,
+    opts: &RefineOptions,
+    nominal: &RefineReport,
+    so: &StudyOptions,
+    catalogue: Option<&Catalogue>,
+    pool: &rayon::ThreadPool,
+) -> Result<(Study, Vec<SearchReport>)> {
+    let (study, searches) = pool.install(|| {
+        rayon::join(
+            || robust::study(params, set, unc, opts, nominal, so),
+            || match catalogue {
+                Some(c) => robust_parts(params, c, unc, opts.sim, pool),
+                None => Ok(Vec::new()),
+            },
+        )
+    });
+    Ok((study?, searches?))
 }
 
 /// The robust realistic train of every material and placement: the parts search with the

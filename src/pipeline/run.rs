@@ -22,7 +22,7 @@ use serde_json::{json, Value};
 
 use super::observe::Observer;
 use super::refine::write_optima;
-use super::robust::{fastest, robust_parts, study_json, text_report, write_tradeoff};
+use super::robust::{fastest, study_and_parts, study_json, text_report, write_tradeoff};
 use crate::error::Result;
 use crate::io;
 use crate::model::{Design, Material, Params, Placement};
@@ -374,23 +374,16 @@ fn robust_stage(
     obs: &dyn Observer,
 ) -> Result<(Study, Vec<SearchReport>)> {
     let opts = robust::default_options(sim);
-    // The robust catalogue search does not depend on the study: the two side by side.
-    let (study, searches) = pool.install(|| {
-        rayon::join(
-            || {
-                robust::study(
-                    &job.params,
-                    set,
-                    unc,
-                    &opts,
-                    refined,
-                    &StudyOptions::default(),
-                )
-            },
-            || robust_parts(&job.params, &job.catalogue, unc, sim, pool),
-        )
-    });
-    let (study, searches) = (study?, searches?);
+    let (study, searches) = study_and_parts(
+        &job.params,
+        set,
+        unc,
+        &opts,
+        refined,
+        &StudyOptions::default(),
+        Some(&job.catalogue),
+        pool,
+    )?;
     let dir = job.out.join("robust");
     io::create_dir(&dir)?;
     io::write_atomic(

@@ -832,34 +832,33 @@ fn explore_groups<M: Model + Sync + ?Sized>(
         let r = minimize_unit_box(cost, &u0, &screen).ok()?;
         Some((r.cost, i, r.x, evals.get()))
     });
+    // Each group's ends, cheapest first (ties by corner).
     let per_group: Vec<(Space, Vec<ScreenEnd>)> = ends
         .chunks(EXPLORE_CORNERS as usize)
         .zip(groups)
         .map(|(ends, &(mat, pl))| {
-            (
-                Space::new(p, mat, pl),
-                ends.iter().flatten().cloned().collect(),
-            )
+            let mut ends: Vec<ScreenEnd> = ends.iter().flatten().cloned().collect();
+            ends.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            (Space::new(p, mat, pl), ends)
         })
         .collect();
     lockstep(m, &opts.sim, &per_group, |f, (space, ends)| {
-        pick_ends(f, space, ends.clone(), opts)
+        pick_ends(f, space, ends, opts)
     })
 }
 
-/// The `opts.explore` best distinct screening ends of one group, as starts, and the kernel
-/// runs used (the screening's and the starts' own).
+/// The `opts.explore` best distinct screening ends of one group (`ends`, cheapest first), as
+/// starts, and the kernel runs used (the screening's and the starts' own).
 fn pick_ends<M: Model + ?Sized>(
     m: &M,
     space: &Space,
-    mut ends: Vec<ScreenEnd>,
+    ends: &[ScreenEnd],
     opts: &RefineOptions,
 ) -> (Vec<Candidate>, u64) {
     let mut evals: u64 = ends.iter().map(|e| e.3).sum();
-    ends.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     let mut kept: Vec<&[f64]> = Vec::new();
     let mut out = Vec::new();
-    for (_, i, u, _) in &ends {
+    for (_, i, u, _) in ends {
         if out.len() >= opts.explore {
             break;
         }

@@ -21,9 +21,9 @@
 //! The physics is not written here: the equations ([`super::ode`]) and the events
 //! ([`super::events`]) are generic over the lane type, and the scalar kernel runs them on
 //! `f64`. Every path therefore computes the scalar kernel's operations in the same order, with
-//! no fused multiply-add and no approximate reciprocal ([`super::simd`]), and the results are bit-identical to
-//! [`evaluate`](super::evaluate) on each design, on every code path (`tests/batch.rs` checks
-//! every field of every design on each path this CPU can run).
+//! no fused multiply-add and no approximate reciprocal ([`super::simd`]), and the results are
+//! bit-identical to [`evaluate`](super::evaluate) on each design, on every code path
+//! (`tests/batch.rs` checks every field of every design on each path this CPU can run).
 //!
 //! The path is chosen at run time ([`KernelPath::best`]): the widest instruction set the CPU
 //! has (or the one `TRAINSWEEP_KERNEL` names), so one binary runs on any x86-64 (and, through
@@ -591,10 +591,7 @@ pub const SLICE: usize = 256;
 /// assert_eq!(all[599], evaluate(&p, &Design::TABLE4, &opts));
 /// ```
 pub fn evaluate_all(p: &Params, designs: &[Design], opts: &SimOptions) -> Vec<Evaluation> {
-    let Some(first) = designs.first() else {
-        return Vec::new();
-    };
-    let mut out = vec![super::evaluate(p, first, opts); designs.len()];
+    let mut out = vec![blank(); designs.len()];
     evaluate_all_into(p, designs, opts, &mut out);
     out
 }

@@ -38,6 +38,8 @@
 //! assert!(found.iter().all(|&p0| p0 < Design::TABLE4.p0_gauge_pa));
 //! ```
 
+use std::cell::RefCell;
+
 use corosensei::stack::DefaultStack;
 use corosensei::{Coroutine, CoroutineResult, Yielder};
 use rayon::prelude::*;
@@ -53,7 +55,7 @@ const STACK_BYTES: usize = 1024 * 1024;
 thread_local! {
     /// Each thread's finished tasks' stacks, for the next tasks (mapping a stack costs more
     /// than a short task).
-    static STACKS: std::cell::RefCell<Vec<DefaultStack>> = const { std::cell::RefCell::new(Vec::new()) };
+    static STACKS: RefCell<Vec<DefaultStack>> = const { RefCell::new(Vec::new()) };
 }
 
 /// A stack for a new task: a pooled one, or a new mapping.
@@ -134,10 +136,7 @@ pub fn side_by_side<Q, A, T, R>(
     tasks: Vec<T>,
     mut answer: impl FnMut(&[Q]) -> Vec<A>,
     f: impl Fn(&Asker<'_, Q, A>, T) -> R,
-) -> Vec<R>
-where
-    A: Clone,
-{
+) -> Vec<R> {
     let mut results: Vec<Option<R>> = (0..tasks.len()).map(|_| None).collect();
     let mut queue = tasks.into_iter().enumerate();
     let f = &f;
@@ -161,8 +160,8 @@ where
         live.push(start(i, t));
     }
     let mut questions: Vec<Q> = Vec::new();
-    // (live slot, first question, how many for a batch question)
-    let mut askers: Vec<(usize, usize, Option<usize>)> = Vec::new();
+    // Who asked, in the questions' order: (live slot, how many for a batch question).
+    let mut askers: Vec<(usize, Option<usize>)> = Vec::new();
     while !live.is_empty() {
         questions.clear();
         askers.clear();
@@ -171,12 +170,12 @@ where
             let reply = std::mem::replace(&mut live[k].reply, Reply::Start);
             match live[k].co.resume(reply) {
                 CoroutineResult::Yield(Ask::One(q)) => {
-                    askers.push((k, questions.len(), None));
+                    askers.push((k, None));
                     questions.push(q);
                     k += 1;
                 }
                 CoroutineResult::Yield(Ask::Many(qs)) => {
-                    askers.push((k, questions.len(), Some(qs.len())));
+                    askers.push((k, Some(qs.len())));
                     questions.extend(qs);
                     k += 1;
                 }
@@ -196,10 +195,11 @@ where
         }
         let answers = answer(&questions);
         assert_eq!(answers.len(), questions.len(), "one answer per question");
-        for &(k, first, many) in &askers {
+        let mut answers = answers.into_iter();
+        for &(k, many) in &askers {
             live[k].reply = match many {
-                None => Reply::One(answers[first].clone()),
-                Some(n) => Reply::Many(answers[first..first + n].to_vec()),
+                None => Reply::One(answers.next().expect("counted above")),
+                Some(n) => Reply::Many(answers.by_ref().take(n).collect()),
             };
         }
     }
@@ -222,7 +222,6 @@ pub fn side_by_side_par<Q, A, T, R>(
     f: impl Fn(&Asker<'_, Q, A>, &T) -> R + Sync,
 ) -> Vec<R>
 where
-    A: Clone,
     T: Sync,
     R: Send,
 {
