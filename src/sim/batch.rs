@@ -13,10 +13,10 @@
 //! stall, the time limit, a number leaving f64's range) leaves the vector path: it goes through
 //! the scalar kernel's own [`Thrust::advance`], which handles the event inside the step exactly
 //! as [`evaluate`](super::evaluate) does. The one exception is the commonest event, the end of
-//! thrust: the design waits, its lane takes the next design at once, and the cuts of `W`
-//! waiting designs are located together in one vector ([`cut_many`], which runs the scalar
-//! kernel's own [`cut_at`] on vectors). A design whose thrust stage is over gets its coast
-//! (closed form) and constraints.
+//! thrust: the design waits, its lane takes the next design at once, and once as many designs
+//! wait as the kernel has lanes, their cuts are located together on all the vectors side by
+//! side ([`cut_many`], which runs the scalar kernel's own [`cut_at`] on a [`Multi`]). A design
+//! whose thrust stage is over gets its coast (closed form) and constraints.
 //!
 //! The physics is not written here: the equations ([`super::ode`]) and the events
 //! ([`super::events`]) are generic over the lane type, and the scalar kernel runs them on
@@ -352,9 +352,10 @@ struct CutLanes<V> {
     ode: Ode<V>,
 }
 
-/// The end of thrust of up to `V::W` designs at once. Locating the cut is a chain of dependent
-/// operations (a Newton iteration on RK4 sub-steps) that a single design runs at their
-/// latency; one vector runs `V::W` of them in the same time.
+/// The end of thrust of up to `V::W` designs at once (the kernel passes all its vectors as one
+/// [`Multi`]). Locating the cut is a chain of dependent operations (a Newton iteration on RK4
+/// sub-steps) that a single design runs at their latency; `V::W` lanes run as many of them in
+/// about the same time.
 ///
 /// The cut is [`cut_at`], the very function `Thrust::event`'s first branch runs on one design,
 /// here on a vector of them: each lane iterates exactly as often as it would alone (a lane that
@@ -364,7 +365,7 @@ struct CutLanes<V> {
 /// coast and constraints.
 #[inline(always)]
 fn cut_many<V: Simd>(tk: V::Token, job: Job<'_>, cuts: &mut [Option<Cut>], out: &mut [Evaluation]) {
-    const { assert!(V::W <= 8, "the gather arrays hold 8 lanes") };
+    const { assert!(V::W <= LANES, "the gather arrays hold LANES lanes") };
     let n = cuts.len();
     debug_assert!(n <= V::W && cuts.iter().all(Option::is_some));
     if n == 0 {
@@ -373,7 +374,7 @@ fn cut_many<V: Simd>(tk: V::Token, job: Job<'_>, cuts: &mut [Option<Cut>], out: 
     let c = CutLanes::gather(tk, cuts, job.p.wheel_mass_kg);
     let h = V::splat(tk, job.opts.dt_s);
     let cut = cut_at(c.ode, c.traction, (c.x, c.v, c.a), (c.x1, c.v1), h, c.la);
-    let mut at_cut = [[0.0f64; 8]; 4];
+    let mut at_cut = [[0.0f64; LANES]; 4];
     for (col, val) in at_cut.iter_mut().zip([cut.hs, cut.ve, cut.ft, cut.pk]) {
         val.store(col);
     }
@@ -386,7 +387,7 @@ impl<V: Simd> CutLanes<V> {
     #[inline(always)]
     fn gather(tk: V::Token, cuts: &[Option<Cut>], wheel_mass_kg: f64) -> Self {
         let n = cuts.len();
-        let mut g = [[0.0f64; 8]; 12];
+        let mut g = [[0.0f64; LANES]; 12];
         for lane in 0..V::W {
             let c = cuts[lane.min(n - 1)].as_ref().expect("a waiting design");
             let tr = &c.slot.train;
@@ -435,16 +436,16 @@ impl<V: Simd> CutLanes<V> {
 fn finish_cuts(
     job: Job<'_>,
     cuts: &mut [Option<Cut>],
-    at_cut: &[[f64; 8]; 4],
+    at_cut: &[[f64; LANES]; 4],
     out: &mut [Evaluation],
 ) {
     let dt = job.opts.dt_s;
     for (lane, cut) in cuts.iter_mut().enumerate() {
-        let Cut {
-            mut slot,
-            start,
-            end,
-        } = cut.take().expect("a waiting design");
+        // Read in place and emptied at the end: moved out first, the 336-byte slot was copied
+        // to the stack in 64-byte pieces and read back field by field at once, and the reads
+        // waited on the copy (measured: a quarter of the kernel's samples on one instruction).
+        let Cut { slot, start, end } = cut.as_mut().expect("a waiting design");
+        let (start, end) = (*start, *end);
         let r = at_cut;
         let (hs, ve, ft, pk) = (r[0][lane], r[1][lane], r[2][lane], r[3][lane]);
         let tr = &slot.train;
@@ -476,6 +477,7 @@ fn finish_cuts(
             }
         };
         job.finish(slot.index, tr, slot.derived, done, out);
+        *cut = None;
     }
 }
 
@@ -743,7 +745,7 @@ fn run<V: Simd, const U: usize>(tk: V::Token, job: Job<'_>, out: &mut [Evaluatio
     while batch.lanes.active != 0 {
         batch.step::<V, U>(&c);
     }
-    batch.cut_waiting::<V>(tk);
+    batch.cut_waiting::<V, U>(tk);
 }
 
 /// The kernel's state: the lanes, the designs still to come, the designs at the end of thrust
@@ -757,7 +759,7 @@ struct Batch<'a, 'b> {
     lanes: &'b mut Lanes,
     feeder: &'b mut Feeder<'a>,
     /// `cuts[..waiting]` wait for their cut.
-    cuts: &'b mut [Option<Cut>; 8],
+    cuts: &'b mut [Option<Cut>; LANES],
     waiting: usize,
     /// A step's end (x1, v1, a1, traction), kept only for the lanes that leave the vector path.
     ends: &'b mut [Col; 4],
@@ -792,7 +794,7 @@ impl Batch<'_, '_> {
             let (end, plain) = self.lanes.commit_plain(c, k, interleave, ends[k]);
             let events = busy & !u64::from(V::bits(plain));
             if events != 0 {
-                self.take_events(c, o, events, end);
+                self.take_events::<V, U>(c, o, events, end);
             }
         }
     }
@@ -800,14 +802,20 @@ impl Batch<'_, '_> {
     /// The lanes of `events` (bits from lane `o`), whose step holds something: each leaves the
     /// vector path with its step's end `end` (x1, v1, a1, traction).
     #[inline(always)]
-    fn take_events<V: Simd>(&mut self, c: &StepConsts<V>, o: usize, mut events: u64, end: [V; 4]) {
+    fn take_events<V: Simd, const U: usize>(
+        &mut self,
+        c: &StepConsts<V>,
+        o: usize,
+        mut events: u64,
+        end: [V; 4],
+    ) {
         for (col, val) in self.ends.iter_mut().zip(end) {
             val.store(&mut col.0[o..]);
         }
         while events != 0 {
             let i = o + events.trailing_zeros() as usize;
             events &= events - 1;
-            self.take_event::<V>(c.tk, c.dt, i);
+            self.take_event::<V, U>(c.tk, c.dt, i);
         }
     }
 
@@ -815,7 +823,7 @@ impl Batch<'_, '_> {
     /// then the end of thrust waits for its cut, and anything else goes through the scalar
     /// kernel.
     #[inline(always)]
-    fn take_event<V: Simd>(&mut self, tk: V::Token, dt: f64, i: usize) {
+    fn take_event<V: Simd, const U: usize>(&mut self, tk: V::Token, dt: f64, i: usize) {
         let l = &mut self.lanes;
         let slot = l.slots[i].as_mut().expect("a busy lane holds a design");
         let th = &mut slot.thrust;
@@ -826,16 +834,22 @@ impl Batch<'_, '_> {
         let e = &self.ends;
         let (x1, v1, a1, ft1) = (e[0].0[i], e[1].0[i], e[2].0[i], e[3].0[i]);
         if x1 >= slot.train.la && x1.is_finite() {
-            self.wait_for_cut::<V>(tk, i, (x1, v1, a1, ft1));
+            self.wait_for_cut::<V, U>(tk, i, (x1, v1, a1, ft1));
         } else {
             self.advance_lane(dt, i, (x1, v1, a1, ft1));
         }
     }
 
     /// Lane `i`'s design reached the end of thrust: it waits for the cut with other designs
-    /// (located once `V::W` of them wait), and the lane takes the next design now.
+    /// (located once as many wait as the kernel has lanes, `V::W * U`), and the lane takes the
+    /// next design now.
     #[inline(always)]
-    fn wait_for_cut<V: Simd>(&mut self, tk: V::Token, i: usize, end: (f64, f64, f64, f64)) {
+    fn wait_for_cut<V: Simd, const U: usize>(
+        &mut self,
+        tk: V::Token,
+        i: usize,
+        end: (f64, f64, f64, f64),
+    ) {
         let l = &mut self.lanes;
         let slot = l.slots[i].take().expect("a busy lane holds a design");
         self.cuts[self.waiting] = Some(Cut {
@@ -845,16 +859,16 @@ impl Batch<'_, '_> {
         });
         self.waiting += 1;
         self.feeder.refill(self.lanes, i, self.out);
-        if self.waiting == V::W {
-            self.cut_waiting::<V>(tk);
+        if self.waiting == V::W * U {
+            self.cut_waiting::<V, U>(tk);
         }
     }
 
     /// The cuts of the designs waiting for one, and their results.
     #[inline(always)]
-    fn cut_waiting<V: Simd>(&mut self, tk: V::Token) {
+    fn cut_waiting<V: Simd, const U: usize>(&mut self, tk: V::Token) {
         let job = self.job;
-        cut_many::<V>(tk, job, &mut self.cuts[..self.waiting], self.out);
+        cut_many::<Multi<V, U>>(tk, job, &mut self.cuts[..self.waiting], self.out);
         self.waiting = 0;
     }
 

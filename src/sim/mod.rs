@@ -674,20 +674,33 @@ pub(crate) fn coast_after<S: Sink>(
 ) -> Outcome {
     let mut outcome = thrust_end.outcome;
     if let Some((t1, x1, v1)) = thrust_end.coast_from {
-        let c = match opts.coast {
-            CoastMethod::ClosedForm => coast::closed_form(tr, t1, x1, v1),
-            CoastMethod::Rk4 => coast::rk4(tr, t1, x1, v1, opts.dt_s, &mut outcome.steps, sink),
-        };
-        if outcome.steps >= MAX_STEPS {
-            outcome.status = Status::StepLimit;
-        }
-        outcome.x_stop_m = c.x_stop;
-        outcome.t_stop_s = c.t_stop;
-        if outcome.t_finish_s.is_none() {
-            outcome.t_finish_s = c.t_finish;
+        // Each arm ends the outcome itself: a coast end shared by the two arms would be
+        // returned through memory and copied back with loads wider than its stores, which
+        // stall until the stores complete (measured: 15 % of the batch kernel's samples).
+        match opts.coast {
+            CoastMethod::ClosedForm => end_coast(&mut outcome, coast::closed_form(tr, t1, x1, v1)),
+            CoastMethod::Rk4 => {
+                let mut steps = outcome.steps;
+                let c = coast::rk4(tr, t1, x1, v1, opts.dt_s, &mut steps, sink);
+                outcome.steps = steps;
+                end_coast(&mut outcome, c)
+            }
         }
     }
     outcome
+}
+
+/// The coast's end into the outcome.
+#[inline(always)]
+fn end_coast(outcome: &mut Outcome, c: coast::CoastEnd) {
+    if outcome.steps >= MAX_STEPS {
+        outcome.status = Status::StepLimit;
+    }
+    outcome.x_stop_m = c.x_stop;
+    outcome.t_stop_s = c.t_stop;
+    if outcome.t_finish_s.is_none() {
+        outcome.t_finish_s = c.t_finish;
+    }
 }
 
 /// What the kernel knows of a design at the start line, before any step: whether the train
@@ -732,6 +745,10 @@ pub fn evaluate_derived(p: &Params, d: &Design, derived: Derived, opts: &SimOpti
     finish_evaluation(p, d, derived, outcome)
 }
 
+// Inlined, so that the outcome's fields, just stored one by one, reach the result without a
+// copy that would load them in wider pieces (a load wider than the stores it reads waits
+// for them to complete).
+#[inline(always)]
 pub(crate) fn finish_evaluation(
     p: &Params,
     d: &Design,
