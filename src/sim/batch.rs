@@ -35,10 +35,7 @@ use super::ode::{Ode, Traction};
 #[cfg(target_arch = "x86_64")]
 use super::simd::{Avx2, Avx2Token, Avx512, Avx512Token, Sse2, Sse2Token};
 use super::simd::{Portable, Simd};
-use super::{
-    coast_after, finish_evaluation, CoastMethod, Evaluation, SimOptions, Thrust, ThrustResult,
-    Train,
-};
+use super::{coast_after, CoastMethod, Evaluation, SimOptions, Thrust, ThrustResult, Train};
 use crate::error::{Error, Result};
 use crate::model::{Derived, Design, Params};
 
@@ -316,12 +313,23 @@ impl<'a> Job<'a> {
         &self,
         index: usize,
         train: &Train,
-        derived: Derived,
+        derived: &Derived,
         done: ThrustResult,
         out: &mut [Evaluation],
     ) {
         let outcome = coast_after(train, self.opts, done, &mut ());
-        out[index] = finish_evaluation(self.p, &self.designs[index], derived, outcome);
+        let d = &self.designs[index];
+        let (margins, violations) = super::judge(self.p, d, derived, &outcome);
+        // Field by field, from the references: built whole (`finish_evaluation`), the design
+        // and the derived quantities went through temporaries, copied in overlapping 32- and
+        // 64-byte pieces, whose reloads waited for those stores to complete (measured: 5 % of
+        // the kernel's samples on one instruction).
+        let e = &mut out[index];
+        e.design = *d;
+        e.derived = *derived;
+        e.outcome = outcome;
+        e.margins = margins;
+        e.violations = violations;
     }
 }
 
@@ -476,7 +484,7 @@ fn finish_cuts(
                 None => th.run(tr, dt, (x, v, a), &mut ()),
             }
         };
-        job.finish(slot.index, tr, slot.derived, done, out);
+        job.finish(slot.index, tr, &slot.derived, done, out);
         *cut = None;
     }
 }
@@ -512,7 +520,7 @@ impl Feeder<'_> {
                     lanes.load(lane, slot, a0);
                     return;
                 }
-                Err(done) => self.job.finish(index, &train, derived, done, out),
+                Err(done) => self.job.finish(index, &train, &derived, done, out),
             }
         }
         lanes.park(lane);
@@ -890,7 +898,7 @@ impl Batch<'_, '_> {
             }
             Some(done) => {
                 let job = self.job;
-                job.finish(slot.index, &slot.train, slot.derived, done, self.out);
+                job.finish(slot.index, &slot.train, &slot.derived, done, self.out);
                 self.feeder.refill(self.lanes, i, self.out);
             }
         }

@@ -755,8 +755,7 @@ pub(crate) fn finish_evaluation(
     derived: Derived,
     outcome: Outcome,
 ) -> Evaluation {
-    let margins = Margins::new(p, d, &derived, outcome.max_traction_n, outcome.x_stop_m);
-    let violations = margins.violations(outcome.status == Status::Ok);
+    let (margins, violations) = judge(p, d, &derived, &outcome);
     Evaluation {
         design: *d,
         derived,
@@ -764,6 +763,19 @@ pub(crate) fn finish_evaluation(
         margins,
         violations,
     }
+}
+
+/// The constraints' margins of a run, and which of them it violates.
+#[inline(always)]
+pub(crate) fn judge(
+    p: &Params,
+    d: &Design,
+    derived: &Derived,
+    outcome: &Outcome,
+) -> (Margins, Violations) {
+    let margins = Margins::new(p, d, derived, outcome.max_traction_n, outcome.x_stop_m);
+    let violations = margins.violations(outcome.status == Status::Ok);
+    (margins, violations)
 }
 
 /// A recorded run: one row per RK4 step in the thrust stage, then the coast sampled every
