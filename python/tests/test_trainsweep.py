@@ -670,6 +670,9 @@ def interrupted_after(delay_s: float, call) -> float:
         sent.append(time.perf_counter())
         os.kill(os.getpid(), signal.SIGINT)
 
+    # Python's own Ctrl-C handler, even where this process was started with SIGINT ignored
+    # (as `nohup` and some CI runners do); the previous handler comes back afterwards.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(delay_s, send)
     timer.start()
     try:
@@ -677,6 +680,7 @@ def interrupted_after(delay_s: float, call) -> float:
             call()
     finally:
         timer.join()
+        signal.signal(signal.SIGINT, previous)
     return time.perf_counter() - sent[0]
 
 

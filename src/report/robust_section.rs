@@ -48,8 +48,8 @@ impl RobustSection<'_> {
         let _ = writeln!(
             s,
             "The optimum above sits exactly on the wheel-slip limit and stops exactly at the end \
-             of the track: a gauge that reads a little high makes it slip or run off, one that \
-             reads low can leave it short. Here every design is judged by its worst case over \
+             of the track: a true pressure a little above the gauge's reading makes it slip or \
+             run off, one a little below can leave it short. Here every design is judged by its worst case over \
              the uncertainty box ({}): the gauge is set to P_set and the true pressure is \
              anywhere in [P_set - E, P_set + E], inside Table 2's range. Three corner runs \
              decide every constraint (docs/robust.md proves which): the slow corner (lowest \

@@ -89,7 +89,7 @@ impl TradeOffFigure<'_> {
                     6,
                     dashed(NOMINAL),
                 ))?
-                .label(format!("nominal optimum {t:.3} s"))
+                .label(format!("nominal optimum of this group {t:.3} s"))
                 .legend(|(x, y)| dash_glyph(x, y, NOMINAL));
         }
         chart
