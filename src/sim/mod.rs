@@ -745,9 +745,10 @@ pub fn evaluate_derived(p: &Params, d: &Design, derived: Derived, opts: &SimOpti
     finish_evaluation(p, d, derived, outcome)
 }
 
-// Inlined, so that the outcome's fields, just stored one by one, reach the result without a
-// copy that would load them in wider pieces (a load wider than the stores it reads waits
-// for them to complete).
+/// The evaluation of a finished run: the design, its derived quantities, the run and its
+/// constraints. Inlined, so that the outcome's fields, just stored one by one, reach the result
+/// without a copy that would load them in wider pieces (a load wider than the stores it reads
+/// waits for them to complete).
 #[inline(always)]
 pub(crate) fn finish_evaluation(
     p: &Params,
