@@ -674,9 +674,10 @@ pub(crate) fn coast_after<S: Sink>(
 ) -> Outcome {
     let mut outcome = thrust_end.outcome;
     if let Some((t1, x1, v1)) = thrust_end.coast_from {
-        // Each arm ends the outcome itself: a coast end shared by the two arms would be
-        // returned through memory and copied back with loads wider than its stores, which
-        // stall until the stores complete (measured: 15 % of the batch kernel's samples).
+        // Each arm ends the outcome itself, and the RK4 coast counts its steps in a local: a
+        // coast end shared by the two arms, or an outcome whose field's address is taken, is
+        // kept in memory and copied out with loads wider than its stores, which stall until the
+        // stores complete (measured: 15 %, and 3.4 % plus 2.5 %, of the batch kernel's samples).
         match opts.coast {
             CoastMethod::ClosedForm => end_coast(&mut outcome, coast::closed_form(tr, t1, x1, v1)),
             CoastMethod::Rk4 => {
@@ -746,10 +747,7 @@ pub fn evaluate_derived(p: &Params, d: &Design, derived: Derived, opts: &SimOpti
 }
 
 /// The evaluation of a finished run: the design, its derived quantities, the run and its
-/// constraints. Inlined, so that the outcome's fields, just stored one by one, reach the result
-/// without a copy that would load them in wider pieces (a load wider than the stores it reads
-/// waits for them to complete).
-#[inline(always)]
+/// constraints.
 pub(crate) fn finish_evaluation(
     p: &Params,
     d: &Design,

@@ -30,7 +30,17 @@ pub(crate) struct Ranked {
 
 impl Ranked {
     pub(crate) fn cmp(a: &Ranked, b: &Ranked) -> std::cmp::Ordering {
-        a.t.total_cmp(&b.t).then(a.j.cmp(&b.j))
+        Self::order(a.key(), b.key())
+    }
+
+    /// What it is ranked by: `(t, j)`.
+    fn key(&self) -> (f64, u64) {
+        (self.t, self.j)
+    }
+
+    /// The ranking of two keys.
+    fn order((t, j): (f64, u64), (ot, oj): (f64, u64)) -> std::cmp::Ordering {
+        t.total_cmp(&ot).then(j.cmp(&oj))
     }
 }
 
@@ -82,16 +92,13 @@ impl Best {
         }
     }
 
-    /// Whether a row ranked `(t, j)` may still be among the `k` best.
-    fn wants(&self, t: f64, j: u64) -> bool {
-        self.k > 0
-            && self
-                .cutoff
-                .is_none_or(|(ct, cj)| t.total_cmp(&ct).then(j.cmp(&cj)).is_lt())
+    /// Whether a row ranked `key` may still be among the `k` best.
+    fn wants(&self, key: (f64, u64)) -> bool {
+        self.k > 0 && self.cutoff.is_none_or(|c| Ranked::order(key, c).is_lt())
     }
 
     pub(crate) fn offer(&mut self, r: Ranked) {
-        if !self.wants(r.t, r.j) {
+        if !self.wants(r.key()) {
             return;
         }
         self.rows.push(r);
@@ -101,7 +108,7 @@ impl Best {
                 .rows
                 .iter()
                 .max_by(|a, b| Ranked::cmp(a, b))
-                .map(|r| (r.t, r.j));
+                .map(Ranked::key);
         }
     }
 
