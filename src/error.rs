@@ -88,14 +88,24 @@ pub enum Error {
     #[error("{what}: {inner}")]
     Context { what: String, inner: Box<Error> },
 
-    /// A stop request (a signal) ended the run cleanly: every finished chunk file is on disk
-    /// and complete, the unfinished one was removed.
-    #[error(
-        "stopped by {}: {done} of {total} chunk files of this run are complete on disk; the \
-         chunk being written was abandoned whole and no unfinished file looks finished",
-        signal_name(*signal)
-    )]
+    /// A stop request (a signal, or an [`Observer`](crate::observe::Observer) that answered
+    /// stop) ended the stage cleanly. A sweep's finished chunk files are on disk and complete
+    /// (`done` of `total`), the unfinished one was removed; a stage without chunk files
+    /// (`total` 0) wrote nothing.
+    #[error("{}", interrupted_text(*signal, *done, *total))]
     Interrupted { signal: i32, done: u64, total: u64 },
+}
+
+/// The message of [`Error::Interrupted`].
+fn interrupted_text(signal: i32, done: u64, total: u64) -> String {
+    let by = signal_name(signal);
+    if total == 0 {
+        return format!("stopped by {by} before the stage finished; it wrote nothing");
+    }
+    format!(
+        "stopped by {by}: {done} of {total} chunk files of this run are complete on disk; the \
+         chunk being written was abandoned whole and no unfinished file looks finished"
+    )
 }
 
 /// `SIGINT`, `SIGTERM`, or `signal N`.
@@ -153,6 +163,37 @@ impl Error {
         Error::Io {
             path: path.into(),
             cause,
+        }
+    }
+
+    /// A TOML error of `text` with the offending line quoted, so the message names the key
+    /// and the value even when the parser's own text does not (`invalid type: string "abc",
+    /// expected f64`). Other errors, and a missing key (no line of its own), are returned as
+    /// they are.
+    pub fn quoting_line(self, text: &str) -> Self {
+        if let Error::Toml { line, message, .. } = &self {
+            if message.starts_with("missing field") {
+                return self;
+            }
+            if let Some(src) = text.lines().nth(line.saturating_sub(1)) {
+                let src = src.trim();
+                // Not when the message already says it (a value of the wrong type names its key).
+                if !src.is_empty() && !message.contains(src) {
+                    return Error::Input(format!("{self} (in `{src}`)"));
+                }
+            }
+        }
+        self
+    }
+
+    /// A file the user named with `flag` could not be read: the message says which flag to fix
+    /// (other errors already name the file, the key and the value).
+    pub fn naming_flag(self, flag: &str) -> Self {
+        match self {
+            Error::Io { .. } => {
+                Error::Input(format!("{self}; pass an existing, readable file to {flag}"))
+            }
+            other => other,
         }
     }
 

@@ -8,7 +8,7 @@
 //!
 //! | layer | modules | what |
 //! |---|---|---|
-//! | foundations | [`error`], [`io`] | the one error type with exit codes; files written whole |
+//! | foundations | [`error`], [`io`], [`observe`] | the one error type with exit codes; files written whole; progress and stopping |
 //! | the train | [`model`], [`sim`] | parameters, designs, materials, constraints; the RK4 kernel (scalar and batch) |
 //! | showing a result | [`view`] | a plain table, number formatting, an evaluation's tables and JSON |
 //! | data | [`sample`], [`store`], [`sweep`] | samplers; the Parquet dataset; the parallel sweep |
@@ -31,6 +31,7 @@
 // Foundations.
 pub mod error;
 pub mod io;
+pub mod observe;
 
 // The train and its physics.
 pub mod model;
@@ -62,6 +63,7 @@ pub use error::{Error, Result};
 pub use model::{
     Bounds, Constraint, Derived, Design, Margins, Material, Params, Placement, Var, Violations,
 };
+pub use observe::{Log, Observer, Quiet};
 pub use sim::batch::{evaluate_many, evaluate_many_with, KernelPath, KERNEL_ENV};
 pub use sim::{
     evaluate, evaluate_derived, record, record_derived, simulate, CoastMethod, Evaluation, Outcome,

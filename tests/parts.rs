@@ -246,6 +246,7 @@ fn the_search_finds_the_only_feasible_combination_of_a_tiny_catalogue() {
         Placement::Behind,
         None,
         &opts,
+        &trainsweep::Quiet,
     )
     .unwrap();
     // 8 combinations, all distinct; the 25 mm bore (4) and the 12 mm pinion (2 more) are out of
@@ -369,7 +370,16 @@ fn the_search_is_at_least_as_fast_as_a_brute_force_grid_with_the_kernel() {
     let c = cat(SMALL);
     let opts = SearchOptions::default();
     let placement = Placement::Behind;
-    let r = search(&p, &c, Material::StainlessSteel, placement, None, &opts).unwrap();
+    let r = search(
+        &p,
+        &c,
+        Material::StainlessSteel,
+        placement,
+        None,
+        &opts,
+        &trainsweep::Quiet,
+    )
+    .unwrap();
     let best = r.best.expect("a feasible train");
     // Brute force: every combination, lengths every 5 mm, pressures every 250 Pa.
     let mut grid_best = (f64::INFINITY, 0usize, 0usize, 0usize);

@@ -5,8 +5,10 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use trainsweep::pipeline::{self, Observer, Quiet, RefineJob, SimulateJob, SweepJob, VerifyJob};
-use trainsweep::refine::{CheckOptions, RefineOptions};
+use trainsweep::pipeline::{
+    self, Observer, Quiet, RefineConfig, RobustConfig, SimulateJob, SweepJob, VerifyJob,
+};
+use trainsweep::refine::{CheckOptions, Method};
 use trainsweep::sweep::Spec;
 use trainsweep::{Design, Params, SimOptions};
 
@@ -89,25 +91,17 @@ fn refine_from_the_library_gives_the_json_of_refine_json() {
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("smoke");
     library_sweep(&data);
-    let (params, sim) = pipeline::dataset_inputs(&data, None, None, None, "dt_s").unwrap();
-    assert_eq!(params, Params::default());
-    let job = RefineJob {
-        dataset: data.clone(),
-        top: 2,
-        params,
-        options: RefineOptions {
-            sim,
-            check: CheckOptions {
-                samples: 2000,
-                reduced_samples: 200,
-                ..CheckOptions::default()
-            },
-            ..RefineOptions::default()
-        },
-        threads: Some(1),
+    let mut config = RefineConfig::of(&data);
+    config.top = 2;
+    config.threads.threads = Some(1);
+    config.options.check = CheckOptions {
+        samples: 2000,
+        reduced_samples: 200,
+        ..CheckOptions::default()
     };
     let said = Recorder::default();
-    let lib = pipeline::refine(&job, &said).unwrap();
+    let lib = pipeline::refine(&config, &said).unwrap();
+    assert_eq!(lib.params, Params::default(), "the dataset's model");
     let said = said.0.into_inner().unwrap();
     assert!(
         said[0].starts_with("280 candidates") || said[0].contains("candidates for 14"),
@@ -163,12 +157,115 @@ fn simulate_from_the_library_gives_the_object_of_simulate_json() {
 }
 
 #[test]
-fn a_bad_step_is_refused_by_the_library_with_the_field_the_caller_names() {
+fn a_bad_step_is_refused_by_the_library_naming_the_field() {
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("smoke");
     library_sweep(&data);
-    let err = pipeline::dataset_inputs(&data, None, None, Some(1e-9), "dt_s").unwrap_err();
+    let mut config = RefineConfig::of(&data);
+    config.input.step.dt = Some(1e-9);
+    let err = pipeline::refine(&config, &Quiet).unwrap_err();
     assert_eq!(err.exit_code(), 2);
     let msg = err.to_string();
-    assert!(msg.contains("dt_s") && msg.contains("1e-5"), "{msg}");
+    assert!(msg.contains("--dt") && msg.contains("1e-5"), "{msg}");
+}
+
+/// Parses `args` as the flags of a command whose config is `C` (the command line's parser).
+fn flags<C: clap::Args>(args: &[&str]) -> C {
+    #[derive(clap::Parser)]
+    struct Cmd<C: clap::Args> {
+        #[command(flatten)]
+        config: C,
+    }
+    let argv = std::iter::once("cmd").chain(args.iter().copied());
+    <Cmd<C> as clap::Parser>::try_parse_from(argv)
+        .unwrap()
+        .config
+}
+
+#[test]
+fn a_refine_config_from_keys_is_the_one_from_the_same_flags() {
+    let from_flags: RefineConfig = flags(&[
+        "out/x",
+        "--top",
+        "7",
+        "--method",
+        "penalty",
+        "--check-samples",
+        "500",
+        "--check-box",
+        "0.02",
+        "--polish",
+        "on",
+        "--cross-seeds",
+        "2",
+        "--no-handout",
+        "--dt",
+        "0.003",
+        "--threads",
+        "1",
+        "--allow-incomplete",
+    ]);
+    let from_keys: RefineConfig = serde_json::from_value(serde_json::json!({
+        "dataset": "out/x",
+        "top": 7,
+        "method": "penalty",
+        "check_samples": 500,
+        "check_box": 0.02,
+        "polish": true,
+        "cross_seeds": 2,
+        "handout": false,
+        "dt_s": 0.003,
+        "threads": 1,
+        "allow_incomplete": true,
+    }))
+    .unwrap();
+    assert_eq!(from_flags, from_keys);
+    assert_eq!(from_keys.options.method, Method::Penalty);
+    assert!(from_keys.options.polish(), "given, over the penalty preset");
+    // Defaults are the same both ways too.
+    let bare: RefineConfig = flags(&["out/x"]);
+    assert_eq!(bare, RefineConfig::of(Path::new("out/x")));
+    let keys: RefineConfig =
+        serde_json::from_value(serde_json::json!({"dataset": "out/x"})).unwrap();
+    assert_eq!(bare, keys);
+}
+
+#[test]
+fn a_robust_config_from_keys_is_the_one_from_the_same_flags() {
+    let from_flags: RobustConfig = flags(&[
+        "out/x",
+        "--gauge-psi",
+        "0.5",
+        "--cr-rel",
+        "0.1",
+        "--draws",
+        "1000",
+        "--no-trade-off",
+        "--no-parts",
+        "--seed",
+        "3",
+    ]);
+    let from_keys: RobustConfig = serde_json::from_value(serde_json::json!({
+        "dataset": "out/x",
+        "gauge_psi": 0.5,
+        "cr_rel": 0.1,
+        "draws": 1000,
+        "trade_off": false,
+        "parts": false,
+        "seed": 3,
+    }))
+    .unwrap();
+    assert_eq!(from_flags, from_keys);
+    let bare: RobustConfig = flags(&["out/x"]);
+    assert_eq!(bare, RobustConfig::of(Path::new("out/x")));
+}
+
+#[test]
+fn the_run_and_parts_configs_defaults_are_their_flags_defaults() {
+    let bare: pipeline::RunConfig = flags(&[]);
+    assert_eq!(bare, pipeline::RunConfig::default());
+    let bare: pipeline::PartsConfig = flags(&[]);
+    assert_eq!(bare, pipeline::PartsConfig::default());
+    let keys: pipeline::RunConfig = serde_json::from_value(serde_json::json!({})).unwrap();
+    assert_eq!(keys, pipeline::RunConfig::default());
 }

@@ -2,7 +2,8 @@
 //! root find against a bisection on the kernel, the train's refined optima (feasible, locally
 //! proven, deterministic for any thread count) and the `trainsweep refine` command.
 
-use std::path::Path;
+mod common;
+
 use std::process::Command;
 
 use trainsweep::refine::candidates::CandidateSet;
@@ -100,7 +101,7 @@ fn the_pressure_root_find_returns_the_largest_admissible_pressure() {
     let mut limits = [0usize; 4];
     for m in [Material::Pvc, Material::Titanium, Material::StainlessSteel] {
         for d in halton_designs(&p, m, Placement::Behind, 40, 100) {
-            let best = best_pressure(&p, &d, &sim);
+            let best = best_pressure(&trainsweep::refine::Nominal(&p), &d, &sim);
             let at = |p0: f64| {
                 let mut dd = d;
                 dd.p0_gauge_pa = p0;
@@ -186,10 +187,10 @@ fn every_refined_optimum_is_feasible_and_passes_the_local_check() {
     ];
     let set = candidate_set(&p, &groups, 2000, 4);
     let opts = RefineOptions {
-        handout: false,
         ..RefineOptions::default()
     };
-    let report = refine::refine(&p, &set, &opts).unwrap();
+    let report =
+        refine::refine_with(&refine::Nominal(&p), &set, &opts, &trainsweep::Quiet).unwrap();
     assert_eq!(report.groups.len(), 3);
     for g in &report.groups {
         if g.material == Material::Pvc {
@@ -255,7 +256,6 @@ fn results_are_the_same_for_any_number_of_threads() {
             samples: 5_000,
             ..CheckOptions::default()
         },
-        handout: false,
         ..RefineOptions::default()
     };
     let run = |threads: usize| {
@@ -263,7 +263,9 @@ fn results_are_the_same_for_any_number_of_threads() {
             .num_threads(threads)
             .build()
             .unwrap();
-        let r = pool.install(|| refine::refine(&p, &set, &opts)).unwrap();
+        let r = pool
+            .install(|| refine::refine_with(&refine::Nominal(&p), &set, &opts, &trainsweep::Quiet))
+            .unwrap();
         refine::output::report_json(&r)
     };
     assert_eq!(run(1), run(2));
@@ -275,16 +277,14 @@ fn the_penalty_method_ends_feasible_after_stepping_inside() {
     let set = candidate_set(&p, &[(Material::Copper, Placement::Behind)], 500, 2);
     let opts = RefineOptions {
         method: Method::Penalty,
-        polish: false,
-        cross_seeds: 0,
         check: CheckOptions {
             samples: 2_000,
             ..CheckOptions::default()
         },
-        handout: false,
         ..RefineOptions::default()
     };
-    let report = refine::refine(&p, &set, &opts).unwrap();
+    let report =
+        refine::refine_with(&refine::Nominal(&p), &set, &opts, &trainsweep::Quiet).unwrap();
     for r in &report.groups[0].refined {
         if let Some(t) = r.t_feasible() {
             assert!(t < 5.6, "{t}");
@@ -332,19 +332,7 @@ fn refine_polishes_a_real_sweep_into_json_tables_and_files() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("smoke");
     let out_dir = dir.path().join("refine");
-    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/smoke.toml");
-    let sweep = trainsweep(&[
-        "sweep",
-        spec.to_str().unwrap(),
-        "--out",
-        data.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert!(
-        sweep.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sweep.stderr)
-    );
+    common::smoke_sweep(&data);
     let out = trainsweep(&[
         "refine",
         data.to_str().unwrap(),
@@ -417,4 +405,106 @@ fn refine_polishes_a_real_sweep_into_json_tables_and_files() {
         "{report}"
     );
     assert!(report.contains("total mass of train"));
+}
+
+#[test]
+fn refine_and_robust_refuse_an_incomplete_dataset_naming_its_chunks_unless_allowed() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("smoke");
+    common::smoke_sweep(&data);
+    // A shard still running: one chunk of copper is not there yet.
+    let copper = data.join("material=copper");
+    let mut parts: Vec<_> = std::fs::read_dir(&copper)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    parts.sort();
+    let gone = parts[0].clone();
+    std::fs::remove_file(&gone).unwrap();
+    let gone_name = format!(
+        "material=copper/{}",
+        gone.file_name().unwrap().to_str().unwrap()
+    );
+    let out_dir = dir.path().join("refine");
+    let light = [
+        "--top",
+        "2",
+        "--check-samples",
+        "2000",
+        "--reduced-check-samples",
+        "200",
+    ];
+    for stage in ["refine", "robust"] {
+        let mut args = vec![
+            stage,
+            data.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ];
+        args.extend(&light[..4]);
+        args.push("--quiet");
+        let out = trainsweep(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stage}: {err}");
+        for word in [
+            "the dataset is incomplete",
+            &gone_name,
+            "copper/behind",
+            "copper/underneath",
+            "--allow-incomplete",
+            "trainsweep verify",
+        ] {
+            assert!(err.contains(word), "{stage}: {word:?} in {err}");
+        }
+        assert!(
+            !err.contains("pvc/"),
+            "only the groups of the missing chunk: {err}"
+        );
+        assert!(!out_dir.exists(), "{stage} wrote nothing");
+    }
+    // Allowed: it runs on what is there, warns, and its report says so.
+    let mut args = vec![
+        "refine",
+        data.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ];
+    args.extend(&light);
+    args.extend(["--quiet", "--allow-incomplete"]);
+    let out = trainsweep(&args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{err}");
+    assert!(
+        err.contains("warning:") && err.contains(&gone_name),
+        "{err}"
+    );
+    let report = std::fs::read_to_string(out_dir.join("report.txt")).unwrap();
+    assert!(
+        report.starts_with("WARNING: refined from an incomplete dataset"),
+        "{report}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out_dir.join("refine.json")).unwrap()).unwrap();
+    assert_eq!(json["incomplete"]["missing"][0], gone_name.as_str());
+}
+
+/// SIGINT while `refine` computes stops it cleanly between kernel batches: exit 130, the
+/// message says so, and `--out` is not created.
+#[cfg(unix)]
+#[test]
+fn sigint_stops_refine_cleanly_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("smoke");
+    common::smoke_sweep(&data);
+    let out_dir = dir.path().join("refine");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_trainsweep"));
+    cmd.args(["refine", data.to_str().unwrap(), "--top", "4", "--out"])
+        .arg(&out_dir);
+    let (code, seen) = common::sigint_on_line(&mut cmd, " candidates for ");
+    assert_eq!(code, Some(130), "{seen}");
+    assert!(
+        seen.contains("error: stopped by SIGINT before the stage finished; it wrote nothing"),
+        "{seen}"
+    );
+    assert!(!out_dir.exists(), "nothing written: {seen}");
 }

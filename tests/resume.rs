@@ -755,15 +755,114 @@ fn a_full_disk_stops_the_sweep_cleanly_and_resume_finishes_it_once_there_is_room
 }
 
 #[test]
-fn two_runs_of_the_same_chunks_at_once_both_finish_with_the_uninterrupted_dataset() {
+fn two_runs_of_the_same_chunks_at_once_share_them_and_never_evaluate_one_twice() {
     let want = reference(MEDIUM);
+    let total_rows = 28 * 50_000;
     let w = Work::new(MEDIUM);
     let a = w.spawn(&["--resume", "--threads", "1"]);
     let b = w.spawn(&["--resume", "--threads", "1"]);
+    let mut evaluated = 0;
+    let mut written = 0;
     for c in [a, b] {
         let out = c.wait_with_output().unwrap();
         assert!(out.status.success(), "{}", stderr(&out));
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        eprintln!(
+            "a run evaluated {} rows, kept {} files from before, left {} to the other",
+            v["rows_evaluated"], v["files_resumed"], v["files_by_other_runs"]
+        );
+        // Each run ends with the whole dataset on disk: what it wrote, what was there when it
+        // started and what the other run wrote meanwhile.
+        assert_eq!(v["files"], 28, "{v}");
+        assert_eq!(v["rows"], total_rows, "{v}");
+        let files = |k: &str| v[k].as_u64().unwrap();
+        let own = 28 - files("files_resumed") - files("files_by_other_runs");
+        assert_eq!(
+            files("rows_evaluated"),
+            own * 50_000,
+            "a run evaluates exactly its chunks: {v}"
+        );
+        evaluated += files("rows_evaluated");
+        written += own;
     }
+    // Not one chunk was evaluated by both.
+    assert_eq!(evaluated, total_rows);
+    assert_eq!(written, 28);
+    assert_same_dataset(&w.dir(), &want.dir());
+    assert_eq!(w.verify(&[]).0, Some(0));
+}
+
+/// The claim file of `material=pvc/part-00000.parquet` in `dir`.
+fn first_claim(dir: &Path) -> PathBuf {
+    dir.join("material=pvc/.part-00000.parquet.claim")
+}
+
+#[test]
+fn a_claim_left_by_a_dead_run_is_taken_over() {
+    let want = reference(SMALL);
+    let w = Work::new(SMALL);
+    // A process that has exited: its pid names the claim, and nothing holds its lock.
+    let mut gone = Command::new("true").spawn().unwrap();
+    let pid = gone.id();
+    gone.wait().unwrap();
+    std::fs::create_dir_all(w.dir().join("material=pvc")).unwrap();
+    let host = String::from_utf8(Command::new("hostname").output().unwrap().stdout).unwrap();
+    let holder = format!("{pid}@{}", host.trim());
+    std::fs::write(first_claim(&w.dir()), format!("{holder}\n")).unwrap();
+    // Without --quiet, the notes go to stderr (as log lines: it is not a terminal).
+    let out = w
+        .cmd(&["sweep", "spec.toml", "--out", "d", "--json", "--resume"])
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains(&format!("was claimed by {holder}, which is gone")),
+        "{err}"
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["rows_evaluated"], 21 * 4000);
+    // The claim is gone with the run: the directory is the uninterrupted run's.
+    assert_same_dataset(&w.dir(), &want.dir());
+    assert_eq!(w.verify(&[]).0, Some(0));
+}
+
+#[cfg(unix)]
+#[test]
+fn a_chunk_another_live_run_holds_is_skipped_and_waited_for_at_the_end() {
+    use std::os::unix::io::AsRawFd;
+    let want = reference(SMALL);
+    let w = Work::new(SMALL);
+    std::fs::create_dir_all(w.dir().join("material=pvc")).unwrap();
+    // This test process holds chunk 0's claim, as another run would.
+    let held = std::fs::File::create(first_claim(&w.dir())).unwrap();
+    // SAFETY: flock only reads the descriptor number of a file we own.
+    let rc = unsafe { libc::flock(held.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
+    assert_eq!(rc, 0);
+    std::fs::write(first_claim(&w.dir()), "4711@elsewhere\n").unwrap();
+    let mut child = w
+        .cmd(&["sweep", "spec.toml", "--out", "d", "--json", "--resume"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Every other chunk is written; the held one is not, and the run waits for it.
+    wait_for_chunks(&w.dir(), 20, &mut child);
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(child.try_wait().unwrap().is_none(), "the run waits");
+    assert_eq!(chunk_files(&w.dir()).len(), 20);
+    assert!(!w.dir().join("material=pvc/part-00000.parquet").exists());
+    // Its holder goes away without writing it: the run takes it over and finishes.
+    drop(held);
+    let out = child.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("material=pvc/part-00000.parquet, which 4711@elsewhere is writing"),
+        "{err}"
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["rows_evaluated"], 21 * 4000);
     assert_same_dataset(&w.dir(), &want.dir());
 }
 
@@ -817,8 +916,12 @@ fn keep_top_with_infeasible_k_holds_every_candidate_refinement_reads_and_resumes
     assert_eq!(summary["top_k"], k);
     assert_eq!(summary["infeasible_k"], k);
     let p = trainsweep::Params::default();
-    let want = trainsweep::refine::read_candidates(&p, &all.dir(), k).unwrap();
-    let got = trainsweep::refine::read_candidates(&p, &top.dir(), k).unwrap();
+    let read = |dir: &Path| {
+        let files = trainsweep::store::dataset_files(dir).unwrap();
+        trainsweep::refine::read_candidates(&p, dir, &files, k, &trainsweep::Quiet).unwrap()
+    };
+    let want = read(&all.dir());
+    let got = read(&top.dir());
     assert_eq!(got.groups.len(), want.groups.len());
     let mut without_feasible = 0;
     for (g, w) in got.groups.iter().zip(&want.groups) {

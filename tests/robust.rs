@@ -2,7 +2,8 @@
 //! case with a known robust optimum, every reported robust design re-simulated at its corners
 //! and by Monte Carlo, determinism for any thread count, and the `trainsweep robust` command.
 
-use std::path::Path;
+mod common;
+
 use std::process::Command;
 
 use trainsweep::refine::candidates::CandidateSet;
@@ -53,7 +54,7 @@ fn light(samples: usize) -> RefineOptions {
             reduced_samples: 256,
             ..CheckOptions::default()
         },
-        ..robust::default_options(SimOptions::default())
+        ..RefineOptions::default()
     }
 }
 
@@ -83,7 +84,7 @@ fn the_worst_corners_bound_every_constraint_over_a_dense_sample_of_the_box() {
             for mut d in halton_designs(&p, m, pl, 6, 40 * j as u64) {
                 // Most Halton designs never start or slip at once; bring the pressure down to
                 // where the interesting ones live, inside the setting range.
-                let best = best_pressure(&p, &d, &sim).p0_gauge_pa;
+                let best = best_pressure(&trainsweep::refine::Nominal(&p), &d, &sim).p0_gauge_pa;
                 d.p0_gauge_pa = best.clamp(setting.lo, setting.hi);
                 designs.push(d);
             }
@@ -163,8 +164,9 @@ fn without_any_error_the_robust_optimum_is_the_nominal_optimum() {
         gauge_error_pa: 0.0,
         ..Uncertainty::default()
     };
-    let nominal = refine::refine_with(&refine::Nominal(&p), &set, &opts).unwrap();
-    let robust = robust::robust_refine(&p, &set, zero, &opts, None).unwrap();
+    let nominal =
+        refine::refine_with(&refine::Nominal(&p), &set, &opts, &trainsweep::Quiet).unwrap();
+    let robust = robust::robust_refine(&p, &set, zero, &opts, None, &trainsweep::Quiet).unwrap();
     let tn = nominal.groups[0].t_finish_s().unwrap();
     let tr = robust.groups[0].worst_t_finish_s().unwrap();
     assert!((tn - tr).abs() < 1e-9, "{tn} vs {tr}");
@@ -189,7 +191,10 @@ fn a_train_with_pinned_geometry_is_set_one_gauge_error_below_its_best_pressure()
             (d.tank_radius_m, d.gear_radius_m, d.stroke_m) = (0.095, 0.003, stroke);
             d
         })
-        .find(|d| best_pressure(&p, d, &sim).p0_gauge_pa > p.bounds.p0_gauge_pa.lo + 3.0 * e)
+        .find(|d| {
+            best_pressure(&trainsweep::refine::Nominal(&p), d, &sim).p0_gauge_pa
+                > p.bounds.p0_gauge_pa.lo + 3.0 * e
+        })
         .expect("a short enough stroke");
     for var in Var::ALL {
         if var != Var::P0Gauge {
@@ -197,18 +202,18 @@ fn a_train_with_pinned_geometry_is_set_one_gauge_error_below_its_best_pressure()
             *p.bounds.get_mut(var) = trainsweep::model::Range::new(x, x);
         }
     }
-    let best = best_pressure(&p, &d, &sim);
+    let best = best_pressure(&trainsweep::refine::Nominal(&p), &d, &sim);
     assert!(
         best.p0_gauge_pa - 2.0 * e > p.bounds.p0_gauge_pa.lo,
         "{best:?}"
     );
     let set = CandidateSet::from_evaluations(&p, [(0, evaluate(&p, &d, &sim))], 1);
     let opts = RefineOptions {
-        explore: 0,
-        cross_seeds: 0,
+        explore: Some(0),
+        cross_seeds: Some(0),
         ..light(2_000)
     };
-    let r = robust::robust_refine(&p, &set, unc, &opts, None).unwrap();
+    let r = robust::robust_refine(&p, &set, unc, &opts, None, &trainsweep::Quiet).unwrap();
     let o = r.groups[0].optimum.expect("robust");
     assert!(
         (o.setting_pa() - (best.p0_gauge_pa - e)).abs() < 1e-4,
@@ -239,7 +244,8 @@ fn every_robust_optimum_holds_at_its_corners_and_in_every_monte_carlo_draw() {
         friction_rel: 0.02,
         ..Uncertainty::default()
     };
-    let report = robust::robust_refine(&p, &set, unc, &light(5_000), None).unwrap();
+    let report =
+        robust::robust_refine(&p, &set, unc, &light(5_000), None, &trainsweep::Quiet).unwrap();
     let mut robust_found = 0;
     for g in &report.groups {
         let Some(o) = g.optimum else {
@@ -272,7 +278,13 @@ fn every_robust_optimum_holds_at_its_corners_and_in_every_monte_carlo_draw() {
     }
     assert_eq!(robust_found, 2);
     // The nominal optimum of the same group is not robust: some draws break a rule.
-    let nominal = refine::refine_with(&refine::Nominal(&p), &set, &light(2_000)).unwrap();
+    let nominal = refine::refine_with(
+        &refine::Nominal(&p),
+        &set,
+        &light(2_000),
+        &trainsweep::Quiet,
+    )
+    .unwrap();
     let galvanized = |g: &&refine::GroupResult| g.material == Material::GalvanizedSteel;
     let n = nominal.groups.iter().find(galvanized).unwrap();
     let n = n.optimum().unwrap().design;
@@ -294,7 +306,8 @@ fn robust_results_are_the_same_for_any_number_of_threads() {
             .build()
             .unwrap();
         pool.install(|| {
-            let r = robust::robust_refine(&p, &set, unc, &light(3_000), None).unwrap();
+            let r = robust::robust_refine(&p, &set, unc, &light(3_000), None, &trainsweep::Quiet)
+                .unwrap();
             let d = r.groups[0].optimum.unwrap().eval.design;
             let mc = monte_carlo(&p, &d, &unc, 5_000, 1, &SimOptions::default());
             (robust::output::json_array(&r), mc)
@@ -314,19 +327,7 @@ fn trainsweep(args: &[&str]) -> std::process::Output {
 fn a_gauge_error_wider_than_the_pressure_range_is_refused_with_the_fix() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("smoke");
-    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/smoke.toml");
-    let out = trainsweep(&[
-        "sweep",
-        spec.to_str().unwrap(),
-        "--out",
-        data.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::smoke_sweep(&data);
     let res = dir.path().join("robust");
     let out = trainsweep(&[
         "robust",

@@ -191,33 +191,19 @@ fn run_stopped_in_its_sweep_resumes_with_the_same_command() {
     assert!(summary["files_resumed"].as_u64().unwrap() >= 1, "{summary}");
     assert_eq!(summary["files"], 28);
 
-    // Once the sweep stage is over, a signal stops the run at once, from the signal handler,
-    // which says so and what to run.
-    use std::io::BufRead;
+    // After the sweep stage, a signal stops the stage that is running (here refine) cleanly,
+    // between kernel batches: exit 130, nothing of it written, the same advice.
     let mut third = std::process::Command::new(&bin);
     third
         .arg("run")
         .arg(&spec)
         .args(["--top", "2", "--no-robust", "--out"])
         .arg(&out);
-    let mut child = third
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut seen = String::new();
-    for line in std::io::BufReader::new(child.stderr.take().unwrap()).lines() {
-        let line = line.unwrap();
-        if line.contains("] refine: ") && line.contains(" candidates ") {
-            // SAFETY: a signal to our own child.
-            assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
-        }
-        seen.push_str(&line);
-        seen.push('\n');
-    }
-    assert_eq!(child.wait().unwrap().code(), Some(130), "{seen}");
+    let (code, seen) = common::sigint_on_line(&mut third, " candidates for ");
+    assert_eq!(code, Some(130), "{seen}");
     assert!(
-        seen.contains("error: stopped at once by a signal: run the same `trainsweep run` command"),
+        seen.contains("error: stopped by SIGINT before the stage finished; it wrote nothing"),
         "{seen}"
     );
+    assert!(seen.contains("same `trainsweep run` command"), "{seen}");
 }

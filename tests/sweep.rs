@@ -301,6 +301,8 @@ fn screening_writes_exactly_the_rows_of_an_unscreened_run_and_says_what_it_skipp
     let cases = [
         ("lhs", 3, "keep = \"feasible\"", "samples = 6000"),
         ("lhs", 8, "keep = \"top\"\ntop_k = 7", "samples = 6000"),
+        // The least infeasible rows too: screened rows that may be among them are integrated.
+        ("lhs", 5, "keep = \"top\"\ntop_k = 7\ninfeasible_k = 7", "samples = 6000"),
         ("grid", 1, "keep = \"feasible\"", "[grid]\ntank_length_m = 4\ntank_radius_m = 4\np0_gauge_pa = 5\ngear_radius_m = 4\nstroke_m = 4\npiston_radius_m = 4"),
     ];
     for (k, (sampler, seed, keep, size)) in cases.into_iter().enumerate() {

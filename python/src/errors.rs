@@ -34,9 +34,16 @@ pub fn py_err(e: Error) -> PyErr {
 
 /// The command line's flags that the engine's messages name as a fix, and the keyword
 /// arguments that do the same here.
-const FLAGS: [(&str, &str); 14] = [
+const FLAGS: [(&str, &str); 21] = [
     ("--allow-out-of-bounds", "allow_out_of_bounds=True"),
+    ("--allow-incomplete", "allow_incomplete=True"),
     ("--check-samples", "check_samples="),
+    ("--reduced-check-samples", "reduced_check_samples="),
+    ("--check-box", "check_box="),
+    ("--cross-seeds", "cross_seeds="),
+    ("--catalogue", "catalogue="),
+    ("--draws", "draws="),
+    ("--seed", "seed="),
     ("--gauge-psi", "gauge_psi="),
     ("--cr-rel", "cr_rel="),
     ("--cd-rel", "cd_rel="),
@@ -52,9 +59,26 @@ const FLAGS: [(&str, &str); 14] = [
 ];
 
 /// `message` with each of [`FLAGS`] (a whole flag, not a prefix of a longer one) replaced
-/// (`python/tests`: `test_messages_name_keywords_not_flags`).
+/// outside its code spans (`python/tests`: `test_messages_name_keywords_not_flags`).
 fn keywords(message: &str) -> String {
-    let mut out = message.to_string();
+    // A code span (`trainsweep verify DIR --print-spec`) is a shell command: it keeps its flags.
+    message
+        .split('`')
+        .enumerate()
+        .map(|(i, part)| {
+            if i % 2 == 1 {
+                part.to_string()
+            } else {
+                keywords_in(part)
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("`")
+}
+
+/// [`keywords`] of text outside code spans.
+fn keywords_in(text: &str) -> String {
+    let mut out = text.to_string();
     for (flag, keyword) in FLAGS {
         let mut from = 0;
         while let Some(at) = out[from..].find(flag).map(|i| from + i) {

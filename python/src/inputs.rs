@@ -68,15 +68,28 @@ pub fn model_file(model: &Option<PathBuf>) -> Result<Option<Params>, Error> {
         .transpose()
 }
 
-/// The model and step of a call on a dataset: the dataset's own, unless `model` or `dt_s` is
-/// given (then checked against the dataset as the CLI checks `--model` and `--dt`).
-pub fn dataset_model(
-    dataset: &std::path::Path,
-    model: &Option<PathBuf>,
-    dt_s: Option<f64>,
-) -> Result<(Params, SimOptions), Error> {
-    let params = model_file(model)?;
-    trainsweep::pipeline::dataset_inputs(dataset, params, model.as_deref(), dt_s, "dt_s")
+/// A stage's config from the keyword arguments (JSON of the Python layer, which checked
+/// their types): the same struct the command line's flags fill. A key the config does not
+/// have (the configs take defaults for missing keys, so serde alone would drop it silently)
+/// is a bug of the Python layer, raised as `InternalError`.
+pub fn config<C: serde::de::DeserializeOwned + serde::Serialize>(
+    json: &str,
+    stage: &str,
+) -> PyResult<C> {
+    let config: C =
+        serde_json::from_str(json).map_err(|e| crate::errors::bad(format!("{stage}: {e}")))?;
+    let given: serde_json::Value =
+        serde_json::from_str(json).map_err(|e| crate::errors::bad(format!("{stage}: {e}")))?;
+    let known = serde_json::to_value(&config)
+        .map_err(|e| crate::errors::py_err(Error::Internal(format!("{stage}: {e}"))))?;
+    if let (Some(given), Some(known)) = (given.as_object(), known.as_object()) {
+        if let Some(key) = given.keys().find(|k| !known.contains_key(*k)) {
+            return Err(crate::errors::py_err(Error::Internal(format!(
+                "{stage}: the keyword {key:?} reached the engine, whose config has no such key"
+            ))));
+        }
+    }
+    Ok(config)
 }
 
 /// A stage's result written to `out` (when given, with `write`) and its JSON (`json`) as

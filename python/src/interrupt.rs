@@ -1,6 +1,8 @@
 //! Long calls that Ctrl-C stops. The work runs on its own thread with the GIL released while
-//! the calling thread looks for Python's signals every 20 ms, so `KeyboardInterrupt` comes
-//! within a second and other Python threads run meanwhile.
+//! the calling thread looks for Python's signals every 20 ms; Ctrl-C sets the call's stop flag,
+//! which the stage reads between batches (through its observer), and `KeyboardInterrupt` is
+//! raised once the stage has stopped, so nothing of it runs on. Other Python threads run
+//! meanwhile.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
@@ -13,7 +15,7 @@ use crate::errors::{guarded, is_interrupted, py_err};
 use trainsweep::Error;
 
 /// The stop flag of one call: 0 while running, 2 (SIGINT's number) once Ctrl-C was pressed,
-/// as the engine's sweep reads its `RunOptions::stop`.
+/// as the engine's sweep reads its `RunOptions::stop` and the other stages their observer.
 pub type Stop = Arc<AtomicUsize>;
 
 /// Runs `work(&stop)` on a scoped thread; on Ctrl-C sets `stop` and, once `work` has returned,
@@ -47,27 +49,6 @@ pub fn interruptible<T: Send>(
         (_, Err(e)) if !is_interrupted(&e) => Err(py_err(e)),
         (Some(e), _) => Err(e),
         (None, r) => r.map_err(py_err),
-    }
-}
-
-/// Runs `work` on a thread of its own and returns its result; on Ctrl-C raises
-/// `KeyboardInterrupt` at once and leaves the thread to finish on its own, its result
-/// dropped. For the stages that cannot stop halfway (refine, robust): they write nothing
-/// themselves, so an abandoned one leaves no file behind.
-pub fn abandonable<T: Send + 'static>(
-    py: Python<'_>,
-    what: &'static str,
-    work: impl FnOnce() -> Result<T, Error> + Send + 'static,
-) -> PyResult<T> {
-    let (tx, rx) = mpsc::channel();
-    let mut rx = Some(rx);
-    std::thread::spawn(move || tx.send(guarded(what, work)));
-    loop {
-        match wait(py, &mut rx) {
-            Waited::Done(r) => return r.map_err(py_err),
-            Waited::Signal(e) => return Err(e),
-            Waited::Nothing => {}
-        }
     }
 }
 

@@ -4,64 +4,27 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 
-use crate::errors::bad;
-use crate::inputs::{dataset_model, written_json};
-use crate::interrupt::abandonable;
-use trainsweep::pipeline::{self, RefineJob};
-use trainsweep::refine::{CheckOptions, Method, RefineOptions};
+use crate::inputs::{config, written_json};
+use crate::interrupt::interruptible;
+use trainsweep::observe::{observer, Stoppable};
+use trainsweep::pipeline::{self, RefineConfig};
 
 /// Refines a dataset's best candidates, as `trainsweep refine DATASET --json` (its files are
-/// written to `out` when given); returns the JSON array's text.
+/// written to `out` when given); returns the JSON array's text. `config` is the stage's
+/// [`RefineConfig`] as JSON: the keyword arguments, each under the name of its flag.
 #[pyfunction]
-#[pyo3(signature = (dataset, top, method, threads, dt_s, model, out, quiet, check_samples, reduced_check_samples, seed))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (config, out, quiet))]
 pub fn refine_dataset(
     py: Python<'_>,
-    dataset: PathBuf,
-    top: usize,
-    method: String,
-    threads: Option<usize>,
-    dt_s: Option<f64>,
-    model: Option<PathBuf>,
+    config: &str,
     out: Option<PathBuf>,
     quiet: bool,
-    check_samples: usize,
-    reduced_check_samples: usize,
-    seed: u64,
 ) -> PyResult<String> {
-    let method = match method.as_str() {
-        "reduced" => Method::Reduced,
-        "penalty" => Method::Penalty,
-        _ => {
-            return Err(bad(format!(
-                "method = {method:?} is not known; use one of: reduced, penalty"
-            )))
-        }
-    };
-    let result = abandonable(py, "refine", move || {
-        let (params, sim) = dataset_model(&dataset, &model, dt_s)?;
-        let plain = method == Method::Penalty;
-        let options = RefineOptions {
-            method,
-            polish: !plain,
-            cross_seeds: if plain { 0 } else { 3 },
-            sim,
-            check: CheckOptions {
-                samples: check_samples,
-                reduced_samples: reduced_check_samples,
-                seed,
-                ..CheckOptions::default()
-            },
-            ..RefineOptions::default()
-        };
-        let job = RefineJob {
-            dataset,
-            top,
-            params,
-            options,
-            threads,
-        };
-        pipeline::refine(&job, &*pipeline::observer(quiet, "refine"))
+    let config: RefineConfig = self::config(config, "refine")?;
+    // Ctrl-C stops the stage between kernel batches; it writes nothing.
+    let result = interruptible(py, "refine", |stop| {
+        let log = observer(quiet, "refine");
+        pipeline::refine(&config, &Stoppable { inner: &*log, stop })
     })?;
     written_json(
         py,

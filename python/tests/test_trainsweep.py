@@ -551,6 +551,38 @@ def test_refine_returns_the_records_of_refine_json(tmp_path):
     assert any(r["feasible"] for r in got)
 
 
+def test_refine_takes_every_option_of_the_command_under_its_flags_name(tmp_path):
+    data = tmp_path / "smoke"
+    trainsweep.sweep(ROOT / "sweeps" / "smoke.toml", out=data)
+    got = trainsweep.refine(
+        data, top=1, method="penalty", check_samples=500, reduced_check_samples=100,
+        check_box=0.02, seed=4, polish=True, cross_seeds=1, handout=False,
+    )
+    cli = cli_json(
+        ["refine", str(data), "--top", "1", "--method", "penalty", "--check-samples", "500",
+         "--reduced-check-samples", "100", "--check-box", "0.02", "--seed", "4",
+         "--polish", "on", "--cross-seeds", "1", "--no-handout", "--json", "--quiet",
+         "--out", str(tmp_path / "cli")]
+    )
+    assert got == cli
+
+
+def test_an_incomplete_dataset_is_refused_unless_allowed(tmp_path):
+    data = tmp_path / "smoke"
+    trainsweep.sweep(SMOKE_KEYS, out=data)
+    gone = sorted((data / "material=titanium").glob("*.parquet"))[0]
+    gone.unlink()
+    for call in (trainsweep.refine, trainsweep.robust):
+        with pytest.raises(trainsweep.TrainsweepError) as e:
+            call(data, top=1, check_samples=100)
+        message = str(e.value)
+        assert "incomplete" in message and gone.name in message, message
+        assert "allow_incomplete=True" in message and "--" not in message, message
+    got = trainsweep.refine(data, top=1, check_samples=100, reduced_check_samples=100,
+                            allow_incomplete=True)
+    assert len(got) == 14
+
+
 def test_refine_bad_input(tmp_path):
     for kwargs, word in [
         ({"top": 0}, "top"),
@@ -693,12 +725,31 @@ def test_ctrl_c_stops_evaluate_within_a_second():
     assert late < 1.0, late
 
 
+def cpu_after_return(wait_s: float = 0.5) -> float:
+    """CPU seconds this process (every thread) uses in the `wait_s` after a call returned."""
+    start = time.process_time()
+    time.sleep(wait_s)
+    return time.process_time() - start
+
+
 def test_ctrl_c_stops_refine_at_once_and_writes_nothing(tmp_path):
     data = tmp_path / "smoke"
     trainsweep.sweep(SMOKE_KEYS, out=data)
     late = interrupted_after(0.3, lambda: trainsweep.refine(data, out=tmp_path / "files"))
     assert late < 1.0, late
     assert not (tmp_path / "files").exists()
+    # The stage itself stopped: nothing of it runs on once the call has returned (it used
+    # to go on in the background, on every core).
+    assert cpu_after_return() < 0.2
+
+
+def test_ctrl_c_stops_robust_itself(tmp_path):
+    data = tmp_path / "smoke"
+    trainsweep.sweep(SMOKE_KEYS, out=data)
+    late = interrupted_after(0.3, lambda: trainsweep.robust(data, out=tmp_path / "files"))
+    assert late < 1.0, late
+    assert not (tmp_path / "files").exists()
+    assert cpu_after_return() < 0.2
 
 
 def test_a_result_of_several_batches_keeps_the_rows_in_order():

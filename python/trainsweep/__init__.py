@@ -220,7 +220,12 @@ def refine(
     quiet: bool = True,
     check_samples: int = 100_000,
     reduced_check_samples: int = 4096,
+    check_box: float = 0.01,
     seed: int = 0,
+    polish: Optional[bool] = None,
+    cross_seeds: Optional[int] = None,
+    handout: bool = True,
+    allow_incomplete: bool = False,
 ) -> list:
     """Refine a sweep's best candidates, as ``trainsweep refine DATASET --json``.
 
@@ -228,32 +233,42 @@ def refine(
     (1 ..= 10000). method: "reduced" (default, with polish and 3 cross seeds) or "penalty".
     dt_s (s), model: the sweep's own (from the dataset) unless given. out: also write the
     files of ``trainsweep refine --out DIR`` there. quiet: no progress lines on stderr.
-    check_samples, reduced_check_samples, seed: the local check's samples (>= 77) and seed,
-    as ``--check-samples``, ``--reduced-check-samples``, ``--seed``.
+    check_samples, reduced_check_samples, check_box, seed: the local check's samples (>= 77),
+    box half-width (a fraction of each range, 0 < f <= 0.5) and seed, as ``--check-samples``,
+    ``--reduced-check-samples``, ``--check-box``, ``--seed``. polish, cross_seeds: as
+    ``--polish``, ``--cross-seeds`` (None: the method's preset). handout: run the handout's
+    recipe for comparison. allow_incomplete: read a dataset with missing chunk files (a shard
+    still running) instead of refusing it.
 
     Returns the records of ``refine --json`` (optima.json): one per material and placement,
     with the optimum's design, ``t_finish_s`` and margins. A group with no feasible design
     reports its least infeasible one (``feasible`` False), whose ``t_finish_s`` may be the
     smallest of all: pick the record with ``winner`` True, or filter on ``feasible``. Ctrl-C
-    raises KeyboardInterrupt at once; the stage then finishes in the background and writes
-    nothing.
+    stops the stage (within one batch of kernel runs), which writes nothing, then raises
+    KeyboardInterrupt.
     """
     _in.check_top(top)
     if not isinstance(method, str):
         raise TrainsweepError(f"method = {method!r}: give reduced or penalty")
-    text = _trainsweep.refine_dataset(
-        _os.fspath(dataset),
-        top,
-        method,
-        _in.threads(threads),
-        _in.step(dt_s),
-        _in.path(model),
-        _in.path(out),
-        bool(quiet),
-        _in.check_samples("check_samples", check_samples),
-        _in.check_samples("reduced_check_samples", reduced_check_samples),
-        _in.count("seed", seed),
-    )
+    if method not in ("reduced", "penalty"):
+        raise TrainsweepError(f"method = {method!r} is not known; use one of: reduced, penalty")
+    config = {
+        "dataset": _os.fspath(dataset),
+        "top": top,
+        "method": method,
+        "threads": _in.threads(threads),
+        "dt_s": _in.step(dt_s),
+        "model": _in.path(model),
+        "check_samples": _in.check_samples("check_samples", check_samples),
+        "reduced_check_samples": _in.check_samples("reduced_check_samples", reduced_check_samples),
+        "check_box": _in.real("check_box", check_box),
+        "seed": _in.count("seed", seed),
+        "polish": None if polish is None else bool(polish),
+        "cross_seeds": None if cross_seeds is None else _in.count("cross_seeds", cross_seeds),
+        "handout": bool(handout),
+        "allow_incomplete": bool(allow_incomplete),
+    }
+    text = _trainsweep.refine_dataset(_in.config_json(config), _in.path(out), bool(quiet))
     return _json.loads(text)
 
 
@@ -276,6 +291,7 @@ def robust(
     model: Optional[PathLike] = None,
     out: Optional[PathLike] = None,
     quiet: bool = True,
+    allow_incomplete: bool = False,
 ) -> list:
     """The fastest train of every material and placement that obeys every rule under
     uncertainty, as ``trainsweep robust DATASET --json`` (docs/robust.md).
@@ -287,23 +303,20 @@ def robust(
     local checks. trade_off: run the trade-off (gauge error 0..3 psi, C_r error 0..20 %).
     catalogue: a parts catalogue (TOML or CSV) for the robust realistic train (default: the
     built-in one); parts=False skips the parts search. check_samples: designs of each
-    robust optimum's local check (>= 77). threads, dt_s, model, out, quiet: as for
-    ``refine``.
+    robust optimum's local check (>= 77). threads, dt_s, model, out, quiet,
+    allow_incomplete: as for ``refine``.
 
-    Returns the records of ``robust --json``: one per material and placement. Ctrl-C raises
-    KeyboardInterrupt at once; the stage then finishes in the background and writes nothing.
+    Returns the records of ``robust --json``: one per material and placement. Ctrl-C stops
+    the stage (within one batch of kernel runs), which writes nothing, then raises
+    KeyboardInterrupt.
     """
     _in.check_top(top)
-    uncertainty = [
-        _in.real(name, value)
-        for name, value in (
-            ("gauge_psi", gauge_psi),
-            ("cr_rel", cr_rel),
-            ("cd_rel", cd_rel),
-            ("mu_rel", mu_rel),
-        )
-    ]
-    settings = {
+    config = {
+        "dataset": _os.fspath(dataset),
+        "gauge_psi": _in.real("gauge_psi", gauge_psi),
+        "cr_rel": _in.real("cr_rel", cr_rel),
+        "cd_rel": _in.real("cd_rel", cd_rel),
+        "mu_rel": _in.real("mu_rel", mu_rel),
         "top": top,
         "draws": _in.count("draws", draws),
         "seed": _in.count("seed", seed),
@@ -311,15 +324,10 @@ def robust(
         "catalogue": _in.path(catalogue),
         "parts": bool(parts),
         "check_samples": _in.check_samples("check_samples", check_samples),
+        "threads": _in.threads(threads),
+        "dt_s": _in.step(dt_s),
+        "model": _in.path(model),
+        "allow_incomplete": bool(allow_incomplete),
     }
-    text = _trainsweep.robust_dataset(
-        _os.fspath(dataset),
-        uncertainty,
-        settings,
-        _in.threads(threads),
-        _in.step(dt_s),
-        _in.path(model),
-        _in.path(out),
-        bool(quiet),
-    )
+    text = _trainsweep.robust_dataset(_in.config_json(config), _in.path(out), bool(quiet))
     return _json.loads(text)

@@ -4,6 +4,7 @@ keywords, each raising TrainsweepError with a message that names the value and t
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Mapping
 
@@ -277,3 +278,12 @@ def spec_source(spec):
             f"spec: a {type(spec).__name__} is not a spec; give the path of a spec file or a "
             "dict of its keys"
         ) from None
+
+
+def config_json(config: dict) -> str:
+    """A stage's keyword arguments as the JSON its engine config reads (the same names as the
+    command line's flags); a number JSON cannot hold is refused here, naming its keyword."""
+    for name, value in config.items():
+        if isinstance(value, float) and not math.isfinite(value):
+            raise TrainsweepError(f"{name} = {value}: give a finite number")
+    return json.dumps(config)

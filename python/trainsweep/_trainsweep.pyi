@@ -43,26 +43,5 @@ def sweep_spec(
     allow_out_of_bounds: bool,
     yes: bool,
 ) -> str: ...
-def refine_dataset(
-    dataset: str,
-    top: int,
-    method: str,
-    threads: Optional[int],
-    dt_s: Optional[float],
-    model: Optional[str],
-    out: Optional[str],
-    quiet: bool,
-    check_samples: int,
-    reduced_check_samples: int,
-    seed: int,
-) -> str: ...
-def robust_dataset(
-    dataset: str,
-    uncertainty: Sequence[float],
-    settings: dict[str, Any],
-    threads: Optional[int],
-    dt_s: Optional[float],
-    model: Optional[str],
-    out: Optional[str],
-    quiet: bool,
-) -> str: ...
+def refine_dataset(config: str, out: Optional[str], quiet: bool) -> str: ...
+def robust_dataset(config: str, out: Optional[str], quiet: bool) -> str: ...

@@ -1,22 +1,61 @@
-//! SIGINT and SIGTERM: the first asks the sweep to stop cleanly, the second exits at once.
+//! SIGINT and SIGTERM: the first asks the stage to stop cleanly, the second exits at once.
 //!
-//! The first signal sets `stop` to its number; the sweep sees it, abandons the chunk being
-//! written and returns, and the command exits with 128 + the signal (130, 143). A second
-//! signal exits at once with that code from the signal handler, saying so and how to resume;
-//! what it leaves behind is at most a hidden temporary file, which `--resume` removes. Once
-//! the stoppable stage is over, [`Signals::exit_on_next`] makes the very next signal exit at
-//! once.
+//! The first signal sets `stop` to its number; the stage sees it between batches (the sweep
+//! abandons the chunk being written, the others their searches), returns, and the command
+//! exits with 128 + the signal (130, 143). A second signal exits at once with that code from
+//! the signal handler, saying so and how to resume; what it leaves behind is at most a hidden
+//! temporary file, which `--resume` removes. [`Watch`] is a command's observer: its progress
+//! lines, stopped by these signals. Once a stage has computed its result, the command arms
+//! [`Signals::exit_on_next`] while it writes the files: a signal then exits at once.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use signal_hook::consts::{SIGINT, SIGTERM};
+use trainsweep::Observer;
 
 /// Installed signal handlers and the flags they set.
 pub struct Signals {
     /// The signal asking to stop (0: none yet).
     pub stop: Arc<AtomicUsize>,
     armed: Arc<AtomicBool>,
+}
+
+/// A command's observer: progress lines on stderr (none with `--quiet`), stopped by the first
+/// SIGINT or SIGTERM.
+pub struct Watch {
+    log: Box<dyn Observer>,
+    /// The installed handlers.
+    pub signals: Signals,
+}
+
+impl Watch {
+    /// Progress lines prefixed `command` unless `quiet`; the signal handlers installed with
+    /// `after` as [`Signals::install`]'s message.
+    pub fn install(quiet: bool, command: &str, after: &str) -> anyhow::Result<Self> {
+        Ok(Watch {
+            log: trainsweep::observe::observer(quiet, command),
+            signals: Signals::install(after)?,
+        })
+    }
+}
+
+impl Observer for Watch {
+    fn say(&self, msg: &str) {
+        self.log.say(msg);
+    }
+    fn note(&self, text: &str) {
+        self.log.note(text);
+    }
+    fn stop(&self) -> Option<i32> {
+        match self.signals.stop.load(Ordering::Relaxed) {
+            0 => None,
+            s => Some(s as i32),
+        }
+    }
+    fn stop_flag(&self) -> Option<Arc<AtomicUsize>> {
+        Some(Arc::clone(&self.signals.stop))
+    }
 }
 
 impl Signals {
@@ -48,7 +87,8 @@ impl Signals {
         Ok(Signals { stop, armed })
     }
 
-    /// From now on, a signal exits at once (the stage that can stop cleanly is over).
+    /// From now on, a signal exits at once (what is left, writing a finished result's files,
+    /// cannot stop cleanly halfway).
     pub fn exit_on_next(&self) {
         self.armed.store(true, Ordering::SeqCst);
     }

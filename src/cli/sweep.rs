@@ -12,7 +12,7 @@ use trainsweep::store;
 use trainsweep::sweep::{self, RunOptions, Shard, Spec};
 
 use super::flags::{self, ModelFile, Out, Quiet, Threads};
-use super::signals::Signals;
+use super::signals::Watch;
 
 /// Flags of `trainsweep sweep`.
 #[derive(Debug, clap::Args)]
@@ -146,18 +146,21 @@ impl Args {
 
 /// Runs `trainsweep sweep`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let mut job = args.job()?;
+    let job = args.job()?;
     let plan = job.plan(&pipeline::Log::new("sweep"))?;
     let dir = plan.spec.output.dir.clone();
     let shard = job.options.shard;
-    let signals = Signals::install(&format!(
-        "every finished chunk file is kept (the one being written is left as a temporary \
-         file, which --resume removes)\nresume with: {}",
-        resume_command(&args, shard, &dir)
-    ))?;
-    job.options.stop = Some(signals.stop.clone());
-    let result = pipeline::sweep(&plan, &job.options, &pipeline::Quiet);
-    signals.exit_on_next();
+    // The sweep shows its own progress (a bar or lines); the observer only stops it.
+    let obs = Watch::install(
+        true,
+        "sweep",
+        &format!(
+            "every finished chunk file is kept (the one being written is left as a temporary \
+             file, which --resume removes)\nresume with: {}",
+            resume_command(&args, shard, &dir)
+        ),
+    )?;
+    let result = pipeline::sweep(&plan, &job.options, &obs);
     let summary = match result {
         Ok(s) => s,
         Err(e @ trainsweep::Error::Interrupted { .. }) => {

@@ -258,7 +258,7 @@ const SUMMARY_HEADER: [&str; 10] = [
     "pinion",
 ];
 
-/// The searches as a plain-text table (see [`summary_markdown`]).
+/// The searches as a table: the fastest realistic train of each material and placement.
 pub fn summary_table(reports: &[SearchReport]) -> Table {
     let mut t = Table::new(&SUMMARY_HEADER)
         .right_align(2)
@@ -269,14 +269,4 @@ pub fn summary_table(reports: &[SearchReport]) -> Table {
         t.row(row);
     }
     t
-}
-
-/// The searches as a markdown table: the fastest realistic train of each material and
-/// placement.
-pub fn summary_markdown(reports: &[SearchReport]) -> String {
-    let mut t = Table::new(&SUMMARY_HEADER);
-    for row in summary_rows(reports) {
-        t.row(row);
-    }
-    t.to_markdown()
 }

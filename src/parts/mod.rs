@@ -17,10 +17,10 @@
 //!
 //! Everything else (V0 = pi r_i^2 L_t, M_t = rho_t pi (r_o^2 - r_i^2) L_t, A, A_p, G, L_a, the
 //! slip limit) follows the spec with these values, and the kernel runs on them through
-//! [`evaluate_derived`](crate::sim::evaluate_derived).
+//! [`evaluate_derived`].
 //!
 //! - [`catalogue`]: the parts and their file formats (TOML, CSV).
-//! - [`search`]: every combination per material, the continuous pair optimised
+//! - [`search`](search()): every combination per material, the continuous pair optimised
 //!   ([`realistic_search`], [`search()`]).
 //! - [`robustness`]: the pressure window, a gauge setting that survives a 1 psi reading error,
 //!   and the sensitivity to C_r and C_d ([`RealisticTrain::robustness`]).

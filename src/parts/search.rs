@@ -39,6 +39,7 @@ use serde::Serialize;
 use super::{Assembly, Catalogue, Cylinder, Parts, Reject, Tube, RULE_MAX_GAUGE_PA};
 use crate::error::{Error, Result};
 use crate::model::{Constraint, Derived, Design, Material, Params, Placement};
+use crate::observe::{Observer, Quiet};
 use crate::robust::{Corner, Uncertainty};
 use crate::sim::batch::{blank, evaluate_many_derived};
 use crate::sim::lockstep::{side_by_side_par, Asker};
@@ -249,6 +250,8 @@ struct Setting<'a> {
     pressure_tol_pa: f64,
     /// The nominal parameters and the robust corners' ([`Models`]).
     models: &'a Models,
+    /// Asked between kernel batches whether to stop.
+    obs: &'a dyn Observer,
 }
 
 impl Setting<'_> {
@@ -258,9 +261,10 @@ impl Setting<'_> {
         &self,
         items: &[T],
         f: impl Fn(&Ctx<'_>, &T) -> R + Sync,
-    ) -> Vec<R> {
+    ) -> Result<Vec<R>> {
         side_by_side_par(
             items,
+            self.obs,
             |qs| answer(self.models, &self.sim, qs),
             |kernel, item| {
                 let ctx = Ctx {
@@ -946,6 +950,7 @@ pub fn search(
     placement: Placement,
     ideal: Option<&Design>,
     opts: &SearchOptions,
+    obs: &dyn Observer,
 ) -> Result<SearchReport> {
     opts.validate()?;
     opts.sim.check(p, "search option sim.dt_s")?;
@@ -956,6 +961,7 @@ pub fn search(
         material,
         placement,
         opts,
+        obs,
     };
     let tubes = s.tubes()?;
     let mut stats = SearchStats {
@@ -964,8 +970,8 @@ pub fn search(
     };
     let combos = s.combos(&tubes, &mut stats);
     stats.simulated = combos.len();
-    let scans = s.scan(&combos, &mut stats);
-    let polished = s.polish(&combos, &scans, &mut stats);
+    let scans = s.scan(&combos, &mut stats)?;
+    let polished = s.polish(&combos, &scans, &mut stats)?;
     let ranked = s.ranked(&combos, polished);
     let top = ranked
         .iter()
@@ -987,20 +993,24 @@ pub fn search(
 
 /// [`search()`] of several groups at once, each a `(material, placement, ideal)`, in parallel
 /// on the current rayon pool: the reports in the groups' order, the same as one at a time. An
-/// error names its group after `what` ("searching the catalogue for pvc, piston behind").
+/// error names its group after `what` ("searching the catalogue for pvc, piston behind"); a
+/// stop request is returned as it is.
 pub fn search_groups(
     p: &Params,
     catalogue: &Catalogue,
     groups: &[(Material, Placement, Option<Design>)],
     opts: &SearchOptions,
     what: &str,
+    obs: &dyn Observer,
 ) -> Result<Vec<SearchReport>> {
     use rayon::prelude::*;
     groups
         .par_iter()
         .map(|(m, pl, ideal)| {
-            search(p, catalogue, *m, *pl, ideal.as_ref(), opts)
-                .map_err(|e| e.context(format!("{what} {m}, piston {pl}")))
+            search(p, catalogue, *m, *pl, ideal.as_ref(), opts, obs).map_err(|e| match e {
+                e @ Error::Interrupted { .. } => e,
+                e => e.context(format!("{what} {m}, piston {pl}")),
+            })
         })
         // Every group's result first, then the first error in the groups' order (collecting
         // into a `Result` at once would report whichever failed first in time).
@@ -1016,6 +1026,7 @@ struct Search<'a> {
     material: Material,
     placement: Placement,
     opts: &'a SearchOptions,
+    obs: &'a dyn Observer,
 }
 
 impl Search<'_> {
@@ -1124,7 +1135,7 @@ impl Search<'_> {
 
     /// Stage 4, the scan: every combination at `length_points` lengths with the scan's step
     /// and tolerance (in parallel, in catalogue order), feasible and infeasible ones counted.
-    fn scan(&self, combos: &[Combo], stats: &mut SearchStats) -> Vec<ScanResult> {
+    fn scan(&self, combos: &[Combo], stats: &mut SearchStats) -> Result<Vec<ScanResult>> {
         let opts = self.opts;
         let sim = SimOptions {
             dt_s: opts.sim.dt_s * opts.scan_dt_factor,
@@ -1137,8 +1148,9 @@ impl Search<'_> {
             sim,
             pressure_tol_pa: opts.scan_pressure_tol_pa,
             models: &models,
+            obs: self.obs,
         };
-        let scans: Vec<ScanResult> = setting.lockstep(combos, |ctx, c| scan(ctx, &c.assembly));
+        let scans: Vec<ScanResult> = setting.lockstep(combos, |ctx, c| scan(ctx, &c.assembly))?;
         stats.kernel_runs += scans.iter().map(|s| s.runs).sum::<u64>();
         for s in &scans {
             match (&s.best, s.fail) {
@@ -1151,7 +1163,7 @@ impl Search<'_> {
                 }
             }
         }
-        scans
+        Ok(scans)
     }
 
     /// Stage 4, the polish: the scan's best `min_polished` and every combination within
@@ -1162,7 +1174,7 @@ impl Search<'_> {
         combos: &[Combo],
         scans: &[ScanResult],
         stats: &mut SearchStats,
-    ) -> Vec<(usize, Option<Point>)> {
+    ) -> Result<Vec<(usize, Option<Point>)>> {
         let opts = self.opts;
         let mut order: Vec<usize> = (0..combos.len())
             .filter(|&i| scans[i].best.is_some())
@@ -1189,15 +1201,16 @@ impl Search<'_> {
             sim: opts.sim,
             pressure_tol_pa: opts.pressure_tol_pa,
             models: &models,
+            obs: self.obs,
         };
         let polished: Vec<(usize, Option<Point>, u64)> =
             setting.lockstep(&polish_set, |ctx, &i| {
                 let start = scans[i].best.expect("feasible");
                 let (pt, runs) = polish(ctx, &combos[i].assembly, start);
                 (i, pt, runs)
-            });
+            })?;
         stats.kernel_runs += polished.iter().map(|x| x.2).sum::<u64>();
-        polished.into_iter().map(|(i, pt, _)| (i, pt)).collect()
+        Ok(polished.into_iter().map(|(i, pt, _)| (i, pt)).collect())
     }
 
     /// Stage 5, the ranking: the polished points, fastest first, then cheapest, then in
@@ -1296,7 +1309,7 @@ fn ideal_gap(p: &Params, d: &Design, real: &Evaluation, sim: &SimOptions) -> Ide
 }
 
 /// The fastest feasible realistic train of `material` with the piston at `placement`, or an
-/// error that says why there is none (see [`search()`]).
+/// error that says why there is none (see [`search()`]; this one does not stop halfway).
 ///
 /// ```no_run
 /// use trainsweep::parts::{realistic_search, Catalogue, SearchOptions};
@@ -1315,7 +1328,7 @@ pub fn realistic_search(
     ideal: Option<&Design>,
     opts: &SearchOptions,
 ) -> Result<RealisticTrain> {
-    search(p, catalogue, material, placement, ideal, opts)?.into_best()
+    search(p, catalogue, material, placement, ideal, opts, &Quiet)?.into_best()
 }
 
 #[cfg(test)]

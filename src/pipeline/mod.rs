@@ -1,24 +1,33 @@
-//! The pipeline as a library: every stage of the main job as one function with typed options
-//! and a typed result, and [`run()`] as their composition.
+//! The pipeline as a library: every stage of the main job as one function with one config and
+//! a typed result, and [`run()`] as their composition.
 //!
-//! | stage | function | options | result | files (see each module) |
+//! | stage | function | config | result | files (see each module) |
 //! |---|---|---|---|---|
 //! | simulate one design | [`simulate()`] | [`SimulateJob`] | [`Simulated`] | trajectory, plot, `result.json` |
 //! | evaluate a table of designs | [`evaluate_rows()`] | the designs | Arrow record batches | none |
 //! | sweep into Parquet | [`sweep()`] | [`SweepJob`] | [`crate::sweep::Summary`] | the dataset |
 //! | check a dataset | [`verify()`] | [`VerifyJob`] | [`Verification`] | none |
-//! | refine the best candidates | [`refine()`] | [`RefineJob`] | [`RefineResult`] | `optima.json`, `report.txt`, ... |
-//! | build from catalogue parts | [`parts()`] | [`PartsJob`] | [`PartsResult`] | `parts.md`, `parts.json` |
-//! | robust design | [`robust()`] | [`RobustJob`] | [`RobustResult`] | `study.json`, `tradeoff.png`, ... |
-//! | all of it and the memo | [`run()`] | [`RunJob`] | [`RunResult`] | `report.md`, `report.json`, ... |
+//! | refine the best candidates | [`refine()`] | [`RefineConfig`] | [`RefineResult`] | `optima.json`, `report.txt`, ... |
+//! | build from catalogue parts | [`parts()`] | [`PartsConfig`] | [`PartsResult`] | `parts.md`, `parts.json` |
+//! | robust design | [`robust()`] | [`RobustConfig`] | [`RobustResult`] | `study.json`, `tradeoff.png`, ... |
+//! | all of it and the memo | [`run()`] | [`RunConfig`] | [`RunResult`] | `report.md`, `report.json`, ... |
+//!
+//! A config is one struct for every face: clap flattens it into the command's flags, serde
+//! fills it from Python's keyword arguments (or any JSON), code writes it as a literal; its
+//! defaults and presets live on it, and the stage validates it before any work. The inputs
+//! several stages share are in [`inputs`]: [`DatasetInput`] (with its completeness check:
+//! a dataset with missing chunk files is refused unless `allow_incomplete`), [`ModelFile`],
+//! [`Step`], [`Threads`].
 //!
 //! Each stage computes first and returns its result; writing the stage's files is a method of
 //! the result (`write(dir)`), so a caller that only wants the numbers writes nothing. Progress
-//! goes to an [`Observer`] ([`Log`] prints lines on stderr, [`Quiet`] nothing). Errors are
-//! [`crate::Error`]s: bad input names the file, the field, the value and the fix.
+//! goes to an [`Observer`] ([`Log`] prints lines on stderr, [`Quiet`] nothing), which every
+//! stage also asks between batches whether to stop: a stopped stage returns
+//! [`crate::Error::Interrupted`] and has written nothing. Errors are [`crate::Error`]s: bad
+//! input names the file, the field, the value and the fix.
 //!
-//! The command line (`src/cli/`) turns flags into these options and results into output; the
-//! Python package wraps the same calls.
+//! The command line (`src/cli/`) flattens these configs and prints the results; the Python
+//! package fills the same configs.
 //!
 //! ```
 //! use trainsweep::pipeline::{simulate, SimulateJob};
@@ -30,7 +39,7 @@
 //! ```
 
 pub mod evaluate;
-mod observe;
+pub mod inputs;
 pub mod parts;
 pub mod refine;
 pub mod robust;
@@ -39,12 +48,13 @@ pub mod simulate;
 pub mod sweep;
 pub mod verify;
 
+pub use crate::observe::{observer, Log, Observer, Quiet};
 pub use evaluate::{evaluate_rows, evaluate_rows_of};
-pub use observe::{observer, Log, Observer, Quiet};
-pub use parts::{parts, PartsJob, PartsResult, Winner};
-pub use refine::{dataset_inputs, refine, RefineJob, RefineResult};
-pub use robust::{robust, RobustJob, RobustResult};
-pub use run::{run, RunJob, RunResult, DEFAULT_SPEC, DEFAULT_SPEC_LABEL};
+pub use inputs::{Dataset, DatasetInput, Incomplete, ModelFile, Step, Threads};
+pub use parts::{parts, PartsConfig, PartsResult, Winner};
+pub use refine::{refine, RefineConfig, RefineResult};
+pub use robust::{robust, RobustConfig, RobustResult, UncertaintyInput};
+pub use run::{run, KeepRows, RunConfig, RunResult, DEFAULT_SPEC, DEFAULT_SPEC_LABEL};
 pub use simulate::{simulate, SimulateJob, Simulated};
 pub use sweep::{sweep, SweepJob};
 pub use verify::{verify, Verification, VerifyJob};

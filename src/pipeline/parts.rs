@@ -2,45 +2,81 @@
 //! its parts list, pressure window and sensitivity; and the files `trainsweep parts` writes:
 //! `parts.md` (summary, parts lists, robustness) and `parts.json` (the same as JSON).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::observe::Observer;
+use super::inputs::{self, parse_material, parse_placement, ModelFile, Step};
 use crate::error::Result;
 use crate::model::{Design, Material, Params, Placement};
+use crate::observe::Observer;
 use crate::parts::{
     list, Catalogue, PartsList, RealisticTrain, Robustness, RobustnessOptions, SearchOptions,
     SearchReport,
 };
+use crate::sim::SimOptions;
+use crate::view::markup::{Markdown, Markup, Text};
 use crate::{io, view};
 
-/// What to search: materials and placements, the catalogue, the model and the search options.
-#[derive(Debug, Clone)]
-pub struct PartsJob {
-    pub params: Params,
-    pub catalogue: Catalogue,
-    /// The materials searched (each reported with its faster placement).
-    pub materials: Vec<Material>,
-    pub placements: Vec<Placement>,
-    /// Ideal optima: a realistic train is compared with the one of its material and placement.
-    pub ideals: Vec<Design>,
-    pub options: SearchOptions,
+/// Everything `trainsweep parts` is told: which materials and placements, the catalogue, the
+/// model and step, and ideal optima to compare with (the command line flattens it into its
+/// flags; Python and code fill it through serde).
+#[derive(Debug, Clone, Default, PartialEq, clap::Args, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PartsConfig {
+    /// Tube material(s), comma-separated: pvc, acrylic, galvanized_steel, stainless_steel,
+    /// titanium, copper, aluminum_6061 [default: all seven].
+    #[arg(long, value_name = "NAME", value_delimiter = ',', value_parser = parse_material)]
+    pub material: Vec<Material>,
+
+    /// Piston placement: behind or underneath [default: both, the faster one reported].
+    #[arg(long, value_name = "WHERE", value_parser = parse_placement)]
+    pub placement: Option<Placement>,
+
+    /// Parts catalogue (TOML, or CSV when the name ends in .csv) [default: the embedded
+    /// data/catalogue.toml]; docs/parts.md describes the format.
+    #[arg(long, value_name = "FILE")]
+    pub catalogue: Option<PathBuf>,
+
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub model: ModelFile,
+
+    /// Ideal optimum design file(s) (TOML, as for `simulate --design`): the report gives the
+    /// realistic train's gap to the one of the same material and placement.
+    #[arg(long, value_name = "FILE.toml")]
+    pub ideal: Vec<PathBuf>,
+
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub step: Step,
 }
 
-impl PartsJob {
-    /// Every material and placement of `catalogue`, nominal objective, no ideals.
-    pub fn new(params: Params, catalogue: Catalogue, options: SearchOptions) -> Self {
-        PartsJob {
-            params,
-            catalogue,
-            materials: Material::ALL.to_vec(),
-            placements: Placement::ALL.to_vec(),
-            ideals: Vec::new(),
-            options,
+impl PartsConfig {
+    /// The materials searched.
+    fn materials(&self) -> Vec<Material> {
+        match self.material.is_empty() {
+            true => Material::ALL.to_vec(),
+            false => self.material.clone(),
         }
+    }
+
+    /// The placements searched.
+    fn placements(&self) -> Vec<Placement> {
+        self.placement.map_or(Placement::ALL.to_vec(), |p| vec![p])
+    }
+
+    /// The ideal optima of the files.
+    fn ideals(&self) -> Result<Vec<Design>> {
+        self.ideal
+            .iter()
+            .map(|path| {
+                let text = inputs::read(path, "--ideal")?;
+                Design::from_toml(path, &text).map_err(|e| e.quoting_line(&text))
+            })
+            .collect()
     }
 }
 
@@ -52,10 +88,39 @@ pub struct Winner {
     pub robustness: Robustness,
 }
 
+/// What the report says of the catalogue searched.
+#[derive(Debug, Clone)]
+pub struct Searched {
+    /// Where the catalogue came from (a file, or the embedded one).
+    pub origin: String,
+    /// Its tubes, cylinders, pinions and racks.
+    pub counts: [usize; 4],
+}
+
+impl Searched {
+    fn of(c: &Catalogue) -> Self {
+        Searched {
+            origin: c.origin.clone(),
+            counts: [
+                c.tubes.len(),
+                c.cylinders.len(),
+                c.pinions.len(),
+                c.racks.len(),
+            ],
+        }
+    }
+
+    /// `12 tubes, 5 cylinders, 8 pinions, 3 racks`.
+    fn describe(&self) -> String {
+        let [t, c, p, r] = self.counts;
+        format!("{t} tubes, {c} cylinders, {p} pinions, {r} racks")
+    }
+}
+
 /// Every search, the winner of each material and why the others have none.
 #[derive(Debug, Clone)]
 pub struct PartsResult {
-    pub catalogue: Catalogue,
+    pub catalogue: Searched,
     pub searches: Vec<SearchReport>,
     pub winners: Vec<Winner>,
     /// One sentence per material without a feasible realistic train.
@@ -64,45 +129,68 @@ pub struct PartsResult {
     pub elapsed_s: f64,
 }
 
-/// Searches the catalogue for every material and placement of the job.
+/// Searches the catalogue for every material and placement of the config. Stops between
+/// kernel batches when `obs` asks ([`crate::Error::Interrupted`]); writes nothing (see
+/// [`PartsResult::write`]).
 ///
 /// ```no_run
-/// use trainsweep::parts::{Catalogue, SearchOptions};
-/// use trainsweep::pipeline::{self, PartsJob, Quiet};
-/// use trainsweep::{Material, Params};
-/// let mut job = PartsJob::new(Params::default(), Catalogue::embedded(), SearchOptions::default());
-/// job.materials = vec![Material::GalvanizedSteel];
-/// let result = pipeline::parts(&job, &Quiet).unwrap();
+/// use trainsweep::pipeline::{self, PartsConfig, Quiet};
+/// use trainsweep::Material;
+/// let config = PartsConfig { material: vec![Material::GalvanizedSteel], ..PartsConfig::default() };
+/// let result = pipeline::parts(&config, &Quiet).unwrap();
 /// let w = &result.winners[0];
 /// println!("{} s with {}", w.train.t_finish_s(), w.list.to_markdown());
 /// ```
-pub fn parts(job: &PartsJob, obs: &dyn Observer) -> Result<PartsResult> {
-    job.options.sim.check(&job.params, "--dt")?;
+pub fn parts(config: &PartsConfig, obs: &dyn Observer) -> Result<PartsResult> {
+    let params = config.model.load_or_default()?;
+    let catalogue = match &config.catalogue {
+        Some(path) => Catalogue::from_file(path).map_err(|e| e.naming_flag("--catalogue"))?,
+        None => Catalogue::embedded(),
+    };
+    let ideals = config.ideals()?;
+    let options = SearchOptions {
+        sim: SimOptions::with_dt(config.step.or_default()),
+        ..SearchOptions::default()
+    };
+    options.sim.check(&params, "--dt")?;
     obs.say(&format!(
         "catalogue {}: {}",
-        job.catalogue.origin,
-        job.catalogue.counts()
+        catalogue.origin,
+        catalogue.counts()
     ));
     let started = Instant::now();
-    let groups: Vec<(Material, Placement, Option<Design>)> = job
-        .materials
+    let materials = config.materials();
+    let groups: Vec<(Material, Placement, Option<Design>)> = materials
         .iter()
-        .flat_map(|&m| job.placements.iter().map(move |&pl| (m, pl)))
+        .flat_map(|&m| config.placements().into_iter().map(move |pl| (m, pl)))
         .map(|(m, pl)| {
-            let ideal = job
-                .ideals
-                .iter()
-                .find(|d| d.material == m && d.placement == pl);
+            let ideal = ideals.iter().find(|d| d.material == m && d.placement == pl);
             (m, pl, ideal.copied())
         })
         .collect();
-    let searches = crate::parts::search_groups(
-        &job.params,
-        &job.catalogue,
-        &groups,
-        &job.options,
-        "searching",
-    )?;
+    let searches = search(&params, &catalogue, &groups, &options, "searching", obs)?;
+    let elapsed_s = started.elapsed().as_secs_f64();
+    let (winners, missing) = winners(&params, &materials, &searches);
+    Ok(PartsResult {
+        catalogue: Searched::of(&catalogue),
+        searches,
+        winners,
+        missing,
+        elapsed_s,
+    })
+}
+
+/// The catalogue search of `groups` (material, placement, ideal), in parallel, one progress
+/// line per group: what `parts` and `run` share.
+pub(crate) fn search(
+    params: &Params,
+    catalogue: &Catalogue,
+    groups: &[(Material, Placement, Option<Design>)],
+    options: &SearchOptions,
+    what: &str,
+    obs: &dyn Observer,
+) -> Result<Vec<SearchReport>> {
+    let searches = crate::parts::search_groups(params, catalogue, groups, options, what, obs)?;
     for (&(m, pl, _), r) in groups.iter().zip(&searches) {
         let result = match &r.best {
             Some(t) => format!("best {:.4} s", t.t_finish_s()),
@@ -114,15 +202,7 @@ pub fn parts(job: &PartsJob, obs: &dyn Observer) -> Result<PartsResult> {
             r.stats.distinct, r.stats.simulated, r.stats.feasible, r.stats.elapsed_s
         ));
     }
-    let elapsed_s = started.elapsed().as_secs_f64();
-    let (winners, missing) = winners(&job.params, &job.materials, &searches);
-    Ok(PartsResult {
-        catalogue: job.catalogue.clone(),
-        searches,
-        winners,
-        missing,
-        elapsed_s,
-    })
+    Ok(searches)
 }
 
 /// The fastest train of each material with its parts list and robustness, and a sentence for
@@ -171,35 +251,21 @@ impl PartsResult {
 
     /// The summary table, then per material its item-5 table, parts list and robustness.
     pub fn text(&self) -> String {
-        render_text(
-            &self.catalogue,
-            &self.searches,
-            &self.winners,
-            &self.missing,
-            self.elapsed_s,
-        )
+        let mut out = Text::default();
+        render(self, &mut out);
+        out.finish()
     }
 
-    /// `parts.md`.
+    /// `parts.md`: the same report as markdown.
     pub fn markdown(&self) -> String {
-        render_markdown(
-            &self.catalogue,
-            &self.searches,
-            &self.winners,
-            &self.missing,
-            self.elapsed_s,
-        )
+        let mut out = Markdown::default();
+        render(self, &mut out);
+        out.finish()
     }
 
     /// `parts.json` (the `--json` object).
     pub fn json(&self) -> serde_json::Value {
-        render_json(
-            &self.catalogue,
-            &self.searches,
-            &self.winners,
-            &self.missing,
-            self.elapsed_s,
-        )
+        render_json(self)
     }
 
     /// Creates `dir` and writes `parts.md` and `parts.json` into it, each atomically.
@@ -210,71 +276,24 @@ impl PartsResult {
     }
 }
 
-fn render_text(
-    catalogue: &Catalogue,
-    reports: &[SearchReport],
-    winners: &[Winner],
-    missing: &[String],
-    elapsed: f64,
-) -> String {
-    let mut s = format!(
-        "Realistic trains from {} ({}); searched in {elapsed:.1} s\n\n",
-        catalogue.origin,
-        catalogue.counts()
-    );
-    s.push_str(&list::summary_table(reports).render());
-    for w in winners {
+/// The report, once for both renderings: the summary table, then per material the realistic
+/// train in a sentence, its item-5 table, parts list and robustness, then the materials
+/// without one.
+fn render(r: &PartsResult, out: &mut dyn Markup) {
+    out.heading(1, "Realistic trains");
+    out.para(&format!(
+        "Catalogue: {} ({}). Search time: {:.1} s.",
+        r.catalogue.origin,
+        r.catalogue.describe(),
+        r.elapsed_s
+    ));
+    out.table(&list::summary_table(&r.searches));
+    for w in &r.winners {
         let t = &w.train;
-        s.push_str(&format!(
-            "\n== {}: piston {}, t_finish {:.4} s, x_stop {:.3} m, {:.1} kPa ({:.2} psi, set by {}) ==\n\n",
-            t.material,
-            t.placement,
-            t.t_finish_s(),
-            t.evaluation.outcome.x_stop_m,
-            t.p0_gauge_pa / 1e3,
-            t.p0_gauge_pa / crate::parts::PSI_PA,
-            t.pressure_limit.describe()
-        ));
-        if let Some(g) = &t.ideal {
-            if let (Some(gap), Some(ti)) = (g.gap_s, g.t_finish_s) {
-                s.push_str(&format!(
-                    "ideal optimum {ti:.4} s; realistic train {gap:+.4} s ({:+.2} %)\n\n",
-                    g.gap_pct.unwrap_or(f64::NAN)
-                ));
-            }
-        }
-        s.push_str(&view::results_table(&t.evaluation).render());
-        s.push('\n');
-        s.push_str(&w.list.to_markdown());
-        s.push('\n');
-        s.push_str(&w.robustness.to_markdown());
-    }
-    for m in missing {
-        s.push_str(&format!("\n{m}\n"));
-    }
-    s
-}
-
-fn render_markdown(
-    catalogue: &Catalogue,
-    reports: &[SearchReport],
-    winners: &[Winner],
-    missing: &[String],
-    elapsed: f64,
-) -> String {
-    let mut s = format!(
-        "# Realistic trains\n\nCatalogue: {} ({}). Search time: {elapsed:.1} s.\n\n",
-        catalogue.origin,
-        catalogue.counts()
-    );
-    s.push_str(&list::summary_markdown(reports));
-    for w in winners {
-        let t = &w.train;
-        s.push_str(&format!(
-            "\n## {}, piston {}\n\nFinish {:.4} s, stops at {:.3} m; tank cut to {:.1} mm; \
-             pump to {:.1} kPa ({:.2} psi), set by {}.\n\n",
-            t.material,
-            t.placement,
+        out.heading(2, &format!("{}, piston {}", t.material, t.placement));
+        out.para(&format!(
+            "Finish {:.4} s, stops at {:.3} m; tank cut to {:.1} mm; pump to {:.1} kPa ({:.2} \
+             psi), set by {}.",
             t.t_finish_s(),
             t.evaluation.outcome.x_stop_m,
             t.tank_length_m * 1e3,
@@ -284,25 +303,23 @@ fn render_markdown(
         ));
         if let Some(g) = &t.ideal {
             if let (Some(gap), Some(ti)) = (g.gap_s, g.t_finish_s) {
-                s.push_str(&format!(
+                out.para(&format!(
                     "Ideal optimum: {ti:.4} s; the realistic train is {gap:+.4} s ({:+.2} %) \
-                     slower.\n\n",
+                     slower.",
                     g.gap_pct.unwrap_or(f64::NAN)
                 ));
             }
         }
-        s.push_str("### Parts list\n\n");
-        s.push_str(&w.list.to_markdown());
-        s.push_str("\n### Robustness\n\n");
-        s.push_str(&w.robustness.to_markdown());
+        out.table(&view::results_table(&t.evaluation));
+        out.heading(3, "Parts list");
+        out.block(&w.list.to_markdown());
+        out.heading(3, "Robustness");
+        out.block(&w.robustness.to_markdown());
     }
-    if !missing.is_empty() {
-        s.push_str("\n## Materials without a feasible realistic train\n\n");
-        for m in missing {
-            s.push_str(&format!("- {m}\n"));
-        }
+    if !r.missing.is_empty() {
+        out.heading(2, "Materials without a feasible realistic train");
+        out.items(&r.missing);
     }
-    s
 }
 
 /// `parts.json`; every object is turned into a JSON value, whose keys are in alphabetical
@@ -343,20 +360,16 @@ struct WinnerJson<'a> {
     robustness: &'a Robustness,
 }
 
-fn render_json(
-    catalogue: &Catalogue,
-    reports: &[SearchReport],
-    winners: &[Winner],
-    missing: &[String],
-    elapsed: f64,
-) -> Value {
+fn render_json(r: &PartsResult) -> Value {
+    let (reports, winners, missing, elapsed) = (&r.searches, &r.winners, &r.missing, r.elapsed_s);
+    let [tubes, cylinders, pinions, racks] = r.catalogue.counts;
     let doc = PartsJson {
-        catalogue: &catalogue.origin,
+        catalogue: &r.catalogue.origin,
         catalogue_counts: CountsJson {
-            tubes: catalogue.tubes.len(),
-            cylinders: catalogue.cylinders.len(),
-            pinions: catalogue.pinions.len(),
-            racks: catalogue.racks.len(),
+            tubes,
+            cylinders,
+            pinions,
+            racks,
         },
         elapsed_s: elapsed,
         searches: reports

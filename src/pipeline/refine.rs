@@ -3,112 +3,160 @@
 //! `optima.json`, `refine.json`, `candidates.csv`, and the winner's `winner.png`, `.svg`,
 //! `winner_trajectory.csv` and `winner.toml`.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use super::observe::Observer;
+use serde::{Deserialize, Serialize};
+
+use super::inputs::{Dataset, DatasetInput, Incomplete, Threads};
 use super::simulate::write_design;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::model::Params;
-use crate::refine::{self, output, CandidateSet, RefineOptions, RefineReport};
-use crate::sim::{record, SimOptions};
+use crate::observe::Observer;
+use crate::refine::{self, output, CandidateSet, Nominal, RefineOptions, RefineReport};
+use crate::sim::record;
 use crate::{io, report};
 
-/// The model and step a stage reading `dataset` runs with: the dataset's own (from its files'
-/// footers) unless `params` or `dt_s` override them. The step is checked against the model;
-/// `dt_field` names the step in the message of a bad one (`--dt`, `dt_s`), and `model_file`
-/// the model file it was checked with.
-pub fn dataset_inputs(
-    dataset: &Path,
-    params: Option<Params>,
-    model_file: Option<&Path>,
-    dt_s: Option<f64>,
-    dt_field: &str,
-) -> Result<(Params, SimOptions)> {
-    let info = refine::candidates::dataset_model(dataset)?;
-    let params = params.unwrap_or(info.params);
-    let sim = SimOptions::with_dt(dt_s.unwrap_or(info.dt_s));
-    let field = match (dt_s, model_file) {
-        (Some(_), None) => dt_field.to_string(),
-        (Some(_), Some(m)) => format!("{dt_field} (with --model {})", m.display()),
-        (None, _) => format!("{}: the sweep's dt_s", info.file.display()),
-    };
-    sim.check(&params, &field)?;
-    Ok((params, sim))
-}
+/// Everything `trainsweep refine` is told, and `trainsweep.refine()` and `run`'s refine stage:
+/// the dataset, how many candidates, the worker threads and the method's options (the command
+/// line flattens it into its flags; Python fills it through serde).
+#[derive(Debug, Clone, PartialEq, clap::Args, Serialize, Deserialize)]
+#[serde(default)]
+pub struct RefineConfig {
+    /// Candidates per material and placement: the fastest feasible samples, filled up with
+    /// the least infeasible ones.
+    #[arg(long, value_name = "K", default_value_t = DEFAULT_TOP,
+          value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub top: u32,
 
-/// What to refine: a dataset's top candidates under a model, with validated options.
-#[derive(Debug, Clone)]
-pub struct RefineJob {
-    /// The sweep's dataset directory.
-    pub dataset: PathBuf,
-    /// Candidates per material and placement (the fastest feasible, filled up with the least
-    /// infeasible).
-    pub top: usize,
-    pub params: Params,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub threads: Threads,
+
+    #[command(flatten)]
+    #[serde(flatten)]
     pub options: RefineOptions,
-    /// Worker threads (`None`: every core); the results do not depend on it.
-    pub threads: Option<usize>,
+
+    /// Run the handout's recipe beside the optima, for comparison (`--no-handout` skips it).
+    #[arg(long = "no-handout", action = clap::ArgAction::SetFalse,
+          help = "Skip the handout's recipe.")]
+    pub handout: bool,
+
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub input: DatasetInput,
 }
 
-/// The refined optima with the model they were refined under.
+/// Candidates refined per material and placement unless told otherwise.
+pub const DEFAULT_TOP: u32 = 20;
+
+/// The check of a `top` (`--top`): 1 ..= 10000 candidates per material and placement.
+pub(crate) fn check_top(top: u32) -> Result<()> {
+    if (1..=10_000).contains(&top) {
+        return Ok(());
+    }
+    Err(Error::InvalidValue {
+        what: "top".into(),
+        value: top.to_string(),
+        reason: "give 1 ..= 10000 candidates per material and placement (--top)".into(),
+    })
+}
+
+impl Default for RefineConfig {
+    fn default() -> Self {
+        RefineConfig {
+            input: DatasetInput::default(),
+            top: DEFAULT_TOP,
+            threads: Threads::default(),
+            options: RefineOptions::default(),
+            handout: true,
+        }
+    }
+}
+
+impl RefineConfig {
+    /// The default refinement of `dataset`.
+    pub fn of(dataset: &Path) -> Self {
+        RefineConfig {
+            input: DatasetInput {
+                dataset: dataset.to_path_buf(),
+                ..DatasetInput::default()
+            },
+            ..RefineConfig::default()
+        }
+    }
+
+    /// Checks every setting, naming the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        check_top(self.top)?;
+        self.options.validate()
+    }
+}
+
+/// The refined optima with the model they were refined under and the candidates they started
+/// from.
 #[derive(Debug, Clone)]
 pub struct RefineResult {
     pub params: Params,
-    pub options: RefineOptions,
+    pub candidates: CandidateSet,
     pub report: RefineReport,
+    /// What the dataset lacked, when it was read incomplete (`--allow-incomplete`).
+    pub incomplete: Option<Incomplete>,
 }
 
-/// Reads the candidates and refines them (nominal model).
+/// Reads the dataset's candidates and refines them (nominal model). Stops between kernel
+/// batches when `obs` asks ([`Error::Interrupted`]); writes nothing (see
+/// [`RefineResult::write`]).
 ///
 /// ```no_run
 /// use std::path::Path;
-/// use trainsweep::pipeline::{self, Log, RefineJob};
-/// use trainsweep::refine::RefineOptions;
-/// let dataset = Path::new("out/default");
-/// let (params, sim) = pipeline::dataset_inputs(dataset, None, None, None, "dt_s").unwrap();
-/// let job = RefineJob {
-///     dataset: dataset.to_path_buf(),
-///     top: 20,
-///     params,
-///     options: RefineOptions { sim, ..RefineOptions::default() },
-///     threads: None,
-/// };
-/// let result = pipeline::refine(&job, &Log::new("refine")).unwrap();
+/// use trainsweep::pipeline::{self, Log, RefineConfig};
+/// let config = RefineConfig::of(Path::new("out/default"));
+/// let result = pipeline::refine(&config, &Log::new("refine")).unwrap();
 /// result.write(Path::new("out/refine")).unwrap();
 /// println!("{}", result.text(false));
 /// ```
-pub fn refine(job: &RefineJob, obs: &dyn Observer) -> Result<RefineResult> {
-    job.options.validate()?;
-    let pool = super::thread_pool(job.threads)?;
-    let set = read_candidates(&pool, &job.params, &job.dataset, job.top, obs)?;
-    let report = pool.install(|| refine::refine(&job.params, &set, &job.options))?;
+pub fn refine(config: &RefineConfig, obs: &dyn Observer) -> Result<RefineResult> {
+    config.validate()?;
+    let data = config.input.open(obs)?;
+    let pool = config.threads.pool()?;
+    let options = RefineOptions {
+        sim: data.sim,
+        ..config.options.clone()
+    };
+    let candidates = read_candidates(&pool, &data, config.top, obs)?;
+    let report = pool.install(|| match config.handout {
+        true => refine::refine(&data.params, &candidates, &options, obs),
+        false => refine::refine_with(&Nominal(&data.params), &candidates, &options, obs),
+    })?;
     obs.say(&format!(
         "{} kernel evaluations, {} in local checks",
         report.kernel_evals(),
         report.check_evals()
     ));
     Ok(RefineResult {
-        params: job.params.clone(),
-        options: job.options.clone(),
+        params: data.params,
+        candidates,
         report,
+        incomplete: data.incomplete,
     })
 }
 
-/// The `top` candidates per material and placement of `dataset`, read on `pool`, with a
+/// The `top` candidates per material and placement of the dataset, read on `pool`, with a
 /// progress line.
 pub(crate) fn read_candidates(
     pool: &rayon::ThreadPool,
-    params: &Params,
-    dataset: &Path,
-    top: usize,
+    data: &Dataset,
+    top: u32,
     obs: &dyn Observer,
 ) -> Result<CandidateSet> {
-    let set = pool.install(|| refine::read_candidates(params, dataset, top))?;
+    let set = pool.install(|| {
+        refine::read_candidates(&data.params, &data.dir, &data.files, top as usize, obs)
+    })?;
     obs.say(&format!(
         "{} candidates for {} material/placement groups from {}",
         set.len(),
         set.groups.len(),
-        dataset.display()
+        data.dir.display()
     ));
     Ok(set)
 }
@@ -119,9 +167,14 @@ impl RefineResult {
         self.report.winner.is_some() && self.report.checks_passed()
     }
 
-    /// Every table as text (`all_groups`: every group's item-5 table and margins too).
+    /// Every table as text (`all_groups`: every group's item-5 table and margins too), after
+    /// a warning when the dataset was read incomplete.
     pub fn text(&self, all_groups: bool) -> String {
-        output::text_report(&self.report, &self.params, all_groups)
+        let text = output::text_report(&self.report, &self.params, all_groups);
+        match &self.incomplete {
+            Some(inc) => format!("{}\n\n{text}", inc.warning("refined")),
+            None => text,
+        }
     }
 
     /// The optima as a JSON array (the `--json` output, `optima.json`).
@@ -133,11 +186,15 @@ impl RefineResult {
     pub fn write(&self, dir: &Path) -> Result<()> {
         write_optima(dir, &self.report)?;
         io::write_atomic(&dir.join("report.txt"), self.text(true).as_bytes())?;
-        io::write_json(&dir.join("refine.json"), &output::report_json(&self.report))?;
+        let mut json = output::report_json(&self.report);
+        if let (Some(inc), Some(obj)) = (&self.incomplete, json.as_object_mut()) {
+            obj.insert("incomplete".into(), inc.to_json());
+        }
+        io::write_json(&dir.join("refine.json"), &json)?;
         let Some(w) = self.report.winner() else {
             return Ok(());
         };
-        let (eval, traj) = record(&self.params, &w.design, &self.options.sim);
+        let (eval, traj) = record(&self.params, &w.design, &self.report.options.sim);
         let title = format!(
             "Refined optimum: {}, piston {}, t_finish {:.6} s",
             w.design.material,

@@ -4,38 +4,197 @@
 //!
 //! The dataset's top candidates are read (the same rows refinement reads), refined nominally
 //! (the nominal optima seed the robust search and are reported beside it), and the robust
-//! study runs ([`crate::robust::study`]). [`RobustResult::write`] writes `report.txt`,
+//! study runs ([`crate::robust::study()`]). [`RobustResult::write`] writes `report.txt`,
 //! `robust.json`, `study.json`, `tradeoff.csv`/`.png`/`.svg`, `winner.toml` and
 //! `winner.png`/`.svg` (the robust winner's slow corner).
 
 use std::path::{Path, PathBuf};
 
-use super::observe::Observer;
+use serde::{Deserialize, Serialize};
+
+use super::inputs::{DatasetInput, Incomplete, Threads};
+use super::refine::DEFAULT_TOP;
 use super::simulate::write_design;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::model::{Design, Material, Params, Placement};
+use crate::observe::Observer;
 use crate::parts::{Catalogue, RealisticTrain, SearchOptions, SearchReport};
 use crate::refine::{self, CandidateSet, Nominal, RefineOptions, RefineReport};
+use crate::robust::montecarlo::DEFAULT_DRAWS;
 use crate::robust::{self, output, RobustModel, Study, StudyOptions, Uncertainty, PSI_PA};
 use crate::sim::{record, SimOptions};
 use crate::{io, report};
 
-/// What to study: a dataset's candidates, the uncertainty box, the options.
-#[derive(Debug, Clone)]
-pub struct RobustJob {
-    /// The sweep's dataset directory.
-    pub dataset: PathBuf,
-    /// Candidates per material and placement read from the dataset.
-    pub top: usize,
-    pub params: Params,
-    pub uncertainty: Uncertainty,
-    /// Refinement options of the nominal and the robust search ([`robust::default_options`]).
+/// The uncertainty box as a user gives it (`--gauge-psi`, `--cr-rel`, `--cd-rel`, `--mu-rel`;
+/// the same keys from Python).
+#[derive(Debug, Clone, Copy, PartialEq, clap::Args, Serialize, Deserialize)]
+#[serde(default)]
+pub struct UncertaintyInput {
+    /// Gauge reading error E, psi: the true initial pressure is anywhere in
+    /// [setting - E, setting + E], and that band must lie inside Table 2's pressure range.
+    #[arg(
+        long,
+        value_name = "E",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
+    pub gauge_psi: f64,
+    /// Relative error of the rolling resistance C_r (0.2 = ±20 %).
+    #[arg(
+        long,
+        value_name = "F",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    pub cr_rel: f64,
+    /// Relative error of the drag coefficient C_d.
+    #[arg(
+        long,
+        value_name = "F",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    pub cd_rel: f64,
+    /// Relative error of the static friction coefficient mu_s.
+    #[arg(
+        long,
+        value_name = "F",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    pub mu_rel: f64,
+}
+
+impl Default for UncertaintyInput {
+    fn default() -> Self {
+        UncertaintyInput {
+            gauge_psi: 1.0,
+            cr_rel: 0.0,
+            cd_rel: 0.0,
+            mu_rel: 0.0,
+        }
+    }
+}
+
+impl UncertaintyInput {
+    /// The box, checked against the model's pressure range.
+    pub fn get(&self, params: &Params) -> Result<Uncertainty> {
+        let unc = Uncertainty {
+            gauge_error_pa: self.gauge_psi * PSI_PA,
+            rolling_resistance_rel: self.cr_rel,
+            drag_rel: self.cd_rel,
+            friction_rel: self.mu_rel,
+        };
+        unc.validate(params)?;
+        Ok(unc)
+    }
+}
+
+/// Everything `trainsweep robust` is told, and `trainsweep.robust()` and `run`'s robust stage:
+/// the dataset, the uncertainty box, what the study runs and the refinement's options (whose
+/// `seed` also seeds the Monte Carlo draws).
+#[derive(Debug, Clone, PartialEq, clap::Args, Serialize, Deserialize)]
+#[serde(default)]
+pub struct RobustConfig {
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub uncertainty: UncertaintyInput,
+
+    /// Candidates per material and placement read from the dataset: the fastest feasible
+    /// samples, filled up with the least infeasible ones.
+    #[arg(long, value_name = "K", default_value_t = DEFAULT_TOP,
+          value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub top: u32,
+
+    /// Monte Carlo draws per design (0 skips the validation).
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_DRAWS as u64)]
+    pub draws: u64,
+
+    /// Run the trade-off of the winner's group (gauge error 0..3 psi, C_r error 0..20 %).
+    #[arg(long = "no-trade-off", action = clap::ArgAction::SetFalse,
+          help = "Skip the trade-off (gauge error 0..3 psi, C_r error 0..20 %).")]
+    pub trade_off: bool,
+
+    /// Parts catalogue (TOML or CSV) for the robust realistic train [default: the built-in
+    /// one].
+    #[arg(long, value_name = "FILE")]
+    pub catalogue: Option<PathBuf>,
+
+    /// Search the catalogue with the robust objective.
+    #[arg(long = "no-parts", action = clap::ArgAction::SetFalse,
+          help = "Skip the parts search with the robust objective.")]
+    pub parts: bool,
+
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub threads: Threads,
+
+    #[command(flatten)]
+    #[serde(flatten)]
     pub options: RefineOptions,
-    pub study: StudyOptions,
+
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub input: DatasetInput,
+}
+
+impl Default for RobustConfig {
+    fn default() -> Self {
+        RobustConfig {
+            input: DatasetInput::default(),
+            uncertainty: UncertaintyInput::default(),
+            top: DEFAULT_TOP,
+            draws: DEFAULT_DRAWS as u64,
+            trade_off: true,
+            catalogue: None,
+            parts: true,
+            threads: Threads::default(),
+            options: RefineOptions::default(),
+        }
+    }
+}
+
+impl RobustConfig {
+    /// The default study of `dataset` (±1 psi, the built-in catalogue).
+    pub fn of(dataset: &Path) -> Self {
+        RobustConfig {
+            input: DatasetInput {
+                dataset: dataset.to_path_buf(),
+                ..DatasetInput::default()
+            },
+            ..RobustConfig::default()
+        }
+    }
+
+    /// Checks every setting the study does not check itself, naming the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        super::refine::check_top(self.top)?;
+        self.options.validate()
+    }
+
+    /// What the study runs besides the robust optima.
+    fn study(&self) -> Result<StudyOptions> {
+        Ok(StudyOptions {
+            trade_off: self.trade_off,
+            draws: usize::try_from(self.draws).map_err(|_| Error::InvalidValue {
+                what: "draws".into(),
+                value: self.draws.to_string(),
+                reason: "too large for this machine".into(),
+            })?,
+            seed: self.options.check.seed,
+        })
+    }
+
     /// The catalogue of the robust realistic train (`None`: no parts search).
-    pub catalogue: Option<Catalogue>,
-    /// Worker threads (`None`: every core); the results do not depend on it.
-    pub threads: Option<usize>,
+    fn catalogue(&self) -> Result<Option<Catalogue>> {
+        Ok(match (&self.catalogue, self.parts) {
+            (_, false) => None,
+            (Some(path), true) => {
+                Some(Catalogue::from_file(path).map_err(|e| e.naming_flag("--catalogue"))?)
+            }
+            (None, true) => Some(Catalogue::embedded()),
+        })
+    }
 }
 
 /// The study with the nominal optima it started from and the robust catalogue searches.
@@ -50,39 +209,37 @@ pub struct RobustResult {
     pub searches: Vec<SearchReport>,
     /// Whether the parts search was skipped.
     pub parts_skipped: bool,
+    /// What the dataset lacked, when it was read incomplete (`--allow-incomplete`).
+    pub incomplete: Option<Incomplete>,
 }
 
 /// Refines nominally, runs the robust study and searches the catalogue with the robust
-/// objective.
+/// objective. Stops between kernel batches when `obs` asks ([`Error::Interrupted`]); writes
+/// nothing (see [`RobustResult::write`]).
 ///
 /// ```no_run
 /// use std::path::Path;
-/// use trainsweep::parts::Catalogue;
-/// use trainsweep::pipeline::{self, Quiet, RobustJob};
-/// use trainsweep::robust::{self, StudyOptions, Uncertainty, PSI_PA};
-/// let dataset = Path::new("out/default");
-/// let (params, sim) = pipeline::dataset_inputs(dataset, None, None, None, "dt_s").unwrap();
-/// let job = RobustJob {
-///     dataset: dataset.to_path_buf(),
-///     top: 20,
-///     params,
-///     uncertainty: Uncertainty { gauge_error_pa: 0.5 * PSI_PA, ..Uncertainty::default() },
-///     options: robust::default_options(sim),
-///     study: StudyOptions::default(),
-///     catalogue: Some(Catalogue::embedded()),
-///     threads: None,
-/// };
-/// let result = pipeline::robust(&job, &Quiet).unwrap();
+/// use trainsweep::pipeline::{self, Quiet, RobustConfig};
+/// let mut config = RobustConfig::of(Path::new("out/default"));
+/// config.uncertainty.gauge_psi = 0.5;
+/// let result = pipeline::robust(&config, &Quiet).unwrap();
 /// result.write(Path::new("out/robust")).unwrap();
 /// assert!(result.success());
 /// ```
-pub fn robust(job: &RobustJob, obs: &dyn Observer) -> Result<RobustResult> {
-    job.uncertainty.validate(&job.params)?;
-    job.options.validate()?;
-    let pool = super::thread_pool(job.threads)?;
-    let set = super::refine::read_candidates(&pool, &job.params, &job.dataset, job.top, obs)?;
+pub fn robust(config: &RobustConfig, obs: &dyn Observer) -> Result<RobustResult> {
+    config.validate()?;
+    let data = config.input.open(obs)?;
+    let unc = config.uncertainty.get(&data.params)?;
+    let catalogue = config.catalogue()?;
+    let study = config.study()?;
+    let options = RefineOptions {
+        sim: data.sim,
+        ..config.options.clone()
+    };
+    let pool = config.threads.pool()?;
+    let set = super::refine::read_candidates(&pool, &data, config.top, obs)?;
     let nominal =
-        pool.install(|| refine::refine_with(&Nominal(&job.params), &set, &job.options))?;
+        pool.install(|| refine::refine_with(&Nominal(&data.params), &set, &options, obs))?;
     obs.say(&format!(
         "nominal optima refined (winner {})",
         nominal
@@ -90,34 +247,24 @@ pub fn robust(job: &RobustJob, obs: &dyn Observer) -> Result<RobustResult> {
             .and_then(|e| e.outcome.t_finish_s)
             .map_or("none".into(), |t| format!("{t:.6} s"))
     ));
-    let unc = job.uncertainty;
-    let (st, searches) = study_and_parts(
-        &job.params,
-        &set,
+    let stage = Stage {
+        params: &data.params,
+        set: &set,
+        nominal: &nominal,
         unc,
-        &job.options,
-        &nominal,
-        &job.study,
-        job.catalogue.as_ref(),
-        &pool,
-    )?;
-    obs.say(&format!(
-        "robust optima ({}): {} kernel runs, {} in local checks; winner {}",
-        unc.describe(),
-        st.robust.kernel_evals,
-        st.robust.check_evals,
-        st.robust
-            .winner()
-            .and_then(|g| g.worst_t_finish_s())
-            .map_or("none".into(), |t| format!("{t:.6} s worst case"))
-    ));
+        options: &options,
+        study,
+        catalogue: catalogue.as_ref(),
+    };
+    let (st, searches) = stage.run(&pool, obs)?;
     let result = RobustResult {
-        params: job.params.clone(),
-        sim: job.options.sim,
+        params: data.params.clone(),
+        sim: options.sim,
         nominal,
         study: st,
         searches,
-        parts_skipped: job.catalogue.is_none(),
+        parts_skipped: catalogue.is_none(),
+        incomplete: data.incomplete,
     };
     obs.say(&format!(
         "robust realistic train: {}",
@@ -129,6 +276,59 @@ pub fn robust(job: &RobustJob, obs: &dyn Observer) -> Result<RobustResult> {
         ))
     ));
     Ok(result)
+}
+
+/// The robust study and, with a catalogue, the robust catalogue search beside it: what
+/// `robust` and `run` share once the nominal optima are known.
+pub(crate) struct Stage<'a> {
+    pub params: &'a Params,
+    pub set: &'a CandidateSet,
+    pub nominal: &'a RefineReport,
+    pub unc: Uncertainty,
+    pub options: &'a RefineOptions,
+    pub study: StudyOptions,
+    pub catalogue: Option<&'a Catalogue>,
+}
+
+impl Stage<'_> {
+    /// Runs both on `pool` (the parts search does not depend on the study).
+    pub fn run(
+        &self,
+        pool: &rayon::ThreadPool,
+        obs: &dyn Observer,
+    ) -> Result<(Study, Vec<SearchReport>)> {
+        let (study, searches) = pool.install(|| {
+            rayon::join(
+                || {
+                    robust::study(
+                        self.params,
+                        self.set,
+                        self.unc,
+                        self.options,
+                        self.nominal,
+                        &self.study,
+                        obs,
+                    )
+                },
+                || match self.catalogue {
+                    Some(c) => robust_parts(self.params, c, self.unc, self.options.sim, obs),
+                    None => Ok(Vec::new()),
+                },
+            )
+        });
+        let (st, searches) = (study?, searches?);
+        obs.say(&format!(
+            "robust optima ({}): {} kernel runs, {} in local checks; winner {}",
+            self.unc.describe(),
+            st.robust.kernel_evals,
+            st.robust.check_evals,
+            st.robust
+                .winner()
+                .and_then(|g| g.worst_t_finish_s())
+                .map_or("none".into(), |t| format!("{t:.6} s worst case"))
+        ));
+        Ok((st, searches))
+    }
 }
 
 impl RobustResult {
@@ -145,9 +345,15 @@ impl RobustResult {
         st.robust.winner.is_some() && st.robust.checks_passed() && mc_ok
     }
 
-    /// Every table and the robust realistic train as text (`report.txt`).
+    /// Every table and the robust realistic train as text (`report.txt`), after a warning
+    /// when the dataset was read incomplete.
     pub fn text(&self) -> String {
-        text_report(&self.study, &self.params) + &parts_text(self.train(), self.parts_skipped)
+        let text =
+            text_report(&self.study, &self.params) + &parts_text(self.train(), self.parts_skipped);
+        match &self.incomplete {
+            Some(inc) => format!("{}\n\n{text}", inc.warning("studied")),
+            None => text,
+        }
     }
 
     /// The robust optima as a JSON array (the `--json` output, `robust.json`).
@@ -161,6 +367,9 @@ impl RobustResult {
         doc["robust_realistic"] = self
             .train()
             .map_or(serde_json::Value::Null, |t| t.to_json());
+        if let Some(inc) = &self.incomplete {
+            doc["incomplete"] = inc.to_json();
+        }
         doc
     }
 
@@ -338,31 +547,6 @@ pub(crate) fn write_tradeoff(dir: &Path, st: &Study) -> Result<()> {
     Ok(())
 }
 
-/// The robust study and, with a catalogue, the robust catalogue search ([`robust_parts`])
-/// beside it on `pool` (it does not depend on the study).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn study_and_parts(
-    params: &Params,
-    set: &CandidateSet,
-    unc: Uncertainty,
-    opts: &RefineOptions,
-    nominal: &RefineReport,
-    so: &StudyOptions,
-    catalogue: Option<&Catalogue>,
-    pool: &rayon::ThreadPool,
-) -> Result<(Study, Vec<SearchReport>)> {
-    let (study, searches) = pool.install(|| {
-        rayon::join(
-            || robust::study(params, set, unc, opts, nominal, so),
-            || match catalogue {
-                Some(c) => robust_parts(params, c, unc, opts.sim, pool),
-                None => Ok(Vec::new()),
-            },
-        )
-    });
-    Ok((study?, searches?))
-}
-
 /// The robust realistic train of every material and placement: the parts search with the
 /// robust objective for `unc`.
 pub(crate) fn robust_parts(
@@ -370,7 +554,7 @@ pub(crate) fn robust_parts(
     catalogue: &Catalogue,
     unc: Uncertainty,
     sim: SimOptions,
-    pool: &rayon::ThreadPool,
+    obs: &dyn Observer,
 ) -> Result<Vec<SearchReport>> {
     let sopts = SearchOptions {
         sim,
@@ -381,15 +565,14 @@ pub(crate) fn robust_parts(
         .into_iter()
         .flat_map(|m| Placement::ALL.map(|pl| (m, pl, None)))
         .collect();
-    pool.install(|| {
-        crate::parts::search_groups(
-            params,
-            catalogue,
-            &groups,
-            &sopts,
-            "robust search of the catalogue for",
-        )
-    })
+    crate::parts::search_groups(
+        params,
+        catalogue,
+        &groups,
+        &sopts,
+        "robust search of the catalogue for",
+        obs,
+    )
 }
 
 /// The fastest robust realistic train (worst case) of the searches.

@@ -13,26 +13,25 @@
 //!    the section "A train that survives race day"; `OUT/report.json` holds the same numbers.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicUsize;
-use std::sync::Arc;
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
-use super::observe::Observer;
-use super::refine::write_optima;
-use super::robust::{fastest, study_and_parts, study_json, text_report, write_tradeoff};
+use super::inputs::{ModelFile, Threads};
+use super::refine::{write_optima, RefineConfig, RefineResult, DEFAULT_TOP};
+use super::robust::{fastest, study_json, text_report, write_tradeoff, UncertaintyInput};
 use crate::error::Result;
 use crate::io;
 use crate::model::{Design, Material, Params, Placement};
+use crate::observe::Observer;
 use crate::parts::{
-    self, Catalogue, PartsList, RealisticTrain, Robustness, RobustnessOptions, SearchOptions,
+    Catalogue, PartsList, RealisticTrain, Robustness, RobustnessOptions, SearchOptions,
     SearchReport,
 };
-use crate::refine::{self, output, CandidateSet, RefineOptions, RefineReport};
+use crate::refine::{output, RefineOptions, RefineReport};
 use crate::report::{self, run::RealisticSection, run::RunReport};
-use crate::robust::{self, RobustModel, Study, StudyOptions, Uncertainty};
+use crate::robust::{RobustModel, Study, StudyOptions, Uncertainty};
 use crate::sim::{record, Evaluation, SimOptions, Trajectory};
 use crate::sweep::{self, Plan, Progress, RunOptions, Spec, Summary};
 
@@ -42,72 +41,190 @@ pub const DEFAULT_SPEC: &str = include_str!("../../sweeps/default.toml");
 pub const DEFAULT_SPEC_LABEL: &str = "sweeps/default.toml (built in)";
 
 /// Which sweep rows the main job keeps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum KeepRows {
-    /// Every row.
+    /// Every row (the full dataset: 3.0 GB for the default spec).
     All,
     /// The feasible rows.
     Feasible,
-    /// Per chunk file, material and placement, the max(100, top) fastest feasible and as many
-    /// least infeasible designs: everything refinement reads.
+    /// Per chunk file, material and placement, the max(100, --top) fastest feasible and as
+    /// many least infeasible designs: everything refinement reads.
     Top,
 }
 
-/// The main job's inputs, validated by the caller (files read, flags in range).
-#[derive(Debug, Clone)]
-pub struct RunJob {
-    /// The sweep spec; its `output.dir` is set to `OUT/sweep`.
-    pub spec: Spec,
-    /// Where the spec came from, for messages and the report.
-    pub spec_label: String,
-    pub params: Params,
-    pub catalogue: Catalogue,
-    /// The output directory.
+/// Everything `trainsweep run` is told: the sweep, what it keeps, the later stages' settings
+/// and where the report goes (the command line flattens it into its flags; Python and code
+/// fill it through serde). The refinement's options are those of refine and of the robust
+/// stage's searches.
+#[derive(Debug, Clone, PartialEq, clap::Args, Serialize, Deserialize)]
+#[serde(default)]
+pub struct RunConfig {
+    /// Sweep spec (TOML); default: the built-in sweeps/default.toml.
+    #[arg(value_name = "SPEC")]
+    pub spec: Option<PathBuf>,
+
+    /// Output directory, created.
+    #[arg(long, value_name = "DIR", default_value = "out/run")]
     pub out: PathBuf,
-    /// Sweep rows to keep (`None`: the spec's own `output.keep`).
+
+    /// Sweep rows to keep [default: top for the built-in spec, the spec's own `output.keep`
+    /// for a spec file].
+    #[arg(long, value_enum, value_name = "MODE")]
     pub keep: Option<KeepRows>,
+
     /// Candidates refined per material and placement.
-    pub top: usize,
-    /// The robust stage's uncertainty box (`None`: no robust stage).
-    pub uncertainty: Option<Uncertainty>,
+    #[arg(long, value_name = "K", default_value_t = DEFAULT_TOP,
+          value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub top: u32,
+
+    /// Parts catalogue (TOML or CSV); default: the built-in one.
+    #[arg(long, value_name = "FILE")]
+    pub catalogue: Option<PathBuf>,
+
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub model: ModelFile,
+
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub threads: Threads,
+
     /// Run a sweep of more than 10^10 rows.
-    pub confirmed: bool,
-    /// Start the sweep even when its output may not fit on the disk.
+    #[arg(long, short = 'y')]
+    pub yes: bool,
+
+    /// Start the sweep even when its expected output is larger than the free space.
+    #[arg(long)]
     pub force: bool,
-    /// Worker threads (`None`: every core); the results do not depend on it.
-    pub threads: Option<usize>,
-    /// The sweep's progress display.
+
+    /// The robust-design stage's uncertainty box (docs/robust.md).
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub uncertainty: UncertaintyInput,
+
+    /// Run the robust-design stage and its report section.
+    #[arg(long = "no-robust", action = clap::ArgAction::SetFalse,
+          help = "Skip the robust-design stage and its report section.")]
+    pub robust: bool,
+
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub options: RefineOptions,
+
+    /// How the sweep shows its progress on stderr (the command line picks a bar on a
+    /// terminal, lines in a log).
+    #[arg(skip)]
+    #[serde(skip)]
     pub progress: Progress,
-    /// Set to a signal number to stop the sweep cleanly.
-    pub stop: Option<Arc<AtomicUsize>>,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            spec: None,
+            out: PathBuf::from("out/run"),
+            keep: None,
+            top: DEFAULT_TOP,
+            catalogue: None,
+            model: ModelFile::default(),
+            threads: Threads::default(),
+            yes: false,
+            force: false,
+            uncertainty: UncertaintyInput::default(),
+            robust: true,
+            options: RefineOptions::default(),
+            progress: Progress::Hidden,
+        }
+    }
+}
+
+impl RunConfig {
+    /// The built-in job into `out`: the embedded default spec, model and catalogue, with the
+    /// robust stage at ±1 psi.
+    pub fn default_in(out: &Path) -> Self {
+        RunConfig {
+            out: out.to_path_buf(),
+            ..RunConfig::default()
+        }
+    }
+
+    /// The job: every file read and every setting checked, before any work starts.
+    fn job(&self) -> Result<RunJob> {
+        let params = self.model.load_or_default()?;
+        let (mut spec, spec_label) = match &self.spec {
+            Some(path) => (
+                Spec::from_file(path)
+                    .map_err(|e| e.naming_flag("SPEC (the sweep spec, e.g. sweeps/smoke.toml)"))?,
+                path.display().to_string(),
+            ),
+            None => (
+                Spec::from_toml(Path::new(DEFAULT_SPEC_LABEL), DEFAULT_SPEC)?,
+                DEFAULT_SPEC_LABEL.to_string(),
+            ),
+        };
+        spec.model_file = self.model.model.clone();
+        let catalogue = match &self.catalogue {
+            Some(path) => Catalogue::from_file(path).map_err(|e| e.naming_flag("--catalogue"))?,
+            None => Catalogue::embedded(),
+        };
+        super::refine::check_top(self.top)?;
+        self.options.validate()?;
+        let uncertainty = match self.robust {
+            true => Some(self.uncertainty.get(&params)?),
+            false => None,
+        };
+        Ok(RunJob {
+            spec,
+            spec_label,
+            params,
+            catalogue,
+            out: self.out.clone(),
+            // The built-in spec keeps what the later stages read; a spec file its own.
+            keep: self.keep.or(self.spec.is_none().then_some(KeepRows::Top)),
+            top: self.top as usize,
+            uncertainty,
+            options: self.options.clone(),
+            confirmed: self.yes,
+            force: self.force,
+            threads: self.threads.get(),
+            progress: self.progress,
+        })
+    }
+}
+
+/// The main job's inputs, read and checked ([`RunConfig::job`]).
+#[derive(Debug, Clone)]
+struct RunJob {
+    /// The sweep spec; its `output.dir` is set to `OUT/sweep`.
+    spec: Spec,
+    /// Where the spec came from, for messages and the report.
+    spec_label: String,
+    params: Params,
+    catalogue: Catalogue,
+    /// The output directory.
+    out: PathBuf,
+    /// Sweep rows to keep (`None`: the spec's own `output.keep`).
+    keep: Option<KeepRows>,
+    /// Candidates refined per material and placement.
+    top: usize,
+    /// The robust stage's uncertainty box (`None`: no robust stage).
+    uncertainty: Option<Uncertainty>,
+    /// The refinement's options (refine and robust).
+    options: RefineOptions,
+    /// Run a sweep of more than 10^10 rows.
+    confirmed: bool,
+    /// Start the sweep even when its output may not fit on the disk.
+    force: bool,
+    /// Worker threads (`None`: every core); the results do not depend on it.
+    threads: Option<usize>,
+    /// The sweep's progress display.
+    progress: Progress,
 }
 
 impl RunJob {
-    /// The built-in job: the embedded default spec, model and catalogue, into `out`, with
-    /// the robust stage at ±1 psi.
-    pub fn default_in(out: &Path) -> Result<Self> {
-        Ok(RunJob {
-            spec: Spec::from_toml(Path::new(DEFAULT_SPEC_LABEL), DEFAULT_SPEC)?,
-            spec_label: DEFAULT_SPEC_LABEL.to_string(),
-            params: Params::default(),
-            catalogue: Catalogue::embedded(),
-            out: out.to_path_buf(),
-            keep: Some(KeepRows::Top),
-            top: 20,
-            uncertainty: Some(Uncertainty {
-                gauge_error_pa: robust::PSI_PA,
-                ..Uncertainty::default()
-            }),
-            confirmed: false,
-            force: false,
-            threads: None,
-            progress: Progress::Hidden,
-            stop: None,
-        })
-    }
-
     /// The sweep's directory, `OUT/sweep`.
-    pub fn sweep_dir(&self) -> PathBuf {
+    fn sweep_dir(&self) -> PathBuf {
         self.out.join("sweep")
     }
 }
@@ -154,12 +271,13 @@ fn fastest_nominal(searches: &[SearchReport]) -> Option<&RealisticTrain> {
 ///
 /// ```no_run
 /// use std::path::Path;
-/// use trainsweep::pipeline::{self, Log, RunJob};
-/// let job = RunJob::default_in(Path::new("out/run")).unwrap();
-/// let result = pipeline::run(&job, &Log::new("run")).unwrap();
+/// use trainsweep::pipeline::{self, Log, RunConfig};
+/// let config = RunConfig::default_in(Path::new("out/run"));
+/// let result = pipeline::run(&config, &Log::new("run")).unwrap();
 /// println!("{} ({})", result.report.display(), result.success());
 /// ```
-pub fn run(job: &RunJob, obs: &dyn Observer) -> Result<RunResult> {
+pub fn run(config: &RunConfig, obs: &dyn Observer) -> Result<RunResult> {
+    let job = &config.job()?;
     let robust_model = match job.uncertainty {
         Some(unc) => Some(RobustModel::new(&job.params, unc)?),
         None => None,
@@ -174,18 +292,19 @@ pub fn run(job: &RunJob, obs: &dyn Observer) -> Result<RunResult> {
     stages.push(("sweep", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
-    let (set, refined) = pool.install(|| refine_stage(job, sim, obs))?;
+    let refine = refine_stage(job, obs)?;
+    let refined = &refine.report;
     stages.push(("refine", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
-    let searches = pool.install(|| parts_stage(job, sim, &refined, obs))?;
+    let searches = pool.install(|| parts_stage(job, sim, refined, obs))?;
     stages.push(("parts", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
     io::create_dir(&job.out)?;
     let robust = match (job.uncertainty, &robust_model) {
         (Some(unc), Some(model)) => {
-            let r = robust_stage(job, sim, unc, &set, &refined, &pool, obs)?;
+            let r = robust_stage(job, sim, unc, &refine, &pool, obs)?;
             stages.push(("robust", t.elapsed().as_secs_f64()));
             Some((r, model))
         }
@@ -193,7 +312,7 @@ pub fn run(job: &RunJob, obs: &dyn Observer) -> Result<RunResult> {
     };
 
     let t = Instant::now();
-    let drawn = Drawn::new(job, sim, &refined, &searches)?;
+    let drawn = Drawn::new(job, sim, refined, &searches)?;
     stages.push(("report", t.elapsed().as_secs_f64()));
     let (study, robust_searches) = match robust {
         Some(((study, searches), _)) => (Some(study), searches),
@@ -202,7 +321,7 @@ pub fn run(job: &RunJob, obs: &dyn Observer) -> Result<RunResult> {
     let memo = Memo {
         job,
         summary: &summary,
-        refined: &refined,
+        refined,
         searches: &searches,
         study: study.as_ref(),
         robust_searches: &robust_searches,
@@ -213,7 +332,7 @@ pub fn run(job: &RunJob, obs: &dyn Observer) -> Result<RunResult> {
     obs.say(&format!("report: {}", report.display()));
     Ok(RunResult {
         summary,
-        refined,
+        refined: refine.report,
         searches,
         study,
         robust_searches,
@@ -259,10 +378,9 @@ fn sweep_stage(job: &RunJob, plan: &Plan, obs: &dyn Observer) -> Result<Summary>
         resume: true,
         shard: None,
         force: job.force,
-        stop: job.stop.clone(),
+        stop: obs.stop_flag(),
     };
     let result = sweep::run(plan, &opts);
-    obs.stoppable_stage_done();
     let summary = match result {
         Err(e @ crate::Error::Interrupted { .. }) => return Err(e),
         r => r.map_err(|e| e.context(format!("sweep {}", job.spec_label)))?,
@@ -289,25 +407,20 @@ fn sweep_stage(job: &RunJob, plan: &Plan, obs: &dyn Observer) -> Result<Summary>
     Ok(summary)
 }
 
-/// 2. Refinement of the sweep's candidates; its files in `OUT/refine`.
-fn refine_stage(
-    job: &RunJob,
-    sim: SimOptions,
-    obs: &dyn Observer,
-) -> Result<(CandidateSet, RefineReport)> {
-    let set = refine::read_candidates(&job.params, &job.sweep_dir(), job.top)?;
-    obs.say(&format!(
-        "refine: {} candidates in {} material/placement groups",
-        set.len(),
-        set.groups.len()
-    ));
-    let ropts = RefineOptions {
-        sim,
-        ..RefineOptions::default()
+/// 2. Refinement of the sweep's candidates (the refine stage with its defaults); what the
+///    main job keeps of it in `OUT/refine`.
+fn refine_stage(job: &RunJob, obs: &dyn Observer) -> Result<RefineResult> {
+    let config = RefineConfig {
+        top: job.top as u32,
+        threads: Threads {
+            threads: job.threads.map(|n| n as u32),
+        },
+        options: job.options.clone(),
+        ..RefineConfig::of(&job.sweep_dir())
     };
-    let refined = refine::refine(&job.params, &set, &ropts)?;
-    write_optima(&job.out.join("refine"), &refined)?;
-    match refined.winner() {
+    let refine = super::refine::refine(&config, obs)?;
+    write_optima(&job.out.join("refine"), &refine.report)?;
+    match refine.report.winner() {
         Some(w) => obs.say(&format!(
             "refine: winner {} piston {} at {:.6} s",
             w.design.material,
@@ -316,7 +429,7 @@ fn refine_stage(
         )),
         None => obs.say("refine: no feasible design for any material"),
     }
-    Ok((set, refined))
+    Ok(refine)
 }
 
 /// 3. The catalogue search of every material and placement, each with its group's optimum
@@ -344,12 +457,13 @@ fn parts_stage(
             (m, pl, ideal)
         })
         .collect();
-    let searches = parts::search_groups(
+    let searches = super::parts::search(
         &job.params,
         &job.catalogue,
         &groups,
         &sopts,
         "searching the catalogue for",
+        obs,
     )?;
     match fastest_nominal(&searches) {
         Some(r) => obs.say(&format!(
@@ -363,34 +477,40 @@ fn parts_stage(
     Ok(searches)
 }
 
-/// 4. The robust study and the robust catalogue train; `OUT/robust` and the trade-off files.
+/// 4. The robust study and the robust catalogue train (the robust stage with its defaults,
+///    from the refine stage's candidates and optima); `OUT/robust` and the trade-off files.
 fn robust_stage(
     job: &RunJob,
     sim: SimOptions,
     unc: Uncertainty,
-    set: &CandidateSet,
-    refined: &RefineReport,
+    refine: &RefineResult,
     pool: &rayon::ThreadPool,
     obs: &dyn Observer,
 ) -> Result<(Study, Vec<SearchReport>)> {
-    let opts = robust::default_options(sim);
-    let (study, searches) = study_and_parts(
-        &job.params,
-        set,
+    let options = RefineOptions {
+        sim,
+        ..job.options.clone()
+    };
+    let stage = super::robust::Stage {
+        params: &job.params,
+        set: &refine.candidates,
+        nominal: &refine.report,
         unc,
-        &opts,
-        refined,
-        &StudyOptions::default(),
-        Some(&job.catalogue),
-        pool,
-    )?;
+        options: &options,
+        study: StudyOptions {
+            seed: job.options.check.seed,
+            ..StudyOptions::default()
+        },
+        catalogue: Some(&job.catalogue),
+    };
+    let (study, searches) = stage.run(pool, obs)?;
     let dir = job.out.join("robust");
     io::create_dir(&dir)?;
     io::write_atomic(
         &dir.join("report.txt"),
         text_report(&study, &job.params).as_bytes(),
     )?;
-    io::write_json(&dir.join("study.json"), &study_json(&study, refined))?;
+    io::write_json(&dir.join("study.json"), &study_json(&study, &refine.report))?;
     write_tradeoff(&job.out, &study)?;
     let train = fastest(&searches);
     match study.robust.winner() {

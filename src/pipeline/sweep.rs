@@ -11,9 +11,9 @@
 //! println!("{} rows, {} feasible", summary.rows, summary.total().1);
 //! ```
 
-use super::observe::Observer;
 use crate::error::Result;
 use crate::model::Params;
+use crate::observe::Observer;
 use crate::sweep::{self, Plan, Progress, RunOptions, Spec, Summary};
 
 /// A sweep to plan: the spec (its `output.dir`, `allow_out_of_bounds` and `model_file`
@@ -54,9 +54,14 @@ impl SweepJob {
 }
 
 /// Checks, sizes and runs the plan: what will run (or, without progress, only its warnings)
-/// goes to `obs` first; then the chunks are evaluated and written. A stop request in
-/// `options.stop` ends it with [`crate::Error::Interrupted`], every finished chunk on disk.
+/// goes to `obs` first; then the chunks are evaluated and written. A stop request (in
+/// `options.stop`, or else the observer's [`Observer::stop_flag`]) ends it with
+/// [`crate::Error::Interrupted`], every finished chunk on disk.
 pub fn sweep(plan: &Plan, options: &RunOptions, obs: &dyn Observer) -> Result<Summary> {
+    let options = &RunOptions {
+        stop: options.stop.clone().or_else(|| obs.stop_flag()),
+        ..options.clone()
+    };
     let prepared = sweep::prepare(plan, options)?;
     obs.note(&if options.progress == Progress::Hidden {
         prepared.warnings()

@@ -18,19 +18,14 @@
 
 use std::cmp::Ordering;
 use std::collections::{BTreeMap, BinaryHeap};
-use std::fs::File;
 use std::path::{Path, PathBuf};
 
-use arrow_array::cast::AsArray;
-use arrow_array::types::{Float64Type, UInt64Type};
-use arrow_array::{Array, RecordBatch};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use parquet::arrow::ProjectionMask;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::model::{Constraint, Design, Margins, Material, Params, Placement, Var};
-use crate::sim::{Evaluation, Status};
+use crate::model::{Design, Material, Params, Placement};
+use crate::observe::{self, Observer};
+use crate::sim::Evaluation;
 
 use super::objective::violation_of;
 
@@ -327,53 +322,24 @@ impl CandidateSet {
     }
 }
 
-/// The error for a path that is not a dataset, saying how to make one.
-fn no_dataset(dir: &Path, what: &str) -> Error {
-    Error::File {
-        path: dir.to_path_buf(),
-        message: format!(
-            "{what}; make a dataset with `trainsweep sweep sweeps/default.toml` (it writes \
-             out/default) and pass its directory"
-        ),
-    }
-}
-
-/// Columns read from each file.
-fn projected_columns() -> Vec<&'static str> {
-    let mut cols = vec![
-        "sample_id",
-        "placement",
-        "feasible",
-        "status",
-        "t_finish_s",
-        "mass_kg",
-    ];
-    cols.extend(Var::ALL.map(Var::name));
-    cols.extend(Constraint::ALL.map(Constraint::column));
-    cols
-}
-
 /// Reads the top `k` candidates per material and placement from a sweep dataset, streaming.
-pub fn read_candidates(p: &Params, dir: &Path, k: usize) -> Result<CandidateSet> {
-    if !dir.exists() {
-        return Err(no_dataset(dir, "the dataset directory does not exist"));
-    }
-    if !dir.is_dir() {
-        return Err(no_dataset(dir, "not a directory"));
-    }
-    let files = list_files(dir)?;
-    if files.is_empty() {
-        return Err(no_dataset(
-            dir,
-            "holds no Parquet files (expected material=<name>/part-*.parquet)",
-        ));
-    }
+///
+/// `files` are the chunk files to read (those of `dir`: [`crate::store::dataset_files`], or the
+/// valid ones of a survey); `obs` is asked before each file whether to stop.
+pub fn read_candidates(
+    p: &Params,
+    dir: &Path,
+    files: &[(Material, PathBuf)],
+    k: usize,
+    obs: &dyn Observer,
+) -> Result<CandidateSet> {
     // Files in parallel, each into its own heaps; merged in file order. Every kept entry is
     // ranked by (key, sample id), a total order, so the result is the same for any number of
     // threads.
     let per_file: Vec<BTreeMap<(Material, Placement), GroupBuilder>> = files
         .par_iter()
         .map(|(material, path)| {
+            observe::check(obs)?;
             let mut groups = BTreeMap::new();
             read_file(p, path, *material, k, &mut groups)?;
             Ok(groups)
@@ -393,115 +359,7 @@ pub fn read_candidates(p: &Params, dir: &Path, k: usize) -> Result<CandidateSet>
     Ok(collect(groups, k, Some(dir.to_path_buf())))
 }
 
-/// What a dataset says about how it was made: the model and the RK4 step of its sweep,
-/// from the footer of its first file.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DatasetModel {
-    /// The model the sweep ran with (`Params::default()` when the footer has none).
-    pub params: Params,
-    /// The sweep's RK4 step (s).
-    pub dt_s: f64,
-    /// The file it was read from.
-    pub file: PathBuf,
-}
-
-/// Reads the model and step of a dataset (see [`DatasetModel`]); the same errors as
-/// [`read_candidates`] for a path that is not a dataset.
-pub fn dataset_model(dir: &Path) -> Result<DatasetModel> {
-    if !dir.exists() {
-        return Err(no_dataset(dir, "the dataset directory does not exist"));
-    }
-    if !dir.is_dir() {
-        return Err(no_dataset(dir, "not a directory"));
-    }
-    let files = list_files(dir)?;
-    let Some((_, file)) = files.into_iter().next() else {
-        return Err(no_dataset(
-            dir,
-            "holds no Parquet files (expected material=<name>/part-*.parquet)",
-        ));
-    };
-    let footer = crate::store::read_footer(&file)?;
-    let params = match footer.get(crate::store::dataset::META_MODEL) {
-        Some(text) => Params::from_toml(&file, text)?,
-        None => Params::default(),
-    };
-    let dt_s = footer
-        .get(crate::store::dataset::META_SPEC)
-        .and_then(|s| s.parse::<toml::Table>().ok())
-        .and_then(|t| t.get("dt_s").and_then(toml::Value::as_float))
-        .unwrap_or(crate::sim::DEFAULT_DT_S);
-    Ok(DatasetModel { params, dt_s, file })
-}
-
-/// The chunk files of a dataset, with a reader's error for a directory that is not one.
-fn list_files(dir: &Path) -> Result<Vec<(Material, PathBuf)>> {
-    crate::store::chunk_files(dir).map_err(|e| match e {
-        Error::File { .. } => no_dataset(
-            dir,
-            "is not a trainsweep dataset (it holds files other than \
-             material=<name>/part-*.parquet)",
-        ),
-        other => other,
-    })
-}
-
-fn file_error(path: &Path, message: String) -> Error {
-    Error::File {
-        path: path.to_path_buf(),
-        message,
-    }
-}
-
-/// A text column as one code per row (index into `names`), from plain or dictionary strings.
-fn codes(
-    batch: &RecordBatch,
-    column: &str,
-    names: &[&str],
-    path: &Path,
-) -> Result<Vec<Option<usize>>> {
-    let col = batch
-        .column_by_name(column)
-        .ok_or_else(|| file_error(path, format!("has no column `{column}`")))?;
-    let lookup = |s: &str| names.iter().position(|n| *n == s);
-    if let Some(a) = col.as_string_opt::<i32>() {
-        return Ok((0..a.len())
-            .map(|i| a.is_valid(i).then(|| lookup(a.value(i))).flatten())
-            .collect());
-    }
-    if let Some(dict) = col.as_any_dictionary_opt() {
-        if let Some(values) = dict.values().as_string_opt::<i32>() {
-            let map: Vec<Option<usize>> =
-                (0..values.len()).map(|i| lookup(values.value(i))).collect();
-            let keys = dict.normalized_keys();
-            return Ok(keys
-                .into_iter()
-                .enumerate()
-                .map(|(i, key)| {
-                    col.is_valid(i)
-                        .then(|| map.get(key).copied().flatten())
-                        .flatten()
-                })
-                .collect());
-        }
-    }
-    Err(file_error(
-        path,
-        format!("column `{column}` is not text ({})", col.data_type()),
-    ))
-}
-
-fn f64_col<'a>(
-    batch: &'a RecordBatch,
-    column: &str,
-    path: &Path,
-) -> Result<&'a arrow_array::Float64Array> {
-    batch
-        .column_by_name(column)
-        .and_then(|c| c.as_primitive_opt::<Float64Type>())
-        .ok_or_else(|| file_error(path, format!("has no Float64 column `{column}`")))
-}
-
+/// The rows of one chunk file into `groups`' heaps.
 fn read_file(
     p: &Params,
     path: &Path,
@@ -509,83 +367,26 @@ fn read_file(
     k: usize,
     groups: &mut BTreeMap<(Material, Placement), GroupBuilder>,
 ) -> Result<()> {
-    let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    let perr = |e: parquet::errors::ParquetError| file_error(path, format!("reading Parquet: {e}"));
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(perr)?;
-    let wanted = projected_columns();
-    let schema = builder.parquet_schema();
-    for c in &wanted {
-        if !schema.columns().iter().any(|col| col.name() == *c) {
-            return Err(file_error(
-                path,
-                format!(
-                    "has no column `{c}`; it is not a trainsweep sweep file (re-run the sweep \
-                     with this version of trainsweep)"
-                ),
-            ));
-        }
-    }
-    let mask = ProjectionMask::columns(schema, wanted.iter().copied());
-    let reader = builder
-        .with_projection(mask)
-        .with_batch_size(BATCH_ROWS)
-        .build()
-        .map_err(perr)?;
-    let placements = Placement::ALL.map(Placement::name);
-    let statuses = [Status::Ok.name()];
-    for batch in reader {
-        let batch = batch.map_err(|e| file_error(path, format!("reading Parquet: {e}")))?;
-        let ids = batch
-            .column_by_name("sample_id")
-            .and_then(|c| c.as_primitive_opt::<UInt64Type>())
-            .ok_or_else(|| file_error(path, "has no UInt64 column `sample_id`".into()))?;
-        let place = codes(&batch, "placement", &placements, path)?;
-        let status = codes(&batch, "status", &statuses, path)?;
-        let feasible = batch
-            .column_by_name("feasible")
-            .and_then(|c| c.as_boolean_opt())
-            .ok_or_else(|| file_error(path, "has no Boolean column `feasible`".into()))?;
-        let t_finish = f64_col(&batch, "t_finish_s", path)?;
-        let mass = f64_col(&batch, "mass_kg", path)?;
-        let vars: Vec<&arrow_array::Float64Array> = Var::ALL
-            .iter()
-            .map(|v| f64_col(&batch, v.name(), path))
-            .collect::<Result<_>>()?;
-        let margins: Vec<&arrow_array::Float64Array> = Constraint::ALL
-            .iter()
-            .map(|c| f64_col(&batch, c.column(), path))
-            .collect::<Result<_>>()?;
-        for i in 0..batch.num_rows() {
-            let Some(pl) = place[i] else {
-                return Err(file_error(
-                    path,
-                    format!("row {i} of a batch has an unknown placement"),
-                ));
+    crate::store::read_rows(path, material, BATCH_ROWS, |rows| {
+        for i in 0..rows.len() {
+            let Some(placement) = rows.placement(i) else {
+                return Err(Error::File {
+                    path: path.to_path_buf(),
+                    message: format!("row {i} of a batch has an unknown placement"),
+                });
             };
-            let placement = Placement::ALL[pl];
-            let id = ids.value(i);
-            let is_feasible = feasible.value(i);
-            let t = t_finish.is_valid(i).then(|| t_finish.value(i));
+            let id = rows.sample_id(i);
+            let is_feasible = rows.feasible(i);
+            let t = rows.t_finish_s(i);
             let group = groups
                 .entry((material, placement))
                 .or_insert_with(|| GroupBuilder::new(k));
             // Cheap rejection before building the candidate.
-            let m = |c: Constraint| margins[c as usize].value(i);
             let violation = if is_feasible {
                 0.0
             } else {
-                let mm = Margins {
-                    height_m: m(Constraint::Height),
-                    width_m: m(Constraint::Width),
-                    length_m: m(Constraint::Length),
-                    gear_m: m(Constraint::Gear),
-                    wheel_slip_n: m(Constraint::WheelSlip),
-                    finish_m: m(Constraint::Finish),
-                    track_end_m: m(Constraint::TrackEnd),
-                    bounds: m(Constraint::Bounds),
-                };
-                let limit = p.traction_limit_n(mass.value(i));
-                violation_of(p, &mm, limit, status[i] == Some(0)).max(f64::MIN_POSITIVE)
+                let limit = p.traction_limit_n(rows.mass_kg(i));
+                violation_of(p, &rows.margins(i), limit, rows.ok(i)).max(f64::MIN_POSITIVE)
             };
             let (heap, key) = if is_feasible {
                 (&group.feasible, t.unwrap_or(f64::INFINITY))
@@ -597,9 +398,8 @@ fn read_file(
             if !heap.wants(key, id) {
                 continue;
             }
-            let x = std::array::from_fn(|k| vars[k].value(i));
             let cand = Candidate {
-                design: Design::from_array(x, material, placement),
+                design: rows.design(i, placement),
                 source: Source::Sweep { sample_id: id },
                 feasible: is_feasible,
                 t_finish_s: t,
@@ -611,8 +411,8 @@ fn read_file(
                 group.infeasible.push(key, cand);
             }
         }
-    }
-    Ok(())
+        Ok(())
+    })
 }
 
 #[cfg(test)]
@@ -641,7 +441,7 @@ mod tests {
 
     #[test]
     fn a_missing_dataset_says_how_to_make_one() {
-        let msg = read_candidates(&Params::default(), Path::new("no/such/dir"), 20)
+        let msg = crate::store::dataset_files(Path::new("no/such/dir"))
             .unwrap_err()
             .to_string();
         assert_eq!(

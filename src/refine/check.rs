@@ -17,14 +17,17 @@
 //! is accepted only when it passes both.
 
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
+use crate::error::Result;
 use crate::model::{Design, Params, Var};
+use crate::observe::{self, Observer};
 use crate::sim::study::halton;
 use crate::sim::{Evaluation, SimOptions};
 
 use super::fiber::lockstep_here;
-use super::model::{Model, Nominal};
-use super::pressure::best_pressure_for;
+use super::model::Model;
+use super::pressure::best_pressure;
 
 /// Designs per parallel chunk.
 const CHUNK: usize = 4096;
@@ -32,19 +35,46 @@ const CHUNK: usize = 4096;
 /// Halton bases, one per design variable.
 const BASES: [u64; 6] = [2, 3, 5, 7, 11, 13];
 
-/// How to run the local check.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// How to run the local check (`--check-samples`, `--reduced-check-samples`, `--check-box`,
+/// `--seed`; the same names as keys).
+#[derive(Debug, Clone, Copy, PartialEq, clap::Args, Serialize, Deserialize)]
+#[serde(default)]
 pub struct CheckOptions {
-    /// Designs evaluated in the box (at least 77: corners, axis points, centre).
+    /// Designs evaluated by each optimum's local check (at least 77: corners, axis points,
+    /// centre).
+    #[arg(long = "check-samples", value_name = "N", default_value_t = 100_000,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(77..))]
+    #[serde(rename = "check_samples")]
     pub samples: usize,
-    /// Half-width of the box as a fraction of each variable's range.
+    /// Designs of each optimum's reduced local check (each set to its best pressure).
+    #[arg(long = "reduced-check-samples", value_name = "N", default_value_t = 4096,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(77..))]
+    #[serde(rename = "reduced_check_samples")]
+    pub reduced_samples: usize,
+    /// Half-width of the local check's box, as a fraction of each variable's range.
+    #[arg(long = "check-box", value_name = "FRACTION", default_value_t = 0.01,
+          value_parser = parse_fraction)]
+    #[serde(rename = "check_box")]
     pub half_width: f64,
     /// The optimum passes when nothing in the box is faster by more than this (s).
+    #[arg(skip = 1e-6)]
+    #[serde(skip)]
     pub tolerance_s: f64,
-    /// Offsets the Halton index (a different, equally dense sample).
+    /// Seed of the local checks' samples (and of robust's Monte Carlo draws); the results are
+    /// the same for the same seed.
+    #[arg(long, value_name = "N", default_value_t = 0)]
     pub seed: u64,
-    /// Samples of the reduced check ([`reduced_check`]), each with a root find.
-    pub reduced_samples: usize,
+}
+
+/// A `--check-box` value.
+fn parse_fraction(s: &str) -> std::result::Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v > 0.0 && v <= 0.5 => Ok(v),
+        Ok(v) => Err(format!(
+            "{v} is outside 0 < FRACTION <= 0.5; pass e.g. 0.01 for ±1 % of each range"
+        )),
+        Err(_) => Err("not a number; pass e.g. 0.01 for ±1 % of each range".into()),
+    }
 }
 
 impl Default for CheckOptions {
@@ -118,47 +148,40 @@ fn sample(center: &Design, b: &[(f64, f64); 6], i: usize, seed: u64) -> Design {
 /// ```
 /// use trainsweep::{evaluate, Design, Params, SimOptions};
 /// use trainsweep::refine::check::{local_check, CheckOptions};
+/// use trainsweep::{refine::Nominal, Quiet};
 /// let p = Params::default();
 /// let opts = SimOptions::default();
 /// let mut d = Design::TABLE4;
 /// (d.tank_radius_m, d.gear_radius_m, d.p0_gauge_pa) = (0.095, 0.003, 72_000.0);
 /// let e = evaluate(&p, &d, &opts);
 /// assert!(e.feasible());
-/// let c = local_check(&p, &e, &opts, &CheckOptions { samples: 2000, ..Default::default() });
+/// let check = CheckOptions { samples: 2000, ..Default::default() };
+/// let c = local_check(&Nominal(&p), &e, &opts, &check, &Quiet).unwrap();
 /// // a pressure 1 % of its range higher is still feasible and faster: not an optimum
 /// assert!(!c.passed && c.gain_s > 1e-3);
 /// ```
 pub fn local_check(
-    p: &Params,
+    model: &(impl Model + Sync + ?Sized),
     optimum: &Evaluation,
     sim: &SimOptions,
     opts: &CheckOptions,
-) -> LocalCheck {
-    local_check_for(&Nominal(p), optimum, sim, opts)
-}
-
-/// [`local_check`] for any [`Model`] (its bounds clip the box, its batch evaluation runs the
-/// samples).
-pub fn local_check_for<M: Model + Sync + ?Sized>(
-    model: &M,
-    optimum: &Evaluation,
-    sim: &SimOptions,
-    opts: &CheckOptions,
-) -> LocalCheck {
+    obs: &dyn Observer,
+) -> Result<LocalCheck> {
     let center = optimum.design;
     let b = check_box(model.params(), &center, opts.half_width);
     let seed = opts.seed;
     scan(optimum, opts.samples.max(77), opts, |s, e| {
+        observe::check(obs)?;
         let designs: Vec<Design> = (s..e).map(|i| sample(&center, &b, i, seed)).collect();
         let mut out = vec![*optimum; designs.len()];
         model.evaluate_many(&designs, sim, &mut out);
         let n = out.len() as u64 * u64::from(model.runs_per_eval());
-        (out, n)
+        Ok((out, n))
     })
 }
 
 /// The reduced local check: the same box and sample sequence, but every sample's pressure is
-/// replaced by its best pressure ([`best_pressure`](super::pressure::best_pressure)), so every sample lies on the boundary
+/// replaced by its best pressure ([`best_pressure`](super::pressure::best_pressure())), so every sample lies on the boundary
 /// where the optimum lives. Far more of them are feasible, and a design that a plain
 /// Nelder-Mead left short of the end of a ridge (slightly faster designs exist along it, but
 /// the feasible set around it is a thin sliver that uniform samples rarely hit) fails this
@@ -167,40 +190,33 @@ pub fn local_check_for<M: Model + Sync + ?Sized>(
 /// ```
 /// use trainsweep::{evaluate, Design, Params, SimOptions};
 /// use trainsweep::refine::check::{reduced_check, CheckOptions};
+/// use trainsweep::{refine::Nominal, Quiet};
 /// let p = Params::default();
 /// let opts = SimOptions::default();
 /// let mut d = Design::TABLE4;
 /// (d.tank_radius_m, d.gear_radius_m, d.p0_gauge_pa) = (0.095, 0.003, 72_000.0);
 /// let e = evaluate(&p, &d, &opts);
-/// let c = reduced_check(&p, &e, &opts, &CheckOptions { reduced_samples: 200, ..Default::default() });
+/// let check = CheckOptions { reduced_samples: 200, ..Default::default() };
+/// let c = reduced_check(&Nominal(&p), &e, &opts, &check, &Quiet).unwrap();
 /// assert!(!c.passed && c.feasible > 100);
 /// ```
 pub fn reduced_check(
-    p: &Params,
+    model: &(impl Model + Sync + ?Sized),
     optimum: &Evaluation,
     sim: &SimOptions,
     opts: &CheckOptions,
-) -> LocalCheck {
-    reduced_check_for(&Nominal(p), optimum, sim, opts)
-}
-
-/// [`reduced_check`] for any [`Model`].
-pub fn reduced_check_for<M: Model + Sync + ?Sized>(
-    model: &M,
-    optimum: &Evaluation,
-    sim: &SimOptions,
-    opts: &CheckOptions,
-) -> LocalCheck {
+    obs: &dyn Observer,
+) -> Result<LocalCheck> {
     let center = optimum.design;
     let b = check_box(model.params(), &center, opts.half_width);
     let seed = opts.seed;
     scan(optimum, opts.reduced_samples.max(77), opts, |s, e| {
         // The samples' root finds side by side on this thread (scan spreads the chunks).
-        let found = lockstep_here(model, sim, (s..e).collect(), |f, i| {
-            best_pressure_for(f, &sample(&center, &b, i, seed), sim)
-        });
+        let found = lockstep_here(model, sim, (s..e).collect(), obs, |f, i| {
+            best_pressure(f, &sample(&center, &b, i, seed), sim)
+        })?;
         let evals = found.iter().map(|ch| u64::from(ch.evals)).sum();
-        (found.into_iter().map(|ch| ch.eval).collect(), evals)
+        Ok((found.into_iter().map(|ch| ch.eval).collect(), evals))
     })
 }
 
@@ -210,24 +226,25 @@ fn scan(
     optimum: &Evaluation,
     n: usize,
     opts: &CheckOptions,
-    eval: impl Fn(usize, usize) -> (Vec<Evaluation>, u64) + Sync,
-) -> LocalCheck {
+    eval: impl Fn(usize, usize) -> Result<(Vec<Evaluation>, u64)> + Sync,
+) -> Result<LocalCheck> {
     let chunks: Vec<(usize, usize)> = (0..n)
         .step_by(CHUNK)
         .map(|s| (s, (s + CHUNK).min(n)))
         .collect();
     type Best = Option<(f64, usize, Evaluation)>;
-    let reduce = |a: (usize, Best, u64), b: (usize, Best, u64)| {
+    let reduce = |a: Result<(usize, Best, u64)>, b: Result<(usize, Best, u64)>| {
+        let (a, b) = (a?, b?);
         let best = match (a.1, b.1) {
             (Some(x), Some(y)) => Some(if (y.0, y.1) < (x.0, x.1) { y } else { x }),
             (x, y) => x.or(y),
         };
-        (a.0 + b.0, best, a.2 + b.2)
+        Ok((a.0 + b.0, best, a.2 + b.2))
     };
     let (feasible, best, kernel_evals) = chunks
         .par_iter()
         .map(|&(s, e)| {
-            let (out, evals) = eval(s, e);
+            let (out, evals) = eval(s, e)?;
             let mut feasible = 0usize;
             let mut best: Best = None;
             for (j, ev) in out.iter().enumerate() {
@@ -238,12 +255,12 @@ fn scan(
                     }
                 }
             }
-            (feasible, best, evals)
+            Ok((feasible, best, evals))
         })
-        .reduce(|| (0, None, 0), reduce);
+        .reduce(|| Ok((0, None, 0)), reduce)?;
     let t_opt = optimum.outcome.t_finish_s.unwrap_or(f64::INFINITY);
     let gain = best.map_or(f64::NEG_INFINITY, |b| t_opt - b.0);
-    LocalCheck {
+    Ok(LocalCheck {
         samples: n,
         feasible,
         best: best.map(|b| b.2),
@@ -253,5 +270,5 @@ fn scan(
         half_width: opts.half_width,
         tolerance_s: opts.tolerance_s,
         kernel_evals,
-    }
+    })
 }

@@ -8,18 +8,23 @@
 //!
 //! ```
 //! use trainsweep::refine::fiber::lockstep;
-//! use trainsweep::refine::{best_pressure_for, Nominal};
+//! use trainsweep::refine::{best_pressure, Nominal};
 //! use trainsweep::{Design, Params, SimOptions};
 //! let (p, sim) = (Params::default(), SimOptions::default());
 //! let d = |s: f64| Design { stroke_m: s, tank_radius_m: 0.095, gear_radius_m: 0.003, ..Design::TABLE4 };
 //! let strokes = [0.2, 0.25, 0.3];
-//! let side_by_side = lockstep(&Nominal(&p), &sim, &strokes, |m, &s| best_pressure_for(m, &d(s), &sim));
+//! let side_by_side = lockstep(&Nominal(&p), &sim, &strokes, &trainsweep::Quiet, |m, &s| {
+//!     best_pressure(m, &d(s), &sim)
+//! })
+//! .unwrap();
 //! for (ch, &s) in side_by_side.iter().zip(&strokes) {
-//!     assert_eq!(*ch, best_pressure_for(&Nominal(&p), &d(s), &sim)); // the same bits
+//!     assert_eq!(*ch, best_pressure(&Nominal(&p), &d(s), &sim)); // the same bits
 //! }
 //! ```
 
+use crate::error::Result;
 use crate::model::{Design, Params};
+use crate::observe::Observer;
 use crate::sim::batch::blank;
 use crate::sim::lockstep::{side_by_side, side_by_side_par, Asker};
 use crate::sim::{Evaluation, SimOptions};
@@ -72,13 +77,15 @@ fn answer<M: Model + ?Sized>(model: &M, sim: &SimOptions, designs: &[Design]) ->
 }
 
 /// `f` on every task side by side over the current rayon pool, results in task order: the same
-/// results as `f(model, task)` on each.
+/// results as `f(model, task)` on each. Stops between batches when `obs` asks
+/// ([`crate::error::Error::Interrupted`]).
 pub fn lockstep<M, T, R>(
     model: &M,
     sim: &SimOptions,
     tasks: &[T],
+    obs: &dyn Observer,
     f: impl Fn(&Fiber<'_, M>, &T) -> R + Sync,
-) -> Vec<R>
+) -> Result<Vec<R>>
 where
     M: Model + Sync + ?Sized,
     T: Sync,
@@ -87,6 +94,7 @@ where
     let sim = *sim;
     side_by_side_par(
         tasks,
+        obs,
         |ds| answer(model, &sim, ds),
         |kernel, t| f(&Fiber { model, sim, kernel }, t),
     )
@@ -97,14 +105,16 @@ pub fn lockstep_here<M, T, R>(
     model: &M,
     sim: &SimOptions,
     tasks: Vec<T>,
+    obs: &dyn Observer,
     f: impl Fn(&Fiber<'_, M>, T) -> R,
-) -> Vec<R>
+) -> Result<Vec<R>>
 where
     M: Model + ?Sized,
 {
     let sim = *sim;
     side_by_side(
         tasks,
+        obs,
         |ds| answer(model, &sim, ds),
         |kernel, t| f(&Fiber { model, sim, kernel }, t),
     )
@@ -114,9 +124,8 @@ where
 mod tests {
     use super::*;
     use crate::model::{Material, Placement};
-    use crate::refine::{
-        polish_refined_for, search_one, Candidate, Nominal, RefineOptions, Source,
-    };
+    use crate::observe::Quiet;
+    use crate::refine::{polish_refined, search_one, Candidate, Nominal, RefineOptions, Source};
 
     #[test]
     fn whole_searches_side_by_side_end_exactly_where_they_end_alone() {
@@ -143,14 +152,15 @@ mod tests {
         .collect();
         let alone = |c: &Candidate| {
             let mut r = search_one(&m, c, &opts).unwrap();
-            polish_refined_for(&m, &mut r, &opts);
+            polish_refined(&m, &mut r, &opts);
             r
         };
-        let side_by_side = lockstep(&m, &opts.sim, &starts, |f, c| {
+        let side_by_side = lockstep(&m, &opts.sim, &starts, &Quiet, |f, c| {
             let mut r = search_one(f, c, &opts).unwrap();
-            polish_refined_for(f, &mut r, &opts);
+            polish_refined(f, &mut r, &opts);
             r
-        });
+        })
+        .unwrap();
         for (r, c) in side_by_side.iter().zip(&starts) {
             assert_eq!(*r, alone(c), "the same search, evaluation for evaluation");
         }
@@ -161,11 +171,12 @@ mod tests {
         let (p, sim) = (Params::default(), SimOptions::default());
         let m = Nominal(&p);
         let alone = m.evaluate(&Design::TABLE4, &sim);
-        let got = lockstep(&m, &sim, &[1usize, 5, 0, 3], |f, &n| {
+        let got = lockstep(&m, &sim, &[1usize, 5, 0, 3], &Quiet, |f, &n| {
             let mut out = vec![alone; n];
             f.evaluate_many(&vec![Design::TABLE4; n], &sim, &mut out);
             (out, f.evaluate(&Design::TABLE4, &sim))
-        });
+        })
+        .unwrap();
         for (n, (many, one)) in [1, 5, 0, 3].into_iter().zip(got) {
             assert_eq!((many, one), (vec![alone; n], alone));
         }

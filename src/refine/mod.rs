@@ -45,8 +45,10 @@
 //! ```no_run
 //! use trainsweep::{Params, refine::{self, RefineOptions}};
 //! let p = Params::default();
-//! let set = refine::candidates::read_candidates(&p, "out/default".as_ref(), 20).unwrap();
-//! let report = refine::refine(&p, &set, &RefineOptions::default()).unwrap();
+//! let dir = std::path::Path::new("out/default");
+//! let files = trainsweep::store::dataset_files(dir).unwrap();
+//! let set = refine::read_candidates(&p, dir, &files, 20, &trainsweep::Quiet).unwrap();
+//! let report = refine::refine(&p, &set, &RefineOptions::default(), &trainsweep::Quiet).unwrap();
 //! let winner = report.winner().unwrap();
 //! println!("{:.6} s", winner.outcome.t_finish_s.unwrap());
 //! ```
@@ -66,11 +68,13 @@ pub mod root;
 use std::cell::Cell;
 
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use fiber::lockstep;
 
 use crate::error::{Error, Result};
 use crate::model::{Constraint, Design, Material, Params, Placement, Range, Var};
+use crate::observe::{self, Observer};
 use crate::sim::{Evaluation, SimOptions};
 
 pub use candidates::{read_candidates, Candidate, CandidateSet, GroupCandidates, Source};
@@ -78,7 +82,7 @@ pub use check::{local_check, reduced_check, CheckOptions, LocalCheck};
 pub use handout::{handout_recipe, HandoutRun};
 pub use model::{Model, Nominal};
 pub use nelder_mead::{minimize_unit_box, NmOptions, NmResult};
-pub use pressure::{best_pressure, best_pressure_for, PressureChoice, PressureLimit};
+pub use pressure::{best_pressure, PressureChoice, PressureLimit};
 
 use objective::{base_time, penalised, retract, violation, Space};
 
@@ -105,7 +109,8 @@ pub const SEED_DISTANCE: f64 = 0.02;
 const REPOLISH_GAIN_S: f64 = 1e-10;
 
 /// How the optimiser treats the pressure.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Method {
     /// The largest admissible pressure by root find; Nelder-Mead on the other five variables
     /// with the tunnel geometry retracted.
@@ -125,31 +130,57 @@ impl Method {
     }
 }
 
-/// Everything [`refine`] can be told.
-#[derive(Debug, Clone, PartialEq)]
+/// Everything [`refine`] can be told: the one config of the method. The command line
+/// (`trainsweep refine`, flattened into its flags), Python (keyword arguments through serde)
+/// and code fill this struct; its defaults, the presets of the two methods and
+/// [`validate`](Self::validate) are here. The fields without a flag are the method's
+/// internal settings.
+///
+/// The presets: `polish`, `cross_seeds` and `explore` left `None` follow the method (on, 3
+/// and 4 for reduced; off, 0 and 0 for penalty, which stays the plain method).
+#[derive(Debug, Clone, PartialEq, clap::Args, Serialize, Deserialize)]
+#[serde(default)]
 pub struct RefineOptions {
+    /// How the optimiser treats the pressure.
+    #[arg(long, value_enum, default_value_t = Method::Reduced)]
     pub method: Method,
-    /// Integration options of every evaluation (the sweep's defaults).
+    /// Integration options of every evaluation (the dataset's step unless `--dt` is given).
+    #[arg(skip)]
+    #[serde(skip)]
     pub sim: SimOptions,
     /// Nelder-Mead limits and tolerances.
+    #[arg(skip)]
+    #[serde(skip)]
     pub nm: NmOptions,
     /// Penalty weight `W` (s per unit of normalised violation).
+    #[arg(skip = objective::DEFAULT_PENALTY_WEIGHT)]
+    #[serde(skip)]
     pub penalty_weight: f64,
     /// The local check.
+    #[command(flatten)]
+    #[serde(flatten)]
     pub check: CheckOptions,
     /// Most refinements restarted from a check's faster design, per group.
+    #[arg(skip = 3usize)]
+    #[serde(skip)]
     pub max_check_restarts: usize,
-    /// Run the handout's recipe for comparison.
-    pub handout: bool,
-    /// Polish the best Nelder-Mead result of each corner on its active set ([`polish`]).
-    pub polish: bool,
+    /// Active-set polish of the best result of each corner (docs/refine.md) [default: on
+    /// for reduced, off for penalty, which stays the plain method].
+    #[arg(long, value_name = "ON|OFF", value_parser = parse_on_off)]
+    pub polish: Option<bool>,
     /// Most corners (distinct active sets) polished per group.
+    #[arg(skip = 3usize)]
+    #[serde(skip)]
     pub polish_corners: usize,
-    /// Extra starts per group from the other groups' optima (cross-seeding); 0 turns it off.
-    pub cross_seeds: usize,
+    /// Extra starts per material and placement from the other groups' optima
+    /// (cross-seeding) [default: 3 for reduced, 0 for penalty].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=100))]
+    pub cross_seeds: Option<u32>,
     /// Exploration starts per group, from the corners of the box independently of the sweep
-    /// ([`exploration_starts`], reduced method only); 0 turns them off.
-    pub explore: usize,
+    /// ([`exploration_starts`], reduced method only) [default: 4 for reduced, 0 for penalty].
+    #[arg(skip)]
+    #[serde(skip)]
+    pub explore: Option<usize>,
 }
 
 impl Default for RefineOptions {
@@ -161,12 +192,20 @@ impl Default for RefineOptions {
             penalty_weight: objective::DEFAULT_PENALTY_WEIGHT,
             check: CheckOptions::default(),
             max_check_restarts: 3,
-            handout: true,
-            polish: true,
+            polish: None,
             polish_corners: 3,
-            cross_seeds: 3,
-            explore: 4,
+            cross_seeds: None,
+            explore: None,
         }
+    }
+}
+
+/// An `ON|OFF` flag value.
+fn parse_on_off(s: &str) -> std::result::Result<bool, String> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "on" | "true" | "yes" => Ok(true),
+        "off" | "false" | "no" => Ok(false),
+        _ => Err("pass on or off".into()),
     }
 }
 
@@ -177,16 +216,34 @@ impl RefineOptions {
     /// ```
     /// let o = trainsweep::refine::RefineOptions::penalty();
     /// assert_eq!(o.method, trainsweep::refine::Method::Penalty);
-    /// assert!(!o.polish && o.cross_seeds == 0 && o.explore == 0);
+    /// assert!(!o.polish() && o.cross_seeds() == 0 && o.explore() == 0);
     /// ```
     pub fn penalty() -> Self {
         RefineOptions {
             method: Method::Penalty,
-            polish: false,
-            cross_seeds: 0,
-            explore: 0,
             ..RefineOptions::default()
         }
+    }
+
+    /// Whether the method is the plain penalty one (the presets' switch).
+    fn plain(&self) -> bool {
+        self.method == Method::Penalty
+    }
+
+    /// Whether to polish: as given, or the method's preset.
+    pub fn polish(&self) -> bool {
+        self.polish.unwrap_or(!self.plain())
+    }
+
+    /// Cross-seeded starts per group: as given, or the method's preset.
+    pub fn cross_seeds(&self) -> usize {
+        self.cross_seeds
+            .map_or(if self.plain() { 0 } else { 3 }, |n| n as usize)
+    }
+
+    /// Exploration starts per group: as given, or the method's preset.
+    pub fn explore(&self) -> usize {
+        self.explore.unwrap_or(if self.plain() { 0 } else { 4 })
     }
 
     /// Checks every option, naming the first bad one.
@@ -211,6 +268,25 @@ impl RefineOptions {
                 "local check half-width",
                 self.check.half_width,
                 "must be in (0, 0.5] (a fraction of each range)",
+            );
+        }
+        for (what, n) in [
+            ("check samples", self.check.samples),
+            ("reduced check samples", self.check.reduced_samples),
+        ] {
+            if n < 77 {
+                return bad(
+                    what,
+                    n as f64,
+                    "must be at least 77 (the local check samples every corner and axis point)",
+                );
+            }
+        }
+        if self.cross_seeds.is_some_and(|n| n > 100) {
+            return bad(
+                "cross seeds",
+                self.cross_seeds.unwrap_or(0) as f64,
+                "must be 0 ..= 100 extra starts per group",
             );
         }
         if !(self.check.tolerance_s >= 0.0 && self.check.tolerance_s.is_finite()) {
@@ -460,7 +536,7 @@ fn reduced_cost<M: Model + ?Sized>(
 ) -> (f64, PressureChoice) {
     let p = m.params();
     let (d, _) = reduced_design(p, space, u5);
-    let ch = best_pressure_for(m, &d, &opts.sim);
+    let ch = best_pressure(m, &d, &opts.sim);
     let cost = base_time(&ch.eval) + opts.penalty_weight * violation(p, &ch.eval);
     (cost, ch)
 }
@@ -475,7 +551,7 @@ pub fn step_inside<M: Model + ?Sized>(m: &M, d: &Design, sim: &SimOptions) -> Pr
     let r = p.bounds.p0_gauge_pa;
     let top = d.p0_gauge_pa.clamp(r.lo, r.hi);
     let p_slip = m.slip_limit(&d);
-    let mut ch = pressure::best_pressure_in_for(m, &d, sim, Range::new(r.lo, top), p_slip);
+    let mut ch = pressure::best_pressure_in(m, &d, sim, Range::new(r.lo, top), p_slip);
     if !matches!(ch.limit, PressureLimit::Inadmissible(_)) {
         // Say what binds in the Table 2 range, not in the capped one.
         let run_out = p.track_end_m - p.finish_line_m;
@@ -506,7 +582,7 @@ pub fn search_one<M: Model + ?Sized>(
             };
             let nm = minimize_unit_box(f, &u0, &opts.nm)?;
             let (d, _) = reduced_design(p, &space, &nm.x);
-            let ch = best_pressure_for(m, &d, &opts.sim);
+            let ch = best_pressure(m, &d, &opts.sim);
             (nm, ch)
         }
         Method::Penalty => {
@@ -543,17 +619,13 @@ pub fn search_one<M: Model + ?Sized>(
     })
 }
 
-/// Polishes a search result on its active set ([`polish`]), again while each polish gains
-/// (a polish may bring a new constraint into the active set).
-pub fn polish_refined(p: &Params, r: &mut Refined, opts: &RefineOptions) {
-    polish_refined_for(&Nominal(p), r, opts);
-}
-
-/// [`polish_refined`] for any [`Model`].
-pub fn polish_refined_for<M: Model + ?Sized>(m: &M, r: &mut Refined, opts: &RefineOptions) {
+/// Polishes a search result of model `m` (nominal: [`Nominal`]) on its active set
+/// ([`polish`]), again while each polish gains (a polish may bring a new constraint into the
+/// active set).
+pub fn polish_refined(m: &(impl Model + ?Sized), r: &mut Refined, opts: &RefineOptions) {
     r.polished = true;
     for _ in 0..MAX_POLISHES {
-        let Some(pol) = polish::polish_for(m, &r.eval, opts) else {
+        let Some(pol) = polish::polish(m, &r.eval, opts) else {
             break;
         };
         r.kernel_evals += pol.kernel_evals;
@@ -567,20 +639,15 @@ pub fn polish_refined_for<M: Model + ?Sized>(m: &M, r: &mut Refined, opts: &Refi
     }
 }
 
-/// Searches and polishes one candidate.
-pub fn refine_one(p: &Params, start: &Candidate, opts: &RefineOptions) -> Result<Refined> {
-    refine_one_for(&Nominal(p), start, opts)
-}
-
-/// [`refine_one`] for any [`Model`].
-pub fn refine_one_for<M: Model + ?Sized>(
-    m: &M,
+/// Searches and polishes one candidate of model `m` (nominal: [`Nominal`]).
+pub fn refine_one(
+    m: &(impl Model + ?Sized),
     start: &Candidate,
     opts: &RefineOptions,
 ) -> Result<Refined> {
     let mut r = search_one(m, start, opts)?;
-    if opts.polish {
-        polish_refined_for(m, &mut r, opts);
+    if opts.polish() {
+        polish_refined(m, &mut r, opts);
     }
     Ok(r)
 }
@@ -640,10 +707,11 @@ fn search_all<M: Model + Sync + ?Sized>(
     tasks: &[(usize, &Candidate)],
     groups: usize,
     opts: &RefineOptions,
+    obs: &dyn Observer,
 ) -> Result<Vec<Vec<Refined>>> {
-    let done = lockstep(m, &opts.sim, tasks, |f, &(g, c)| {
+    let done = lockstep(m, &opts.sim, tasks, obs, |f, &(g, c)| {
         search_one(f, c, opts).map(|r| (g, r))
-    });
+    })?;
     let mut per_group: Vec<Vec<Refined>> = vec![Vec::new(); groups];
     for done in done {
         let (g, r) = done?;
@@ -658,29 +726,36 @@ fn polish_jobs<M: Model + Sync + ?Sized>(
     per_group: &mut [Vec<Refined>],
     jobs: &[(usize, usize)],
     opts: &RefineOptions,
-) {
-    let polished = lockstep(m, &opts.sim, jobs, |f, &(g, i)| {
+    obs: &dyn Observer,
+) -> Result<()> {
+    let polished = lockstep(m, &opts.sim, jobs, obs, |f, &(g, i)| {
         let mut r = per_group[g][i].clone();
-        polish_refined_for(f, &mut r, opts);
+        polish_refined(f, &mut r, opts);
         r
-    });
+    })?;
     for (&(g, i), r) in jobs.iter().zip(polished) {
         per_group[g][i] = r;
     }
+    Ok(())
 }
+
+/// Cross-seeded starts as (group, start), and the kernel runs of each group's scoring.
+type Seeds = (Vec<(usize, Candidate)>, Vec<u64>);
 
 /// Cross-seeding: the best design of every other group, moved to this group's material and
 /// placement, as extra starts. A design that is fast for one material is often near a fast
 /// corner of another, and one placement's optimum is often feasible for the other. Seeds
 /// already within [`SEED_DISTANCE`] (unit coordinates, largest difference) of one of the
 /// group's results are dropped; of the rest, the `opts.cross_seeds` with the lowest reduced
-/// cost at the seed itself are searched.
+/// cost at the seed itself are searched. Returns the seeds (group, start) and each group's
+/// kernel runs.
 fn cross_seeds<M: Model + Sync + ?Sized>(
     m: &M,
     candidates: &CandidateSet,
     per_group: &[Vec<Refined>],
     opts: &RefineOptions,
-) -> (Vec<(usize, Candidate)>, Vec<u64>) {
+    obs: &dyn Observer,
+) -> Result<Seeds> {
     let p = m.params();
     let bests: Vec<Option<&Refined>> = per_group
         .iter()
@@ -694,31 +769,32 @@ fn cross_seeds<M: Model + Sync + ?Sized>(
         })
         .filter(|&(_, h)| bests[h].is_some())
         .collect();
-    let scored: Vec<(usize, f64, Candidate, u64)> = lockstep(m, &opts.sim, &jobs, |f, &(g, h)| {
-        let gc = &candidates.groups[g];
-        let space = Space::new(p, gc.material, gc.placement);
-        let mut d = bests[h]?.eval.design;
-        d.material = gc.material;
-        d.placement = gc.placement;
-        let u = reduced_coords(&space, &d);
-        let near = per_group[g].iter().any(|r| {
-            let v = reduced_coords(&space, &r.eval.design);
-            u.iter().zip(&v).all(|(a, b)| (a - b).abs() < SEED_DISTANCE)
-        });
-        if near {
-            return None;
-        }
-        let (cost, ch) = reduced_cost(f, &space, &u, opts);
-        let source = Source::Seed {
-            material: candidates.groups[h].material,
-            placement: candidates.groups[h].placement,
-        };
-        let c = Candidate::from_evaluation(p, &ch.eval, source);
-        Some((g, cost, c, u64::from(ch.evals)))
-    })
-    .into_iter()
-    .flatten()
-    .collect();
+    let scored: Vec<(usize, f64, Candidate, u64)> =
+        lockstep(m, &opts.sim, &jobs, obs, |f, &(g, h)| {
+            let gc = &candidates.groups[g];
+            let space = Space::new(p, gc.material, gc.placement);
+            let mut d = bests[h]?.eval.design;
+            d.material = gc.material;
+            d.placement = gc.placement;
+            let u = reduced_coords(&space, &d);
+            let near = per_group[g].iter().any(|r| {
+                let v = reduced_coords(&space, &r.eval.design);
+                u.iter().zip(&v).all(|(a, b)| (a - b).abs() < SEED_DISTANCE)
+            });
+            if near {
+                return None;
+            }
+            let (cost, ch) = reduced_cost(f, &space, &u, opts);
+            let source = Source::Seed {
+                material: candidates.groups[h].material,
+                placement: candidates.groups[h].placement,
+            };
+            let c = Candidate::from_evaluation(p, &ch.eval, source);
+            Some((g, cost, c, u64::from(ch.evals)))
+        })?
+        .into_iter()
+        .flatten()
+        .collect();
     let mut evals = vec![0u64; candidates.groups.len()];
     for s in &scored {
         evals[s.0] += s.3;
@@ -735,7 +811,7 @@ fn cross_seeds<M: Model + Sync + ?Sized>(
             candidates.groups[g].placement,
         );
         for (_, _, c, _) in mine {
-            if kept.len() >= opts.cross_seeds {
+            if kept.len() >= opts.cross_seeds() {
                 break;
             }
             let u = reduced_coords(&space, &c.design);
@@ -749,7 +825,7 @@ fn cross_seeds<M: Model + Sync + ?Sized>(
             out.push((g, *c));
         }
     }
-    (out, evals)
+    Ok((out, evals))
 }
 
 /// Level of the exploration corners in unit coordinates (and 1 minus it).
@@ -771,39 +847,32 @@ pub const EXPLORE_SCREEN_ITERS: u64 = 120;
 /// ([`EXPLORE_SCREEN_ITERS`] iterations, no restart) and the `opts.explore` best ends
 /// (distinct: not within 0.02 in every unit coordinate) become starts. A corner's own cost says
 /// little (a fast basin is often surrounded by designs that slip); where a short run from it
-/// leads says more. Returns the starts and the kernel evaluations the screening used.
+/// leads says more. Returns the starts and the kernel evaluations the screening used; model
+/// `m` (nominal: [`Nominal`]) makes every evaluation.
 pub fn exploration_starts(
-    p: &Params,
+    m: &(impl Model + Sync + ?Sized),
     material: Material,
     placement: Placement,
     opts: &RefineOptions,
-) -> (Vec<Candidate>, u64) {
-    exploration_starts_for(&Nominal(p), material, placement, opts)
-}
-
-/// [`exploration_starts`] for any [`Model`].
-pub fn exploration_starts_for<M: Model + Sync + ?Sized>(
-    m: &M,
-    material: Material,
-    placement: Placement,
-    opts: &RefineOptions,
-) -> (Vec<Candidate>, u64) {
-    let mut one = explore_groups(m, &[(material, placement)], opts);
-    one.pop().expect("one result per group")
+    obs: &dyn Observer,
+) -> Result<(Vec<Candidate>, u64)> {
+    let mut one = explore_groups(m, &[(material, placement)], opts, obs)?;
+    Ok(one.pop().expect("one result per group"))
 }
 
 /// One screening run's end: its cost, its corner, where it ended and its kernel runs.
 type ScreenEnd = (f64, u64, Vec<f64>, u64);
 
-/// [`exploration_starts_for`] of every group at once: all the screening runs side by side
+/// [`exploration_starts`] of every group at once: all the screening runs side by side
 /// ([`lockstep`]), then each group's pick.
 fn explore_groups<M: Model + Sync + ?Sized>(
     m: &M,
     groups: &[(Material, Placement)],
     opts: &RefineOptions,
-) -> Vec<(Vec<Candidate>, u64)> {
-    if opts.explore == 0 || opts.method != Method::Reduced {
-        return vec![(Vec::new(), 0); groups.len()];
+    obs: &dyn Observer,
+) -> Result<Vec<(Vec<Candidate>, u64)>> {
+    if opts.explore() == 0 || opts.method != Method::Reduced {
+        return Ok(vec![(Vec::new(), 0); groups.len()]);
     }
     let p = m.params();
     let screen = NmOptions {
@@ -814,7 +883,7 @@ fn explore_groups<M: Model + Sync + ?Sized>(
     let runs: Vec<(usize, u64)> = (0..groups.len())
         .flat_map(|g| (0..EXPLORE_CORNERS).map(move |i| (g, i)))
         .collect();
-    let ends: Vec<Option<ScreenEnd>> = lockstep(m, &opts.sim, &runs, |f, &(g, i)| {
+    let ends: Vec<Option<ScreenEnd>> = lockstep(m, &opts.sim, &runs, obs, |f, &(g, i)| {
         let space = Space::new(p, groups[g].0, groups[g].1);
         let u0: [f64; 5] = std::array::from_fn(|k| {
             if i & (1 << k) == 0 {
@@ -831,7 +900,7 @@ fn explore_groups<M: Model + Sync + ?Sized>(
         };
         let r = minimize_unit_box(cost, &u0, &screen).ok()?;
         Some((r.cost, i, r.x, evals.get()))
-    });
+    })?;
     // Each group's ends, cheapest first (ties by corner).
     let per_group: Vec<(Space, Vec<ScreenEnd>)> = ends
         .chunks(EXPLORE_CORNERS as usize)
@@ -842,7 +911,7 @@ fn explore_groups<M: Model + Sync + ?Sized>(
             (Space::new(p, mat, pl), ends)
         })
         .collect();
-    lockstep(m, &opts.sim, &per_group, |f, (space, ends)| {
+    lockstep(m, &opts.sim, &per_group, obs, |f, (space, ends)| {
         pick_ends(f, space, ends, opts)
     })
 }
@@ -859,7 +928,7 @@ fn pick_ends<M: Model + ?Sized>(
     let mut kept: Vec<&[f64]> = Vec::new();
     let mut out = Vec::new();
     for (_, i, u, _) in ends {
-        if out.len() >= opts.explore {
+        if out.len() >= opts.explore() {
             break;
         }
         if kept.iter().any(|v| {
@@ -885,28 +954,30 @@ fn pick_ends<M: Model + ?Sized>(
 /// result per group, proves it with the local check (restarting from anything faster the check
 /// finds), and runs the handout's recipe beside it. Parallel over candidates (rayon; run it
 /// inside a pool to choose the thread count), deterministic for any number of threads.
-pub fn refine(p: &Params, candidates: &CandidateSet, opts: &RefineOptions) -> Result<RefineReport> {
-    let mut report = refine_with(&Nominal(p), candidates, opts)?;
-    let mut handout = Vec::new();
-    if opts.handout {
+pub fn refine(
+    p: &Params,
+    candidates: &CandidateSet,
+    opts: &RefineOptions,
+    obs: &dyn Observer,
+) -> Result<RefineReport> {
+    let mut report = refine_with(&Nominal(p), candidates, opts, obs)?;
+    let mut handout = vec![handout_recipe(
+        p,
+        &Design::TABLE4,
+        "Table 4 guess",
+        &opts.sim,
+    )?];
+    let ss = report
+        .groups
+        .iter()
+        .find(|g| g.material == Material::StainlessSteel && g.placement == Placement::Behind);
+    if let Some(c) = ss.and_then(|g| g.best_sample) {
         handout.push(handout_recipe(
             p,
-            &Design::TABLE4,
-            "Table 4 guess",
+            &c.design,
+            &format!("best sweep sample ({})", c.source.label()),
             &opts.sim,
         )?);
-        let ss = report
-            .groups
-            .iter()
-            .find(|g| g.material == Material::StainlessSteel && g.placement == Placement::Behind);
-        if let Some(c) = ss.and_then(|g| g.best_sample) {
-            handout.push(handout_recipe(
-                p,
-                &c.design,
-                &format!("best sweep sample ({})", c.source.label()),
-                &opts.sim,
-            )?);
-        }
     }
     report.handout = handout;
     Ok(report)
@@ -914,11 +985,12 @@ pub fn refine(p: &Params, candidates: &CandidateSet, opts: &RefineOptions) -> Re
 
 /// [`refine`] for any [`Model`], without the handout's recipe (its `handout` is empty): the
 /// same starts, searches, polish, cross-seeding and local checks, every evaluation made by
-/// `m`.
+/// `m`. Stops between kernel batches when `obs` asks ([`Error::Interrupted`]).
 pub fn refine_with<M: Model + Sync + ?Sized>(
     m: &M,
     candidates: &CandidateSet,
     opts: &RefineOptions,
+    obs: &dyn Observer,
 ) -> Result<RefineReport> {
     opts.validate()?;
     opts.sim.check(m.params(), "refine option sim.dt_s")?;
@@ -928,7 +1000,9 @@ pub fn refine_with<M: Model + Sync + ?Sized>(
         .map(|g| (g.material, g.placement))
         .collect();
     let (explore, mut setup_evals): (Vec<Vec<Candidate>>, Vec<u64>) =
-        explore_groups(m, &group_keys, opts).into_iter().unzip();
+        explore_groups(m, &group_keys, opts, obs)?
+            .into_iter()
+            .unzip();
     let tasks: Vec<(usize, &Candidate)> = candidates
         .groups
         .iter()
@@ -942,8 +1016,8 @@ pub fn refine_with<M: Model + Sync + ?Sized>(
                 .map(move |c| (g, c))
         })
         .collect();
-    let mut per_group = search_all(m, &tasks, candidates.groups.len(), opts)?;
-    if opts.polish {
+    let mut per_group = search_all(m, &tasks, candidates.groups.len(), opts, obs)?;
+    if opts.polish() {
         let jobs: Vec<(usize, usize)> = per_group
             .iter()
             .enumerate()
@@ -953,32 +1027,32 @@ pub fn refine_with<M: Model + Sync + ?Sized>(
                     .map(move |i| (g, i))
             })
             .collect();
-        polish_jobs(m, &mut per_group, &jobs, opts);
+        polish_jobs(m, &mut per_group, &jobs, opts, obs)?;
     }
-    if opts.cross_seeds > 0 {
-        let (seeds, seed_evals) = cross_seeds(m, candidates, &per_group, opts);
+    if opts.cross_seeds() > 0 {
+        let (seeds, seed_evals) = cross_seeds(m, candidates, &per_group, opts, obs)?;
         for (total, e) in setup_evals.iter_mut().zip(seed_evals) {
             *total += e;
         }
         let tasks: Vec<(usize, &Candidate)> = seeds.iter().map(|(g, c)| (*g, c)).collect();
-        let extra = search_all(m, &tasks, candidates.groups.len(), opts)?;
+        let extra = search_all(m, &tasks, candidates.groups.len(), opts, obs)?;
         let mut jobs = Vec::new();
         for (g, rs) in extra.into_iter().enumerate() {
             for r in rs {
-                if opts.polish && r.t_feasible().is_some() {
+                if opts.polish() && r.t_feasible().is_some() {
                     jobs.push((g, per_group[g].len()));
                 }
                 per_group[g].push(r);
             }
         }
-        polish_jobs(m, &mut per_group, &jobs, opts);
+        polish_jobs(m, &mut per_group, &jobs, opts, obs)?;
     }
     let groups: Vec<GroupResult> = candidates
         .groups
         .par_iter()
         .zip(per_group)
         .zip(setup_evals)
-        .map(|((gc, refined), setup)| finish_group(m, gc, refined, setup, opts))
+        .map(|((gc, refined), setup)| finish_group(m, gc, refined, setup, opts, obs))
         .collect::<Result<_>>()?;
     let winner = groups
         .iter()
@@ -1003,6 +1077,7 @@ fn finish_group<M: Model + Sync + ?Sized>(
     mut refined: Vec<Refined>,
     setup_evals: u64,
     opts: &RefineOptions,
+    obs: &dyn Observer,
 ) -> Result<GroupResult> {
     let p = m.params();
     let (mut best, mut closest_miss) = pick(p, &refined);
@@ -1010,8 +1085,8 @@ fn finish_group<M: Model + Sync + ?Sized>(
     let mut check_restarts = 0;
     let mut reduced = None;
     while let Some(i) = best {
-        let c = check::local_check_for(m, &refined[i].eval, &opts.sim, &opts.check);
-        let r = check::reduced_check_for(m, &refined[i].eval, &opts.sim, &opts.check);
+        let c = check::local_check(m, &refined[i].eval, &opts.sim, &opts.check, obs)?;
+        let r = check::reduced_check(m, &refined[i].eval, &opts.sim, &opts.check, obs)?;
         (check, reduced) = (Some(c), Some(r));
         if (c.passed && r.passed) || check_restarts >= opts.max_check_restarts {
             break;
@@ -1031,7 +1106,8 @@ fn finish_group<M: Model + Sync + ?Sized>(
         };
         check_restarts += 1;
         let start = Candidate::from_evaluation(p, &faster, Source::CheckRestart);
-        refined.push(refine_one_for(m, &start, opts)?);
+        observe::check(obs)?;
+        refined.push(refine_one(m, &start, opts)?);
         (best, closest_miss) = pick(p, &refined);
     }
     let active = best.map_or_else(Vec::new, |i| active_constraints(p, &refined[i].eval));

@@ -1,7 +1,7 @@
 //! What the optimiser sees of the train: one small trait, a design in and an evaluation out.
 //!
 //! The refinement ([`refine_with`](super::refine_with)), its pressure root find
-//! ([`best_pressure_for`](super::pressure::best_pressure_for)), its active-set polish and its
+//! ([`best_pressure`](super::pressure::best_pressure)), its active-set polish and its
 //! local checks only ever ask a [`Model`] four things:
 //!
 //! - the parameters whose bounds and scales define the search space ([`Model::params`]): the

@@ -568,7 +568,7 @@ pub fn report_json(report: &RefineReport) -> Value {
             check_half_width: n(o.check.half_width),
             check_tolerance_s: n(o.check.tolerance_s),
             seed: o.check.seed,
-            polish: o.polish,
+            polish: o.polish(),
         },
     })
 }

@@ -19,7 +19,7 @@
 //!    started). On this manifold the cost is smooth, so the simplex converges to the end of
 //!    the ridge. Inactive constraints stay in the continuous penalty, so they cannot be crossed
 //!    unnoticed.
-//! 4. Step back inside ([`step_inside`](super::step_inside): tunnel geometry retracted, then
+//! 4. Step back inside ([`step_inside`]: tunnel geometry retracted, then
 //!    the pressure lowered to the largest admissible one at or below its own) so every margin
 //!    is non-negative, and keep the polished design only if it is feasible and faster.
 
@@ -28,7 +28,7 @@ use std::cell::{Cell, RefCell};
 use crate::model::{Constraint, Design, Params, Var};
 use crate::sim::Evaluation;
 
-use super::model::{Model, Nominal};
+use super::model::Model;
 use super::nelder_mead::{minimize_unit_box, NmOptions};
 use super::objective::{base_time, margin_scale, Space};
 use super::{active_constraints, step_inside, Active, RefineOptions};
@@ -252,14 +252,10 @@ fn pick_basic(jac: &[Vec<f64>], rows: usize, cols: usize) -> Vec<(usize, usize)>
 }
 
 /// Polishes a feasible refinement result on its active set (see the module docs). `None` when
-/// there is nothing to polish or the polish does not find a faster feasible design.
-pub fn polish(p: &Params, start: &Evaluation, opts: &RefineOptions) -> Option<Polished> {
-    polish_for(&Nominal(p), start, opts)
-}
-
-/// [`polish`] for any [`Model`].
-pub fn polish_for<M: Model + ?Sized>(
-    model: &M,
+/// there is nothing to polish or the polish does not find a faster feasible design. `model`
+/// (nominal: [`Nominal`](super::Nominal)) makes every evaluation.
+pub fn polish(
+    model: &(impl Model + ?Sized),
     start: &Evaluation,
     opts: &RefineOptions,
 ) -> Option<Polished> {

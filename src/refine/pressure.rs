@@ -24,17 +24,17 @@
 //! let p = Params::default();
 //! let mut d = Design::TABLE4; // stainless steel, piston behind
 //! (d.tank_radius_m, d.gear_radius_m) = (0.095, 0.003);
-//! let best = best_pressure(&p, &d, &SimOptions::default());
+//! let best = best_pressure(&trainsweep::refine::Nominal(&p), &d, &SimOptions::default());
 //! // this train would run off the track above about 75 kPa, long before its wheels slip
 //! assert_eq!(best.limit, PressureLimit::TrackEnd);
 //! assert!(best.eval.margins.track_end_m >= 0.0 && best.eval.margins.track_end_m < 1e-8);
 //! assert!(best.eval.margins.wheel_slip_n > 0.0);
 //! ```
 
-use crate::model::{Constraint, Design, Params, Range};
+use crate::model::{Constraint, Design, Range};
 use crate::sim::{Evaluation, SimOptions};
 
-use super::model::{Model, Nominal};
+use super::model::Model;
 
 use super::root::largest_admissible;
 
@@ -200,37 +200,23 @@ pub fn largest_admissible_pressure(
     }
 }
 
-/// The best pressure of `design` (its own `p0_gauge_pa` is ignored) with the crate's kernel.
-pub fn best_pressure(p: &Params, design: &Design, sim: &SimOptions) -> PressureChoice {
-    best_pressure_for(&Nominal(p), design, sim)
-}
-
-/// [`best_pressure`] for any [`Model`]: the largest admissible pressure inside the model's
-/// pressure bounds, with the model's closed-form slip limit as the first guess.
-pub fn best_pressure_for<M: Model + ?Sized>(
-    model: &M,
+/// The best pressure of `design` (its own `p0_gauge_pa` is ignored) under `model` (nominal:
+/// [`Nominal`](super::Nominal)): the largest admissible pressure inside the model's pressure bounds, with the
+/// model's closed-form slip limit as the first guess.
+pub fn best_pressure(
+    model: &(impl Model + ?Sized),
     design: &Design,
     sim: &SimOptions,
 ) -> PressureChoice {
     let range = model.params().bounds.p0_gauge_pa;
-    best_pressure_in_for(model, design, sim, range, model.slip_limit(design))
+    best_pressure_in(model, design, sim, range, model.slip_limit(design))
 }
 
 /// [`best_pressure`] inside `range` instead of the Table 2 range (e.g. capped at a design's
-/// current pressure to step an optimum back inside the feasible set).
+/// current pressure to step an optimum back inside the feasible set). `evals` counts kernel
+/// runs.
 pub fn best_pressure_in(
-    p: &Params,
-    design: &Design,
-    sim: &SimOptions,
-    range: Range,
-    p_slip: f64,
-) -> PressureChoice {
-    best_pressure_in_for(&Nominal(p), design, sim, range, p_slip)
-}
-
-/// [`best_pressure_in`] for any [`Model`]. `evals` counts kernel runs.
-pub fn best_pressure_in_for<M: Model + ?Sized>(
-    model: &M,
+    model: &(impl Model + ?Sized),
     design: &Design,
     sim: &SimOptions,
     range: Range,
@@ -248,6 +234,8 @@ pub fn best_pressure_in_for<M: Model + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::Params;
+    use crate::refine::Nominal;
 
     #[test]
     fn a_short_stroke_is_limited_by_wheel_slip_and_no_pressure_fits_a_slipping_train() {
@@ -255,12 +243,12 @@ mod tests {
         let sim = SimOptions::default();
         let mut d = Design::TABLE4;
         (d.tank_radius_m, d.gear_radius_m, d.stroke_m) = (0.095, 0.003, 0.15);
-        let best = best_pressure(&p, &d, &sim);
+        let best = best_pressure(&Nominal(&p), &d, &sim);
         assert_eq!(best.limit, PressureLimit::WheelSlip);
         assert!(best.eval.feasible(), "{:?}", best.eval.violations.names());
         assert!(best.eval.margins.wheel_slip_n >= 0.0 && best.eval.margins.wheel_slip_n < 1e-6);
         d.gear_radius_m = 0.008;
-        let none = best_pressure(&p, &d, &sim);
+        let none = best_pressure(&Nominal(&p), &d, &sim);
         assert_eq!(
             none.limit,
             PressureLimit::Inadmissible(Constraint::WheelSlip)

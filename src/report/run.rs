@@ -14,7 +14,7 @@
 use std::fmt::Write as _;
 
 use crate::model::Params;
-use crate::parts::list::{summary_markdown, PartsList};
+use crate::parts::list::{summary_table, PartsList};
 use crate::parts::{RealisticTrain, Robustness, SearchReport};
 use crate::refine::{output, RefineReport};
 use crate::sim::Evaluation;
@@ -172,7 +172,7 @@ impl RunReport<'_> {
             }
         }
         let _ = writeln!(s, "### The realistic train of every material\n");
-        let _ = writeln!(s, "{}", summary_markdown(self.parts));
+        let _ = writeln!(s, "{}", summary_table(self.parts).to_markdown());
 
         if let Some(r) = &self.robust {
             s.push_str(&r.to_markdown());

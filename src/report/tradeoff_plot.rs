@@ -3,7 +3,7 @@
 //! nominal optimum of the same material and placement as a dashed reference line. Where no
 //! design survives, the panel's title says from which error on.
 //!
-//! Drawn through [`plot::write_figure`](super::plot::write_figure), like every plot of the
+//! Drawn through `plot::write_figure`, like every plot of the
 //! crate: PNG and SVG, the embedded font, atomic files.
 
 use std::path::Path;

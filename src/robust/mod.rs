@@ -15,7 +15,7 @@
 //!    (highest pressure, highest C_r and C_d, lowest mu_s). The worst-case finish time, the
 //!    largest over the box, is the slow corner's.
 //! 3. **The robust optimum** ([`robust_refine`]): refine's machinery unchanged
-//!    ([`refine_with`](crate::refine::refine_with) on a [`RobustModel`]): the setting by root
+//!    ([`refine_with`] on a [`RobustModel`]): the setting by root
 //!    find (the largest setting whose band top neither slips nor runs off at its corners),
 //!    Nelder-Mead on the other five variables, active-set polish, several starts (the sweep's
 //!    best, exploration corners, cross-seeds and each group's nominal optimum), and both local
@@ -45,6 +45,7 @@ pub use uncertainty::{Corner, Uncertainty, PSI_PA};
 
 use crate::error::Result;
 use crate::model::{Design, Material, Params, Placement, Range};
+use crate::observe::Observer;
 use crate::refine::{
     active_constraints, refine_with, Active, Candidate, CandidateSet, GroupResult, RefineOptions,
     RefineReport, Source,
@@ -161,16 +162,6 @@ impl RobustReport {
     }
 }
 
-/// The refinement options robust design uses by default: refine's, without the handout's
-/// recipe (it has no robust counterpart).
-pub fn default_options(sim: SimOptions) -> RefineOptions {
-    RefineOptions {
-        sim,
-        handout: false,
-        ..RefineOptions::default()
-    }
-}
-
 /// `set` with extra starts: each group's designs in `seeds` (same material and placement)
 /// appended as `seed:<material>/<placement>` candidates.
 pub fn with_seeds(p: &Params, set: &CandidateSet, seeds: &[Evaluation]) -> CandidateSet {
@@ -196,13 +187,15 @@ pub fn with_seeds(p: &Params, set: &CandidateSet, seeds: &[Evaluation]) -> Candi
 /// The robust optimum of every group of `set` under `unc`: refine's method on the
 /// [`RobustModel`] (see the module docs). `nominal`, when given, is a nominal refinement of the
 /// same groups: its optima (and closest misses) become extra starts and are reported beside
-/// the robust optima. Deterministic for any number of threads.
+/// the robust optima. Deterministic for any number of threads; stops between kernel batches
+/// when `obs` asks.
 pub fn robust_refine(
     p: &Params,
     set: &CandidateSet,
     unc: Uncertainty,
     opts: &RefineOptions,
     nominal: Option<&RefineReport>,
+    obs: &dyn Observer,
 ) -> Result<RobustReport> {
     let model = RobustModel::new(p, unc)?;
     let seeds: Vec<Evaluation> = nominal
@@ -214,7 +207,7 @@ pub fn robust_refine(
         })
         .unwrap_or_default();
     let set = with_seeds(p, set, &seeds);
-    let report = refine_with(&model, &set, opts)?;
+    let report = refine_with(&model, &set, opts, obs)?;
     Ok(assemble(&model, report, nominal, opts))
 }
 

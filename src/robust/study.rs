@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use crate::error::Result;
 use crate::model::Params;
+use crate::observe::{self, Observer};
 use crate::refine::{CandidateSet, RefineOptions, RefineReport};
 
 use super::montecarlo::{monte_carlo, MonteCarlo, DEFAULT_DRAWS};
@@ -63,8 +64,9 @@ pub fn study(
     opts: &RefineOptions,
     nominal: &RefineReport,
     so: &StudyOptions,
+    obs: &dyn Observer,
 ) -> Result<Study> {
-    let robust = robust_refine(p, set, unc, opts, Some(nominal))?;
+    let robust = robust_refine(p, set, unc, opts, Some(nominal), obs)?;
     let winner = robust.winner();
     let trade_off = match winner {
         Some(w) if so.trade_off => {
@@ -76,10 +78,11 @@ pub fn study(
             let mut seeds = Vec::new();
             seeds.extend(w.optimum.map(|o| o.nominal));
             seeds.extend(w.nominal_optimum);
-            Some(trade_off(p, group, unc, opts, &seeds)?)
+            Some(trade_off(p, group, unc, opts, &seeds, obs)?)
         }
         _ => None,
     };
+    observe::check(obs)?;
     let (mc_robust, mc_nominal) = if so.draws > 0 {
         let r = winner.and_then(|w| w.optimum.map(|o| o.eval.design));
         let n = nominal.winner().map(|e| e.design);

@@ -5,7 +5,7 @@
 //! - the gauge error `E` at [`GAUGE_PSI`] (0 to 3 psi), the coefficient errors as given;
 //! - the C_r error `f_r` at [`ROLLING_REL`] (0 to 20 %), the other errors as given.
 //!
-//! Each point is a full [`robust_refine`](super::robust_refine) of the one group, started from
+//! Each point is a full [`robust_refine`] of the one group, started from
 //! the group's sweep candidates, the seeds given (the robust optimum at the chosen box, the
 //! nominal optimum) and the previous point's optimum. A larger box holds every smaller one, so
 //! the robust set only shrinks along an axis: once no design survives, none survives at any
@@ -15,6 +15,7 @@ use serde::Serialize;
 
 use crate::error::Result;
 use crate::model::{Material, Params, Placement};
+use crate::observe::Observer;
 use crate::refine::{CandidateSet, GroupCandidates, RefineOptions};
 use crate::sim::Evaluation;
 
@@ -97,6 +98,7 @@ pub fn trade_off(
     base: Uncertainty,
     opts: &RefineOptions,
     seeds: &[Evaluation],
+    obs: &dyn Observer,
 ) -> Result<TradeOff> {
     let set = CandidateSet {
         top_k: group.candidates.len(),
@@ -105,7 +107,7 @@ pub fn trade_off(
     };
     // The two axes are independent chains (each point seeded by the one before it): side by
     // side on the pool.
-    let chain = |axis| axis_points(p, &set, base, opts, seeds, axis);
+    let chain = |axis| axis_points(p, &set, base, opts, seeds, axis, obs);
     let (gauge, rolling) = rayon::join(
         || chain(TradeOffAxis::Gauge),
         || chain(TradeOffAxis::RollingResistance),
@@ -129,6 +131,7 @@ fn axis_points(
     opts: &RefineOptions,
     seeds: &[Evaluation],
     axis: TradeOffAxis,
+    obs: &dyn Observer,
 ) -> Result<Vec<TradeOffPoint>> {
     let values: &[f64] = match axis {
         TradeOffAxis::Gauge => &GAUGE_PSI,
@@ -162,7 +165,7 @@ fn axis_points(
         let mut starts: Vec<Evaluation> = seeds.to_vec();
         starts.extend(previous);
         let s = super::with_seeds(p, set, &starts);
-        let r = robust_refine(p, &s, unc, opts, None)?;
+        let r = robust_refine(p, &s, unc, opts, None, obs)?;
         let g = &r.groups[0];
         previous = g.optimum.map(|o| o.nominal);
         dead = g.optimum.is_none();

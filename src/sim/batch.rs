@@ -4,24 +4,24 @@
 //! pressure term `q / (b + x)` at the three inner stages and at the step's end, and a few
 //! dozen multiplies and adds), so a single design leaves the CPU
 //! waiting on latency. Here the lanes' state is held as struct-of-arrays and each step runs
-//! over `U` vectors of [`Simd::W`] lanes (AVX-512: 4 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2) taken
-//! together as one [`Multi`], so that each operation of the step runs on all of them before the
+//! over `U` vectors of `Simd::W` lanes (AVX-512: 4 x 8 lanes, AVX2: 4 x 4, SSE2: 8 x 2) taken
+//! together as one `Multi`, so that each operation of the step runs on all of them before the
 //! next and their independent chains lie side by side where the out-of-order core can overlap
 //! them. The bookkeeping is vectorised too: a plain step (no event inside it) is committed
 //! through masks, with the step count, the traction maximum, the speed maximum and the clock
 //! updated in the registers. Only a lane whose step holds something (the end of thrust, a
 //! stall, the time limit, a number leaving f64's range) leaves the vector path: it goes through
-//! the scalar kernel's own [`Thrust::advance`], which handles the event inside the step exactly
+//! the scalar kernel's own `Thrust::advance`, which handles the event inside the step exactly
 //! as [`evaluate`](super::evaluate) does. The one exception is the commonest event, the end of
 //! thrust: the design waits, its lane takes the next design at once, and once as many designs
 //! wait as the kernel has lanes, their cuts are located together on all the vectors side by
-//! side ([`cut_many`], which runs the scalar kernel's own [`cut_at`] on a [`Multi`]). A design
+//! side (`cut_many`, which runs the scalar kernel's own `cut_at` on a `Multi`). A design
 //! whose thrust stage is over gets its coast (closed form) and constraints.
 //!
-//! The physics is not written here: the equations ([`super::ode`]) and the events
-//! ([`super::events`]) are generic over the lane type, and the scalar kernel runs them on
+//! The physics is not written here: the equations (`super::ode`) and the events
+//! (`super::events`) are generic over the lane type, and the scalar kernel runs them on
 //! `f64`. Every path therefore computes the scalar kernel's operations in the same order, with
-//! no fused multiply-add and no approximate reciprocal ([`super::simd`]), and the results are
+//! no fused multiply-add and no approximate reciprocal (`super::simd`), and the results are
 //! bit-identical to [`evaluate`](super::evaluate) on each design, on every code path
 //! (`tests/batch.rs` checks every field of every design on each path this CPU can run).
 //!
@@ -34,7 +34,7 @@ use super::multi::Multi;
 use super::ode::{Ode, Traction};
 #[cfg(target_arch = "x86_64")]
 use super::simd::{Avx2, Avx2Token, Avx512, Avx512Token, Sse2, Sse2Token};
-use super::simd::{Portable, Simd};
+use super::simd::{Counted, Op, Portable, Simd};
 use super::{coast_after, CoastMethod, Evaluation, SimOptions, Thrust, ThrustResult, Train};
 use crate::error::{Error, Result};
 use crate::model::{Derived, Design, Params};
@@ -459,23 +459,9 @@ fn finish_cuts(
         let tr = &slot.train;
         let th = &mut slot.thrust;
         let done = if ve > 0.0 && !(tr.finish <= tr.la && start.0 < tr.finish) {
-            // What `Thrust::advance` and `Thrust::event` do with a step cut at L_a (the
-            // outcome built whole, not written field by field and then copied: the copy's
-            // wide loads would wait for the narrow stores).
-            let o = &th.out;
-            let te = th.t + hs;
-            ThrustResult {
-                outcome: super::Outcome {
-                    status: super::Status::Ok,
-                    t_thrust_end_s: Some(te),
-                    v_thrust_end_m_s: Some(ve),
-                    steps: o.steps + 1,
-                    max_traction_n: o.max_traction_n.max(ft),
-                    v_max_m_s: o.v_max_m_s.max(ve).max(pk),
-                    ..*o
-                },
-                coast_from: Some((te, tr.la, ve)),
-            }
+            // What `Thrust::advance` and `Thrust::event` do with a step cut at L_a (the step
+            // not counted yet: `advance` counts it first).
+            th.ended_at_la(tr, th.out.steps + 1, hs, ve, ft, pk)
         } else {
             let (mut x, mut v, mut a) = start;
             let (x1, v1, a1, ft1) = end;
@@ -633,6 +619,65 @@ pub fn evaluate_many_with(
     out: &mut [Evaluation],
 ) {
     dispatch(path, Job::new(p, designs, None, opts), out);
+}
+
+/// The lane operations of the batch kernel over a batch, by class: what
+/// [`count_lane_ops`] counts. One per lane: an instruction of a path with `W` lanes does `W`.
+#[doc(hidden)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LaneOps {
+    pub div: u64,
+    pub mul: u64,
+    /// Adds and subtracts.
+    pub add: u64,
+    /// Comparisons.
+    pub cmp: u64,
+    /// Mask logic: and, or, and-not, a mask's bits.
+    pub mask: u64,
+    /// Blends (a masked store is a load, a blend and a store on SSE2 and AVX2).
+    pub select: u64,
+    /// Loads from the lanes' arrays.
+    pub load: u64,
+    pub store: u64,
+    /// Constants put in every lane (kept in registers, or memory operands, by the compiler).
+    pub splat: u64,
+    /// The RK4 steps of the thrust stage, summed over the designs (`Outcome::steps`).
+    pub steps: u64,
+}
+
+/// Runs the batch kernel over `designs` on a lane type that counts its operations (one lane,
+/// so no idle lane steps), and returns the counts: the step, its bookkeeping, the end-of-thrust
+/// cut and the rest of the vector code as written, not the scalar code around it (a design's
+/// constants, the rare events through `Thrust::advance`, the closed-form coast, the
+/// constraints). For the roofline bench (`benches/roofline.rs`), which divides these by each
+/// class's measured rate; the results are the kernel's own (the counting lane is `f64`).
+///
+/// ```
+/// use trainsweep::sim::batch::count_lane_ops;
+/// use trainsweep::{evaluate, Design, Params, SimOptions};
+/// let (p, opts) = (Params::default(), SimOptions::default());
+/// let ops = count_lane_ops(&p, &[Design::TABLE4; 2], &opts);
+/// assert_eq!(ops.steps, 2 * u64::from(evaluate(&p, &Design::TABLE4, &opts).outcome.steps));
+/// assert!(ops.div >= 4 * ops.steps, "four divisions a step, and the cut's"); // q / (b + x)
+/// ```
+#[doc(hidden)]
+pub fn count_lane_ops(p: &Params, designs: &[Design], opts: &SimOptions) -> LaneOps {
+    let mut out = vec![blank(); designs.len()];
+    Counted::take();
+    run::<Counted, 1>((), Job::new(p, designs, None, opts), &mut out);
+    let n = Counted::take();
+    LaneOps {
+        div: n[Op::Div as usize],
+        mul: n[Op::Mul as usize],
+        add: n[Op::Add as usize],
+        cmp: n[Op::Cmp as usize],
+        mask: n[Op::Mask as usize],
+        select: n[Op::Select as usize],
+        load: n[Op::Load as usize],
+        store: n[Op::Store as usize],
+        splat: n[Op::Splat as usize],
+        steps: out.iter().map(|e| u64::from(e.outcome.steps)).sum(),
+    }
 }
 
 /// Runs `job` into `out` on `path` (see [`evaluate_many_with`]).

@@ -17,9 +17,14 @@
 //! jobs on the task's small stack, or block the thread that has to resume the other tasks.
 //! Nothing that can start rayon work is handed an [`Asker`], which is not `Sync`.
 //!
+//! Before each batch the scheduler asks its [`Observer`] whether to stop; when it says so, the
+//! live tasks are unwound (their stacks dropped) and the scheduler returns
+//! [`Error::Interrupted`](crate::error::Error::Interrupted). A stage built on it stops within one
+//! batch of the request.
+//!
 //! ```
 //! use trainsweep::sim::lockstep::side_by_side;
-//! use trainsweep::{evaluate, evaluate_many, Design, Params, SimOptions};
+//! use trainsweep::{evaluate, evaluate_many, Design, Params, Quiet, SimOptions};
 //! let (p, sim) = (Params::default(), SimOptions::default());
 //! // Each task walks the pressure down until its design no longer slips.
 //! let strokes = vec![0.15, 0.2, 0.3];
@@ -28,13 +33,14 @@
 //!     evaluate_many(&p, ds, &sim, &mut out);
 //!     out
 //! };
-//! let found = side_by_side(strokes, answer, |kernel, stroke| {
+//! let found = side_by_side(strokes, &Quiet, answer, |kernel, stroke| {
 //!     let mut d = Design { stroke_m: stroke, tank_radius_m: 0.095, ..Design::TABLE4 };
 //!     while kernel.ask(d).margins.wheel_slip_n < 0.0 {
 //!         d.p0_gauge_pa -= 1000.0;
 //!     }
 //!     d.p0_gauge_pa
-//! });
+//! })
+//! .unwrap();
 //! assert!(found.iter().all(|&p0| p0 < Design::TABLE4.p0_gauge_pa));
 //! ```
 
@@ -43,6 +49,9 @@ use std::cell::RefCell;
 use corosensei::stack::DefaultStack;
 use corosensei::{Coroutine, CoroutineResult, Yielder};
 use rayon::prelude::*;
+
+use crate::error::Result;
+use crate::observe::{self, Observer};
 
 /// Most tasks one scheduler keeps live at once (more would only cost stack memory: the
 /// kernel's lanes are full well below this).
@@ -129,14 +138,19 @@ struct Live<Q, A, R> {
 /// order. `answer` gets every batch of questions and returns their answers in order (one each).
 /// At most [`WINDOW`] tasks are live at once; a new one starts as soon as one finishes.
 ///
+/// # Errors
+/// [`Error::Interrupted`](crate::error::Error::Interrupted) when `obs` asks to stop before a batch
+/// (the live tasks are unwound).
+///
 /// # Panics
 /// When a task or `answer` panics (the other tasks are unwound), or `answer` returns the wrong
 /// number of answers.
 pub fn side_by_side<Q, A, T, R>(
     tasks: Vec<T>,
+    obs: &dyn Observer,
     mut answer: impl FnMut(&[Q]) -> Vec<A>,
     f: impl Fn(&Asker<'_, Q, A>, T) -> R,
-) -> Vec<R> {
+) -> Result<Vec<R>> {
     let mut results: Vec<Option<R>> = (0..tasks.len()).map(|_| None).collect();
     let mut queue = tasks.into_iter().enumerate();
     let f = &f;
@@ -193,6 +207,8 @@ pub fn side_by_side<Q, A, T, R>(
         if questions.is_empty() {
             continue;
         }
+        // Dropping `live` on the way out unwinds the suspended tasks.
+        observe::check(obs)?;
         let answers = answer(&questions);
         assert_eq!(answers.len(), questions.len(), "one answer per question");
         let mut answers = answers.into_iter();
@@ -203,10 +219,10 @@ pub fn side_by_side<Q, A, T, R>(
             };
         }
     }
-    results
+    Ok(results
         .into_iter()
         .map(|r| r.expect("every task ran to completion"))
-        .collect()
+        .collect())
 }
 
 /// Fewest tasks per scheduler when [`side_by_side_par`] splits them: their batches should fill
@@ -218,9 +234,10 @@ pub const MIN_TASKS_PER_THREAD: usize = 32;
 /// long and short ones mix), the results in task order.
 pub fn side_by_side_par<Q, A, T, R>(
     tasks: &[T],
+    obs: &dyn Observer,
     answer: impl Fn(&[Q]) -> Vec<A> + Sync,
     f: impl Fn(&Asker<'_, Q, A>, &T) -> R + Sync,
-) -> Vec<R>
+) -> Result<Vec<R>>
 where
     T: Sync,
     R: Send,
@@ -232,25 +249,28 @@ where
         .into_par_iter()
         .map(|k| {
             let mine: Vec<&T> = tasks.iter().skip(k).step_by(parts).collect();
-            side_by_side(mine, &answer, |a, t| f(a, t)).into_iter()
+            side_by_side(mine, obs, &answer, |a, t| f(a, t)).map(Vec::into_iter)
         })
-        .collect();
-    (0..tasks.len())
+        .collect::<Result<_>>()?;
+    Ok((0..tasks.len())
         .map(|i| per_part[i % parts].next().expect("one result per task"))
-        .collect()
+        .collect())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::observe::Quiet;
+    use std::sync::atomic::{AtomicUsize, Ordering};
 
     /// Squares, answered in batches; each task sums the squares of its own numbers.
     fn sums(tasks: Vec<Vec<u64>>) -> Vec<u64> {
         let answer = |qs: &[u64]| qs.iter().map(|q| q * q).collect();
-        side_by_side(tasks, answer, |k, mine| {
+        side_by_side(tasks, &Quiet, answer, |k, mine| {
             let one: u64 = mine.iter().map(|&x| k.ask(x)).sum();
             one + k.ask_many(mine.clone()).iter().sum::<u64>()
         })
+        .unwrap()
     }
 
     #[test]
@@ -272,9 +292,10 @@ mod tests {
             sizes.push(qs.len());
             qs.to_vec()
         };
-        side_by_side(vec![3u32, 1, 2], answer, |k, n| {
+        side_by_side(vec![3u32, 1, 2], &Quiet, answer, |k, n| {
             (0..n).map(|i| k.ask(i)).sum::<u32>()
-        });
+        })
+        .unwrap();
         assert_eq!(sizes, [3, 2, 1]);
     }
 
@@ -282,7 +303,7 @@ mod tests {
     fn the_pool_version_gives_the_same_results_in_order() {
         let tasks: Vec<u64> = (0..1000).collect();
         let answer = |qs: &[u64]| qs.iter().map(|q| q + 1).collect();
-        let got = side_by_side_par(&tasks, answer, |k, &t| k.ask(t) * 10);
+        let got = side_by_side_par(&tasks, &Quiet, answer, |k, &t| k.ask(t) * 10).unwrap();
         assert_eq!(got, (1..=1000).map(|t| t * 10).collect::<Vec<u64>>());
     }
 
@@ -290,12 +311,63 @@ mod tests {
     fn a_panicking_task_panics_the_caller_and_unwinds_the_others() {
         let r = std::panic::catch_unwind(|| {
             let answer = |qs: &[u32]| qs.to_vec();
-            side_by_side(vec![0u32, 1, 2], answer, |k, i| {
+            side_by_side(vec![0u32, 1, 2], &Quiet, answer, |k, i| {
                 let a = k.ask(i);
                 assert!(i != 1, "task 1 fails");
                 a + k.ask(i)
             })
         });
         assert!(r.is_err());
+    }
+
+    /// Answers until `after` batches were asked, then asks to stop.
+    struct StopAfter {
+        batches: AtomicUsize,
+        after: usize,
+    }
+
+    impl Observer for StopAfter {
+        fn say(&self, _: &str) {}
+        fn stop(&self) -> Option<i32> {
+            (self.batches.fetch_add(1, Ordering::SeqCst) >= self.after).then_some(2)
+        }
+    }
+
+    #[test]
+    fn a_stop_between_batches_unwinds_the_live_tasks_and_says_interrupted() {
+        let obs = StopAfter {
+            batches: AtomicUsize::new(0),
+            after: 3,
+        };
+        // Each task holds a value whose drop counts, so an unwound task is seen.
+        let dropped = AtomicUsize::new(0);
+        struct Guard<'a>(&'a AtomicUsize);
+        impl Drop for Guard<'_> {
+            fn drop(&mut self) {
+                self.0.fetch_add(1, Ordering::SeqCst);
+            }
+        }
+        let answer = |qs: &[u32]| qs.to_vec();
+        let r = side_by_side(vec![10u32; 5], &obs, answer, |k, n| {
+            let _g = Guard(&dropped);
+            (0..n).map(|i| k.ask(i)).sum::<u32>()
+        });
+        assert!(
+            matches!(
+                r,
+                Err(crate::error::Error::Interrupted {
+                    signal: 2,
+                    total: 0,
+                    ..
+                })
+            ),
+            "{r:?}"
+        );
+        assert_eq!(dropped.load(Ordering::SeqCst), 5, "every live task unwound");
+        assert_eq!(
+            obs.batches.load(Ordering::SeqCst),
+            4,
+            "asked before each batch"
+        );
     }
 }

@@ -19,7 +19,7 @@
 //!   RK4 steps when the RK4 coast is selected).
 //!
 //! Every formula is written once, over a lane type: the equations of motion and the traction
-//! in [`ode`], the event cuts in [`events`]. This module runs them on `f64`, one design at a
+//! in `ode`, the event cuts in `events`. This module runs them on `f64`, one design at a
 //! time; [`batch`] runs the same functions on vectors of designs, so the two agree bit for bit
 //! by construction.
 //!
@@ -534,6 +534,38 @@ impl Thrust {
         None
     }
 
+    /// The end of thrust: the step from the clock `self.t`, cut `hs` into it at L_a with speed
+    /// `ve > 0`, traction `ft` there and speed peak `pk` inside the cut step; `steps` counts the
+    /// cut step. The one commit of a cut step, for the scalar kernel ([`Thrust::event`]) and
+    /// the batch kernel's cuts of many designs (`batch::finish_cuts`) alike. The outcome is
+    /// built whole: written field by field and then copied, the copy's wide loads would wait
+    /// for the narrow stores.
+    #[inline(always)]
+    pub(crate) fn ended_at_la(
+        &self,
+        tr: &Train,
+        steps: u32,
+        hs: f64,
+        ve: f64,
+        ft: f64,
+        pk: f64,
+    ) -> ThrustResult {
+        let o = &self.out;
+        let te = self.t + hs;
+        ThrustResult {
+            outcome: Outcome {
+                status: Status::Ok,
+                t_thrust_end_s: Some(te),
+                v_thrust_end_m_s: Some(ve),
+                steps,
+                max_traction_n: o.max_traction_n.max(ft),
+                v_max_m_s: o.v_max_m_s.max(ve).max(pk),
+                ..*o
+            },
+            coast_from: Some((te, tr.la, ve)),
+        }
+    }
+
     /// The rare path: something happens inside the step from `(x, v, a)` to `(x1, v1)`.
     #[allow(clippy::too_many_arguments)]
     #[cold]
@@ -561,17 +593,9 @@ impl Thrust {
                     let end = (cut.xe, cut.ve);
                     out.t_finish_s = Some(t + locate_x(ode, (x, v, a), end, cut.hs, tr.finish));
                 }
-                let te = t + cut.hs;
-                sink.event(te, tr.la, cut.ve, cut.ae);
-                out.max_traction_n = out.max_traction_n.max(cut.ft);
-                out.v_max_m_s = out.v_max_m_s.max(cut.ve).max(cut.pk);
-                out.t_thrust_end_s = Some(te);
-                out.v_thrust_end_m_s = Some(cut.ve);
-                out.status = Status::Ok;
-                return Some(ThrustResult {
-                    outcome: *out,
-                    coast_from: Some((te, tr.la, cut.ve)),
-                });
+                sink.event(t + cut.hs, tr.la, cut.ve, cut.ae);
+                let steps = self.out.steps;
+                return Some(self.ended_at_la(tr, steps, cut.hs, cut.ve, cut.ft, cut.pk));
             }
             // Otherwise the train stalled inside this step before reaching L_a.
         }

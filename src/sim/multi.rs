@@ -103,4 +103,11 @@ impl<V: Simd, const U: usize> Simd for Multi<V, U> {
     fn select(m: Self::M, a: Self, b: Self) -> Self {
         Multi(each!(a.0[0], |k| V::select(m[k], a.0[k], b.0[k])))
     }
+    /// Each vector's own masked store (AVX-512's `k` mask; no folded masked store elsewhere).
+    #[inline(always)]
+    fn store_masked(self, m: Self::M, p: &mut [f64]) {
+        for k in 0..U {
+            self.0[k].store_masked(m[k], &mut p[k * V::W..]);
+        }
+    }
 }

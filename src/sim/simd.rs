@@ -62,7 +62,10 @@ pub(crate) trait Simd: Copy {
     fn bits(m: Self::M) -> u32;
     /// `a` where `m` is set, else `b`.
     fn select(m: Self::M, a: Self, b: Self) -> Self;
-    /// Stores the lanes where `m` is set into `p[..W]`, leaving the others.
+    /// Stores the lanes where `m` is set into `p[..W]`, leaving the others. The default is a
+    /// blend with `p`'s lanes and a plain store; SSE2 and AVX2 pass the blend through a barrier
+    /// so that the compiler cannot fold it into a masked store (`vmaskmovpd`, microcode on AMD's
+    /// Zen 1 to 3), and AVX-512 stores through its `k` mask.
     #[inline(always)]
     fn store_masked(self, m: Self::M, p: &mut [f64]) {
         Self::select(m, self, Self::load(self.token(), p)).store(p)
@@ -284,6 +287,136 @@ impl<const N: usize> Simd for Portable<N> {
     }
 }
 
+/// The classes of lane operations that [`Counted`] counts.
+#[derive(Clone, Copy)]
+pub(crate) enum Op {
+    Div,
+    Mul,
+    /// Adds and subtracts.
+    Add,
+    /// Comparisons.
+    Cmp,
+    /// Mask logic (and, or, and-not, the mask's bits).
+    Mask,
+    /// Blends.
+    Select,
+    /// Loads.
+    Load,
+    Store,
+    /// Constants in every lane (`splat`): in registers, or memory operands, in compiled code.
+    Splat,
+}
+
+impl Op {
+    /// Classes.
+    pub(crate) const N: usize = 9;
+}
+
+thread_local! {
+    /// [`Counted`]'s counts on this thread, by [`Op`].
+    static COUNTS: std::cell::Cell<[u64; Op::N]> = const { std::cell::Cell::new([0; Op::N]) };
+}
+
+/// One lane that counts its operations by class: the kernel run on it
+/// ([`super::batch::count_lane_ops`]) counts the lane operations of the step, its bookkeeping
+/// and the end-of-thrust cut as they are written, for the roofline bench. Each method is the
+/// `f64` one, so the numbers are the scalar kernel's.
+#[derive(Clone, Copy)]
+pub(crate) struct Counted(f64);
+
+impl Counted {
+    #[inline]
+    fn tick(op: Op) {
+        COUNTS.with(|c| {
+            let mut n = c.get();
+            n[op as usize] += 1;
+            c.set(n);
+        });
+    }
+
+    /// This thread's counts since the last call, by [`Op`]; starts them again from zero.
+    pub(crate) fn take() -> [u64; Op::N] {
+        COUNTS.with(|c| c.replace([0; Op::N]))
+    }
+}
+
+impl Simd for Counted {
+    const W: usize = 1;
+    type Token = ();
+    type M = bool;
+    fn load((): (), p: &[f64]) -> Self {
+        Self::tick(Op::Load);
+        Counted(p[0])
+    }
+    fn store(self, p: &mut [f64]) {
+        Self::tick(Op::Store);
+        p[0] = self.0;
+    }
+    fn splat((): (), x: f64) -> Self {
+        Self::tick(Op::Splat);
+        Counted(x)
+    }
+    fn token(self) {}
+    fn add(self, o: Self) -> Self {
+        Self::tick(Op::Add);
+        Counted(self.0 + o.0)
+    }
+    fn sub(self, o: Self) -> Self {
+        Self::tick(Op::Add);
+        Counted(self.0 - o.0)
+    }
+    fn mul(self, o: Self) -> Self {
+        Self::tick(Op::Mul);
+        Counted(self.0 * o.0)
+    }
+    fn div(self, o: Self) -> Self {
+        Self::tick(Op::Div);
+        Counted(self.0 / o.0)
+    }
+    fn ge(self, o: Self) -> bool {
+        Self::tick(Op::Cmp);
+        self.0 >= o.0
+    }
+    fn gt(self, o: Self) -> bool {
+        Self::tick(Op::Cmp);
+        self.0 > o.0
+    }
+    fn lt(self, o: Self) -> bool {
+        Self::tick(Op::Cmp);
+        self.0 < o.0
+    }
+    /// A subtract and a compare, as the vector implementations do it.
+    fn finite(self) -> bool {
+        Self::tick(Op::Add);
+        Self::tick(Op::Cmp);
+        self.0.is_finite()
+    }
+    fn and(a: bool, b: bool) -> bool {
+        Self::tick(Op::Mask);
+        a & b
+    }
+    fn or(a: bool, b: bool) -> bool {
+        Self::tick(Op::Mask);
+        a | b
+    }
+    fn and_not(a: bool, b: bool) -> bool {
+        Self::tick(Op::Mask);
+        a & !b
+    }
+    fn bits(m: bool) -> u32 {
+        Self::tick(Op::Mask);
+        m as u32
+    }
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        Self::tick(Op::Select);
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 pub(crate) use x86::{Avx2, Avx2Token, Avx512, Avx512Token, Sse2, Sse2Token};
 
@@ -326,6 +459,47 @@ mod x86 {
         pub(crate) fn detect() -> Option<Self> {
             std::arch::is_x86_feature_detected!("avx512f").then_some(Avx512Token(()))
         }
+    }
+
+    // The masked stores of SSE2 and AVX2. Written as `select(m, new, load(p)).store(p)`, LLVM
+    // folds the AVX pair into one masked store, `vmaskmovpd`, which AMD's Zen 1 to 3 run as
+    // microcode (about 42 micro-ops, one per 12 cycles, per uops.info; newer LLVM turns the
+    // fold off when tuning for those cores, but the kernel is built for the generic x86-64 and
+    // older and newer toolchains differ). The blend goes through an empty `asm!` block instead:
+    // the compiler cannot see that the value it returns is the one it was given, so the store
+    // is no longer a store of `p`'s own lanes where `m` is clear and cannot be folded. The
+    // block emits no instruction: the value stays in its register. `tests/no_masked_stores.rs`
+    // checks the release binary's disassembly for any masked store outside the AVX-512 paths.
+
+    /// `v`, through an optimisation barrier (see above).
+    #[inline]
+    #[target_feature(enable = "sse2")]
+    fn opaque128(mut v: __m128d) -> __m128d {
+        // SAFETY: the block is empty: it touches no memory, stack or flags, only the register
+        // it is given, which it leaves as it is.
+        unsafe {
+            std::arch::asm!(
+                "/* {v} */",
+                v = inout(xmm_reg) v,
+                options(pure, nomem, nostack, preserves_flags)
+            )
+        };
+        v
+    }
+
+    /// `v`, through an optimisation barrier (see above).
+    #[inline]
+    #[target_feature(enable = "avx")]
+    fn opaque256(mut v: __m256d) -> __m256d {
+        // SAFETY: as in `opaque128`.
+        unsafe {
+            std::arch::asm!(
+                "/* {v} */",
+                v = inout(ymm_reg) v,
+                options(pure, nomem, nostack, preserves_flags)
+            )
+        };
+        v
     }
 
     /// Two lanes in an SSE2 register. Made only from an [`Sse2Token`] or other `Sse2` values.
@@ -447,6 +621,12 @@ mod x86 {
             // SAFETY: SSE2 is proven by the vectors.
             unsafe { Sse2(_mm_or_pd(_mm_and_pd(m.0, a.0), _mm_andnot_pd(m.0, b.0))) }
         }
+        #[inline(always)]
+        fn store_masked(self, m: Sse2Mask, p: &mut [f64]) {
+            let blend = Self::select(m, self, Self::load(self.token(), p));
+            // SAFETY: SSE2 is proven by `self`.
+            Sse2(unsafe { opaque128(blend.0) }).store(p)
+        }
     }
 
     impl Simd for Avx2 {
@@ -543,6 +723,12 @@ mod x86 {
         fn select(m: Avx2Mask, a: Self, b: Self) -> Self {
             // SAFETY: AVX is proven by the vectors.
             unsafe { Avx2(_mm256_blendv_pd(b.0, a.0, m.0)) }
+        }
+        #[inline(always)]
+        fn store_masked(self, m: Avx2Mask, p: &mut [f64]) {
+            let blend = Self::select(m, self, Self::load(self.token(), p));
+            // SAFETY: AVX is proven by `self`.
+            Avx2(unsafe { opaque256(blend.0) }).store(p)
         }
     }
 

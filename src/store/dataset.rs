@@ -319,8 +319,9 @@ fn not_a_dataset(dir: &Path, found: &Path) -> Error {
 pub struct Listing {
     /// Finished chunk files: material, chunk number within the material, path; sorted.
     pub files: Vec<(Material, u64, PathBuf)>,
-    /// Temporary files (`.part-NNNNN.parquet.PID.tmp`) of chunks being written, or left by a
-    /// run that was stopped or killed: material, chunk number, path.
+    /// Temporary files (`.part-NNNNN.parquet.PID.tmp`) and claims (`.part-NNNNN.parquet.claim`)
+    /// of chunks being written, or left by a run that was stopped or killed: material, chunk
+    /// number, path. A live writer holds both locked (`flock`).
     pub stale: Vec<(Material, u64, PathBuf)>,
 }
 
@@ -365,6 +366,13 @@ pub fn list(dir: &Path) -> Result<Listing> {
             let inner = inner.map_err(|e| Error::io(&path, e))?;
             let p = inner.path();
             let n = inner.file_name().to_string_lossy().into_owned();
+            if let Some(claimed) = n.strip_prefix('.').and_then(|t| t.strip_suffix(".claim")) {
+                // `.part-00003.parquet.claim`: a run's claim on the chunk (`sweep::claim`).
+                if let Some(part) = part_number(claimed) {
+                    out.stale.push((material, part, p));
+                    continue;
+                }
+            }
             if let Some(tmp) = n.strip_prefix('.').and_then(|t| t.strip_suffix(".tmp")) {
                 // `.part-00003.parquet.<pid>.tmp` (or without the pid).
                 let base = match tmp.rsplit_once('.') {
@@ -568,8 +576,16 @@ mod tests {
         let tmp = temp_path(&part, TempName::TmpSuffix);
         std::fs::write(&tmp, b"").unwrap();
         let listing = list(dir.path()).unwrap();
-        assert_eq!(listing.stale, vec![(Material::Pvc, 3, tmp)]);
+        assert_eq!(listing.stale, vec![(Material::Pvc, 3, tmp.clone())]);
         assert!(listing.files.is_empty());
+        // So is a run's claim on a chunk.
+        let claim = part.with_file_name(".part-00004.parquet.claim");
+        std::fs::write(&claim, b"4711@host\n").unwrap();
+        let listing = list(dir.path()).unwrap();
+        assert_eq!(
+            listing.stale,
+            vec![(Material::Pvc, 3, tmp), (Material::Pvc, 4, claim)]
+        );
     }
 
     #[test]

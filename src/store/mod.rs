@@ -14,6 +14,7 @@
 //! ```
 
 pub mod dataset;
+pub mod reader;
 pub mod schema;
 pub mod writer;
 
@@ -21,6 +22,7 @@ pub use dataset::{
     check_data, check_metadata, chunk_files, chunk_path, different_sweep, list, partition_dir,
     read_dataset, read_footer, summary_path, Footer, Identity, Listing,
 };
+pub use reader::{dataset_files, dataset_model, read_rows, DatasetModel, Rows};
 pub use schema::{columns, record_batch, record_batch_with, schema, schema_for, ColumnDoc};
 pub use writer::{
     properties, ChunkWriter, Compression, Encoders, PendingFile, WriterConfig, TRIM_AFTER_BYTES,

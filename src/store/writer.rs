@@ -490,7 +490,7 @@ fn file_loop(
 }
 
 /// A row group at least this large (its compressed pages) has its memory handed back to the
-/// operating system once it is in the file ([`release_free_memory`]); a smaller one leaves it
+/// operating system once it is in the file (`release_free_memory`); a smaller one leaves it
 /// to the allocator, for the next row group's pages.
 ///
 /// Handing pages back is not free: the next row group's pages are then fresh pages, which the
@@ -527,6 +527,12 @@ pub struct PendingFile {
 }
 
 impl PendingFile {
+    /// Whether the file is done: it has its final name, or failed ([`PendingFile::wait`] then
+    /// returns at once).
+    pub fn is_finished(&self) -> bool {
+        self.thread.is_finished()
+    }
+
     /// Waits until the file has its final name (or failed and was removed).
     pub fn wait(self) -> Result<PathBuf> {
         self.thread

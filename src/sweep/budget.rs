@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use super::plan::Plan;
 use super::spec::{Compression, Keep};
-use super::with_placement;
+use super::worker::with_placement;
 use crate::model::Design;
 use crate::sim::evaluate_many;
 

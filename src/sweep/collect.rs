@@ -6,19 +6,20 @@
 //! stays free of sweep types.
 
 use std::collections::BTreeMap;
-use std::sync::mpsc::Receiver;
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::sync::Arc;
+use std::time::Duration;
 
 use arrow_array::RecordBatch;
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 
-use super::driver::RunOptions;
+use super::group::{self, Group};
+use super::options::RunOptions;
 use super::plan::{Chunk, Plan};
 use super::progress::Reporter;
 use super::schedule::{Gate, Schedule};
 use super::spec::Keep;
-use super::summary::{self, Group};
 use super::worker::{top_limit, Best, Done, Ranked};
 use crate::error::{Error, Result};
 use crate::sim::Evaluation;
@@ -65,6 +66,10 @@ fn top_rows(plan: &Plan, top: Vec<Best>) -> Option<RecordBatch> {
     (!evals.is_empty()).then(|| super::worker::rows_of(plan, &evals, &ids))
 }
 
+/// How long the writer waits for a batch before it looks whether the last file it finished
+/// has its final name, to release its claim.
+const IDLE: Duration = Duration::from_millis(20);
+
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn writer(
     plan: &Plan,
@@ -84,7 +89,9 @@ pub(crate) fn writer(
     let mut pending: BTreeMap<u64, Done> = BTreeMap::new();
     let mut next = 0u64;
     let mut file: Option<ChunkWriter> = None;
-    let mut pending_file: Option<PendingFile> = None;
+    // The chunk whose file is being finished, and its file.
+    let mut pending_file: Option<(u64, PendingFile)> = None;
+    let mut rows_by_others = 0;
     let mut chunk_groups: Vec<Group> = Vec::new();
     let new_top = || -> Vec<Best> {
         (0..2 * placements.len())
@@ -93,7 +100,22 @@ pub(crate) fn writer(
     };
     let mut chunk_top: Vec<Best> = new_top();
     let mut run = || -> Result<()> {
-        while let Ok(done) = rx.recv() {
+        loop {
+            let done = match rx.recv_timeout(IDLE) {
+                Ok(done) => done,
+                Err(RecvTimeoutError::Disconnected) => break,
+                Err(RecvTimeoutError::Timeout) => {
+                    // No batch for a while (the workers may be waiting for a chunk another run
+                    // holds, which may be waiting for this run's last one): release the claim
+                    // of a file that has its final name now, not only when the next is done.
+                    if pending_file.as_ref().is_some_and(|(_, f)| f.is_finished()) {
+                        let (chunk, f) = pending_file.take().expect("checked");
+                        f.wait()?;
+                        schedule.release(chunk);
+                    }
+                    continue;
+                }
+            };
             pending.insert(done.batch.id, done);
             while let Some(done) = pending.remove(&next) {
                 if opts.stop_signal().is_some() {
@@ -138,13 +160,19 @@ pub(crate) fn writer(
                     // a time is pending.
                     let counts = KeyValue::new(
                         dataset::META_GROUPS.into(),
-                        summary::groups_to_footer(&chunk_groups),
+                        group::groups_to_footer(&chunk_groups),
                     );
                     let finished = file.take().expect("open").finish(vec![counts])?;
-                    if let Some(previous) = pending_file.replace(finished) {
+                    if let Some((chunk, previous)) = pending_file.replace((batch.chunk, finished)) {
                         previous.wait()?;
+                        // Its file has its final name: another run may take the claim now.
+                        schedule.release(chunk);
                     }
                 }
+                // Chunks another run wrote are no longer this run's to show.
+                let (_, others) = schedule.by_others();
+                reporter.forgo(others - rows_by_others);
+                rows_by_others = others;
                 reporter.inc(batch.rows.end - batch.rows.start);
                 next += 1;
                 gate.advance(next);
@@ -155,13 +183,18 @@ pub(crate) fn writer(
     let result = run();
     // An unfinished file removes itself; the last finished one still gets its final name.
     drop(file);
-    let last = pending_file.take().map(PendingFile::wait);
+    let last = pending_file
+        .take()
+        .map(|(chunk, f)| f.wait().map(|_| schedule.release(chunk)));
     gate.abort();
     result?;
     if let Some(last) = last {
         last?;
     }
-    if next != schedule.batches() {
+    if let Some(e) = schedule.take_error() {
+        return Err(e);
+    }
+    if next != schedule.issued() {
         if let Some(signal) = opts.stop_signal() {
             return Err(Error::Interrupted {
                 signal,
@@ -171,7 +204,7 @@ pub(crate) fn writer(
         }
         return Err(Error::Input(format!(
             "the sweep stopped after {next} of {} batches",
-            schedule.batches()
+            schedule.issued()
         )));
     }
     Ok(())

@@ -3,17 +3,17 @@
 //! summary from the footers; [`run`] does both.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::sync_channel;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use super::budget::{self, Estimate};
+use super::claim;
 use super::collect::{shared_metadata, writer};
+use super::options::RunOptions;
 use super::plan::Plan;
 use super::progress::Reporter;
 use super::schedule::{Gate, Schedule};
-use super::shard::Shard;
 use super::spec::Spec;
 use super::summary::{shard_summary_path, summarize, Summary};
 use super::survey::{self, ChunkState};
@@ -21,43 +21,6 @@ use super::worker::{worker, Done};
 use crate::error::{Error, Result};
 use crate::model::Params;
 use crate::store::{self, dataset};
-
-/// How progress is shown on stderr.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub enum Progress {
-    /// Nothing.
-    #[default]
-    Hidden,
-    /// A live progress bar (for a terminal).
-    Bar,
-    /// A line every so often (for logs: Slurm, nohup, CI).
-    Log(Duration),
-}
-
-/// How to run a sweep (the spec says what to run).
-#[derive(Debug, Clone, Default)]
-pub struct RunOptions {
-    /// Worker threads (default: every core).
-    pub threads: Option<usize>,
-    /// Progress on stderr.
-    pub progress: Progress,
-    /// Keep the valid chunk files already in the directory and write only the rest. Without
-    /// it, a directory that already holds any of the run's chunks is refused.
-    pub resume: bool,
-    /// Write only this shard's chunks.
-    pub shard: Option<Shard>,
-    /// Start even when the expected output exceeds the free space.
-    pub force: bool,
-    /// Set to a signal number (non-zero) to stop the run cleanly.
-    pub stop: Option<Arc<AtomicUsize>>,
-}
-
-impl RunOptions {
-    pub(crate) fn stop_signal(&self) -> Option<i32> {
-        let s = self.stop.as_ref()?.load(Ordering::SeqCst);
-        (s != 0).then_some(s as i32)
-    }
-}
 
 /// A run, checked and sized, before anything is written.
 #[derive(Debug, Clone)]
@@ -263,9 +226,9 @@ pub fn prepare(plan: &Plan, opts: &RunOptions) -> Result<Prepared> {
                     budget::human_bytes(*bytes),
                     at.display(),
                     match plan.spec.output.keep {
-                        super::Keep::All => "output.keep = \"feasible\" or \"top\"",
-                        super::Keep::Feasible => "output.keep = \"top\", or fewer samples",
-                        super::Keep::Top(_) => "a smaller output.top_k, or fewer samples",
+                        super::spec::Keep::All => "output.keep = \"feasible\" or \"top\"",
+                        super::spec::Keep::Feasible => "output.keep = \"top\", or fewer samples",
+                        super::spec::Keep::Top(_) => "a smaller output.top_k, or fewer samples",
                     }
                 ),
             });
@@ -346,16 +309,26 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
             ),
         })?;
     }
-    // Temporary files of this run's chunks whose writer is gone (a run that was stopped or
-    // killed) are removed; one that a live process holds locked (another run of the same
-    // chunks) is left alone.
-    for path in &prepared.stale {
+    // Temporary files and claims of this run's chunks whose writer is gone (a run that was
+    // stopped or killed) are removed; one that a live process holds locked (another run of the
+    // same chunks) is left alone.
+    // A claim on a chunk still to write is left to the schedule, which takes it over and says
+    // whose it was.
+    let to_claim: std::collections::BTreeSet<PathBuf> = prepared
+        .todo
+        .iter()
+        .map(|&c| {
+            let chunk = plan.chunk(c);
+            claim::claim_path(&store::chunk_path(&dir, chunk.material, chunk.part))
+        })
+        .collect();
+    for path in prepared.stale.iter().filter(|p| !to_claim.contains(*p)) {
         store::writer::remove_if_stale(path)?;
     }
 
-    let schedule = Schedule::new(plan, prepared.todo.clone());
+    let schedule = Schedule::new(prepared.todo.clone());
     let start = Instant::now();
-    if schedule.batches() > 0 {
+    if !prepared.todo.is_empty() {
         pipeline(plan, &schedule, threads, opts).map_err(|e| match e {
             Error::Interrupted { .. } => interrupted(plan, &prepared.own, opts),
             other => Error::File {
@@ -376,6 +349,11 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
         .iter()
         .find(|&&c| !after.states[c as usize].is_valid())
     {
+        // A stop that came while the last batches were handed out can end the pipeline
+        // without an error of its own: the chunks it left unwritten make it a stopped run.
+        if opts.stop_signal().is_some() {
+            return Err(interrupted(plan, &prepared.own, opts));
+        }
         return Err(Error::File {
             path: dir.clone(),
             message: format!(
@@ -385,11 +363,12 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
             ),
         });
     }
-    let rows_evaluated = schedule.rows(plan);
+    let rows_evaluated = schedule.rows_claimed();
     let mut summary = summarize(plan, &after, &prepared.own);
     summary.source = "run";
     summary.shard = opts.shard.map(|s| s.to_string());
     summary.files_resumed = prepared.resumed();
+    summary.files_by_other_runs = schedule.by_others().0;
     summary.rows_evaluated = rows_evaluated;
     summary.threads = threads;
     summary.elapsed_s = elapsed;
@@ -408,7 +387,7 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
                 whole.write(&store::summary_path(&dir))?;
                 // This run finished it only if it wrote something: a rerun of a done shard
                 // did not (two shards finishing together may both say so).
-                summary.completed_dataset = !prepared.todo.is_empty();
+                summary.completed_dataset = rows_evaluated > 0;
             }
         }
     }
@@ -477,8 +456,8 @@ fn pipeline(plan: &Plan, schedule: &Schedule, threads: usize, opts: &RunOptions)
     let mut reporter = Reporter::new(schedule.rows(plan), opts.progress);
     let window = 2 * threads as u64 + 4;
     let gate = Gate::new(window);
-    let next = AtomicU64::new(0);
     let (tx, rx) = sync_channel::<Done>(window as usize);
+    let say = reporter.sayer();
 
     let written = std::thread::scope(|s| {
         let reporter = &mut reporter;
@@ -491,7 +470,7 @@ fn pipeline(plan: &Plan, schedule: &Schedule, threads: usize, opts: &RunOptions)
         let tx = tx; // moved in, so that it is dropped even if a worker panics
         pool.broadcast(|_| {
             let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                worker(plan, schedule, &next, &gate, &tx, opts)
+                worker(plan, schedule, &gate, &tx, opts, &say)
             }));
             if let Err(panic) = r {
                 gate.abort();

@@ -1,7 +1,7 @@
 //! The sweep driver: every core evaluates batches; they are written strictly in index order.
 //!
 //! ```text
-//!               next batch (atomic counter, claimed in order, at most a window ahead)
+//!               next batch (the schedule, handed out in order, at most a window ahead)
 //!                     │
 //!  workers 1..N ──────┴─ sample -> evaluate_many -> other placement -> count -> Arrow ─┐
 //!  (rayon pool; each keeps its own design and evaluation buffers)                       │
@@ -13,11 +13,10 @@
 //! ```
 //!
 //! - **Work.** The index space is cut into fixed chunks (one file each) and the chunks into
-//!   batches ([`plan`]). A [`Schedule`] lists the chunks a run writes (all of them here) and
-//!   numbers their batches. Workers claim batch numbers from an atomic counter, so the
-//!   batches finish roughly in order.
+//!   batches (`plan`). A [`Schedule`] hands the batches of the chunks a run writes to the
+//!   workers in order, numbered as it hands them out, so the batches finish roughly in order.
 //! - **Bounded memory.** A worker may start batch `b` only when it is less than a window of
-//!   batches ahead of the next one the writer needs ([`Gate`]). So what sits in flight, in the
+//!   batches ahead of the next one the writer needs (`Gate`). So what sits in flight, in the
 //!   channel and in the reorder buffer is bounded, and memory does not grow with the sweep.
 //! - **Determinism.** The writer handles batches strictly in number order, so the files are
 //!   the same, byte for byte, for any number of threads.
@@ -35,10 +34,16 @@
 //!   without one) that are not already valid on disk; `--resume` keeps the valid ones. A stop
 //!   request (SIGINT, SIGTERM) stops the workers, abandons the chunk being written (its
 //!   temporary file is removed) and waits for the last finished one to reach its final name.
+//! - **Two runs, one directory.** A run claims each chunk before it evaluates it (`claim`),
+//!   and skips a chunk another live run holds until it has nothing else to do ([`Schedule`]),
+//!   so two runs of the same chunks share them and never evaluate one twice.
 
 pub mod budget;
+pub(crate) mod claim;
 mod collect;
 pub(crate) mod driver;
+pub(crate) mod group;
+mod options;
 pub(crate) mod plan;
 mod progress;
 pub(crate) mod schedule;
@@ -50,11 +55,13 @@ pub(crate) mod survey;
 mod worker;
 
 pub use budget::Estimate;
-pub use driver::{execute, plan_of_dataset, prepare, run, Prepared, Progress, RunOptions};
+pub use driver::{execute, plan_of_dataset, prepare, run, Prepared};
+pub use group::{Fastest, Group};
+pub use options::{Progress, RunOptions};
 pub use plan::{Batch, Chunk, Plan, BATCH_ROWS};
 pub use schedule::Schedule;
 pub use shard::Shard;
 pub use spec::{Compression, Keep, SamplerSpec, Spec};
-pub use summary::{shard_summary_path, summarize, Fastest, Group, Summary};
+pub use summary::{shard_summary_path, summarize, Summary};
 pub use survey::{adopt_file_settings, survey, ChunkState, Survey};
 pub use worker::{with_outcome, with_placement};

@@ -5,13 +5,15 @@ use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use super::driver::Progress;
+use super::options::Progress;
 
 /// Progress on stderr: a bar, or a log line every so often with the rate and the ETA of this
 /// run (rows left over the mean rate so far, which is steady after the first seconds).
 pub(crate) struct Reporter {
     pub(crate) bar: ProgressBar,
     log: Option<Duration>,
+    /// Whether progress is shown at all.
+    shown: bool,
     total: u64,
     done: u64,
     start: Instant,
@@ -32,10 +34,30 @@ impl Reporter {
                 Progress::Log(every) => Some(every),
                 _ => None,
             },
+            shown: progress != Progress::Hidden,
             total,
             done: 0,
             start: now,
             last: now,
+        }
+    }
+
+    /// Takes `rows` off what this run has to do (chunks another run wrote meanwhile).
+    pub(crate) fn forgo(&mut self, rows: u64) {
+        if rows > 0 {
+            self.total = self.total.saturating_sub(rows);
+            self.bar.set_length(self.total);
+        }
+    }
+
+    /// What prints a line for the user (a note, or what the run waits for) from any thread:
+    /// above the bar, or in the log; nothing when progress is hidden.
+    pub(crate) fn sayer(&self) -> impl Fn(&str) + Send + Sync {
+        let (bar, shown) = (self.bar.clone(), self.shown);
+        move |line: &str| {
+            if shown {
+                bar.suspend(|| eprintln!("{line}"));
+            }
         }
     }
 

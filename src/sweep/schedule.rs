@@ -2,10 +2,16 @@
 //! the [`Gate`] that keeps the workers at most a window of batches ahead of the writer, so
 //! memory stays bounded however long the sweep is.
 
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Condvar, Mutex};
+use std::time::Duration;
 
+use super::claim::{self, Attempt, Claim};
 use super::plan::{Batch, Plan};
+use super::survey;
+use crate::error::{Error, Result};
+use crate::store;
 
 /// Lets workers run at most `window` batches ahead of the writer, and stops them on an error.
 #[derive(Debug)]
@@ -54,57 +60,180 @@ impl Gate {
     }
 }
 
-/// The chunks a run writes, in order, and their batches numbered from 0 (the order in which
-/// the writer writes them). A whole sweep is every chunk; a resumed or sharded run (see the
-/// next issue) is a subset, and nothing else changes.
-#[derive(Debug, Clone)]
+/// The chunks a run writes and their batches, numbered from 0 in the order the writer writes
+/// them.
+///
+/// The workers take the batches in order, and a chunk is claimed (`sweep::claim`) when the
+/// first of its batches is taken. A chunk that another live run holds is put off and tried
+/// again once every other chunk is handed out (then the run waits for its holder); a chunk
+/// that is valid on disk by the time it is claimed (another run wrote it) is left as it is. So
+/// two runs of the same chunks share them, and a run alone claims every chunk in order and
+/// numbers their batches as one list.
+#[derive(Debug)]
 pub struct Schedule {
+    /// The chunks to write, ascending.
     chunks: Vec<u64>,
-    /// First batch number of each chunk, and the total at the end.
-    starts: Vec<u64>,
+    state: Mutex<State>,
+    /// The first error, which stops the run.
+    error: Mutex<Option<Error>>,
 }
 
+#[derive(Debug, Default)]
+struct State {
+    /// Index into `chunks` of the next chunk to try.
+    next_chunk: usize,
+    /// The claimed chunk being handed out: id, its next batch, its number of batches.
+    current: Option<(u64, u64, u64)>,
+    /// Chunks another run held when they were tried.
+    put_off: VecDeque<u64>,
+    /// The claims held, by chunk, until their file has its final name.
+    claims: BTreeMap<u64, Claim>,
+    /// Batches handed out.
+    issued: u64,
+    /// Rows of the chunks claimed.
+    rows: u64,
+    /// Chunks, and their rows, that another run wrote while this one ran.
+    by_others: u64,
+    rows_by_others: u64,
+    /// Chunks this run has said it waits for.
+    told: BTreeSet<u64>,
+}
+
+/// How long a run that has nothing else to do waits between two looks at a chunk another run
+/// holds.
+const POLL: Duration = Duration::from_millis(50);
+
 impl Schedule {
-    /// The run of `chunks` (ascending chunk ids) of `plan`.
-    pub fn new(plan: &Plan, chunks: Vec<u64>) -> Self {
-        let mut starts = Vec::with_capacity(chunks.len() + 1);
-        let mut n = 0;
-        for &c in &chunks {
-            starts.push(n);
-            n += plan.batches_in_chunk(c);
+    /// The run of `chunks` (ascending chunk ids) of `plan`, claimed in its output directory
+    /// (whose partition directories must exist when the batches are taken).
+    pub fn new(chunks: Vec<u64>) -> Self {
+        Schedule {
+            chunks,
+            state: Mutex::new(State::default()),
+            error: Mutex::new(None),
         }
-        starts.push(n);
-        Schedule { chunks, starts }
     }
 
     /// The whole sweep.
     pub fn all(plan: &Plan) -> Self {
-        Self::new(plan, (0..plan.chunks()).collect())
+        Self::new((0..plan.chunks()).collect())
     }
 
-    /// Batches to write.
-    pub fn batches(&self) -> u64 {
-        *self.starts.last().expect("starts ends with the total")
-    }
-
-    /// Rows to evaluate.
+    /// Rows of the chunks to write.
     pub fn rows(&self, plan: &Plan) -> u64 {
-        self.chunks
-            .iter()
-            .map(|&c| {
-                let r = plan.chunk(c).rows;
-                r.end - r.start
-            })
-            .sum()
+        self.chunks.iter().map(|&c| chunk_rows(plan, c)).sum()
     }
 
-    /// Batch number `k`, with `id = k`.
-    pub fn batch(&self, plan: &Plan, k: u64) -> Batch {
-        let i = self.starts.partition_point(|&s| s <= k) - 1;
-        let mut b = plan.chunk_batch(self.chunks[i], k - self.starts[i]);
-        b.id = k;
-        b
+    fn state(&self) -> std::sync::MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
     }
+
+    /// The next batch, claiming its chunk first when it is the chunk's first; `None` when
+    /// every chunk is handed out or written by another run, or when `stop()` turns true while
+    /// waiting for one. `say` gets a line for the user when a dead run's claim is taken over
+    /// or the run waits for another.
+    pub(crate) fn next(
+        &self,
+        plan: &Plan,
+        stop: &dyn Fn() -> bool,
+        say: &dyn Fn(&str),
+    ) -> Result<Option<Batch>> {
+        loop {
+            let mut st = self.state();
+            if let Some((c, k, n)) = st.current {
+                let mut b = plan.chunk_batch(c, k);
+                b.id = st.issued;
+                st.issued += 1;
+                st.current = (k + 1 < n).then_some((c, k + 1, n));
+                return Ok(Some(b));
+            }
+            let (c, again) = if st.next_chunk < self.chunks.len() {
+                st.next_chunk += 1;
+                (self.chunks[st.next_chunk - 1], false)
+            } else if let Some(c) = st.put_off.pop_front() {
+                (c, true)
+            } else {
+                return Ok(None);
+            };
+            let chunk = plan.chunk(c);
+            let path = store::chunk_path(&plan.spec.output.dir, chunk.material, chunk.part);
+            match claim::try_claim(&claim::claim_path(&path))? {
+                Attempt::Claimed { claim, left_by } => {
+                    if survey::chunk_state(plan, c)?.is_valid() {
+                        // Another run wrote it after this one surveyed the directory.
+                        st.by_others += 1;
+                        st.rows_by_others += chunk_rows(plan, c);
+                        continue;
+                    }
+                    if let Some(who) = left_by {
+                        say(&format!(
+                            "note: {} was claimed by {who}, which is gone; this run writes it",
+                            path.display()
+                        ));
+                    }
+                    st.claims.insert(c, claim);
+                    st.rows += chunk_rows(plan, c);
+                    st.current = Some((c, 0, plan.batches_in_chunk(c)));
+                }
+                Attempt::Held { by } => {
+                    st.put_off.push_back(c);
+                    if again {
+                        // Nothing else is left: wait for its holder to finish it (or die).
+                        if st.told.insert(c) {
+                            say(&format!(
+                                "waiting for {}, which {by} is writing",
+                                path.display()
+                            ));
+                        }
+                        drop(st);
+                        if stop() {
+                            return Ok(None);
+                        }
+                        std::thread::sleep(POLL);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Releases the claim on `chunk`, whose file has its final name.
+    pub(crate) fn release(&self, chunk: u64) {
+        self.state().claims.remove(&chunk);
+    }
+
+    /// Batches handed out so far.
+    pub(crate) fn issued(&self) -> u64 {
+        self.state().issued
+    }
+
+    /// Rows of the chunks this run claimed (and so evaluates).
+    pub(crate) fn rows_claimed(&self) -> u64 {
+        self.state().rows
+    }
+
+    /// Chunks, and their rows, that another run wrote while this one ran.
+    pub(crate) fn by_others(&self) -> (u64, u64) {
+        let st = self.state();
+        (st.by_others, st.rows_by_others)
+    }
+
+    /// Records the error that stops the run (the first one is kept).
+    pub(crate) fn fail(&self, e: Error) {
+        self.error
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get_or_insert(e);
+    }
+
+    /// The error that stopped the run, if one did.
+    pub(crate) fn take_error(&self) -> Option<Error> {
+        self.error.lock().unwrap_or_else(|e| e.into_inner()).take()
+    }
+}
+
+fn chunk_rows(plan: &Plan, c: u64) -> u64 {
+    let r = plan.chunk(c).rows;
+    r.end - r.start
 }
 
 #[cfg(test)]
@@ -112,19 +241,26 @@ mod tests {
     use super::*;
     use crate::model::Params;
     use crate::sweep::Spec;
+    use std::cell::RefCell;
 
-    #[test]
-    fn a_schedule_of_some_chunks_numbers_their_batches_in_order() {
+    fn plan(dir: &std::path::Path) -> Plan {
         let spec = Spec::from_toml(
             std::path::Path::new("s.toml"),
             "sampler = \"lhs\"\nsamples = 20000\nmaterials = [\"pvc\", \"copper\"]\n\
              [output]\nchunk_rows = 15000\n",
         )
         .unwrap();
-        let plan = Plan::new(spec, Params::default(), false).unwrap();
-        assert_eq!(plan.chunks(), 6);
-        let s = Schedule::new(&plan, vec![1, 2, 4]);
-        let want: Vec<Batch> = [1u64, 2, 4]
+        let mut plan = Plan::new(spec, Params::default(), false).unwrap();
+        plan.spec.output.dir = dir.to_path_buf();
+        for &m in &plan.spec.materials {
+            std::fs::create_dir_all(store::partition_dir(dir, m)).unwrap();
+        }
+        plan
+    }
+
+    /// Every batch of `chunks` in chunk order, numbered from 0.
+    fn numbered(plan: &Plan, chunks: &[u64]) -> Vec<Batch> {
+        chunks
             .iter()
             .flat_map(|&c| (0..plan.batches_in_chunk(c)).map(move |k| (c, k)))
             .enumerate()
@@ -132,10 +268,53 @@ mod tests {
                 id: i as u64,
                 ..plan.chunk_batch(c, k)
             })
-            .collect();
-        let got: Vec<Batch> = (0..s.batches()).map(|k| s.batch(&plan, k)).collect();
-        assert_eq!(got, want);
+            .collect()
+    }
+
+    fn take_all(s: &Schedule, plan: &Plan, stop: &dyn Fn() -> bool) -> Vec<Batch> {
+        std::iter::from_fn(|| s.next(plan, stop, &|_| {}).unwrap()).collect()
+    }
+
+    #[test]
+    fn a_schedule_of_some_chunks_numbers_their_batches_in_order() {
+        let tmp = tempfile::tempdir().unwrap();
+        let plan = plan(tmp.path());
+        assert_eq!(plan.chunks(), 6);
+        let s = Schedule::new(vec![1, 2, 4]);
         assert_eq!(s.rows(&plan), 15_000 + 10_000 + 15_000);
-        assert_eq!(Schedule::all(&plan).batches(), plan.batches());
+        let got = take_all(&s, &plan, &|| false);
+        assert_eq!(got, numbered(&plan, &[1, 2, 4]));
+        assert_eq!(s.issued(), got.len() as u64);
+        assert_eq!(s.rows_claimed(), s.rows(&plan));
+        assert_eq!(s.by_others(), (0, 0));
+        assert_eq!(Schedule::all(&plan).rows(&plan), plan.rows());
+    }
+
+    #[test]
+    fn a_chunk_another_run_holds_is_put_off_and_written_once_it_is_free() {
+        let tmp = tempfile::tempdir().unwrap();
+        let plan = plan(tmp.path());
+        let claim_of = |c: u64| {
+            let ch = plan.chunk(c);
+            claim::claim_path(&store::chunk_path(tmp.path(), ch.material, ch.part))
+        };
+        // "Another run" holds chunk 2 until the schedule has nothing else and waits for it.
+        let Attempt::Claimed { claim: held, .. } = claim::try_claim(&claim_of(2)).unwrap() else {
+            panic!("free");
+        };
+        let held = RefCell::new(Some(held));
+        let s = Schedule::new(vec![1, 2, 4]);
+        let got = take_all(&s, &plan, &|| {
+            held.borrow_mut().take();
+            false
+        });
+        // Numbered in the order they were handed out.
+        assert_eq!(got, numbered(&plan, &[1, 4, 2]));
+        // The claims are held until released, then their files are gone.
+        assert!(claim_of(1).exists() && claim_of(4).exists());
+        for c in [1, 2, 4] {
+            s.release(c);
+            assert!(!claim_of(c).exists());
+        }
     }
 }

@@ -1,5 +1,7 @@
 //! Exact screening: designs whose infeasibility is known before their run are not integrated
-//! when their rows would not be written anyway (`keep = "feasible"` and `keep = "top"`).
+//! when their rows would not be written anyway (`keep = "feasible"` and `keep = "top"`; with
+//! `infeasible_k`, a screened design that may be among the least infeasible rows is integrated
+//! after all, by the bound of [`least_violation`]).
 //!
 //! A design point is screened out when, on every placement the sweep covers, a check that
 //! needs no integration fails:
@@ -17,7 +19,10 @@
 //! kernel reports it), and nothing of `finish` or `track_end`, which are counted among the
 //! integrated designs only ([`super::Group::screened`]).
 
-use crate::model::{Constraint, Derived, Design, Material, Params, Placement, Var, Violations};
+use crate::model::{
+    violation_of, Constraint, Derived, Design, Margins, Material, Params, Placement, Var,
+    Violations,
+};
 use crate::sim::start_line;
 
 /// The constraints a screened design's counts report.
@@ -95,12 +100,79 @@ pub fn screen(
     (!integrate).then_some(known)
 }
 
+/// A lower bound, without a run, on the ranking key of each of a screened design point's rows
+/// among the least infeasible ones (`keep = "top"` with `infeasible_k`: the normalised
+/// violation [`violation_of`] of its margins), one per placement of `placements`.
+///
+/// The key is a sum of non-negative terms, one per constraint. The bound takes the terms that
+/// need no run exactly as the run's evaluation computes them (the same margins of the same
+/// derived quantities), the wheel slip term from the traction at the start line (the run's
+/// traction maximum starts from that very number, so its margin is no larger), and nothing for
+/// `finish`, `track_end` and a run that does not end normally. Floating-point addition is
+/// monotone, so the bound is at most the key, bit for bit (a unit test checks it against full
+/// runs).
+pub fn least_violation(
+    p: &Params,
+    x: [f64; 6],
+    material: Material,
+    placements: &[Placement],
+    dt: f64,
+) -> [f64; MAX_PLACEMENTS] {
+    let mut bound = [0.0; MAX_PLACEMENTS];
+    let mut first: Option<Derived> = None;
+    let mut traction = 0.0;
+    for (k, &placement) in placements.iter().enumerate() {
+        let d = Design::from_array(x, material, placement);
+        let derived = match &first {
+            None => {
+                let f = *first.insert(Derived::new(p, &d));
+                traction = start_line(p, &d, &f, dt).1;
+                f
+            }
+            Some(f) => f.placed(p, &d),
+        };
+        let mut m = Margins::new(p, &d, &derived, traction, f64::NAN);
+        m.finish_m = f64::INFINITY;
+        m.track_end_m = f64::INFINITY;
+        let limit = p.traction_limit_n(derived.mass_kg);
+        bound[k] = violation_of(p, &m, limit, true).max(f64::MIN_POSITIVE);
+    }
+    bound
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::model::{Bounds, Material};
     use crate::sample::Lhs;
-    use crate::sim::{evaluate, SimOptions};
+    use crate::sim::{evaluate, SimOptions, Status};
+
+    #[test]
+    fn the_least_violation_of_a_screened_design_is_at_most_its_runs() {
+        let p = Params::default();
+        let opts = SimOptions::default();
+        let lhs = Lhs::new(4000, 12, &Bounds::default());
+        let mut tight = 0;
+        for j in 0..4000 {
+            let m = Material::ALL[j as usize % 7];
+            let mut x = lhs.point(j);
+            if j % 5 == 0 {
+                x[j as usize % 6] *= if j % 2 == 0 { 1.3 } else { 0.7 };
+            }
+            let bound = least_violation(&p, x, m, &Placement::ALL, opts.dt_s);
+            for (k, &pl) in Placement::ALL.iter().enumerate() {
+                let e = evaluate(&p, &Design::from_array(x, m, pl), &opts);
+                let limit = p.traction_limit_n(e.derived.mass_kg);
+                let key = violation_of(&p, &e.margins, limit, e.outcome.status == Status::Ok)
+                    .max(f64::MIN_POSITIVE);
+                assert!(bound[k] <= key, "{x:?} {pl:?}: {} > {key}", bound[k]);
+                tight += usize::from(bound[k] == key);
+            }
+        }
+        // For some rows (no finish or track-end violation, no slip after the start) the bound
+        // is the key itself: 508 of these 8000.
+        assert!(tight > 100, "{tight}");
+    }
 
     #[test]
     fn screened_designs_are_infeasible_and_their_known_violations_are_the_runs() {

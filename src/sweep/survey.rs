@@ -13,9 +13,9 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
+use super::group::{groups_from_footer, Group};
 use super::plan::Plan;
 use super::spec::Keep;
-use super::summary::{groups_from_footer, Group};
 use crate::error::{Error, Result};
 use crate::store::{self, dataset, Footer};
 
@@ -224,20 +224,19 @@ pub fn survey(
                     total: 0,
                 });
             }
-            let footer = store::read_footer(path);
-            let id = chunk_id(*m, *part);
-            // A footer whose text was changed is corrupt, whatever it says.
-            let meta_ok = footer.as_ref().map_or(Ok(()), dataset::check_metadata);
-            // A file outside the plan's chunks, or of another sweep, is not ours to redo.
-            if let (Ok(f), Ok(())) = (&footer, &meta_ok) {
-                if let Some(theirs) = f.identity() {
-                    let diffs = theirs.differences(&identity);
-                    if !diffs.is_empty() {
-                        return Err(dataset::different_sweep(dir, path, &diffs));
+            let Some(id) = chunk_id(*m, *part) else {
+                // A file outside the plan's chunks is not ours to redo, unless it is of
+                // another sweep altogether (then that is the error).
+                if let Ok(f) = store::read_footer(path) {
+                    if dataset::check_metadata(&f).is_ok() {
+                        if let Some(theirs) = f.identity() {
+                            let diffs = theirs.differences(&identity);
+                            if !diffs.is_empty() {
+                                return Err(dataset::different_sweep(dir, path, &diffs));
+                            }
+                        }
                     }
                 }
-            }
-            let Some(id) = id else {
                 return Err(Error::File {
                     path: dir.to_path_buf(),
                     message: format!(
@@ -253,36 +252,7 @@ pub fn survey(
                     ),
                 });
             };
-            let corrupt = |reason: String| ChunkState::Corrupt {
-                path: path.clone(),
-                reason,
-            };
-            let state = match footer {
-                Err(e) => corrupt(format!("its footer cannot be read ({e})")),
-                Ok(_) if meta_ok.is_err() => corrupt(meta_ok.unwrap_err()),
-                Ok(f) if f.identity().is_none() => {
-                    corrupt("its footer is not a trainsweep chunk footer".into())
-                }
-                Ok(f) => match check_footer(plan, &hash, id, &f) {
-                    Err(reason) => corrupt(reason),
-                    Ok(groups) => {
-                        let data = if deep(id) {
-                            dataset::check_data(path, &f)
-                        } else {
-                            Ok(())
-                        };
-                        match data {
-                            Err(reason) => corrupt(reason),
-                            Ok(()) => ChunkState::Valid(ChunkInfo {
-                                path: path.clone(),
-                                rows: f.rows,
-                                bytes: std::fs::metadata(path).map_or(0, |m| m.len()),
-                                groups,
-                            }),
-                        }
-                    }
-                },
-            };
+            let state = check_file(plan, dir, &identity, &hash, id, path, deep(id))?;
             Ok(Some((id, state)))
         })
         .collect();
@@ -297,6 +267,74 @@ pub fn survey(
         .filter_map(|(m, part, p)| chunk_id(m, part).map(|id| (id, p)))
         .collect();
     Ok(Survey { states, stale })
+}
+
+/// The state of the file `path` of chunk `id`, its data checked against its checksum too when
+/// `deep`. Errors: the file is of a different sweep (the message lists the keys that differ).
+fn check_file(
+    plan: &Plan,
+    dir: &Path,
+    identity: &store::Identity,
+    hash: &str,
+    id: u64,
+    path: &Path,
+    deep: bool,
+) -> Result<ChunkState> {
+    let footer = store::read_footer(path);
+    // A footer whose text was changed is corrupt, whatever it says.
+    let meta_ok = footer.as_ref().map_or(Ok(()), dataset::check_metadata);
+    if let (Ok(f), Ok(())) = (&footer, &meta_ok) {
+        if let Some(theirs) = f.identity() {
+            let diffs = theirs.differences(identity);
+            if !diffs.is_empty() {
+                return Err(dataset::different_sweep(dir, path, &diffs));
+            }
+        }
+    }
+    let corrupt = |reason: String| ChunkState::Corrupt {
+        path: path.to_path_buf(),
+        reason,
+    };
+    Ok(match footer {
+        Err(e) => corrupt(format!("its footer cannot be read ({e})")),
+        Ok(_) if meta_ok.is_err() => corrupt(meta_ok.unwrap_err()),
+        Ok(f) if f.identity().is_none() => {
+            corrupt("its footer is not a trainsweep chunk footer".into())
+        }
+        Ok(f) => match check_footer(plan, hash, id, &f) {
+            Err(reason) => corrupt(reason),
+            Ok(groups) => {
+                let data = if deep {
+                    dataset::check_data(path, &f)
+                } else {
+                    Ok(())
+                };
+                match data {
+                    Err(reason) => corrupt(reason),
+                    Ok(()) => ChunkState::Valid(ChunkInfo {
+                        path: path.to_path_buf(),
+                        rows: f.rows,
+                        bytes: std::fs::metadata(path).map_or(0, |m| m.len()),
+                        groups,
+                    }),
+                }
+            }
+        },
+    })
+}
+
+/// The state of chunk `id` of `plan` in its output directory now, its data checked too: what a
+/// run asks of a chunk it has just claimed, which another run may have written meanwhile.
+pub(crate) fn chunk_state(plan: &Plan, id: u64) -> Result<ChunkState> {
+    let dir = &plan.spec.output.dir;
+    let chunk = plan.chunk(id);
+    let path = store::chunk_path(dir, chunk.material, chunk.part);
+    if !path.is_file() {
+        return Ok(ChunkState::Missing);
+    }
+    let identity = plan.identity();
+    let hash = identity.hash();
+    check_file(plan, dir, &identity, &hash, id, &path, true)
 }
 
 /// Compresses sorted chunk ids into ranges for messages: `0-3, 7, 9-12`.

@@ -2,18 +2,19 @@
 //! kernel once per point, derives the other placement's rows, counts them per group and turns
 //! the kept rows into Arrow columns for the writer.
 
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::SyncSender;
 
 use arrow_array::RecordBatch;
 
-use super::driver::RunOptions;
+use super::group::Group;
+use super::options::RunOptions;
 use super::plan::{Batch, Plan};
 use super::schedule::{Gate, Schedule};
-use super::screen::{screen, MAX_PLACEMENTS};
+use super::screen::{least_violation, screen, MAX_PLACEMENTS};
 use super::spec::Keep;
-use super::summary::Group;
-use crate::model::{violation_of, Derived, Design, Margins, Params, Placement, Violations};
+use crate::model::{
+    violation_of, Derived, Design, Margins, Material, Params, Placement, Violations,
+};
 use crate::sim::{evaluate_many, finish_evaluation, Evaluation, Outcome, Status};
 use crate::store;
 
@@ -147,6 +148,10 @@ struct Scratch {
     points: Vec<Design>,
     /// What is known of the screened-out points, per placement (slots with [`SCREENED`]).
     screened: Vec<[Violations; MAX_PLACEMENTS]>,
+    /// With `infeasible_k`: where each screened point is in `js` and `xs`, and the lower bounds
+    /// of its rows' ranking keys ([`least_violation`]).
+    screened_at: Vec<usize>,
+    bounds: Vec<[f64; MAX_PLACEMENTS]>,
     /// Their evaluations.
     point_evals: Vec<Evaluation>,
     /// One evaluation per row.
@@ -160,7 +165,7 @@ struct Scratch {
 ///
 /// The placement changes the train's height and length and nothing else: mass, areas, volumes
 /// and so the whole run are the same. So each design point is simulated once, and the other
-/// placement only redoes the geometry and the constraints, exactly as [`evaluate`] would
+/// placement only redoes the geometry and the constraints, exactly as [`evaluate`](crate::sim::evaluate) would
 /// (a test checks they agree bit for bit).
 #[inline]
 pub fn with_placement(params: &Params, e: &Evaluation, placement: Placement) -> Evaluation {
@@ -182,7 +187,7 @@ pub fn with_placement(params: &Params, e: &Evaluation, placement: Placement) -> 
 }
 
 /// The evaluation of `d` given the run (`outcome`) of its design point with either
-/// placement, exactly as [`evaluate`] gives it: the run does not depend on the placement (see
+/// placement, exactly as [`evaluate`](crate::sim::evaluate) gives it: the run does not depend on the placement (see
 /// [`with_placement`]), so only the derived quantities and the constraints are computed.
 #[inline]
 pub fn with_outcome(params: &Params, d: &Design, outcome: Outcome) -> Evaluation {
@@ -199,6 +204,8 @@ impl Scratch {
             xs: Vec::with_capacity(n),
             points: Vec::with_capacity(n),
             screened: Vec::with_capacity(n),
+            screened_at: Vec::with_capacity(n),
+            bounds: Vec::with_capacity(n),
             point_evals: Vec::with_capacity(n),
             evals: Vec::with_capacity(n),
             ids: Vec::with_capacity(n),
@@ -221,14 +228,15 @@ impl Scratch {
         self.slot.resize((jmax - jmin + 1) as usize, u32::MAX);
         self.points.clear();
         self.screened.clear();
+        self.screened_at.clear();
+        self.bounds.clear();
         let keep = plan.spec.output.keep;
         // Rows of infeasible designs are not written with these keep modes, so designs known
-        // to be infeasible before their run are not integrated (exact screening).
-        // Not with `infeasible_k`: its least infeasible rows need every infeasible design's
-        // margins (a design screened out for a hair's breadth of height may be the closest).
-        let screening = plan.spec.output.screen
-            && matches!(keep, Keep::Feasible | Keep::Top(_))
-            && plan.spec.output.infeasible_k == 0;
+        // to be infeasible before their run are not integrated (exact screening). With
+        // `infeasible_k`, the least infeasible rows need exact margins: a screened design that
+        // may be among them is integrated after all ([`Scratch::integrate_near_misses`]).
+        let screening = plan.spec.output.screen && matches!(keep, Keep::Feasible | Keep::Top(_));
+        let least_infeasible = plan.spec.output.infeasible_k > 0;
         // The distinct design points, in order of first appearance, sampled in one go.
         self.js.clear();
         for &(j, _) in &self.rows {
@@ -240,13 +248,23 @@ impl Scratch {
         }
         self.xs.resize(self.js.len(), [0.0; 6]);
         plan.sampler.points(&self.js, &mut self.xs);
-        for (&j, &x) in self.js.iter().zip(&self.xs) {
+        for (at, (&j, &x)) in self.js.iter().zip(&self.xs).enumerate() {
             let s = &mut self.slot[(j - jmin) as usize];
             if screening {
                 let dt = plan.sim.dt_s;
                 if let Some(known) = screen(&plan.params, x, batch.material, placements, dt) {
                     *s = SCREENED | self.screened.len() as u32;
                     self.screened.push(known);
+                    if least_infeasible {
+                        self.screened_at.push(at);
+                        self.bounds.push(least_violation(
+                            &plan.params,
+                            x,
+                            batch.material,
+                            placements,
+                            dt,
+                        ));
+                    }
                     continue;
                 }
             }
@@ -265,13 +283,15 @@ impl Scratch {
             }
             evaluate_many(&plan.params, designs, &plan.sim, out);
         }
+        if screening && least_infeasible && !self.screened.is_empty() {
+            self.integrate_near_misses(plan, batch.material, jmin, &stop)?;
+        }
 
         let mut groups: Vec<Group> = placements
             .iter()
             .map(|&p| Group::new(batch.material, p))
             .collect();
         let np = placements.len();
-        let least_infeasible = plan.spec.output.infeasible_k > 0;
         let mut top: Vec<Best> = match keep {
             Keep::Top(_) => (0..2 * np).map(|i| Best::new(top_limit(plan, i))).collect(),
             _ => Vec::new(),
@@ -322,6 +342,109 @@ impl Scratch {
     }
 }
 
+impl Scratch {
+    /// `keep = "top"` with `infeasible_k`: integrates, after all, the screened design points
+    /// whose rows may be among the batch's least infeasible ones, so that those are exactly
+    /// what integrating every point would give, and leaves the rest screened.
+    ///
+    /// Per placement, the rows compete by (key, design point): an integrated row by its key
+    /// ([`infeasibility`]), a screened one by a lower bound on it ([`least_violation`]). The
+    /// `infeasible_k` first of them are the list. A screened row in the list is integrated (with
+    /// its point's other rows) and competes again by its key; once the list holds only
+    /// integrated rows, `infeasible_k` rows rank before every screened row's bound, so before its
+    /// key: none of them can be in the list. Every screened row is infeasible, so the fastest
+    /// feasible rows do not change.
+    fn integrate_near_misses(
+        &mut self,
+        plan: &Plan,
+        material: Material,
+        jmin: u64,
+        stop: &impl Fn() -> bool,
+    ) -> Option<()> {
+        let placements = &plan.spec.placements;
+        let k = plan.spec.output.infeasible_k as usize;
+        // Per placement: (key or bound, design point, screened entry or NONE).
+        const NONE: u32 = u32::MAX;
+        let mut rivals: Vec<Vec<(f64, u64, u32)>> = vec![Vec::new(); placements.len()];
+        for &(j, p) in &self.rows {
+            let slot = self.slot[(j - jmin) as usize];
+            if slot & SCREENED != 0 {
+                let i = slot & !SCREENED;
+                rivals[p].push((self.bounds[i as usize][p], j, i));
+            } else {
+                let e = with_placement(
+                    &plan.params,
+                    &self.point_evals[slot as usize],
+                    placements[p],
+                );
+                if !e.feasible() {
+                    rivals[p].push((infeasibility(&plan.params, &e), j, NONE));
+                }
+            }
+        }
+        let rank = |a: &(f64, u64, u32), b: &(f64, u64, u32)| Ranked::order((a.0, a.1), (b.0, b.1));
+        let mut wanted: Vec<u32> = Vec::new();
+        // Each round integrates the screened rows among the first `m` (k, then twice as many
+        // each round), so that a few rounds do: a screened row's key is often well above its
+        // bound, and each round costs a pass over the batch's rows.
+        let mut m = k;
+        loop {
+            wanted.clear();
+            let mut settled = true;
+            for list in &mut rivals {
+                let m = m.min(list.len());
+                if list.len() > m {
+                    list.select_nth_unstable_by(m, rank);
+                }
+                let (head, _) = list.split_at_mut(m);
+                if head.len() > k {
+                    head.select_nth_unstable_by(k, rank);
+                }
+                settled &= head[..k.min(head.len())].iter().all(|r| r.2 == NONE);
+                wanted.extend(head.iter().map(|r| r.2).filter(|&i| i != NONE));
+            }
+            if settled {
+                return Some(());
+            }
+            m = m.saturating_mul(2);
+            wanted.sort_unstable();
+            wanted.dedup();
+            let first = self.points.len();
+            for &i in &wanted {
+                let at = self.screened_at[i as usize];
+                let j = self.js[at];
+                self.slot[(j - jmin) as usize] = self.points.len() as u32;
+                self.points
+                    .push(Design::from_array(self.xs[at], material, placements[0]));
+            }
+            self.point_evals.resize(self.points.len(), self.filler);
+            for (designs, out) in self.points[first..]
+                .chunks(SLICE)
+                .zip(self.point_evals[first..].chunks_mut(SLICE))
+            {
+                if stop() {
+                    return None;
+                }
+                evaluate_many(&plan.params, designs, &plan.sim, out);
+            }
+            // The integrated rows compete by their keys now.
+            for (p, list) in rivals.iter_mut().enumerate() {
+                for r in list.iter_mut().filter(|r| r.2 != NONE) {
+                    let slot = self.slot[(r.1 - jmin) as usize];
+                    if slot & SCREENED == 0 {
+                        let e = with_placement(
+                            &plan.params,
+                            &self.point_evals[slot as usize],
+                            placements[p],
+                        );
+                        *r = (infeasibility(&plan.params, &e), r.1, NONE);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// The Arrow rows of `evals` (design points `ids`), with their `design_id`s when the sweep's
 /// table has them.
 pub(crate) fn rows_of(plan: &Plan, evals: &[Evaluation], ids: &[u64]) -> RecordBatch {
@@ -344,24 +467,30 @@ const SLICE: usize = 1024;
 pub(crate) fn worker(
     plan: &Plan,
     schedule: &Schedule,
-    next: &AtomicU64,
     gate: &Gate,
     tx: &SyncSender<Done>,
     opts: &RunOptions,
+    say: &dyn Fn(&str),
 ) {
     let mut scratch = Scratch::new(plan);
-    let total = schedule.batches();
+    let stop = || opts.stop_signal().is_some();
     loop {
-        if opts.stop_signal().is_some() {
+        if stop() {
             return;
         }
-        let b = next.fetch_add(1, Ordering::Relaxed);
-        if b >= total || !gate.enter(b) {
+        let batch = match schedule.next(plan, &stop, say) {
+            Ok(Some(b)) => b,
+            Ok(None) => return,
+            Err(e) => {
+                schedule.fail(e);
+                gate.abort();
+                return;
+            }
+        };
+        if !gate.enter(batch.id) {
             return;
         }
-        let Some(done) = scratch.run(plan, schedule.batch(plan, b), || {
-            opts.stop_signal().is_some()
-        }) else {
+        let Some(done) = scratch.run(plan, batch, stop) else {
             return;
         };
         if tx.send(done).is_err() {

@@ -12,9 +12,11 @@
 //!   [`violation_notes`]) and all of it together ([`full_report`]).
 //! - [`json`]: one flat JSON object per evaluation ([`evaluation_json`]); units are in the key
 //!   names (`t_finish_s`, `p0_gauge_max_pa`).
+//! - [`markup`]: a report written once and rendered as text or markdown.
 
 pub mod evaluation;
 pub mod json;
+pub mod markup;
 pub mod table;
 
 pub use evaluation::{constraint_table, full_report, race_table, results_table, violation_notes};

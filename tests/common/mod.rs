@@ -57,3 +57,46 @@ pub fn wait_for_chunks(dir: &Path, n: usize, child: &mut Child) {
         std::thread::sleep(Duration::from_millis(5));
     }
 }
+
+/// Runs `cmd` and sends it SIGINT as soon as its stderr shows a line containing `needle`;
+/// returns its exit code and everything it wrote on stderr.
+#[cfg(unix)]
+#[allow(dead_code)] // not every test binary that has `mod common` uses it
+pub fn sigint_on_line(cmd: &mut std::process::Command, needle: &str) -> (Option<i32>, String) {
+    use std::io::BufRead;
+    let mut child = cmd
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut seen = String::new();
+    for line in std::io::BufReader::new(child.stderr.take().unwrap()).lines() {
+        let line = line.unwrap();
+        if line.contains(needle) {
+            // SAFETY: a signal to our own child.
+            assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+        }
+        seen.push_str(&line);
+        seen.push('\n');
+    }
+    (child.wait().unwrap().code(), seen)
+}
+
+/// `sweeps/smoke.toml` into `data` by the command line.
+#[allow(dead_code)] // not every test binary that has `mod common` uses it
+pub fn smoke_sweep(data: &Path) {
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/smoke.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trainsweep"))
+        .arg("sweep")
+        .arg(&spec)
+        .arg("--out")
+        .arg(data)
+        .arg("--quiet")
+        .output()
+        .expect("the binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
