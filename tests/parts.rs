@@ -7,9 +7,10 @@ use std::path::Path;
 
 use trainsweep::model::Constraint;
 use trainsweep::parts::{
-    realistic_search, search, Assembly, Catalogue, Limit, PartsList, RobustnessOptions,
-    SearchOptions, PSI_PA,
+    realistic_search, search, Assembly, Catalogue, PartsList, RobustnessOptions, SearchOptions,
+    PSI_PA,
 };
+use trainsweep::refine::PressureLimit;
 use trainsweep::{Material, Params, Placement};
 
 const INCH: f64 = 0.0254;
@@ -438,13 +439,13 @@ fn the_best_pressure_is_the_largest_admissible_one() {
     let up = t.evaluate_at(&p, t.p0_gauge_pa + 1.0);
     let down = t.evaluate_at(&p, t.p0_gauge_pa - 1.0);
     let broken = match t.pressure_limit {
-        Limit::TrackEnd => up.violations.contains(Constraint::TrackEnd),
-        Limit::WheelSlip => up.violations.contains(Constraint::WheelSlip),
-        Limit::TableBound | Limit::PressureRule => up.violations.contains(Constraint::Bounds),
-        Limit::Finish => false,
+        PressureLimit::TrackEnd => up.violations.contains(Constraint::TrackEnd),
+        PressureLimit::WheelSlip => up.violations.contains(Constraint::WheelSlip),
+        PressureLimit::UpperBound => up.violations.contains(Constraint::Bounds),
+        _ => false,
     };
     assert!(
-        broken || t.pressure_limit == Limit::PressureRule,
+        broken || t.pressure_limit == PressureLimit::PressureRule,
         "{:?}",
         t.pressure_limit
     );
@@ -469,13 +470,12 @@ fn the_robustness_window_edges_match_the_kernel() {
     assert!(w.contains(t.p0_gauge_pa));
     let at = |x: f64| t.evaluate_at(&p, x);
     // Lower edge: it finishes at lo, not 1 Pa below.
-    assert_eq!(w.lo_limit, Limit::Finish);
     assert!(!at(w.lo_pa).violations.contains(Constraint::Finish));
     assert!(at(w.lo_pa - 1.0).violations.contains(Constraint::Finish));
     // Upper edge: the named limit holds at hi and breaks 1 Pa above.
     let hi_constraint = match w.hi_limit {
-        Limit::TrackEnd => Some(Constraint::TrackEnd),
-        Limit::WheelSlip => Some(Constraint::WheelSlip),
+        PressureLimit::TrackEnd => Some(Constraint::TrackEnd),
+        PressureLimit::WheelSlip => Some(Constraint::WheelSlip),
         _ => None,
     };
     match hi_constraint {

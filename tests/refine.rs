@@ -9,9 +9,9 @@ use std::process::Command;
 use trainsweep::refine::candidates::CandidateSet;
 use trainsweep::refine::nelder_mead::{minimize_unit_box, NmOptions};
 use trainsweep::refine::pressure::{best_pressure, PressureLimit};
-use trainsweep::refine::root::largest_admissible;
 use trainsweep::refine::{self, CheckOptions, Method, RefineOptions};
 use trainsweep::sim::study::halton;
+use trainsweep::solve::largest_admissible;
 use trainsweep::{
     evaluate, evaluate_many, Constraint, Design, Evaluation, Material, Params, Placement,
     SimOptions, Var,
@@ -101,7 +101,11 @@ fn the_pressure_root_find_returns_the_largest_admissible_pressure() {
     let mut limits = [0usize; 4];
     for m in [Material::Pvc, Material::Titanium, Material::StainlessSteel] {
         for d in halton_designs(&p, m, Placement::Behind, 40, 100) {
-            let best = best_pressure(&trainsweep::refine::Nominal(&p), &d, &sim);
+            let best = best_pressure(
+                &trainsweep::refine::Nominal(&p, trainsweep::refine::Ideal),
+                &d,
+                &sim,
+            );
             let at = |p0: f64| {
                 let mut dd = d;
                 dd.p0_gauge_pa = p0;
@@ -146,7 +150,9 @@ fn the_pressure_root_find_returns_the_largest_admissible_pressure() {
                 PressureLimit::UpperBound => 0,
                 PressureLimit::WheelSlip => 1,
                 PressureLimit::TrackEnd => 2,
-                PressureLimit::Inadmissible(_) | PressureLimit::Slack => {
+                PressureLimit::Inadmissible(_)
+                | PressureLimit::Slack
+                | PressureLimit::PressureRule => {
                     panic!("{d:?}: {:?} for an admissible design", best.limit)
                 }
             }] += 1;
@@ -189,8 +195,13 @@ fn every_refined_optimum_is_feasible_and_passes_the_local_check() {
     let opts = RefineOptions {
         ..RefineOptions::default()
     };
-    let report =
-        refine::refine_with(&refine::Nominal(&p), &set, &opts, &trainsweep::Quiet).unwrap();
+    let report = refine::refine_with(
+        &refine::Nominal(&p, refine::Ideal),
+        &set,
+        &opts,
+        &trainsweep::Quiet,
+    )
+    .unwrap();
     assert_eq!(report.groups.len(), 3);
     for g in &report.groups {
         if g.material == Material::Pvc {
@@ -264,7 +275,14 @@ fn results_are_the_same_for_any_number_of_threads() {
             .build()
             .unwrap();
         let r = pool
-            .install(|| refine::refine_with(&refine::Nominal(&p), &set, &opts, &trainsweep::Quiet))
+            .install(|| {
+                refine::refine_with(
+                    &refine::Nominal(&p, refine::Ideal),
+                    &set,
+                    &opts,
+                    &trainsweep::Quiet,
+                )
+            })
             .unwrap();
         refine::output::report_json(&r)
     };
@@ -283,8 +301,13 @@ fn the_penalty_method_ends_feasible_after_stepping_inside() {
         },
         ..RefineOptions::default()
     };
-    let report =
-        refine::refine_with(&refine::Nominal(&p), &set, &opts, &trainsweep::Quiet).unwrap();
+    let report = refine::refine_with(
+        &refine::Nominal(&p, refine::Ideal),
+        &set,
+        &opts,
+        &trainsweep::Quiet,
+    )
+    .unwrap();
     for r in &report.groups[0].refined {
         if let Some(t) = r.t_feasible() {
             assert!(t < 5.6, "{t}");

@@ -84,7 +84,12 @@ fn the_worst_corners_bound_every_constraint_over_a_dense_sample_of_the_box() {
             for mut d in halton_designs(&p, m, pl, 6, 40 * j as u64) {
                 // Most Halton designs never start or slip at once; bring the pressure down to
                 // where the interesting ones live, inside the setting range.
-                let best = best_pressure(&trainsweep::refine::Nominal(&p), &d, &sim).p0_gauge_pa;
+                let best = best_pressure(
+                    &trainsweep::refine::Nominal(&p, trainsweep::refine::Ideal),
+                    &d,
+                    &sim,
+                )
+                .p0_gauge_pa;
                 d.p0_gauge_pa = best.clamp(setting.lo, setting.hi);
                 designs.push(d);
             }
@@ -164,8 +169,13 @@ fn without_any_error_the_robust_optimum_is_the_nominal_optimum() {
         gauge_error_pa: 0.0,
         ..Uncertainty::default()
     };
-    let nominal =
-        refine::refine_with(&refine::Nominal(&p), &set, &opts, &trainsweep::Quiet).unwrap();
+    let nominal = refine::refine_with(
+        &refine::Nominal(&p, refine::Ideal),
+        &set,
+        &opts,
+        &trainsweep::Quiet,
+    )
+    .unwrap();
     let robust = robust::robust_refine(&p, &set, zero, &opts, None, &trainsweep::Quiet).unwrap();
     let tn = nominal.groups[0].t_finish_s().unwrap();
     let tr = robust.groups[0].worst_t_finish_s().unwrap();
@@ -192,7 +202,12 @@ fn a_train_with_pinned_geometry_is_set_one_gauge_error_below_its_best_pressure()
             d
         })
         .find(|d| {
-            best_pressure(&trainsweep::refine::Nominal(&p), d, &sim).p0_gauge_pa
+            best_pressure(
+                &trainsweep::refine::Nominal(&p, trainsweep::refine::Ideal),
+                d,
+                &sim,
+            )
+            .p0_gauge_pa
                 > p.bounds.p0_gauge_pa.lo + 3.0 * e
         })
         .expect("a short enough stroke");
@@ -202,7 +217,11 @@ fn a_train_with_pinned_geometry_is_set_one_gauge_error_below_its_best_pressure()
             *p.bounds.get_mut(var) = trainsweep::model::Range::new(x, x);
         }
     }
-    let best = best_pressure(&trainsweep::refine::Nominal(&p), &d, &sim);
+    let best = best_pressure(
+        &trainsweep::refine::Nominal(&p, trainsweep::refine::Ideal),
+        &d,
+        &sim,
+    );
     assert!(
         best.p0_gauge_pa - 2.0 * e > p.bounds.p0_gauge_pa.lo,
         "{best:?}"
@@ -279,7 +298,7 @@ fn every_robust_optimum_holds_at_its_corners_and_in_every_monte_carlo_draw() {
     assert_eq!(robust_found, 2);
     // The nominal optimum of the same group is not robust: some draws break a rule.
     let nominal = refine::refine_with(
-        &refine::Nominal(&p),
+        &refine::Nominal(&p, refine::Ideal),
         &set,
         &light(2_000),
         &trainsweep::Quiet,

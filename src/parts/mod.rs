@@ -37,11 +37,12 @@ pub use catalogue::{Catalogue, Cylinder, Pinion, Rack, ToothSize, Tube};
 pub use list::{PartRow, PartsList};
 pub use robustness::{PressureWindow, Robustness, RobustnessOptions, Sensitivity, Setting};
 pub use search::{
-    realistic_search, search, search_groups, Candidate, IdealGap, Limit, RealisticTrain,
-    SearchOptions, SearchReport, SearchStats,
+    realistic_search, search, search_groups, Candidate, IdealGap, RealisticTrain, SearchOptions,
+    SearchReport, SearchStats,
 };
 
 use crate::model::{Derived, Design, Material, Params, Physical, Placement, Var};
+use crate::refine::Build;
 use crate::sim::{evaluate_derived, record_derived, Evaluation, SimOptions, Trajectory};
 
 pub use crate::model::PSI_PA;
@@ -270,5 +271,13 @@ impl Assembly {
             return Err(Reject::Length);
         }
         Ok(())
+    }
+}
+
+impl Build for Assembly {
+    /// [`Assembly::derived`] at the design's tank length and pressure (the rest of the design
+    /// is the assembly's own).
+    fn derived(&self, p: &Params, d: &Design) -> Derived {
+        Assembly::derived(self, p, d.tank_length_m, d.p0_gauge_pa)
     }
 }

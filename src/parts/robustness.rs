@@ -20,9 +20,11 @@
 
 use serde::Serialize;
 
-use super::search::{bisect_edge, Limit, RealisticTrain};
+use super::search::RealisticTrain;
 use super::{PSI_PA, RULE_MAX_GAUGE_PA};
 use crate::model::{Constraint, Params};
+use crate::refine::PressureLimit;
+use crate::solve::last_holding;
 use crate::view::table::fixed;
 use crate::view::Table;
 
@@ -57,14 +59,12 @@ impl Default for RobustnessOptions {
 /// The gauge pressures at which the train works.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PressureWindow {
-    /// Lowest working gauge pressure (Pa).
+    /// Lowest working gauge pressure (Pa): below it the train does not reach the finish.
     pub lo_pa: f64,
     /// Highest working gauge pressure (Pa).
     pub hi_pa: f64,
-    /// What fails below `lo_pa`.
-    pub lo_limit: Limit,
-    /// What fails above `hi_pa`.
-    pub hi_limit: Limit,
+    /// What fails above `hi_pa`: the pressure rule, wheel slip or the track end.
+    pub hi_limit: PressureLimit,
 }
 
 impl PressureWindow {
@@ -130,10 +130,9 @@ pub struct Robustness {
     pub sensitivity: Vec<Sensitivity>,
 }
 
-/// The last point from `ok` towards `bad` where the train still satisfies `holds` (the
-/// search's bisection).
+/// The last point from `ok` towards `bad` where the train still satisfies `holds`.
 fn edge(ok: f64, bad: f64, tol: f64, mut holds: impl FnMut(f64) -> bool) -> f64 {
-    bisect_edge(ok, (), bad, tol, |x| (holds(x), ())).0
+    last_holding(ok, (), bad, tol, |x| (holds(x), ())).0
 }
 
 fn kpa(p: f64) -> String {
@@ -182,24 +181,23 @@ impl RealisticTrain {
         });
 
         // Upper edge: the rule, the slip limit, the track end.
-        let (mut hi, mut hi_limit) = (opts.max_gauge_pa, Limit::PressureRule);
+        let (mut hi, mut hi_limit) = (opts.max_gauge_pa, PressureLimit::PressureRule);
         if d.p0_gauge_max_pa < hi {
             hi = d.p0_gauge_max_pa;
-            hi_limit = Limit::WheelSlip;
+            hi_limit = PressureLimit::WheelSlip;
         }
         hi = hi.max(p_op);
         if !works(hi, Constraint::WheelSlip) {
             hi = edge(p_op, hi, tol, |x| works(x, Constraint::WheelSlip));
-            hi_limit = Limit::WheelSlip;
+            hi_limit = PressureLimit::WheelSlip;
         }
         if !works(hi, Constraint::TrackEnd) {
             hi = edge(p_op, hi, tol, |x| works(x, Constraint::TrackEnd));
-            hi_limit = Limit::TrackEnd;
+            hi_limit = PressureLimit::TrackEnd;
         }
         PressureWindow {
             lo_pa: lo,
             hi_pa: hi,
-            lo_limit: Limit::Finish,
             hi_limit,
         }
     }
@@ -292,8 +290,8 @@ fn statement(p: &Params, window: &PressureWindow, setting: &Setting, err: f64) -
         kpa(hi),
         psi(hi),
         match window.hi_limit {
-            Limit::WheelSlip => "the wheels slip",
-            Limit::TrackEnd => "it runs off the end of the track",
+            PressureLimit::WheelSlip => "the wheels slip",
+            PressureLimit::TrackEnd => "it runs off the end of the track",
             _ => "the 30 psig rule is broken",
         }
     );
@@ -351,7 +349,7 @@ impl Robustness {
             .right_align(1)
             .right_align(2);
         for (what, pa, limit) in [
-            ("window low", w.lo_pa, w.lo_limit.describe()),
+            ("window low", w.lo_pa, "reaches the finish line"),
             ("window high", w.hi_pa, w.hi_limit.describe()),
         ] {
             t.row([

@@ -11,11 +11,14 @@
 //! 2. **Prune** by closed forms before any simulation ([`Assembly::check_geometry`]): part
 //!    sizes inside Table 2, width, height and length with the shortest tank, gear.
 //! 3. **Best pressure for a given length, exactly.** t_finish falls as P0 rises, so the best
-//!    P0 is the largest admissible one: `min(Table 2 upper bound, 30 psig, slip limit)` (the
-//!    slip limit in closed form, P0_gauge,max of the spec, checked with the kernel), lowered
-//!    to the root of `x_stop(P0) = 12.5 m` (Illinois regula falsi on the kernel, kept on the
-//!    side that stops on the track) when the train would otherwise run off the end. If the
-//!    train does not reach the finish at that pressure, this length is infeasible.
+//!    P0 is the largest admissible one: refine's pressure search
+//!    ([`largest_admissible_pressure`]) on the train built from the parts ([`Assembly`] is a
+//!    [`Build`](crate::refine::Build)), in Table 2's range capped at 30 psig: the slip limit
+//!    in closed form, checked with the kernel, lowered to the root of `x_stop(P0) = 12.5 m`
+//!    (Brent, kept on the side that stops on the track) when the train would otherwise run
+//!    off the end. Under the robust objective the same search runs on refine's
+//!    [`RobustModel`] of the built train, whose pressure is the gauge setting. If the train
+//!    does not reach the finish at that pressure, this length is infeasible.
 //! 4. **Length.** A scan of `length_points` lengths over the admissible range (with the RK4
 //!    step times `scan_dt_factor` and the root to `scan_pressure_tol_pa`), then a golden
 //!    section search in the bracket around the best scan point, to `length_tol_m`, at the
@@ -27,8 +30,8 @@
 //!    batch kernel's bits, so the reported numbers are the search's) and compare it with the
 //!    ideal optimum, if given.
 //!
-//! Each combination's scan and polish is a lockstep task ([`crate::sim::lockstep`]): its trains
-//! go to the batch kernel with the other combinations'. Results are reduced in catalogue
+//! Each combination's scan and polish is a lockstep task ([`lockstep_built`]): its trains go
+//! to the batch kernel with the other combinations'. Results are reduced in catalogue
 //! order, so the answer does not depend on the number of threads.
 
 use std::collections::BTreeMap;
@@ -38,52 +41,14 @@ use serde::Serialize;
 
 use super::{Assembly, Catalogue, Cylinder, Parts, Reject, Tube, RULE_MAX_GAUGE_PA};
 use crate::error::{Error, Result};
-use crate::model::{Constraint, Derived, Design, Material, Params, Placement};
+use crate::model::{Constraint, Design, Material, Params, Placement};
 use crate::observe::{Observer, Quiet};
-use crate::robust::{Corner, Uncertainty};
-use crate::sim::batch::{blank, evaluate_many_derived};
-use crate::sim::lockstep::{side_by_side_par, Asker};
+use crate::refine::fiber::{lockstep_built, Queue};
+use crate::refine::pressure::largest_admissible_pressure;
+use crate::refine::{Model, Nominal, PressureLimit};
+use crate::robust::{Corner, RobustModel, Uncertainty};
 use crate::sim::{evaluate, Evaluation, SimOptions, Status};
-
-/// What set the train's pressure (or an edge of its pressure window).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Limit {
-    /// Table 2's pressure range.
-    TableBound,
-    /// The 30 psig competition rule.
-    PressureRule,
-    /// The wheels would slip above it.
-    WheelSlip,
-    /// The train would run off the end of the track above it.
-    TrackEnd,
-    /// The train would not reach the finish line below it.
-    Finish,
-}
-
-impl Limit {
-    /// The name used in reports and JSON.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Limit::TableBound => "table_bound",
-            Limit::PressureRule => "pressure_rule",
-            Limit::WheelSlip => "wheel_slip",
-            Limit::TrackEnd => "track_end",
-            Limit::Finish => "finish",
-        }
-    }
-
-    /// A short description for reports.
-    pub const fn describe(self) -> &'static str {
-        match self {
-            Limit::TableBound => "Table 2 pressure range",
-            Limit::PressureRule => "30 psig rule",
-            Limit::WheelSlip => "wheel slip",
-            Limit::TrackEnd => "stops before the track ends",
-            Limit::Finish => "reaches the finish line",
-        }
-    }
-}
+use crate::solve::golden;
 
 /// Settings of the search.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -213,7 +178,7 @@ struct Point {
     tank_length_m: f64,
     p0_gauge_pa: f64,
     t_finish_s: f64,
-    limit: Limit,
+    limit: PressureLimit,
 }
 
 /// Why no pressure works at a given length.
@@ -241,372 +206,90 @@ impl Fail {
 }
 
 /// What one stage of the search (the scan or the polish) evaluates with: its step and
-/// root tolerance, and the models.
-#[derive(Clone, Copy)]
-struct Setting<'a> {
+/// root tolerance, and the objective's model.
+struct Stage<'a> {
+    /// The parameters with the pressure range capped at the pressure rule.
     p: &'a Params,
+    /// Whether the pressure rule lies below Table 2's upper bound (and so caps the range).
+    rule_caps: bool,
     opts: &'a SearchOptions,
     sim: SimOptions,
     pressure_tol_pa: f64,
-    /// The nominal parameters and the robust corners' ([`Models`]).
-    models: &'a Models,
+    /// The robust objective's model, when there is one.
+    robust: Option<&'a RobustModel>,
     /// Asked between kernel batches whether to stop.
     obs: &'a dyn Observer,
 }
 
-impl Setting<'_> {
-    /// `f` on every item side by side ([`side_by_side_par`]), each as a lockstep task with its
+impl Stage<'_> {
+    /// `f` on every item side by side ([`lockstep_built`]), each as a lockstep task with its
     /// own [`Ctx`]: the same results as one at a time.
     fn lockstep<T: Sync, R: Send>(
         &self,
         items: &[T],
         f: impl Fn(&Ctx<'_>, &T) -> R + Sync,
     ) -> Result<Vec<R>> {
-        side_by_side_par(
-            items,
-            self.obs,
-            |qs| answer(self.models, &self.sim, qs),
-            |kernel, item| {
-                let ctx = Ctx {
-                    p: self.p,
-                    opts: self.opts,
-                    pressure_tol_pa: self.pressure_tol_pa,
-                    models: self.models,
-                    kernel,
-                };
-                f(&ctx, item)
-            },
-        )
+        lockstep_built(&self.sim, items, self.obs, |queue, item| {
+            f(&Ctx { stage: self, queue }, item)
+        })
     }
 }
 
-/// One combination's view of its stage: the [`Setting`]'s values and its task's scheduler.
+/// One combination's view of its stage: the [`Stage`] and its task's queue to the kernel.
 struct Ctx<'a> {
-    p: &'a Params,
-    opts: &'a SearchOptions,
-    pressure_tol_pa: f64,
-    models: &'a Models,
-    kernel: &'a Asker<'a, Query, Evaluation>,
-}
-
-/// The parameters a search evaluates with: nominal, then the slow, far and slip corners of the
-/// robust objective (copies of the nominal ones without it).
-type Models = [Params; 4];
-const NOMINAL: usize = 0;
-const SLOW: usize = 1;
-const FAR: usize = 2;
-const SLIP: usize = 3;
-
-/// The models of a search.
-fn models(p: &Params, opts: &SearchOptions) -> Models {
-    let corner = |c: Corner| {
-        opts.uncertainty
-            .map_or_else(|| p.clone(), |u| u.corner_params(p, c))
-    };
-    [
-        p.clone(),
-        corner(Corner::Slow),
-        corner(Corner::Far),
-        corner(Corner::Slip),
-    ]
-}
-
-/// One train a lockstep task asks the kernel for: the index of its model in [`Models`], the
-/// design and its derived quantities from the real parts.
-struct Query {
-    model: usize,
-    design: Design,
-    derived: Derived,
-}
-
-/// Evaluates a batch of queries with the batch kernel, one call per model.
-fn answer(models: &Models, sim: &SimOptions, qs: &[Query]) -> Vec<Evaluation> {
-    let mut out = vec![blank(); qs.len()];
-    for (m, params) in models.iter().enumerate() {
-        let mine: Vec<usize> = (0..qs.len()).filter(|&i| qs[i].model == m).collect();
-        if mine.is_empty() {
-            continue;
-        }
-        let designs: Vec<Design> = mine.iter().map(|&i| qs[i].design).collect();
-        let derived: Vec<Derived> = mine.iter().map(|&i| qs[i].derived).collect();
-        let mut got = vec![blank(); mine.len()];
-        evaluate_many_derived(params, &designs, &derived, sim, &mut got);
-        for (&i, e) in mine.iter().zip(got) {
-            out[i] = e;
-        }
-    }
-    out
+    stage: &'a Stage<'a>,
+    queue: &'a Queue<'a>,
 }
 
 impl Ctx<'_> {
-    /// Train `a` with model `m` of [`Models`] at length `lt` and pressure `p0`.
-    fn run(&self, m: usize, a: &Assembly, lt: f64, p0: f64, runs: &mut u64) -> Evaluation {
-        *runs += 1;
-        self.kernel.ask(Query {
-            model: m,
-            design: a.design(lt, p0),
-            derived: a.derived(&self.models[m], lt, p0),
-        })
-    }
-
-    fn eval(&self, a: &Assembly, lt: f64, p0: f64, runs: &mut u64) -> Evaluation {
-        self.run(NOMINAL, a, lt, p0, runs)
-    }
-
-    /// The best pressure at length `lt` under the search's objective.
+    /// The best pressure of train `a` at length `lt` under the search's objective: refine's
+    /// pressure search ([`largest_admissible_pressure`]) on the nominal or the robust model
+    /// of the train built from the parts.
     fn best_pressure(&self, a: &Assembly, lt: f64, runs: &mut u64) -> Result<Point, Fail> {
-        match &self.opts.uncertainty {
-            None => self.nominal_best_pressure(a, lt, runs),
-            Some(u) => self.robust_best_pressure(a, lt, u, runs),
+        let build = self.queue.build(a);
+        match self.stage.robust {
+            None => self.point(&Nominal(self.stage.p, build), a, lt, runs),
+            Some(r) => self.point(&r.built(build), a, lt, runs),
         }
     }
 
-    /// The largest robust gauge setting at length `lt` and its worst-case finish time: the
-    /// band top is the largest pressure that neither slips at the slip corner nor runs off at
-    /// the far corner (under Table 2's top and the pressure rule), the band bottom (top - 2 E)
-    /// must stay inside Table 2 and reach the finish at the slow corner.
-    fn robust_best_pressure(
-        &self,
-        a: &Assembly,
-        lt: f64,
-        u: &Uncertainty,
-        runs: &mut u64,
-    ) -> Result<Point, Fail> {
-        let run = |m: usize, p0: f64, runs: &mut u64| self.run(m, a, lt, p0, runs);
-        let far_is_slip = self.models[FAR] == self.models[SLIP];
-        let range = self.p.bounds.p0_gauge_pa;
-        let two_e = 2.0 * u.gauge_error_pa;
-        let floor = range.lo + two_e;
-        let (mut cap, mut limit) = if self.opts.max_gauge_pa < range.hi {
-            (self.opts.max_gauge_pa, Limit::PressureRule)
-        } else {
-            (range.hi, Limit::TableBound)
-        };
-        let p_slip = a.derived(&self.models[SLIP], lt, range.lo).p0_gauge_max_pa;
-        if p_slip < cap {
-            cap = p_slip;
-            limit = Limit::WheelSlip;
-        }
-        if !(cap >= floor) {
+    /// The largest admissible pressure (the setting, under the robust model) of `a` at length
+    /// `lt` and its finish time (the worst case, under the robust model).
+    fn point(&self, m: &impl Model, a: &Assembly, lt: f64, runs: &mut u64) -> Result<Point, Fail> {
+        let s = self.stage;
+        let mut d = a.design(lt, 0.0);
+        let range = m.params().bounds.p0_gauge_pa;
+        let p_slip = m.slip_limit(&d);
+        if p_slip < range.lo {
+            // The closed form is the traction at the start itself, so the kernel would say
+            // the same: most combinations of a light tube end here, without a run.
             return Err(Fail::SlipsAtLowestPressure);
         }
-        let slips = |e: &Evaluation| e.violations.contains(Constraint::WheelSlip);
-        let mut e_slip = run(SLIP, cap, runs);
-        if slips(&e_slip) {
-            let lo = run(SLIP, floor, runs);
-            if slips(&lo) {
-                return Err(Fail::SlipsAtLowestPressure);
+        let ch = largest_admissible_pressure(range, p_slip, s.pressure_tol_pa, |p0| {
+            d.p0_gauge_pa = p0;
+            m.evaluate(&d, &s.sim)
+        });
+        *runs += u64::from(ch.evals * m.runs_per_eval());
+        let limit = match ch.limit {
+            PressureLimit::Inadmissible(Constraint::WheelSlip) => {
+                return Err(Fail::SlipsAtLowestPressure)
             }
-            let (pp, ee) = bisect_edge(floor, lo, cap, self.pressure_tol_pa, |x| {
-                let e = run(SLIP, x, runs);
-                (!slips(&e), e)
-            });
-            (cap, e_slip, limit) = (pp, ee, Limit::WheelSlip);
-        }
-        let target = self.p.track_end_m;
-        let mut e_far = if far_is_slip {
-            e_slip
-        } else {
-            run(FAR, cap, runs)
+            PressureLimit::Inadmissible(_) => return Err(Fail::OvershootsAtLowestPressure),
+            PressureLimit::UpperBound if s.rule_caps => PressureLimit::PressureRule,
+            limit => limit,
         };
-        if e_far.outcome.x_stop_m > target {
-            let lo = run(FAR, floor, runs);
-            if lo.outcome.x_stop_m > target {
-                return Err(Fail::OvershootsAtLowestPressure);
-            }
-            let (pp, ee) = illinois(
-                (floor, lo.outcome.x_stop_m - target, lo),
-                (cap, e_far.outcome.x_stop_m - target),
-                self.pressure_tol_pa,
-                |x| {
-                    let e = run(FAR, x, runs);
-                    (e.outcome.x_stop_m - target, e)
-                },
-            );
-            (cap, e_far, limit) = (pp, ee, Limit::TrackEnd);
-        }
-        let e_slow = run(SLOW, cap - two_e, runs);
-        if e_slow.outcome.status != Status::Ok || e_slow.outcome.x_stop_m < self.p.finish_line_m {
+        let e = &ch.eval;
+        if e.outcome.status != Status::Ok || e.outcome.x_stop_m < s.p.finish_line_m {
             return Err(Fail::NoFinish);
-        }
-        let ok = |e: &Evaluation| e.violations.is_empty();
-        let e_slip = if far_is_slip {
-            e_far
-        } else {
-            run(SLIP, cap, runs)
-        };
-        match (
-            ok(&e_slow) && ok(&e_far) && ok(&e_slip),
-            e_slow.outcome.t_finish_s,
-        ) {
-            (true, Some(t)) => Ok(Point {
-                tank_length_m: lt,
-                p0_gauge_pa: cap - u.gauge_error_pa,
-                t_finish_s: t,
-                limit,
-            }),
-            _ => Err(Fail::Other),
-        }
-    }
-
-    /// The largest admissible pressure at length `lt`, and the finish time there.
-    fn nominal_best_pressure(&self, a: &Assembly, lt: f64, runs: &mut u64) -> Result<Point, Fail> {
-        let range = self.p.bounds.p0_gauge_pa;
-        let (mut cap, mut limit) = if self.opts.max_gauge_pa < range.hi {
-            (self.opts.max_gauge_pa, Limit::PressureRule)
-        } else {
-            (range.hi, Limit::TableBound)
-        };
-        let slip = a.derived(self.p, lt, range.lo).p0_gauge_max_pa;
-        if slip < cap {
-            cap = slip;
-            limit = Limit::WheelSlip;
-        }
-        if !(cap >= range.lo) {
-            return Err(Fail::SlipsAtLowestPressure);
-        }
-        let mut e = self.eval(a, lt, cap, runs);
-        if e.violations.contains(Constraint::WheelSlip) {
-            // Rounding at the closed-form edge (or a traction peak after the start): the
-            // largest pressure the kernel says does not slip.
-            let ok = |e: &Evaluation| !e.violations.contains(Constraint::WheelSlip);
-            let lo = self.eval(a, lt, range.lo, runs);
-            if !ok(&lo) {
-                return Err(Fail::SlipsAtLowestPressure);
-            }
-            let (pp, ee) = bisect_edge(range.lo, lo, cap, self.pressure_tol_pa, |x| {
-                let e = self.eval(a, lt, x, runs);
-                (ok(&e), e)
-            });
-            cap = pp;
-            e = ee;
-            limit = Limit::WheelSlip;
-        }
-        if e.outcome.status != Status::Ok || e.outcome.x_stop_m < self.p.finish_line_m {
-            return Err(Fail::NoFinish);
-        }
-        let mut p0 = cap;
-        if e.outcome.x_stop_m > self.p.track_end_m {
-            let lo = self.eval(a, lt, range.lo, runs);
-            if lo.outcome.x_stop_m > self.p.track_end_m {
-                return Err(Fail::OvershootsAtLowestPressure);
-            }
-            let target = self.p.track_end_m;
-            let (pp, ee) = illinois(
-                (range.lo, lo.outcome.x_stop_m - target, lo),
-                (cap, e.outcome.x_stop_m - target),
-                self.pressure_tol_pa,
-                |x| {
-                    let e = self.eval(a, lt, x, runs);
-                    (e.outcome.x_stop_m - target, e)
-                },
-            );
-            p0 = pp;
-            e = ee;
-            limit = Limit::TrackEnd;
         }
         match (e.feasible(), e.outcome.t_finish_s) {
             (true, Some(t)) => Ok(Point {
                 tank_length_m: lt,
-                p0_gauge_pa: p0,
+                p0_gauge_pa: ch.p0_gauge_pa,
                 t_finish_s: t,
                 limit,
             }),
             _ => Err(Fail::Other),
-        }
-    }
-}
-
-/// Bisection between `ok`, where `pred` holds (its evaluation `e_ok`), and `bad`, where it
-/// fails, on either side: moves them together until they are `tol` apart and returns the last
-/// point that holds and its evaluation (the largest `x` that holds when `ok < bad`).
-pub(crate) fn bisect_edge<E>(
-    mut ok: f64,
-    mut e_ok: E,
-    mut bad: f64,
-    tol: f64,
-    mut pred: impl FnMut(f64) -> (bool, E),
-) -> (f64, E) {
-    for _ in 0..200 {
-        if (ok - bad).abs() <= tol {
-            break;
-        }
-        let mid = 0.5 * (ok + bad);
-        let (holds, e) = pred(mid);
-        if holds {
-            ok = mid;
-            e_ok = e;
-        } else {
-            bad = mid;
-        }
-    }
-    (ok, e_ok)
-}
-
-/// Root of an increasing `g` on `[a, b]` with `g(a) <= 0 < g(b)` by the Illinois variant of
-/// regula falsi, returning the last point with `g <= 0` (and its evaluation): the largest
-/// pressure that still stops on the track, to `tol`.
-pub(crate) fn illinois<E>(
-    a: (f64, f64, E),
-    b: (f64, f64),
-    tol: f64,
-    mut g: impl FnMut(f64) -> (f64, E),
-) -> (f64, E) {
-    let (mut xa, mut ga, mut ea) = a;
-    let (mut xb, mut gb) = b;
-    let mut side = 0i8;
-    for _ in 0..100 {
-        if xb - xa <= tol || ga == 0.0 {
-            break;
-        }
-        let mut x = xb - gb * (xb - xa) / (gb - ga);
-        // Keep the step strictly inside the bracket (and away from its ends).
-        let margin = 0.25 * tol;
-        if !(x > xa + margin && x < xb - margin) {
-            x = 0.5 * (xa + xb);
-        }
-        let (gx, ex) = g(x);
-        if gx <= 0.0 {
-            xa = x;
-            ga = gx;
-            ea = ex;
-            if side == -1 {
-                gb *= 0.5;
-            }
-            side = -1;
-        } else {
-            xb = x;
-            gb = gx;
-            if side == 1 {
-                ga *= 0.5;
-            }
-            side = 1;
-        }
-    }
-    (xa, ea)
-}
-
-/// Golden-section minimisation of `f` on `[a, b]` to `tol` (the caller records the best point).
-fn golden(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, tol: f64) {
-    let r = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut a, mut b) = (a, b);
-    let mut c = b - r * (b - a);
-    let mut d = a + r * (b - a);
-    let mut fc = f(c);
-    let mut fd = f(d);
-    while b - a > tol {
-        if fc <= fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - r * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + r * (b - a);
-            fd = f(d);
         }
     }
 }
@@ -645,14 +328,18 @@ fn better(a: &Point, b: &Point) -> bool {
 
 fn scan(ctx: &Ctx<'_>, a: &Assembly) -> ScanResult {
     let mut runs = 0;
-    let Some((lo, hi)) = a.tank_length_range(ctx.p) else {
+    let Some((lo, hi)) = a.tank_length_range(ctx.stage.p) else {
         return ScanResult {
             best: None,
             fail: Some(Fail::Other),
             runs,
         };
     };
-    let n = if hi > lo { ctx.opts.length_points } else { 1 };
+    let n = if hi > lo {
+        ctx.stage.opts.length_points
+    } else {
+        1
+    };
     let mut best: Option<Point> = None;
     let mut fail = None;
     for (i, lt) in linspace(lo, hi, n).enumerate() {
@@ -676,11 +363,11 @@ fn scan(ctx: &Ctx<'_>, a: &Assembly) -> ScanResult {
 /// the polish's step and tolerance (the scan's own numbers are not kept).
 fn polish(ctx: &Ctx<'_>, a: &Assembly, start: Point) -> (Option<Point>, u64) {
     let mut runs = 0;
-    let Some((lo, hi)) = a.tank_length_range(ctx.p) else {
+    let Some((lo, hi)) = a.tank_length_range(ctx.stage.p) else {
         return (None, runs);
     };
     let mut best = ctx.best_pressure(a, start.tank_length_m, &mut runs).ok();
-    let n = ctx.opts.length_points;
+    let n = ctx.stage.opts.length_points;
     if hi <= lo || n < 2 {
         return (best, runs);
     }
@@ -699,7 +386,7 @@ fn polish(ctx: &Ctx<'_>, a: &Assembly, start: Point) -> (Option<Point>, u64) {
         },
         a_lo,
         a_hi,
-        ctx.opts.length_tol_m,
+        ctx.stage.opts.length_tol_m,
     );
     (best, runs)
 }
@@ -713,7 +400,7 @@ pub struct Candidate {
     pub tank_length_m: f64,
     pub p0_gauge_pa: f64,
     pub t_finish_s: f64,
-    pub limit: Limit,
+    pub limit: PressureLimit,
 }
 
 /// The realistic train's finish time against the ideal optimum's.
@@ -745,7 +432,7 @@ pub struct RealisticTrain {
     /// Gauge pressure set at the pump (Pa): the largest admissible one.
     pub p0_gauge_pa: f64,
     /// What sets that pressure.
-    pub pressure_limit: Limit,
+    pub pressure_limit: PressureLimit,
     /// The re-simulated run at (tank_length_m, p0_gauge_pa), nominal coefficients.
     pub evaluation: Evaluation,
     /// Under the robust objective: the run at the slow corner of the box (the lowest true
@@ -955,8 +642,17 @@ pub fn search(
     opts.validate()?;
     opts.sim.check(p, "search option sim.dt_s")?;
     let start = Instant::now();
+    let mut capped = p.clone();
+    let range = &mut capped.bounds.p0_gauge_pa;
+    range.hi = range.hi.min(opts.max_gauge_pa);
+    let robust = match opts.uncertainty {
+        Some(u) => Some(RobustModel::new(&capped, u)?),
+        None => None,
+    };
     let s = Search {
         p,
+        capped,
+        robust,
         catalogue,
         material,
         placement,
@@ -1022,6 +718,10 @@ pub fn search_groups(
 /// The inputs every stage of one [`search()`] reads.
 struct Search<'a> {
     p: &'a Params,
+    /// `p` with the pressure range capped at the pressure rule: what the stages search in.
+    capped: Params,
+    /// The robust objective's model (over `capped`), when there is one.
+    robust: Option<RobustModel>,
     catalogue: &'a Catalogue,
     material: Material,
     placement: Placement,
@@ -1030,6 +730,19 @@ struct Search<'a> {
 }
 
 impl Search<'_> {
+    /// The scan's or the polish's [`Stage`]: its kernel options and root tolerance.
+    fn stage(&self, sim: SimOptions, pressure_tol_pa: f64) -> Stage<'_> {
+        Stage {
+            p: &self.capped,
+            rule_caps: self.opts.max_gauge_pa < self.p.bounds.p0_gauge_pa.hi,
+            opts: self.opts,
+            sim,
+            pressure_tol_pa,
+            robust: self.robust.as_ref(),
+            obs: self.obs,
+        }
+    }
+
     /// The catalogue's tubes of the material (indices), after checking that every kind of part
     /// is there.
     fn tubes(&self) -> Result<Vec<usize>> {
@@ -1141,16 +854,8 @@ impl Search<'_> {
             dt_s: opts.sim.dt_s * opts.scan_dt_factor,
             ..opts.sim
         };
-        let models = models(self.p, opts);
-        let setting = Setting {
-            p: self.p,
-            opts,
-            sim,
-            pressure_tol_pa: opts.scan_pressure_tol_pa,
-            models: &models,
-            obs: self.obs,
-        };
-        let scans: Vec<ScanResult> = setting.lockstep(combos, |ctx, c| scan(ctx, &c.assembly))?;
+        let stage = self.stage(sim, opts.scan_pressure_tol_pa);
+        let scans: Vec<ScanResult> = stage.lockstep(combos, |ctx, c| scan(ctx, &c.assembly))?;
         stats.kernel_runs += scans.iter().map(|s| s.runs).sum::<u64>();
         for s in &scans {
             match (&s.best, s.fail) {
@@ -1194,17 +899,9 @@ impl Search<'_> {
             None => Vec::new(),
         };
         stats.polished = polish_set.len();
-        let models = models(self.p, opts);
-        let setting = Setting {
-            p: self.p,
-            opts,
-            sim: opts.sim,
-            pressure_tol_pa: opts.pressure_tol_pa,
-            models: &models,
-            obs: self.obs,
-        };
+        let stage = self.stage(opts.sim, opts.pressure_tol_pa);
         let polished: Vec<(usize, Option<Point>, u64)> =
-            setting.lockstep(&polish_set, |ctx, &i| {
+            stage.lockstep(&polish_set, |ctx, &i| {
                 let start = scans[i].best.expect("feasible");
                 let (pt, runs) = polish(ctx, &combos[i].assembly, start);
                 (i, pt, runs)
@@ -1329,44 +1026,4 @@ pub fn realistic_search(
     opts: &SearchOptions,
 ) -> Result<RealisticTrain> {
     search(p, catalogue, material, placement, ideal, opts, &Quiet)?.into_best()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn illinois_keeps_the_side_where_the_function_is_not_positive() {
-        let (x, e) = illinois((0.0, -2.0, 0.0), (4.0, 2.0), 1e-9, |x| {
-            let g = x * x - 4.0;
-            (g, g)
-        });
-        assert!(x <= 2.0 && 2.0 - x < 1e-8 && e <= 0.0, "{x} {e}");
-    }
-
-    #[test]
-    fn bisection_finds_the_last_point_that_passes_from_either_side() {
-        let (x, _) = bisect_edge(0.0, (), 10.0, 1e-9, |x| (x <= 3.5, ()));
-        assert!((x - 3.5).abs() < 1e-8 && x <= 3.5);
-        let (x, _) = bisect_edge(10.0, (), 0.0, 1e-9, |x| (x >= 3.5, ()));
-        assert!((x - 3.5).abs() < 1e-8 && x >= 3.5);
-    }
-
-    #[test]
-    fn golden_section_finds_the_minimum_of_a_parabola() {
-        let mut best = (f64::INFINITY, 0.0);
-        golden(
-            |x| {
-                let f = (x - 0.27).powi(2);
-                if f < best.0 {
-                    best = (f, x);
-                }
-                f
-            },
-            0.2,
-            0.3,
-            1e-7,
-        );
-        assert!((best.1 - 0.27).abs() < 1e-6);
-    }
 }

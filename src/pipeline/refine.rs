@@ -12,7 +12,7 @@ use super::simulate::write_design;
 use crate::error::{Error, Result};
 use crate::model::Params;
 use crate::observe::Observer;
-use crate::refine::{self, output, CandidateSet, Nominal, RefineOptions, RefineReport};
+use crate::refine::{self, output, CandidateSet, Ideal, Nominal, RefineOptions, RefineReport};
 use crate::sim::record;
 use crate::{io, report};
 
@@ -126,7 +126,7 @@ pub fn refine(config: &RefineConfig, obs: &dyn Observer) -> Result<RefineResult>
     let candidates = read_candidates(&pool, &data, config.top, obs)?;
     let report = pool.install(|| match config.handout {
         true => refine::refine(&data.params, &candidates, &options, obs),
-        false => refine::refine_with(&Nominal(&data.params), &candidates, &options, obs),
+        false => refine::refine_with(&Nominal(&data.params, Ideal), &candidates, &options, obs),
     })?;
     obs.say(&format!(
         "{} kernel evaluations, {} in local checks",

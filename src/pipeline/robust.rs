@@ -19,7 +19,7 @@ use crate::error::{Error, Result};
 use crate::model::{Design, Material, Params, Placement};
 use crate::observe::Observer;
 use crate::parts::{Catalogue, RealisticTrain, SearchOptions, SearchReport};
-use crate::refine::{self, CandidateSet, Nominal, RefineOptions, RefineReport};
+use crate::refine::{self, CandidateSet, Ideal, Nominal, RefineOptions, RefineReport};
 use crate::robust::montecarlo::DEFAULT_DRAWS;
 use crate::robust::{self, output, RobustModel, Study, StudyOptions, Uncertainty, PSI_PA};
 use crate::sim::{record, SimOptions};
@@ -239,7 +239,7 @@ pub fn robust(config: &RobustConfig, obs: &dyn Observer) -> Result<RobustResult>
     let pool = config.threads.pool()?;
     let set = super::refine::read_candidates(&pool, &data, config.top, obs)?;
     let nominal =
-        pool.install(|| refine::refine_with(&Nominal(&data.params), &set, &options, obs))?;
+        pool.install(|| refine::refine_with(&Nominal(&data.params, Ideal), &set, &options, obs))?;
     obs.say(&format!(
         "nominal optima refined (winner {})",
         nominal

@@ -148,7 +148,7 @@ fn sample(center: &Design, b: &[(f64, f64); 6], i: usize, seed: u64) -> Design {
 /// ```
 /// use trainsweep::{evaluate, Design, Params, SimOptions};
 /// use trainsweep::refine::check::{local_check, CheckOptions};
-/// use trainsweep::{refine::Nominal, Quiet};
+/// use trainsweep::{refine::{Ideal, Nominal}, Quiet};
 /// let p = Params::default();
 /// let opts = SimOptions::default();
 /// let mut d = Design::TABLE4;
@@ -156,7 +156,7 @@ fn sample(center: &Design, b: &[(f64, f64); 6], i: usize, seed: u64) -> Design {
 /// let e = evaluate(&p, &d, &opts);
 /// assert!(e.feasible());
 /// let check = CheckOptions { samples: 2000, ..Default::default() };
-/// let c = local_check(&Nominal(&p), &e, &opts, &check, &Quiet).unwrap();
+/// let c = local_check(&Nominal(&p, Ideal), &e, &opts, &check, &Quiet).unwrap();
 /// // a pressure 1 % of its range higher is still feasible and faster: not an optimum
 /// assert!(!c.passed && c.gain_s > 1e-3);
 /// ```
@@ -190,14 +190,14 @@ pub fn local_check(
 /// ```
 /// use trainsweep::{evaluate, Design, Params, SimOptions};
 /// use trainsweep::refine::check::{reduced_check, CheckOptions};
-/// use trainsweep::{refine::Nominal, Quiet};
+/// use trainsweep::{refine::{Ideal, Nominal}, Quiet};
 /// let p = Params::default();
 /// let opts = SimOptions::default();
 /// let mut d = Design::TABLE4;
 /// (d.tank_radius_m, d.gear_radius_m, d.p0_gauge_pa) = (0.095, 0.003, 72_000.0);
 /// let e = evaluate(&p, &d, &opts);
 /// let check = CheckOptions { reduced_samples: 200, ..Default::default() };
-/// let c = reduced_check(&Nominal(&p), &e, &opts, &check, &Quiet).unwrap();
+/// let c = reduced_check(&Nominal(&p, Ideal), &e, &opts, &check, &Quiet).unwrap();
 /// assert!(!c.passed && c.feasible > 100);
 /// ```
 pub fn reduced_check(

@@ -6,30 +6,36 @@
 //! [`SimOptions`] suspends the task until the batch is evaluated. Results are exactly those
 //! of running each task alone (the lockstep module says why).
 //!
+//! When the tasks' trains differ in how they are built (each part combination of the parts
+//! search is its own [`Build`]), the batching sits one level lower: [`lockstep_built`] gives
+//! each task a [`Queue`], whose [`Queued`] builds ask for single runs (parameters, design,
+//! derived quantities), and a batch is evaluated with one kernel call per distinct parameter
+//! set (the nominal model and the corners of a robust one).
+//!
 //! ```
 //! use trainsweep::refine::fiber::lockstep;
-//! use trainsweep::refine::{best_pressure, Nominal};
+//! use trainsweep::refine::{best_pressure, Ideal, Nominal};
 //! use trainsweep::{Design, Params, SimOptions};
 //! let (p, sim) = (Params::default(), SimOptions::default());
 //! let d = |s: f64| Design { stroke_m: s, tank_radius_m: 0.095, gear_radius_m: 0.003, ..Design::TABLE4 };
 //! let strokes = [0.2, 0.25, 0.3];
-//! let side_by_side = lockstep(&Nominal(&p), &sim, &strokes, &trainsweep::Quiet, |m, &s| {
+//! let side_by_side = lockstep(&Nominal(&p, Ideal), &sim, &strokes, &trainsweep::Quiet, |m, &s| {
 //!     best_pressure(m, &d(s), &sim)
 //! })
 //! .unwrap();
 //! for (ch, &s) in side_by_side.iter().zip(&strokes) {
-//!     assert_eq!(*ch, best_pressure(&Nominal(&p), &d(s), &sim)); // the same bits
+//!     assert_eq!(*ch, best_pressure(&Nominal(&p, Ideal), &d(s), &sim)); // the same bits
 //! }
 //! ```
 
 use crate::error::Result;
-use crate::model::{Design, Params};
+use crate::model::{Derived, Design, Params};
 use crate::observe::Observer;
-use crate::sim::batch::blank;
+use crate::sim::batch::{blank, evaluate_many_derived};
 use crate::sim::lockstep::{side_by_side, side_by_side_par, Asker};
 use crate::sim::{Evaluation, SimOptions};
 
-use super::model::Model;
+use super::model::{Build, Model};
 
 /// The model a lockstep task sees (see the module docs).
 pub struct Fiber<'a, M: ?Sized> {
@@ -120,18 +126,135 @@ where
     )
 }
 
+/// One run a [`Queued`] build asks for.
+pub struct Run {
+    params: Params,
+    design: Design,
+    derived: Derived,
+}
+
+/// What a task of [`lockstep_built`] asks the kernel through.
+pub struct Queue<'a> {
+    kernel: &'a Asker<'a, Run, Evaluation>,
+    sim: SimOptions,
+}
+
+impl<'a> Queue<'a> {
+    /// Trains made by `build` whose runs at the scheduler's options wait for the batch.
+    pub fn build<B: Build>(&self, build: B) -> Queued<'a, B> {
+        Queued {
+            build,
+            kernel: self.kernel,
+            sim: self.sim,
+        }
+    }
+}
+
+/// A [`Build`] inside a lockstep task (see the module docs).
+pub struct Queued<'a, B> {
+    build: B,
+    kernel: &'a Asker<'a, Run, Evaluation>,
+    sim: SimOptions,
+}
+
+impl<B: Build> Build for Queued<'_, B> {
+    fn derived(&self, p: &Params, d: &Design) -> Derived {
+        self.build.derived(p, d)
+    }
+
+    fn evaluate(&self, p: &Params, d: &Design, sim: &SimOptions) -> Evaluation {
+        if *sim != self.sim {
+            return self.build.evaluate(p, d, sim);
+        }
+        self.kernel.ask(Run {
+            params: p.clone(),
+            design: *d,
+            derived: self.derived(p, d),
+        })
+    }
+
+    fn evaluate_many(
+        &self,
+        p: &Params,
+        designs: &[Design],
+        sim: &SimOptions,
+        out: &mut [Evaluation],
+    ) {
+        assert_eq!(designs.len(), out.len(), "one output slot per design");
+        if *sim != self.sim {
+            return self.build.evaluate_many(p, designs, sim, out);
+        }
+        let runs = designs
+            .iter()
+            .map(|d| Run {
+                params: p.clone(),
+                design: *d,
+                derived: self.derived(p, d),
+            })
+            .collect();
+        out.copy_from_slice(&self.kernel.ask_many(runs));
+    }
+}
+
+/// One batch of runs: a batch-kernel call per distinct parameter set, results in run order.
+fn answer_runs(sim: &SimOptions, runs: &[Run]) -> Vec<Evaluation> {
+    let mut out = vec![blank(); runs.len()];
+    let mut done = vec![false; runs.len()];
+    for first in 0..runs.len() {
+        if done[first] {
+            continue;
+        }
+        let params = &runs[first].params;
+        let mine: Vec<usize> = (first..runs.len())
+            .filter(|&i| !done[i] && runs[i].params == *params)
+            .collect();
+        let designs: Vec<Design> = mine.iter().map(|&i| runs[i].design).collect();
+        let derived: Vec<Derived> = mine.iter().map(|&i| runs[i].derived).collect();
+        let mut got = vec![blank(); mine.len()];
+        evaluate_many_derived(params, &designs, &derived, sim, &mut got);
+        for (&i, e) in mine.iter().zip(got) {
+            (out[i], done[i]) = (e, true);
+        }
+    }
+    out
+}
+
+/// `f` on every task side by side over the current rayon pool, each with a [`Queue`] whose
+/// builds batch their runs at `sim` with the other tasks': results in task order, the same as
+/// running each task with its builds alone. Stops between batches when `obs` asks.
+pub fn lockstep_built<T, R>(
+    sim: &SimOptions,
+    tasks: &[T],
+    obs: &dyn Observer,
+    f: impl Fn(&Queue<'_>, &T) -> R + Sync,
+) -> Result<Vec<R>>
+where
+    T: Sync,
+    R: Send,
+{
+    let sim = *sim;
+    side_by_side_par(
+        tasks,
+        obs,
+        |runs| answer_runs(&sim, runs),
+        |kernel, t| f(&Queue { kernel, sim }, t),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::model::{Material, Placement};
     use crate::observe::Quiet;
-    use crate::refine::{polish_refined, search_one, Candidate, Nominal, RefineOptions, Source};
+    use crate::refine::{
+        polish_refined, search_one, Candidate, Ideal, Nominal, RefineOptions, Source,
+    };
 
     #[test]
     fn whole_searches_side_by_side_end_exactly_where_they_end_alone() {
         let p = Params::default();
         let opts = RefineOptions::default();
-        let m = Nominal(&p);
+        let m = Nominal(&p, Ideal);
         let starts: Vec<Candidate> = [
             (Material::Pvc, Placement::Behind, 0.2),
             (Material::GalvanizedSteel, Placement::Behind, 0.35),
@@ -169,7 +292,7 @@ mod tests {
     #[test]
     fn a_batch_request_and_single_ones_mix() {
         let (p, sim) = (Params::default(), SimOptions::default());
-        let m = Nominal(&p);
+        let m = Nominal(&p, Ideal);
         let alone = m.evaluate(&Design::TABLE4, &sim);
         let got = lockstep(&m, &sim, &[1usize, 5, 0, 3], &Quiet, |f, &n| {
             let mut out = vec![alone; n];

@@ -63,7 +63,6 @@ pub mod objective;
 pub mod output;
 pub mod polish;
 pub mod pressure;
-pub mod root;
 
 use std::cell::Cell;
 
@@ -80,7 +79,7 @@ use crate::sim::{Evaluation, SimOptions};
 pub use candidates::{read_candidates, Candidate, CandidateSet, GroupCandidates, Source};
 pub use check::{local_check, reduced_check, CheckOptions, LocalCheck};
 pub use handout::{handout_recipe, HandoutRun};
-pub use model::{Model, Nominal};
+pub use model::{Build, Ideal, Model, Nominal};
 pub use nelder_mead::{minimize_unit_box, NmOptions, NmResult};
 pub use pressure::{best_pressure, PressureChoice, PressureLimit};
 
@@ -960,7 +959,7 @@ pub fn refine(
     opts: &RefineOptions,
     obs: &dyn Observer,
 ) -> Result<RefineReport> {
-    let mut report = refine_with(&Nominal(p), candidates, opts, obs)?;
+    let mut report = refine_with(&Nominal(p, Ideal), candidates, opts, obs)?;
     let mut handout = vec![handout_recipe(
         p,
         &Design::TABLE4,

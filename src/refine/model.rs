@@ -24,7 +24,8 @@
 //! uncertainty box and merges them into one such evaluation.
 
 use crate::model::{Derived, Design, Params};
-use crate::sim::{evaluate, evaluate_many, Evaluation, SimOptions};
+use crate::sim::batch::evaluate_many_derived;
+use crate::sim::{evaluate, evaluate_derived, evaluate_many, Evaluation, SimOptions};
 
 /// The train as an optimiser sees it (see the module docs).
 pub trait Model {
@@ -51,34 +52,107 @@ pub trait Model {
     }
 }
 
-/// The model of `spec/model.md` with the coefficients of `params`.
+/// How a design becomes a train: the derived quantities the kernel integrates. The model's
+/// rules give them ([`Ideal`]); a train built from real parts has its own inner radius, piston
+/// mass and length (`parts::Assembly`), and a lockstep task queues its runs with the other
+/// tasks' ([`Queued`](super::fiber::Queued)). [`Nominal`] and `robust::RobustModel` evaluate
+/// through one, so every objective holds for ideal and built trains alike.
+pub trait Build {
+    /// The derived quantities of `d` under `p`.
+    fn derived(&self, p: &Params, d: &Design) -> Derived;
+
+    /// One run of `d` under `p`.
+    fn evaluate(&self, p: &Params, d: &Design, sim: &SimOptions) -> Evaluation {
+        evaluate_derived(p, d, self.derived(p, d), sim)
+    }
+
+    /// Runs of every design under `p` into `out` (same length): the same results as
+    /// [`Build::evaluate`] on each.
+    fn evaluate_many(
+        &self,
+        p: &Params,
+        designs: &[Design],
+        sim: &SimOptions,
+        out: &mut [Evaluation],
+    ) {
+        let derived: Vec<Derived> = designs.iter().map(|d| self.derived(p, d)).collect();
+        evaluate_many_derived(p, designs, &derived, sim, out);
+    }
+}
+
+impl<B: Build + ?Sized> Build for &B {
+    fn derived(&self, p: &Params, d: &Design) -> Derived {
+        (**self).derived(p, d)
+    }
+
+    fn evaluate(&self, p: &Params, d: &Design, sim: &SimOptions) -> Evaluation {
+        (**self).evaluate(p, d, sim)
+    }
+
+    fn evaluate_many(
+        &self,
+        p: &Params,
+        designs: &[Design],
+        sim: &SimOptions,
+        out: &mut [Evaluation],
+    ) {
+        (**self).evaluate_many(p, designs, sim, out);
+    }
+}
+
+/// The trains of `spec/model.md`: every part sized from the design by the model's rules.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Ideal;
+
+impl Build for Ideal {
+    fn derived(&self, p: &Params, d: &Design) -> Derived {
+        Derived::new(p, d)
+    }
+
+    fn evaluate(&self, p: &Params, d: &Design, sim: &SimOptions) -> Evaluation {
+        evaluate(p, d, sim)
+    }
+
+    fn evaluate_many(
+        &self,
+        p: &Params,
+        designs: &[Design],
+        sim: &SimOptions,
+        out: &mut [Evaluation],
+    ) {
+        evaluate_many(p, designs, sim, out);
+    }
+}
+
+/// The model of `spec/model.md` with the coefficients of `params`, its trains made by a
+/// [`Build`] ([`Ideal`]: by the model's rules).
 ///
 /// ```
 /// use trainsweep::{evaluate, Design, Params, SimOptions};
-/// use trainsweep::refine::model::{Model, Nominal};
+/// use trainsweep::refine::model::{Ideal, Model, Nominal};
 /// let p = Params::default();
 /// let sim = SimOptions::default();
-/// let m = Nominal(&p);
+/// let m = Nominal(&p, Ideal);
 /// assert_eq!(m.evaluate(&Design::TABLE4, &sim), evaluate(&p, &Design::TABLE4, &sim));
 /// assert!((m.slip_limit(&Design::TABLE4) - 95_050.7).abs() < 0.05);
 /// ```
 #[derive(Debug, Clone, Copy)]
-pub struct Nominal<'a>(pub &'a Params);
+pub struct Nominal<'a, B = Ideal>(pub &'a Params, pub B);
 
-impl Model for Nominal<'_> {
+impl<B: Build> Model for Nominal<'_, B> {
     fn params(&self) -> &Params {
         self.0
     }
 
     fn evaluate(&self, design: &Design, sim: &SimOptions) -> Evaluation {
-        evaluate(self.0, design, sim)
+        self.1.evaluate(self.0, design, sim)
     }
 
     fn evaluate_many(&self, designs: &[Design], sim: &SimOptions, out: &mut [Evaluation]) {
-        evaluate_many(self.0, designs, sim, out);
+        self.1.evaluate_many(self.0, designs, sim, out);
     }
 
     fn slip_limit(&self, design: &Design) -> f64 {
-        Derived::new(self.0, design).p0_gauge_max_pa
+        self.1.derived(self.0, design).p0_gauge_max_pa
     }
 }

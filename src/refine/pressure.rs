@@ -24,19 +24,21 @@
 //! let p = Params::default();
 //! let mut d = Design::TABLE4; // stainless steel, piston behind
 //! (d.tank_radius_m, d.gear_radius_m) = (0.095, 0.003);
-//! let best = best_pressure(&trainsweep::refine::Nominal(&p), &d, &SimOptions::default());
+//! let best = best_pressure(&trainsweep::refine::Nominal(&p, trainsweep::refine::Ideal), &d, &SimOptions::default());
 //! // this train would run off the track above about 75 kPa, long before its wheels slip
 //! assert_eq!(best.limit, PressureLimit::TrackEnd);
 //! assert!(best.eval.margins.track_end_m >= 0.0 && best.eval.margins.track_end_m < 1e-8);
 //! assert!(best.eval.margins.wheel_slip_n > 0.0);
 //! ```
 
+use serde::Serialize;
+
 use crate::model::{Constraint, Design, Range};
 use crate::sim::{Evaluation, SimOptions};
 
 use super::model::Model;
 
-use super::root::largest_admissible;
+use crate::solve::largest_admissible;
 
 /// Absolute tolerance of the pressure root finds (Pa): the answer is within this of the
 /// boundary (a finish-time error around 1e-10 s).
@@ -48,8 +50,11 @@ const MAX_ROOT_EVALS: u32 = 80;
 /// Which limit sets the best pressure.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PressureLimit {
-    /// The Table 2 upper bound.
+    /// The upper end of the pressure range (Table 2's).
     UpperBound,
+    /// The 30 psig competition rule, where it lies below the upper bound (a train built from
+    /// parts, or the pressure window of one).
+    PressureRule,
     /// Wheel slip at the start.
     WheelSlip,
     /// The train must stop before the end of the track.
@@ -62,16 +67,37 @@ pub enum PressureLimit {
     Slack,
 }
 
+impl Serialize for PressureLimit {
+    /// As its [`name`](PressureLimit::name).
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
 impl PressureLimit {
     /// A short name for tables and files.
     pub fn name(self) -> &'static str {
         match self {
             PressureLimit::UpperBound => "upper_bound",
+            PressureLimit::PressureRule => "pressure_rule",
             PressureLimit::WheelSlip => "wheel_slip",
             PressureLimit::TrackEnd => "track_end",
             PressureLimit::Inadmissible(Constraint::WheelSlip) => "none_wheel_slip",
             PressureLimit::Inadmissible(_) => "none_track_end",
             PressureLimit::Slack => "slack",
+        }
+    }
+
+    /// What it means, for reports.
+    pub fn describe(self) -> &'static str {
+        match self {
+            PressureLimit::UpperBound => "Table 2 pressure range",
+            PressureLimit::PressureRule => "30 psig rule",
+            PressureLimit::WheelSlip => "wheel slip",
+            PressureLimit::TrackEnd => "stops before the track ends",
+            PressureLimit::Inadmissible(Constraint::WheelSlip) => "slips at every pressure",
+            PressureLimit::Inadmissible(_) => "runs off the track at every pressure",
+            PressureLimit::Slack => "nothing binds",
         }
     }
 
@@ -105,12 +131,14 @@ pub struct PressureChoice {
     pub evals: u32,
 }
 
-/// The largest admissible pressure in `range` for a model given as `eval` (pressure in,
-/// evaluation out) with the closed-form slip limit `p_slip` as a first guess. Reusable for any
-/// train model whose evaluations carry the usual margins (see the module docs).
+/// The largest admissible pressure in `range` to `xtol` (Pa) for a model given as `eval`
+/// (pressure in, evaluation out) with the closed-form slip limit `p_slip` as a first guess.
+/// Reusable for any train model whose evaluations carry the usual margins (see the module
+/// docs).
 pub fn largest_admissible_pressure(
     range: Range,
     p_slip: f64,
+    xtol: f64,
     mut eval: impl FnMut(f64) -> Evaluation,
 ) -> PressureChoice {
     let mut evals = 0u32;
@@ -148,7 +176,7 @@ pub fn largest_admissible_pressure(
         let r = largest_admissible(
             (lo, slip(&e_lo), e_lo),
             (cap, slip(&e_cap), e_cap),
-            PRESSURE_XTOL_PA,
+            xtol,
             MAX_ROOT_EVALS,
             |p| {
                 let e = run(p, &mut evals);
@@ -184,7 +212,7 @@ pub fn largest_admissible_pressure(
     let r = largest_admissible(
         (lo, both(&e_lo), e_lo),
         (cap, both(&e_cap), e_cap),
-        PRESSURE_XTOL_PA,
+        xtol,
         MAX_ROOT_EVALS,
         |p| {
             let e = run(p, &mut evals);
@@ -223,7 +251,7 @@ pub fn best_pressure_in(
     p_slip: f64,
 ) -> PressureChoice {
     let mut d = *design;
-    let mut ch = largest_admissible_pressure(range, p_slip, |p0| {
+    let mut ch = largest_admissible_pressure(range, p_slip, PRESSURE_XTOL_PA, |p0| {
         d.p0_gauge_pa = p0;
         model.evaluate(&d, sim)
     });
@@ -235,7 +263,7 @@ pub fn best_pressure_in(
 mod tests {
     use super::*;
     use crate::model::Params;
-    use crate::refine::Nominal;
+    use crate::refine::{Ideal, Nominal};
 
     #[test]
     fn a_short_stroke_is_limited_by_wheel_slip_and_no_pressure_fits_a_slipping_train() {
@@ -243,12 +271,12 @@ mod tests {
         let sim = SimOptions::default();
         let mut d = Design::TABLE4;
         (d.tank_radius_m, d.gear_radius_m, d.stroke_m) = (0.095, 0.003, 0.15);
-        let best = best_pressure(&Nominal(&p), &d, &sim);
+        let best = best_pressure(&Nominal(&p, Ideal), &d, &sim);
         assert_eq!(best.limit, PressureLimit::WheelSlip);
         assert!(best.eval.feasible(), "{:?}", best.eval.violations.names());
         assert!(best.eval.margins.wheel_slip_n >= 0.0 && best.eval.margins.wheel_slip_n < 1e-6);
         d.gear_radius_m = 0.008;
-        let none = best_pressure(&Nominal(&p), &d, &sim);
+        let none = best_pressure(&Nominal(&p, Ideal), &d, &sim);
         assert_eq!(
             none.limit,
             PressureLimit::Inadmissible(Constraint::WheelSlip)

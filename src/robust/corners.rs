@@ -23,9 +23,9 @@
 //! Runs that coincide are made once: without coefficient errors the far and slip corners are
 //! the same run (two kernel runs per evaluation), and with `E = 0` as well all three are.
 
-use crate::model::{Derived, Design, Margins, Params};
-use crate::refine::Model;
-use crate::sim::{evaluate, evaluate_many, Evaluation, SimOptions};
+use crate::model::{Design, Margins, Params};
+use crate::refine::{Build, Ideal, Model};
+use crate::sim::{Evaluation, SimOptions};
 
 use super::uncertainty::{Corner, Uncertainty};
 use crate::error::Result;
@@ -60,7 +60,8 @@ enum Sharing {
     All,
 }
 
-/// The robust model for one uncertainty box (see the module docs).
+/// The robust model for one uncertainty box (see the module docs), its trains made by a
+/// [`Build`] ([`Ideal`] by default; real parts in the parts search).
 ///
 /// ```
 /// use trainsweep::refine::Model;
@@ -79,7 +80,7 @@ enum Sharing {
 /// assert_eq!(m.runs_per_eval(), 2); // far and slip coincide without coefficient errors
 /// ```
 #[derive(Debug, Clone, PartialEq)]
-pub struct RobustModel {
+pub struct RobustModel<B = Ideal> {
     unc: Uncertainty,
     /// The nominal model (Table 2 bounds).
     nominal: Params,
@@ -90,10 +91,11 @@ pub struct RobustModel {
     far: Params,
     slip: Params,
     sharing: Sharing,
+    build: B,
 }
 
 impl RobustModel {
-    /// The robust model of `p` under `unc` (validated).
+    /// The robust model of `p` under `unc` (validated), for ideal trains.
     pub fn new(p: &Params, unc: Uncertainty) -> Result<Self> {
         unc.validate(p)?;
         let mut search = p.clone();
@@ -116,7 +118,24 @@ impl RobustModel {
             far,
             slip,
             sharing,
+            build: Ideal,
         })
+    }
+}
+
+impl<B: Build> RobustModel<B> {
+    /// The same box and parameters with trains made by `build`.
+    pub fn built<C: Build>(&self, build: C) -> RobustModel<C> {
+        RobustModel {
+            unc: self.unc,
+            nominal: self.nominal.clone(),
+            search: self.search.clone(),
+            slow: self.slow.clone(),
+            far: self.far.clone(),
+            slip: self.slip.clone(),
+            sharing: self.sharing,
+            build,
+        }
     }
 
     /// The uncertainty box.
@@ -147,26 +166,32 @@ impl RobustModel {
 
     /// The corner runs of a design whose `p0_gauge_pa` is the setting.
     pub fn corners(&self, d: &Design, sim: &SimOptions) -> Corners {
-        let far = evaluate(&self.far, &self.at(Corner::Far, d), sim);
+        let far = self
+            .build
+            .evaluate(&self.far, &self.at(Corner::Far, d), sim);
         let slip = match self.sharing {
-            Sharing::None => evaluate(&self.slip, &self.at(Corner::Slip, d), sim),
+            Sharing::None => self
+                .build
+                .evaluate(&self.slip, &self.at(Corner::Slip, d), sim),
             _ => far,
         };
         let slow = match self.sharing {
             Sharing::All => far,
-            _ => evaluate(&self.slow, &self.at(Corner::Slow, d), sim),
+            _ => self
+                .build
+                .evaluate(&self.slow, &self.at(Corner::Slow, d), sim),
         };
         Corners { slow, far, slip }
     }
 
     /// The design at its setting with the nominal coefficients.
     pub fn nominal_eval(&self, d: &Design, sim: &SimOptions) -> Evaluation {
-        evaluate(&self.nominal, d, sim)
+        self.build.evaluate(&self.nominal, d, sim)
     }
 
     /// Merges the corner runs of `d` into one evaluation (see the module docs).
     pub fn merge(&self, d: &Design, c: &Corners) -> Evaluation {
-        let mut derived = Derived::new(&self.search, d);
+        let mut derived = self.build.derived(&self.search, d);
         derived.traction_limit_n = c.slip.derived.traction_limit_n;
         derived.p0_gauge_max_pa = c.slip.derived.p0_gauge_max_pa - self.unc.gauge_error_pa;
         let mut outcome = c.slow.outcome;
@@ -189,7 +214,7 @@ impl RobustModel {
     }
 }
 
-impl Model for RobustModel {
+impl<B: Build> Model for RobustModel<B> {
     fn params(&self) -> &Params {
         &self.search
     }
@@ -203,7 +228,8 @@ impl Model for RobustModel {
         let run = |c: Corner| {
             let shifted: Vec<Design> = designs.iter().map(|d| self.at(c, d)).collect();
             let mut o = out.to_vec();
-            evaluate_many(self.corner_params(c), &shifted, sim, &mut o);
+            self.build
+                .evaluate_many(self.corner_params(c), &shifted, sim, &mut o);
             o
         };
         let far = run(Corner::Far);
@@ -227,7 +253,7 @@ impl Model for RobustModel {
 
     fn slip_limit(&self, design: &Design) -> f64 {
         let d = self.at(Corner::Slip, design);
-        Derived::new(&self.slip, &d).p0_gauge_max_pa - self.unc.gauge_error_pa
+        self.build.derived(&self.slip, &d).p0_gauge_max_pa - self.unc.gauge_error_pa
     }
 
     fn runs_per_eval(&self) -> u32 {

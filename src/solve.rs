@@ -1,17 +1,22 @@
-//! The largest admissible value of one variable: Brent's method on a bracket, returning the
-//! feasible end.
+//! The one-dimensional solvers of the optimisers: the largest admissible value on a bracket
+//! (Brent's method), the edge of a band by bisection, and a golden-section minimum.
 //!
-//! Given a margin `g` (non-negative = admissible) with `g(a) >= 0 > g(b)` on `a < b`, Brent's
-//! method (Brent 1973, *Algorithms for Minimization without Derivatives*, ch. 4: inverse
-//! quadratic interpolation and secant steps, safeguarded by bisection) shrinks the bracket
-//! around the sign change. Unlike a plain root finder it returns the end of the final bracket
-//! on the admissible side, so the answer always satisfies `g >= 0` and lies within
-//! `xtol + 4 eps |x|` of the boundary. When `g` decreases in `x` (the finish margin of the
-//! track end, the wheel-slip margin, both as the pressure rises), that end is the largest
-//! admissible value.
+//! - [`largest_admissible`]: given a margin `g` (non-negative = admissible) with
+//!   `g(a) >= 0 > g(b)` on a bracket, Brent's method (Brent 1973, *Algorithms for Minimization
+//!   without Derivatives*, ch. 4: inverse quadratic interpolation and secant steps, safeguarded
+//!   by bisection) shrinks the bracket around the sign change. Unlike a plain root finder it
+//!   returns the end of the final bracket on the admissible side, so the answer always
+//!   satisfies `g >= 0` and lies within `xtol + 4 eps |x|` of the boundary. When `g` decreases
+//!   in `x` (the track-end and wheel-slip margins as the pressure rises), that end is the
+//!   largest admissible value: the pressure root finds of refine, robust design and the parts
+//!   search.
+//! - [`last_holding`]: bisection between a point where a predicate holds and one where it
+//!   fails, for edges that have no margin to interpolate (the pressure window of a built
+//!   train).
+//! - [`golden`]: golden-section minimisation on an interval (the tank length of a built train).
 //!
 //! ```
-//! use trainsweep::refine::root::largest_admissible;
+//! use trainsweep::solve::largest_admissible;
 //! // Largest x in [0, 2] with 2 - x^2 >= 0: sqrt(2).
 //! let g = |x: f64| (2.0 - x * x, ());
 //! let r = largest_admissible((0.0, 2.0, ()), (2.0, -2.0, ()), 1e-12, 100, g);
@@ -127,6 +132,57 @@ pub fn largest_admissible<T: Clone>(
     }
 }
 
+/// Bisection between `ok`, where `pred` holds (its evaluation `e_ok`), and `bad`, where it
+/// fails, on either side: moves them together until they are `tol` apart and returns the last
+/// point that holds and its evaluation (the largest `x` that holds when `ok < bad`).
+pub fn last_holding<E>(
+    mut ok: f64,
+    mut e_ok: E,
+    mut bad: f64,
+    tol: f64,
+    mut pred: impl FnMut(f64) -> (bool, E),
+) -> (f64, E) {
+    for _ in 0..200 {
+        if (ok - bad).abs() <= tol {
+            break;
+        }
+        let mid = 0.5 * (ok + bad);
+        let (holds, e) = pred(mid);
+        if holds {
+            ok = mid;
+            e_ok = e;
+        } else {
+            bad = mid;
+        }
+    }
+    (ok, e_ok)
+}
+
+/// Golden-section minimisation of `f` on `[a, b]` to `tol` (the caller records the best point).
+pub fn golden(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, tol: f64) {
+    let r = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (a, b);
+    let mut c = b - r * (b - a);
+    let mut d = a + r * (b - a);
+    let mut fc = f(c);
+    let mut fd = f(d);
+    while b - a > tol {
+        if fc <= fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - r * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + r * (b - a);
+            fd = f(d);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -151,5 +207,31 @@ mod tests {
         );
         assert!(r.margin >= 0.0 && (r.x - 2f64.ln()).abs() < 1e-11);
         assert!(r.evals < 15, "{}", r.evals);
+    }
+
+    #[test]
+    fn bisection_finds_the_last_point_that_passes_from_either_side() {
+        let (x, _) = last_holding(0.0, (), 10.0, 1e-9, |x| (x <= 3.5, ()));
+        assert!((x - 3.5).abs() < 1e-8 && x <= 3.5);
+        let (x, _) = last_holding(10.0, (), 0.0, 1e-9, |x| (x >= 3.5, ()));
+        assert!((x - 3.5).abs() < 1e-8 && x >= 3.5);
+    }
+
+    #[test]
+    fn golden_section_finds_the_minimum_of_a_parabola() {
+        let mut best = (f64::INFINITY, 0.0);
+        golden(
+            |x| {
+                let f = (x - 0.27).powi(2);
+                if f < best.0 {
+                    best = (f, x);
+                }
+                f
+            },
+            0.2,
+            0.3,
+            1e-7,
+        );
+        assert!((best.1 - 0.27).abs() < 1e-6);
     }
 }
