@@ -23,18 +23,6 @@ pub enum TempName {
 }
 
 /// A hidden temporary name next to `path`, in the form `name` says.
-///
-/// ```
-/// use std::path::Path;
-/// use trainsweep::io::{temp_path, TempName};
-/// let t = temp_path(Path::new("out/trajectory.png"), TempName::KeepExtension);
-/// let name = t.file_name().unwrap().to_str().unwrap();
-/// assert!(name.starts_with(".trajectory.tmp-") && name.ends_with(".png"), "{name}");
-/// assert_eq!(t.parent(), Some(Path::new("out")));
-/// let t = temp_path(Path::new("d/part-00003.parquet"), TempName::TmpSuffix);
-/// let pid = std::process::id();
-/// assert_eq!(t, Path::new(&format!("d/.part-00003.parquet.{pid}.tmp")));
-/// ```
 pub fn temp_path(path: &Path, name: TempName) -> PathBuf {
     let pid = std::process::id();
     match name {
@@ -66,15 +54,6 @@ pub fn commit_temp(tmp: &Path, path: &Path) -> Result<()> {
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, then a rename.
-///
-/// ```
-/// let dir = std::env::temp_dir().join(format!("trainsweep-doc-{}", std::process::id()));
-/// std::fs::create_dir_all(&dir).unwrap();
-/// let path = dir.join("hello.txt");
-/// trainsweep::io::write_atomic(&path, b"hi\n").unwrap();
-/// assert_eq!(std::fs::read_to_string(&path).unwrap(), "hi\n");
-/// std::fs::remove_dir_all(&dir).unwrap();
-/// ```
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = temp_path(path, TempName::KeepExtension);
     if let Err(e) = std::fs::write(&tmp, bytes) {
@@ -100,4 +79,38 @@ pub fn create_dir(dir: &Path) -> Result<()> {
             dir.display()
         ))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #[allow(unused_imports)]
+    use super::*;
+
+    /// `temp_path` by example.
+    #[test]
+    fn example_temp_path() {
+        use crate::io::{temp_path, TempName};
+        use std::path::Path;
+        let t = temp_path(Path::new("out/trajectory.png"), TempName::KeepExtension);
+        let name = t.file_name().unwrap().to_str().unwrap();
+        assert!(
+            name.starts_with(".trajectory.tmp-") && name.ends_with(".png"),
+            "{name}"
+        );
+        assert_eq!(t.parent(), Some(Path::new("out")));
+        let t = temp_path(Path::new("d/part-00003.parquet"), TempName::TmpSuffix);
+        let pid = std::process::id();
+        assert_eq!(t, Path::new(&format!("d/.part-00003.parquet.{pid}.tmp")));
+    }
+
+    /// `write_atomic` by example.
+    #[test]
+    fn example_write_atomic() {
+        let dir = std::env::temp_dir().join(format!("trainsweep-doc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("hello.txt");
+        crate::io::write_atomic(&path, b"hi\n").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "hi\n");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

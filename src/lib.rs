@@ -8,12 +8,12 @@
 //!
 //! | layer | modules | what |
 //! |---|---|---|
-//! | foundations | [`error`], [`io`], [`observe`], [`solve`] | the one error type with exit codes; files written whole; progress and stopping; the one-dimensional solvers |
+//! | foundations | [`error`], `io`, [`observe`], [`solve`] | the one error type with exit codes; files written whole; progress and stopping; the one-dimensional solvers |
 //! | the train | [`model`], [`sim`] | parameters, designs, materials, constraints; the RK4 kernel (scalar and batch) |
-//! | showing a result | [`view`] | a plain table, number formatting, an evaluation's tables and JSON |
+//! | showing a result | `view` | a plain table, number formatting, an evaluation's tables and JSON |
 //! | data | [`sample`], [`store`], [`sweep`] | samplers; the Parquet dataset; the parallel sweep |
 //! | optimisation | [`refine`], [`robust`], [`parts`] | Nelder-Mead optima; robust design; the catalogue train |
-//! | the memo | [`report`] | `report.md`, plots, design maps |
+//! | the memo | `report` | `report.md`, plots, design maps |
 //! | the pipeline | [`pipeline`] | every stage as one function with typed options and results, and `run` |
 //!
 //! Start at [`pipeline`] to run a stage, or at [`evaluate`] / [`evaluate_many`] to simulate
@@ -30,7 +30,7 @@
 
 // Foundations.
 pub mod error;
-pub mod io;
+pub(crate) mod io;
 pub mod observe;
 pub mod solve;
 
@@ -39,7 +39,7 @@ pub mod model;
 pub mod sim;
 
 // How a result is shown (a leaf that the stages fill).
-pub mod view;
+pub(crate) mod view;
 
 // Data: samplers, the Parquet dataset, the sweep.
 pub mod sample;
@@ -55,7 +55,7 @@ pub mod robust;
 pub mod parts;
 
 // The memo.
-pub mod report;
+pub(crate) mod report;
 
 // The stages composed.
 pub mod pipeline;

@@ -494,7 +494,7 @@ impl RealisticTrain {
     }
 
     /// The train as one JSON object: parts, cut length, pressure, the evaluation
-    /// ([`evaluation_json`](crate::view::evaluation_json)) and the gap to the ideal.
+    /// (`evaluation_json`) and the gap to the ideal.
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::json!({
             "material": self.material,

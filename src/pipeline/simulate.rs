@@ -41,7 +41,7 @@ impl SimulateJob {
 pub struct Simulated {
     pub evaluation: Evaluation,
     pub trajectory: Trajectory,
-    /// [`view::evaluation_json`] of the evaluation: the `--json` object.
+    /// `view::evaluation_json` of the evaluation: the `--json` object.
     pub json: serde_json::Value,
 }
 

@@ -19,5 +19,5 @@ pub mod robust_section;
 pub mod run;
 pub mod tradeoff_plot;
 
-pub use plot::{plot_trajectory, svg_to_png};
+pub use plot::plot_trajectory;
 pub use tradeoff_plot::plot_tradeoff;

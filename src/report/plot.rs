@@ -62,19 +62,6 @@ pub(crate) fn register_fonts() {
 /// Writes the x(t)/v(t) figure of a recorded run to `png` and `svg`, both
 /// [`FIGURE_SIZE`]. Each file is drawn under a temporary name in its directory and renamed
 /// into place, so a failed plot leaves no partial file. The directories must exist.
-///
-/// ```
-/// use trainsweep::{record, report::plot_trajectory, Design, Params, SimOptions};
-/// let p = Params::default();
-/// let (e, traj) = record(&p, &Design::TABLE4, &SimOptions::default());
-/// let dir = std::env::temp_dir().join(format!("trainsweep-plot-doc-{}", std::process::id()));
-/// std::fs::create_dir_all(&dir).unwrap();
-/// let (png, svg) = (dir.join("t.png"), dir.join("t.svg"));
-/// plot_trajectory(&traj, &e, &p, "Table 4", &png, &svg).unwrap();
-/// assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
-/// assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
-/// std::fs::remove_dir_all(&dir).unwrap();
-/// ```
 pub fn plot_trajectory(
     traj: &Trajectory,
     eval: &Evaluation,
@@ -151,20 +138,6 @@ fn font_db() -> Arc<resvg::usvg::fontdb::Database> {
 /// Sans. Every plot's PNG comes from here, so a PNG is always the picture of its SVG. The file
 /// is written under a temporary name and renamed, so a failure leaves no partial file; the
 /// directory must exist.
-///
-/// ```
-/// let dir = std::env::temp_dir().join(format!("trainsweep-svg-doc-{}", std::process::id()));
-/// std::fs::create_dir_all(&dir).unwrap();
-/// let png = dir.join("dot.png");
-/// let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="40" height="20">
-///   <circle cx="10" cy="10" r="8" fill="red"/>
-///   <text x="22" y="15" font-family="sans-serif" font-size="12">x</text></svg>"#;
-/// trainsweep::report::plot::svg_to_png(svg, &png).unwrap();
-/// let bytes = std::fs::read(&png).unwrap();
-/// assert!(bytes.starts_with(b"\x89PNG"));
-/// assert_eq!(&bytes[16..24], &[0, 0, 0, 40, 0, 0, 0, 20]); // width, height
-/// std::fs::remove_dir_all(&dir).unwrap();
-/// ```
 pub fn svg_to_png(svg: &str, png: &Path) -> Result<()> {
     use resvg::{tiny_skia, usvg};
     let options = usvg::Options {
@@ -518,5 +491,35 @@ mod tests {
             "{err}"
         );
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+    /// `plot_trajectory` by example.
+    #[test]
+    fn example_plot_trajectory() {
+        use crate::{record, report::plot_trajectory, Design, Params, SimOptions};
+        let p = Params::default();
+        let (e, traj) = record(&p, &Design::TABLE4, &SimOptions::default());
+        let dir = std::env::temp_dir().join(format!("trainsweep-plot-doc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (png, svg) = (dir.join("t.png"), dir.join("t.svg"));
+        plot_trajectory(&traj, &e, &p, "Table 4", &png, &svg).unwrap();
+        assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+        assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// `svg_to_png` by example.
+    #[test]
+    fn example_svg_to_png() {
+        let dir = std::env::temp_dir().join(format!("trainsweep-svg-doc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let png = dir.join("dot.png");
+        let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="40" height="20">
+          <circle cx="10" cy="10" r="8" fill="red"/>
+          <text x="22" y="15" font-family="sans-serif" font-size="12">x</text></svg>"#;
+        crate::report::plot::svg_to_png(svg, &png).unwrap();
+        let bytes = std::fs::read(&png).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG"));
+        assert_eq!(&bytes[16..24], &[0, 0, 0, 40, 0, 0, 0, 20]); // width, height
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

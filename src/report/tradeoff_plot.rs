@@ -160,13 +160,6 @@ impl Drawing for TradeOffFigure<'_> {
 
 /// Writes the trade-off figure to `png` and `svg`. `nominal_t_s` is the nominal optimum of the
 /// same material and placement (a dashed reference line).
-///
-/// ```no_run
-/// # fn f(tr: &trainsweep::robust::TradeOff) -> trainsweep::Result<()> {
-/// use std::path::Path;
-/// trainsweep::report::plot_tradeoff(tr, Some(5.445), "Trade-off", Path::new("t.png"), Path::new("t.svg"))
-/// # }
-/// ```
 pub fn plot_tradeoff(
     tr: &TradeOff,
     nominal_t_s: Option<f64>,
@@ -183,4 +176,25 @@ pub fn plot_tradeoff(
         png,
         svg,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    #[allow(unused_imports)]
+    use super::*;
+
+    /// `plot_tradeoff` by example: compiled, not run (it writes files).
+    #[allow(dead_code)]
+    fn example_plot_tradeoff() {
+        fn f(tr: &crate::robust::TradeOff) -> crate::Result<()> {
+            use std::path::Path;
+            crate::report::plot_tradeoff(
+                tr,
+                Some(5.445),
+                "Trade-off",
+                Path::new("t.png"),
+                Path::new("t.svg"),
+            )
+        }
+    }
 }

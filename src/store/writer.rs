@@ -12,8 +12,8 @@
 //! order, cut at the same row-group boundaries.
 //!
 //! **Atomic files.** A chunk file is written as `material=pvc/.part-00003.parquet.PID.tmp` (a
-//! hidden name, which Polars globs, pyarrow and DuckDB skip; [`crate::io::TempName::TmpSuffix`])
-//! and renamed to `part-00003.parquet` ([`crate::io::commit_temp`]) only after its footer is
+//! hidden name, which Polars globs, pyarrow and DuckDB skip; `crate::io::TempName::TmpSuffix`)
+//! and renamed to `part-00003.parquet` (`crate::io::commit_temp`) only after its footer is
 //! written and its data are synced to disk. A file with the final name is therefore always
 //! complete. On any error, and whenever a [`ChunkWriter`] is dropped without
 //! [`ChunkWriter::finish`], the temporary file is removed.

@@ -279,7 +279,7 @@ impl Summary {
     }
 
     /// Writes the summary file `path` (exactly [`Summary::to_json`]) atomically, through
-    /// [`crate::io::write_atomic`].
+    /// `crate::io::write_atomic`.
     pub fn write(&self, path: &Path) -> Result<()> {
         crate::io::write_atomic(path, self.to_json().as_bytes())
     }

@@ -2,16 +2,6 @@
 //! constraint report (each margin with its unit and pass/FAIL), plus the notes that explain
 //! each violation (for wheel slip: the largest allowed P0_gauge, the spec's closed form
 //! `P0_gauge,max = g [mu_s (m + m_w) / 2 - m_w C_r] / (A_p G)`).
-//!
-//! ```
-//! use trainsweep::{evaluate, view, Design, Params, SimOptions};
-//! let p = Params::default();
-//! let e = evaluate(&p, &Design::TABLE4, &SimOptions::default());
-//! let t = view::results_table(&e).render();
-//! assert!(t.contains("total mass of train") && t.contains("22.17283"));
-//! let notes = view::violation_notes(&e, &p);
-//! assert!(notes.iter().any(|n| n.contains("largest allowed 95050.7 Pa")));
-//! ```
 
 use std::fmt::Write as _;
 
@@ -372,5 +362,18 @@ mod tests {
                 "{s} in\n{t}"
             );
         }
+    }
+    /// The module by example.
+    #[test]
+    fn example_module() {
+        use crate::{evaluate, view, Design, Params, SimOptions};
+        let p = Params::default();
+        let e = evaluate(&p, &Design::TABLE4, &SimOptions::default());
+        let t = view::results_table(&e).render();
+        assert!(t.contains("total mass of train") && t.contains("22.17283"));
+        let notes = view::evaluation::violation_notes(&e, &p);
+        assert!(notes
+            .iter()
+            .any(|n| n.contains("largest allowed 95050.7 Pa")));
     }
 }

@@ -13,18 +13,6 @@
 //! | `tank_length_m` ... `piston_radius_m`, `material`, `placement` | the design, flat |
 //! | `design` | the design again as a `--design` file's fields (round-trips into [`Design`](crate::Design)) |
 //! | `dt_s`, `coast`, `steps` | how it was integrated |
-//!
-//! ```
-//! use trainsweep::{evaluate, view::evaluation_json, Design, Params, SimOptions};
-//! let opts = SimOptions::default();
-//! let e = evaluate(&Params::default(), &Design::TABLE4, &opts);
-//! let j = evaluation_json(&e, &opts);
-//! assert_eq!(j["feasible"], false);
-//! assert_eq!(j["violations"], serde_json::json!(["height", "width", "wheel_slip"]));
-//! assert!((j["t_finish_s"].as_f64().unwrap() - 5.572101).abs() < 1e-6);
-//! let back: Design = serde_json::from_value(j["design"].clone()).unwrap();
-//! assert_eq!(back, Design::TABLE4);
-//! ```
 
 use std::collections::BTreeMap;
 
@@ -149,4 +137,27 @@ struct EvaluationJson<'a> {
     dt_s: Num,
     coast: &'static str,
     steps: u32,
+}
+
+#[cfg(test)]
+mod tests {
+    #[allow(unused_imports)]
+    use super::*;
+
+    /// The module by example.
+    #[test]
+    fn example_module() {
+        use crate::{evaluate, view::evaluation_json, Design, Params, SimOptions};
+        let opts = SimOptions::default();
+        let e = evaluate(&Params::default(), &Design::TABLE4, &opts);
+        let j = evaluation_json(&e, &opts);
+        assert_eq!(j["feasible"], false);
+        assert_eq!(
+            j["violations"],
+            serde_json::json!(["height", "width", "wheel_slip"])
+        );
+        assert!((j["t_finish_s"].as_f64().unwrap() - 5.572101).abs() < 1e-6);
+        let back: Design = serde_json::from_value(j["design"].clone()).unwrap();
+        assert_eq!(back, Design::TABLE4);
+    }
 }

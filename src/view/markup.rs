@@ -1,23 +1,6 @@
 //! One report, two renderings: a stage writes its report once, through [`Markup`], and gets
 //! plain text (a terminal, `report.txt`) from [`Text`] or markdown (the `.md` files) from
 //! [`Markdown`], instead of writing the same report twice.
-//!
-//! ```
-//! use trainsweep::view::markup::{Markdown, Markup, Text};
-//! use trainsweep::view::Table;
-//! fn report(out: &mut dyn Markup) {
-//!     out.heading(1, "Trains");
-//!     out.para("Two of them.");
-//!     let mut t = Table::new(&["name", "t s"]).right_align(1);
-//!     t.row(["pvc", "5.45"]);
-//!     out.table(&t);
-//! }
-//! let (mut text, mut md) = (Text::default(), Markdown::default());
-//! report(&mut text);
-//! report(&mut md);
-//! assert_eq!(text.finish(), "Trains\n\nTwo of them.\n\nname   t s\npvc   5.45\n");
-//! assert_eq!(md.finish(), "# Trains\n\nTwo of them.\n\n| name | t s |\n|---|---:|\n| pvc | 5.45 |\n");
-//! ```
 
 use super::table::Table;
 
@@ -115,4 +98,35 @@ impl Markup for Markdown {
 
 fn bullets(items: &[String]) -> String {
     items.iter().map(|i| format!("- {i}\n")).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    #[allow(unused_imports)]
+    use super::*;
+
+    /// The module by example.
+    #[test]
+    fn example_module() {
+        use crate::view::markup::{Markdown, Markup, Text};
+        use crate::view::Table;
+        fn report(out: &mut dyn Markup) {
+            out.heading(1, "Trains");
+            out.para("Two of them.");
+            let mut t = Table::new(&["name", "t s"]).right_align(1);
+            t.row(["pvc", "5.45"]);
+            out.table(&t);
+        }
+        let (mut text, mut md) = (Text::default(), Markdown::default());
+        report(&mut text);
+        report(&mut md);
+        assert_eq!(
+            text.finish(),
+            "Trains\n\nTwo of them.\n\nname   t s\npvc   5.45\n"
+        );
+        assert_eq!(
+            md.finish(),
+            "# Trains\n\nTwo of them.\n\n| name | t s |\n|---|---:|\n| pvc | 5.45 |\n"
+        );
+    }
 }

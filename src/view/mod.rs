@@ -19,6 +19,6 @@ pub mod json;
 pub mod markup;
 pub mod table;
 
-pub use evaluation::{constraint_table, full_report, race_table, results_table, violation_notes};
-pub use json::{coast_name, evaluation_json, num_opt, Num};
+pub use evaluation::{constraint_table, full_report, race_table, results_table};
+pub use json::{evaluation_json, num_opt, Num};
 pub use table::{fixed, fmt_sig, Table};

@@ -5,17 +5,6 @@ use std::fmt::Write as _;
 
 /// Formats `v` with `sig` significant digits, without trailing zeros; very large or small
 /// magnitudes switch to scientific notation.
-///
-/// ```
-/// use trainsweep::view::fmt_sig;
-/// assert_eq!(fmt_sig(0.25, 7), "0.25");
-/// assert_eq!(fmt_sig(22.172834, 7), "22.17283");
-/// assert_eq!(fmt_sig(0.23 - 0.27, 7), "-0.04");
-/// assert_eq!(fmt_sig(96000.0, 7), "96000");
-/// assert_eq!(fmt_sig(0.007853982, 7), "0.007853982");
-/// assert_eq!(fmt_sig(1.5e-9, 3), "1.5e-9");
-/// assert_eq!(fmt_sig(f64::NAN, 3), "NaN");
-/// ```
 pub fn fmt_sig(v: f64, sig: usize) -> String {
     if !v.is_finite() {
         return v.to_string();
@@ -52,12 +41,6 @@ fn trim_zeros(s: &str) -> String {
 }
 
 /// Formats a value with a fixed number of decimals, or `-` when absent.
-///
-/// ```
-/// use trainsweep::view::fixed;
-/// assert_eq!(fixed(Some(5.4449451), 6), "5.444945");
-/// assert_eq!(fixed(None, 6), "-");
-/// ```
 pub fn fixed(v: Option<f64>, decimals: usize) -> String {
     match v {
         Some(v) if v.is_finite() => format!("{v:.decimals$}"),
@@ -68,19 +51,6 @@ pub fn fixed(v: Option<f64>, decimals: usize) -> String {
 
 /// A small aligned text table: a header row, then rows of cells, columns separated by two
 /// spaces, some columns right-aligned.
-///
-/// ```
-/// use trainsweep::view::Table;
-/// let mut t = Table::new(&["name", "value"]).right_align(1);
-/// t.row(["a", "1.5"]);
-/// t.row(["long name", "10"]);
-/// assert_eq!(
-///     t.render(),
-///     "name       value\n\
-///      a            1.5\n\
-///      long name     10\n"
-/// );
-/// ```
 #[derive(Debug, Clone, Default)]
 pub struct Table {
     header: Vec<String>,
@@ -126,13 +96,6 @@ impl Table {
     }
 
     /// The table as a GitHub-flavoured markdown table (pipes in cells escaped).
-    ///
-    /// ```
-    /// use trainsweep::view::table::Table;
-    /// let mut t = Table::new(&["name", "value"]).right_align(1);
-    /// t.row(["a|b", "1"]);
-    /// assert_eq!(t.to_markdown(), "| name | value |\n|---|---:|\n| a\\|b | 1 |\n");
-    /// ```
     pub fn to_markdown(&self) -> String {
         let ncol = self
             .rows
@@ -199,5 +162,59 @@ impl Table {
             out.push('\n');
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[allow(unused_imports)]
+    use super::*;
+
+    /// `fmt_sig` by example.
+    #[test]
+    fn example_fmt_sig() {
+        use crate::view::fmt_sig;
+        assert_eq!(fmt_sig(0.25, 7), "0.25");
+        assert_eq!(fmt_sig(22.172834, 7), "22.17283");
+        assert_eq!(fmt_sig(0.23 - 0.27, 7), "-0.04");
+        assert_eq!(fmt_sig(96000.0, 7), "96000");
+        assert_eq!(fmt_sig(0.007853982, 7), "0.007853982");
+        assert_eq!(fmt_sig(1.5e-9, 3), "1.5e-9");
+        assert_eq!(fmt_sig(f64::NAN, 3), "NaN");
+    }
+
+    /// `fixed` by example.
+    #[test]
+    fn example_fixed() {
+        use crate::view::fixed;
+        assert_eq!(fixed(Some(5.4449451), 6), "5.444945");
+        assert_eq!(fixed(None, 6), "-");
+    }
+
+    /// `table` by example.
+    #[test]
+    fn example_table() {
+        use crate::view::Table;
+        let mut t = Table::new(&["name", "value"]).right_align(1);
+        t.row(["a", "1.5"]);
+        t.row(["long name", "10"]);
+        assert_eq!(
+            t.render(),
+            "name       value\n\
+             a            1.5\n\
+             long name     10\n"
+        );
+    }
+
+    /// `to_markdown` by example.
+    #[test]
+    fn example_to_markdown() {
+        use crate::view::table::Table;
+        let mut t = Table::new(&["name", "value"]).right_align(1);
+        t.row(["a|b", "1"]);
+        assert_eq!(
+            t.to_markdown(),
+            "| name | value |\n|---|---:|\n| a\\|b | 1 |\n"
+        );
     }
 }
