@@ -49,25 +49,8 @@ from SALib.sample import sobol as sobol_sample  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# Handout Table 2, the model's default box (docs/model.md).
-BOUNDS = {
-    "tank_length_m": (0.2, 0.3),
-    "tank_radius_m": (0.05, 0.2),
-    "p0_gauge_pa": (70_000.0, 200_000.0),
-    "gear_radius_m": (0.002, 0.01),
-    "stroke_m": (0.1, 0.5),
-    "piston_radius_m": (0.02, 0.04),
-}
-VARIABLES = list(BOUNDS)
-MATERIALS = [
-    "pvc",
-    "acrylic",
-    "galvanized_steel",
-    "stainless_steel",
-    "titanium",
-    "copper",
-    "aluminum_6061",
-]
+VARIABLES = list(trainsweep.DESIGN_COLUMNS)
+MATERIALS = list(trainsweep.MATERIALS)
 MARGINS = [
     "margin_height_m",
     "margin_width_m",
@@ -81,12 +64,14 @@ MARGINS = [
 OUTPUTS = ["t_finish_s", "x_stop_m", *MARGINS, "feasible"]
 
 
-def problem() -> dict:
-    """The SALib problem: the six variables over the Table 2 box."""
+def problem(model: str | None = None) -> dict:
+    """The SALib problem: the six variables over the model's box (Table 2 by default), read
+    from the engine with the model file applied."""
+    bounds = trainsweep.params(model)["bounds"]
     return {
         "num_vars": len(VARIABLES),
         "names": VARIABLES,
-        "bounds": [list(BOUNDS[v]) for v in VARIABLES],
+        "bounds": [list(bounds[v]) for v in VARIABLES],
     }
 
 
@@ -124,12 +109,13 @@ def finish_time(t: np.ndarray) -> np.ndarray | None:
     return np.where(done, t, t[done].max())
 
 
-def evaluate(x: np.ndarray, materials: list[str], placement: str) -> dict[str, dict[str, np.ndarray]]:
+def evaluate(x: np.ndarray, materials: list[str], placement: str,
+             model: str | None = None) -> dict[str, dict[str, np.ndarray]]:
     """The sample through the engine: per material, each output by row (in the sample's order)."""
     designs = {name: x[:, k] for k, name in enumerate(VARIABLES)}
     res: dict[str, dict[str, np.ndarray]] = {}
     for m in materials:
-        t = trainsweep.evaluate(designs, material=m, placement=placement)
+        t = trainsweep.evaluate(designs, material=m, placement=placement, model=model)
         res[m] = {c: t.column(c).to_numpy().astype(float) for c in OUTPUTS}
     return res
 
@@ -246,6 +232,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("out/sensitivity"),
                     help="output directory (default: out/sensitivity)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the sample and the bootstrap")
+    ap.add_argument("--model", default=None,
+                    help="model TOML file (docs/model.md): its bounds set the box (default: Table 2)")
     args = ap.parse_args(argv)
     n = args.samples
     if n < 2 or n & (n - 1):
@@ -254,10 +242,10 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
 
     t0 = time.perf_counter()
-    prob = problem()
+    prob = problem(args.model)
     x = saltelli(prob, n, args.seed)
     t1 = time.perf_counter()
-    data = evaluate(x, materials, args.placement)
+    data = evaluate(x, materials, args.placement, args.model)
     t2 = time.perf_counter()
     results = {m: analyse(prob, data[m], args.seed) for m in materials}
     t3 = time.perf_counter()

@@ -25,8 +25,8 @@ from scipy.optimize import differential_evolution
 
 import trainsweep
 
-# Table 2's box (the model's default bounds), in DESIGN_COLUMNS order.
-BOUNDS = [(0.2, 0.3), (0.05, 0.2), (70e3, 200e3), (0.002, 0.01), (0.1, 0.5), (0.02, 0.04)]
+# The model's box (Table 2), in DESIGN_COLUMNS order, from the engine itself.
+BOUNDS = [tuple(trainsweep.params()["bounds"][c]) for c in trainsweep.DESIGN_COLUMNS]
 # The margins and the size of one unit of violation of each.
 SCALES = {
     "margin_height_m": 0.01,

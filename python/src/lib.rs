@@ -26,6 +26,17 @@ mod sweep;
 
 use errors::{InternalError, TrainsweepError};
 
+/// The model the engine uses (`model`: a TOML file, or the built-in one) as the JSON of its
+/// parameters: the fixed ones, Table 2's bounds and the densities, as a model file spells them.
+#[pyfunction]
+#[pyo3(signature = (model))]
+fn params_json(model: Option<std::path::PathBuf>) -> PyResult<String> {
+    let params = inputs::model_file(&model)
+        .map_err(errors::py_err)?
+        .unwrap_or_default();
+    serde_json::to_string(&params).map_err(|e| InternalError::new_err(e.to_string()))
+}
+
 /// The names the engine accepts, canonical spelling.
 #[pyfunction]
 fn names() -> (Vec<&'static str>, Vec<&'static str>, Vec<&'static str>) {
@@ -47,5 +58,6 @@ fn _trainsweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(refine::refine_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(robust::robust_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(names, m)?)?;
+    m.add_function(wrap_pyfunction!(params_json, m)?)?;
     Ok(())
 }

@@ -288,6 +288,30 @@ def test_model_file_and_step(tmp_path):
     assert trainsweep.simulate(designs_row(designs), material="pvc", placement="behind", model=model, dt_s=0.003) == cli
 
 
+def test_params_are_the_engines_model_with_a_model_file_applied(tmp_path):
+    p = trainsweep.params()
+    # Table 2 and Table 3 of the handout, as docs/model.md gives them.
+    assert p["bounds"]["p0_gauge_pa"] == [70000.0, 200000.0]
+    assert p["bounds"]["tank_length_m"] == [0.2, 0.3]
+    assert set(p["bounds"]) == set(trainsweep.DESIGN_COLUMNS)
+    assert set(p["density_kg_m3"]) == set(trainsweep.MATERIALS)
+    assert p["finish_line_m"] == 10.0 and p["track_end_m"] == 12.5
+    model = tmp_path / "model.toml"
+    model.write_text("rolling_resistance = 0.05\n[bounds]\ntank_length_m = [0.1, 0.3]\n")
+    q = trainsweep.params(model)
+    assert q["bounds"]["tank_length_m"] == [0.1, 0.3] and q["rolling_resistance"] == 0.05
+    assert {k: v for k, v in q.items() if k not in ("bounds", "rolling_resistance")} == {
+        k: v for k, v in p.items() if k not in ("bounds", "rolling_resistance")
+    }
+    # The box it gives is the one evaluate checks against: its lower corner is inside.
+    lo = {c: [q["bounds"][c][0]] for c in trainsweep.DESIGN_COLUMNS}
+    t = trainsweep.evaluate(lo, material="pvc", placement="behind", model=model)
+    assert t.column("margin_bounds").to_pylist() == [0.0]
+    model.write_text("rolling_resistanse = 0.05\n")
+    with pytest.raises(trainsweep.TrainsweepError, match="rolling_resistanse"):
+        trainsweep.params(model)
+
+
 def designs_row(designs: dict) -> dict:
     return {k: v[0] for k, v in designs.items()}
 

@@ -33,6 +33,7 @@ __all__ = [
     "TrainsweepError",
     "__version__",
     "evaluate",
+    "params",
     "refine",
     "robust",
     "simulate",
@@ -51,6 +52,20 @@ PLACEMENTS: Tuple[str, ...] = _in.PLACEMENTS
 #: pandas DataFrame, or anything with ``__arrow_c_stream__``.
 Designs = Union[Mapping[str, Union[Sequence[Any], _np.ndarray, _pa.Array]], _pa.Table, Any]
 PathLike = Union[str, "_os.PathLike[str]"]
+
+
+def params(model: Optional[PathLike] = None) -> dict:
+    """The model the engine uses, with ``model`` (a model TOML file, docs/model.md) applied.
+
+    A dict spelled as a model file spells it: the fixed parameters (``finish_line_m``,
+    ``rolling_resistance``, ...), ``bounds`` (each design variable's ``[lo, hi]``, Table 2 by
+    default: ``params()["bounds"]["p0_gauge_pa"] == [70000.0, 200000.0]``) and
+    ``density_kg_m3`` (each material's tube density). In ``DESIGN_COLUMNS`` order, the box
+    is ``[tuple(p["bounds"][c]) for c in DESIGN_COLUMNS]``.
+
+    Raises TrainsweepError naming the file and the field when the model file is bad.
+    """
+    return _json.loads(_trainsweep.params_json(_in.path(model)))
 
 
 def evaluate(
