@@ -45,7 +45,7 @@ pub const META_CHUNK: &str = "trainsweep.chunk";
 pub const META_INDEX_RANGE: &str = "trainsweep.index_range";
 /// Footer key: the chunk's counts per placement (JSON), see `sweep::summary`.
 pub const META_GROUPS: &str = "trainsweep.groups";
-pub use super::writer::{META_CRC32, META_DATA_BYTES, META_DATA_CRC32};
+pub use super::writer::META_CRC32;
 
 /// Keys of a spec that may differ between runs writing into one directory (ignored when
 /// deciding whether a directory holds "the same sweep"). Only the output directory: every

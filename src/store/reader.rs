@@ -127,11 +127,6 @@ impl Rows<'_> {
         self.ids.len()
     }
 
-    /// Whether the batch has no rows.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
     /// Row `i`'s sample id.
     pub fn sample_id(&self, i: usize) -> u64 {
         self.ids.value(i)

@@ -28,67 +28,6 @@ const STATUSES: [Status; 4] = [
     Status::StepLimit,
 ];
 
-/// One column of the dataset: name, unit and meaning (for docs and `--help`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct ColumnDoc {
-    pub name: &'static str,
-    pub unit: &'static str,
-    pub meaning: &'static str,
-}
-
-/// Every column of a dataset file, in order. The partition column `material` is not in the
-/// files: it comes from the directory name (`material=pvc`).
-pub fn columns() -> Vec<ColumnDoc> {
-    let c = |name, unit, meaning| ColumnDoc {
-        name,
-        unit,
-        meaning,
-    };
-    let mut cols = vec![
-        c(
-            "sample_id",
-            "-",
-            "design point index j (the same j is the same point for every material and placement)",
-        ),
-        c("placement", "-", "piston placement: behind or underneath"),
-    ];
-    for var in Var::ALL {
-        cols.push(c(var.name(), var.unit(), var.symbol()));
-    }
-    cols.extend([
-        c("feasible", "-", "every constraint holds"),
-        c("status", "-", "ok, no_start, stall or step_limit"),
-        c("violations", "-", "names of every violated constraint"),
-    ]);
-    for con in Constraint::ALL {
-        cols.push(c(con.column(), con.unit(), con.describe()));
-    }
-    cols.extend([
-        c(
-            "t_finish_s",
-            "s",
-            "time to the finish line (null when not reached)",
-        ),
-        c("x_stop_m", "m", "where the train comes to rest"),
-        c("v_max_m_s", "m/s", "highest speed"),
-        c(
-            "t_thrust_end_s",
-            "s",
-            "end of the thrust stage (null when it never ends)",
-        ),
-        c("mass_kg", "kg", "total mass m"),
-        c("tank_volume_m3", "m^3", "tank gas volume V0"),
-        c("train_height_m", "m", "train height H"),
-        c("train_length_m", "m", "train length on the set-up track"),
-        c(
-            "max_traction_n",
-            "N",
-            "largest traction over the thrust stage",
-        ),
-    ]);
-    cols
-}
-
 fn dict_type() -> DataType {
     DataType::Dictionary(Box::new(DataType::Int8), Box::new(DataType::Utf8))
 }
@@ -326,10 +265,9 @@ mod tests {
     use crate::{evaluate, Design, Params, SimOptions};
 
     #[test]
-    fn the_schema_and_the_column_docs_agree() {
+    fn the_partition_column_is_not_in_the_files() {
         let names: Vec<String> = schema().fields().iter().map(|f| f.name().clone()).collect();
-        let docs: Vec<&str> = columns().iter().map(|c| c.name).collect();
-        assert_eq!(names, docs);
+        assert_eq!(names[..2], ["sample_id", "placement"]);
         assert!(!names.iter().any(|n| n == "material"));
     }
 

@@ -38,7 +38,6 @@ use parquet::file::properties::{EnabledStatistics, WriterProperties, WriterVersi
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::{ColumnPath, SchemaDescriptor};
 
-use super::schema::schema;
 use crate::error::{Error, Result};
 use crate::io::{commit_temp, temp_path, TempName};
 
@@ -78,7 +77,7 @@ pub const DATA_PAGE_BYTES: usize = 256 << 10;
 
 /// Writer properties for a dataset: Parquet 2 data pages, compression, dictionary encoding
 /// only for the text columns (floats do not repeat), chunk-level statistics for
-/// [`COLUMNS_WITH_STATISTICS`], and the footer metadata shared by every file.
+/// `COLUMNS_WITH_STATISTICS`, and the footer metadata shared by every file.
 pub fn properties(config: &WriterConfig, metadata: Vec<KeyValue>) -> Result<WriterProperties> {
     let compression = match config.compression {
         Compression::Zstd(level) => PqCompression::ZSTD(
@@ -231,11 +230,6 @@ impl std::fmt::Debug for Encoders {
 }
 
 impl Encoders {
-    /// Starts `n >= 1` encoder threads for the dataset [`schema`].
-    pub fn new(n: usize) -> Result<Self> {
-        Self::with_schema(n, schema())
-    }
-
     /// Starts `n >= 1` encoder threads for files of `schema` (a schema of
     /// [`super::schema::schema_for`]).
     pub fn with_schema(n: usize, file_schema: SchemaRef) -> Result<Self> {
@@ -259,16 +253,6 @@ impl Encoders {
             encoders,
             schema: file_schema,
         })
-    }
-
-    /// The number of encoder threads.
-    pub fn len(&self) -> usize {
-        self.encoders.len()
-    }
-
-    /// Always false: there is at least one encoder.
-    pub fn is_empty(&self) -> bool {
-        false
     }
 
     fn send(&self, k: usize, job: Job) -> Result<()> {
@@ -698,11 +682,6 @@ impl<'a> ChunkWriter<'a> {
         Ok(())
     }
 
-    /// Rows written so far.
-    pub fn rows(&self) -> u64 {
-        self.rows
-    }
-
     /// Closes the last row group and hands the file to its thread, which adds `extra` and the
     /// data checksum to the footer, writes it, syncs and renames the file to its final name;
     /// [`PendingFile::wait`] says how that went.
@@ -740,7 +719,7 @@ impl Drop for ChunkWriter<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::store::record_batch;
+    use crate::store::{record_batch, schema};
     use crate::{evaluate, Design, Params, SimOptions};
 
     fn batch(n: usize) -> RecordBatch {
@@ -757,7 +736,7 @@ mod tests {
     }
 
     fn write(dir: &Path, encoders: usize, rg: u64) -> Vec<u8> {
-        let pool = Encoders::new(encoders).unwrap();
+        let pool = Encoders::with_schema(encoders, schema()).unwrap();
         let props = Arc::new(
             properties(
                 &WriterConfig {
@@ -792,7 +771,7 @@ mod tests {
     #[test]
     fn an_unfinished_file_removes_itself() {
         let dir = tempfile::tempdir().unwrap();
-        let pool = Encoders::new(2).unwrap();
+        let pool = Encoders::with_schema(2, schema()).unwrap();
         let props = Arc::new(
             properties(
                 &WriterConfig {

@@ -21,7 +21,7 @@ use crate::store::{self, dataset, Footer};
 
 /// Takes over the file settings of the dataset `plan` resumes: when the first readable chunk
 /// file in the plan's directory belongs to the same sweep except for the keys that change only
-/// how files are written ([`dataset::KEYS_THAT_CHANGE_ONLY_THE_FILES`]: compression, zstd
+/// how files are written (`dataset::KEYS_THAT_CHANGE_ONLY_THE_FILES`: compression, zstd
 /// level, row group size), the plan writes the rest of the dataset with the file's settings, so
 /// that a dataset is written alike throughout and a resumed run equals an uninterrupted one
 /// byte for byte. This is what lets a dataset started with other defaults (zstd level 1 and
