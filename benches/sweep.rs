@@ -135,7 +135,7 @@ fn writer(c: &mut Criterion) {
     ] {
         let config = store::WriterConfig {
             compression,
-            row_group_rows: trainsweep::sweep::spec::DEFAULT_ROW_GROUP_ROWS,
+            row_group_rows: trainsweep::sweep::DEFAULT_ROW_GROUP_ROWS,
         };
         let props = store::properties(&config, vec![]).unwrap();
         let mut buf = Vec::new();

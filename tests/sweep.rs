@@ -761,7 +761,7 @@ fn a_write_error_stops_the_sweep_and_leaves_no_file_that_looks_complete() {
 /// writes (the default zstd level and row groups), within a few percent.
 #[test]
 fn the_expected_output_is_what_a_default_sweep_writes() {
-    use trainsweep::sweep::{budget, Plan, Spec};
+    use trainsweep::sweep::{estimate, Plan, Spec};
     let tmp = tempfile::tempdir().unwrap();
     let text = "name = \"est\"\nsampler = \"lhs\"\nsamples = 40000\nseed = 3\n";
     let path = write_spec(tmp.path(), "est", text);
@@ -770,7 +770,7 @@ fn the_expected_output_is_what_a_default_sweep_writes() {
     let spec = Spec::from_toml(&path, text).unwrap();
     let plan = Plan::new(spec, Params::default(), false).unwrap();
     let all: Vec<u64> = (0..plan.chunks()).collect();
-    let expected = budget::estimate(&plan, &all).bytes as f64;
+    let expected = estimate(&plan, &all).bytes as f64;
     let written: usize = files(&out).values().map(Vec::len).sum();
     let ratio = written as f64 / expected;
     assert!(

@@ -3,7 +3,7 @@
 //!
 //! Rows that differ only in their placement (a sweep's own rows read back hold each design
 //! point twice) share one run: the run does not depend on the placement
-//! ([`crate::sweep::with_outcome`]), so each distinct design point is simulated once, as the
+//! (`crate::sweep::with_outcome`), so each distinct design point is simulated once, as the
 //! sweep does, and every row gets exactly what [`crate::evaluate`] gives it.
 
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -433,7 +433,7 @@ pub fn plan_of_dataset(dir: &Path) -> Result<Plan> {
     })
 }
 
-/// Checks, sizes and runs the sweep ([`prepare`], then [`execute`]).
+/// Checks, sizes and runs the sweep (`prepare`, then `execute`).
 pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary> {
     let prepared = prepare(plan, opts)?;
     execute(plan, &prepared, opts)

@@ -13,7 +13,7 @@
 //! ```
 //!
 //! - **Work.** The index space is cut into fixed chunks (one file each) and the chunks into
-//!   batches (`plan`). A [`Schedule`] hands the batches of the chunks a run writes to the
+//!   batches (`plan`). A `Schedule` hands the batches of the chunks a run writes to the
 //!   workers in order, numbered as it hands them out, so the batches finish roughly in order.
 //! - **Bounded memory.** A worker may start batch `b` only when it is less than a window of
 //!   batches ahead of the next one the writer needs (`Gate`). So what sits in flight, in the
@@ -22,23 +22,23 @@
 //!   the same, byte for byte, for any number of threads.
 //! - **One run per design point.** The placement changes only the train's height and length.
 //!   Each design point is simulated once, and its other placement only redoes the geometry and
-//!   the constraints ([`with_placement`]).
+//!   the constraints (`worker::with_placement`).
 //! - **Write errors.** A write error stops the workers and removes the unfinished file. Every
 //!   file that already has its final name is complete.
 
 //! - **Durability.** Each chunk is its own file, written under a temporary name, synced and
 //!   renamed; a finished file is never rewritten. Its footer records the spec hash, its index
 //!   range, its counts per placement and a CRC-32 of its data, so a directory can be checked
-//!   chunk by chunk ([`survey`]) and a summary rebuilt from the files alone.
+//!   chunk by chunk (`survey`) and a summary rebuilt from the files alone.
 //! - **Resume, shards, signals.** A run writes the chunks of its [`Shard`] (all of them
 //!   without one) that are not already valid on disk; `--resume` keeps the valid ones. A stop
 //!   request (SIGINT, SIGTERM) stops the workers, abandons the chunk being written (its
 //!   temporary file is removed) and waits for the last finished one to reach its final name.
 //! - **Two runs, one directory.** A run claims each chunk before it evaluates it (`claim`),
-//!   and skips a chunk another live run holds until it has nothing else to do ([`Schedule`]),
+//!   and skips a chunk another live run holds until it has nothing else to do (`Schedule`),
 //!   so two runs of the same chunks share them and never evaluate one twice.
 
-pub mod budget;
+pub(crate) mod budget;
 pub(crate) mod claim;
 mod collect;
 pub(crate) mod driver;
@@ -49,19 +49,20 @@ mod progress;
 pub(crate) mod schedule;
 pub(crate) mod screen;
 pub(crate) mod shard;
-pub mod spec;
+pub(crate) mod spec;
 pub(crate) mod summary;
 pub(crate) mod survey;
 mod worker;
 
-pub use budget::Estimate;
-pub use driver::{execute, plan_of_dataset, prepare, run, Prepared};
-pub use group::{Fastest, Group};
+// What a sweep will write, as the command line prints it before starting.
+pub use budget::{estimate, Estimate};
+pub use driver::run;
+pub(crate) use driver::{execute, plan_of_dataset, prepare};
 pub use options::{Progress, RunOptions};
-pub use plan::{Batch, Chunk, Plan, BATCH_ROWS};
-pub use schedule::Schedule;
+pub use plan::Plan;
 pub use shard::Shard;
-pub use spec::{Compression, Keep, SamplerSpec, Spec};
-pub use summary::{shard_summary_path, summarize, Summary};
-pub use survey::{adopt_file_settings, survey, ChunkState, Survey};
-pub use worker::{with_outcome, with_placement};
+pub use spec::{Compression, Keep, Spec, DEFAULT_ROW_GROUP_ROWS};
+pub(crate) use summary::summarize;
+pub use summary::{shard_summary_path, Summary};
+pub(crate) use survey::{adopt_file_settings, survey, ChunkState, Survey};
+pub(crate) use worker::with_outcome;

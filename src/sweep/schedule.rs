@@ -114,11 +114,6 @@ impl Schedule {
         }
     }
 
-    /// The whole sweep.
-    pub fn all(plan: &Plan) -> Self {
-        Self::new((0..plan.chunks()).collect())
-    }
-
     /// Rows of the chunks to write.
     pub fn rows(&self, plan: &Plan) -> u64 {
         self.chunks.iter().map(|&c| chunk_rows(plan, c)).sum()
@@ -287,7 +282,10 @@ mod tests {
         assert_eq!(s.issued(), got.len() as u64);
         assert_eq!(s.rows_claimed(), s.rows(&plan));
         assert_eq!(s.by_others(), (0, 0));
-        assert_eq!(Schedule::all(&plan).rows(&plan), plan.rows());
+        assert_eq!(
+            Schedule::new((0..plan.chunks()).collect()).rows(&plan),
+            plan.rows()
+        );
     }
 
     #[test]

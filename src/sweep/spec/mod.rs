@@ -35,7 +35,6 @@ mod output;
 mod raw;
 mod sampler;
 
-pub use crate::store::dataset::{toml_differences, KEYS_THAT_DO_NOT_CHANGE_DATA};
 pub use crate::store::Compression;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -201,7 +200,7 @@ pub struct Spec {
     pub placements: Vec<Placement>,
     /// RK4 step (s).
     pub dt_s: f64,
-    /// Run even when the sweep has more than [`LARGE_SWEEP_ROWS`] rows.
+    /// Run even when the sweep has more than `LARGE_SWEEP_ROWS` rows.
     pub confirm_large: bool,
     /// Per-variable overrides of the model's bounds, in [`Var::ALL`] order.
     pub bounds: [Option<Range>; 6],
@@ -303,7 +302,7 @@ impl Spec {
             .saturating_mul(self.placements.len() as u128)
     }
 
-    /// Refuses sweeps too large to index, and sweeps over [`LARGE_SWEEP_ROWS`] rows unless
+    /// Refuses sweeps too large to index, and sweeps over `LARGE_SWEEP_ROWS` rows unless
     /// `confirmed` (`--yes`) or the spec sets `confirm_large = true`.
     pub fn check_size(&self, confirmed: bool) -> Result<()> {
         let rows = self.rows();
@@ -352,6 +351,7 @@ impl Spec {
 mod tests {
     use super::*;
     use crate::sim::DEFAULT_DT_S;
+    use crate::store::dataset::toml_differences;
 
     fn parse(text: &str) -> Result<Spec> {
         Spec::from_toml(Path::new("s.toml"), text)
