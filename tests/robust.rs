@@ -6,7 +6,7 @@ mod common;
 
 use std::process::Command;
 
-use trainsweep::refine::candidates::CandidateSet;
+use trainsweep::refine::CandidateSet;
 use trainsweep::refine::{self, best_pressure, CheckOptions, RefineOptions};
 use trainsweep::robust::{self, monte_carlo, Corner, RobustModel, Uncertainty, PSI_PA};
 use trainsweep::sim::study::halton;

@@ -12,8 +12,8 @@
 //!    sizes inside Table 2, width, height and length with the shortest tank, gear.
 //! 3. **Best pressure for a given length, exactly.** t_finish falls as P0 rises, so the best
 //!    P0 is the largest admissible one: refine's pressure search
-//!    ([`largest_admissible_pressure`]) on the train built from the parts ([`Assembly`] is a
-//!    [`Build`](crate::refine::Build)), in Table 2's range capped at 30 psig: the slip limit
+//!    (`largest_admissible_pressure`) on the train built from the parts ([`Assembly`] is a
+//!    `Build`), in Table 2's range capped at 30 psig: the slip limit
 //!    in closed form, checked with the kernel, lowered to the root of `x_stop(P0) = 12.5 m`
 //!    (Brent, kept on the side that stops on the track) when the train would otherwise run
 //!    off the end. Under the robust objective the same search runs on refine's
@@ -30,7 +30,7 @@
 //!    batch kernel's bits, so the reported numbers are the search's) and compare it with the
 //!    ideal optimum, if given.
 //!
-//! Each combination's scan and polish is a lockstep task ([`lockstep_built`]): its trains go
+//! Each combination's scan and polish is a lockstep task (`lockstep_built`): its trains go
 //! to the batch kernel with the other combinations'. Results are reduced in catalogue
 //! order, so the answer does not depend on the number of threads.
 

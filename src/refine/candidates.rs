@@ -276,21 +276,6 @@ fn collect(
 impl CandidateSet {
     /// The top `k` candidates per group from evaluations made in memory; each evaluation comes
     /// with its sample id (used for ties and labels).
-    ///
-    /// ```
-    /// use trainsweep::{evaluate, Design, Params, SimOptions};
-    /// use trainsweep::refine::candidates::CandidateSet;
-    /// let p = Params::default();
-    /// let mut d = Design::TABLE4;
-    /// d.tank_radius_m = 0.09;
-    /// let rows = (0..5u64).map(|i| {
-    ///     d.p0_gauge_pa = 70_000.0 + 2_000.0 * i as f64;
-    ///     (i, evaluate(&p, &d, &SimOptions::default()))
-    /// });
-    /// let set = CandidateSet::from_evaluations(&p, rows, 3);
-    /// assert_eq!(set.groups.len(), 1);
-    /// assert_eq!(set.groups[0].candidates.len(), 3);
-    /// ```
     pub fn from_evaluations(
         p: &Params,
         rows: impl IntoIterator<Item = (u64, Evaluation)>,
@@ -449,5 +434,21 @@ mod tests {
             "no/such/dir: the dataset directory does not exist; make a dataset with `trainsweep \
              sweep sweeps/default.toml` (it writes out/default) and pass its directory"
         );
+    }
+    /// `from_evaluations` by example.
+    #[test]
+    fn example_from_evaluations() {
+        use crate::refine::candidates::CandidateSet;
+        use crate::{evaluate, Design, Params, SimOptions};
+        let p = Params::default();
+        let mut d = Design::TABLE4;
+        d.tank_radius_m = 0.09;
+        let rows = (0..5u64).map(|i| {
+            d.p0_gauge_pa = 70_000.0 + 2_000.0 * i as f64;
+            (i, evaluate(&p, &d, &SimOptions::default()))
+        });
+        let set = CandidateSet::from_evaluations(&p, rows, 3);
+        assert_eq!(set.groups.len(), 1);
+        assert_eq!(set.groups[0].candidates.len(), 3);
     }
 }

@@ -144,22 +144,6 @@ fn sample(center: &Design, b: &[(f64, f64); 6], i: usize, seed: u64) -> Design {
 }
 
 /// Runs the local check around `optimum` (a feasible evaluation with a finish time).
-///
-/// ```
-/// use trainsweep::{evaluate, Design, Params, SimOptions};
-/// use trainsweep::refine::check::{local_check, CheckOptions};
-/// use trainsweep::{refine::{Ideal, Nominal}, Quiet};
-/// let p = Params::default();
-/// let opts = SimOptions::default();
-/// let mut d = Design::TABLE4;
-/// (d.tank_radius_m, d.gear_radius_m, d.p0_gauge_pa) = (0.095, 0.003, 72_000.0);
-/// let e = evaluate(&p, &d, &opts);
-/// assert!(e.feasible());
-/// let check = CheckOptions { samples: 2000, ..Default::default() };
-/// let c = local_check(&Nominal(&p, Ideal), &e, &opts, &check, &Quiet).unwrap();
-/// // a pressure 1 % of its range higher is still feasible and faster: not an optimum
-/// assert!(!c.passed && c.gain_s > 1e-3);
-/// ```
 pub fn local_check(
     model: &(impl Model + Sync + ?Sized),
     optimum: &Evaluation,
@@ -186,20 +170,6 @@ pub fn local_check(
 /// Nelder-Mead left short of the end of a ridge (slightly faster designs exist along it, but
 /// the feasible set around it is a thin sliver that uniform samples rarely hit) fails this
 /// check where it passes [`local_check`]. Uses [`CheckOptions::reduced_samples`] samples.
-///
-/// ```
-/// use trainsweep::{evaluate, Design, Params, SimOptions};
-/// use trainsweep::refine::check::{reduced_check, CheckOptions};
-/// use trainsweep::{refine::{Ideal, Nominal}, Quiet};
-/// let p = Params::default();
-/// let opts = SimOptions::default();
-/// let mut d = Design::TABLE4;
-/// (d.tank_radius_m, d.gear_radius_m, d.p0_gauge_pa) = (0.095, 0.003, 72_000.0);
-/// let e = evaluate(&p, &d, &opts);
-/// let check = CheckOptions { reduced_samples: 200, ..Default::default() };
-/// let c = reduced_check(&Nominal(&p, Ideal), &e, &opts, &check, &Quiet).unwrap();
-/// assert!(!c.passed && c.feasible > 100);
-/// ```
 pub fn reduced_check(
     model: &(impl Model + Sync + ?Sized),
     optimum: &Evaluation,
@@ -271,4 +241,56 @@ fn scan(
         tolerance_s: opts.tolerance_s,
         kernel_evals,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #[allow(unused_imports)]
+    use super::*;
+
+    /// `local_check` by example.
+    #[test]
+    fn example_local_check() {
+        use crate::refine::check::{local_check, CheckOptions};
+        use crate::{evaluate, Design, Params, SimOptions};
+        use crate::{
+            refine::{Ideal, Nominal},
+            Quiet,
+        };
+        let p = Params::default();
+        let opts = SimOptions::default();
+        let mut d = Design::TABLE4;
+        (d.tank_radius_m, d.gear_radius_m, d.p0_gauge_pa) = (0.095, 0.003, 72_000.0);
+        let e = evaluate(&p, &d, &opts);
+        assert!(e.feasible());
+        let check = CheckOptions {
+            samples: 2000,
+            ..Default::default()
+        };
+        let c = local_check(&Nominal(&p, Ideal), &e, &opts, &check, &Quiet).unwrap();
+        // a pressure 1 % of its range higher is still feasible and faster: not an optimum
+        assert!(!c.passed && c.gain_s > 1e-3);
+    }
+
+    /// `reduced_check` by example.
+    #[test]
+    fn example_reduced_check() {
+        use crate::refine::check::{reduced_check, CheckOptions};
+        use crate::{evaluate, Design, Params, SimOptions};
+        use crate::{
+            refine::{Ideal, Nominal},
+            Quiet,
+        };
+        let p = Params::default();
+        let opts = SimOptions::default();
+        let mut d = Design::TABLE4;
+        (d.tank_radius_m, d.gear_radius_m, d.p0_gauge_pa) = (0.095, 0.003, 72_000.0);
+        let e = evaluate(&p, &d, &opts);
+        let check = CheckOptions {
+            reduced_samples: 200,
+            ..Default::default()
+        };
+        let c = reduced_check(&Nominal(&p, Ideal), &e, &opts, &check, &Quiet).unwrap();
+        assert!(!c.passed && c.feasible > 100);
+    }
 }

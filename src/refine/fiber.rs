@@ -11,22 +11,6 @@
 //! each task a [`Queue`], whose [`Queued`] builds ask for single runs (parameters, design,
 //! derived quantities), and a batch is evaluated with one kernel call per distinct parameter
 //! set (the nominal model and the corners of a robust one).
-//!
-//! ```
-//! use trainsweep::refine::fiber::lockstep;
-//! use trainsweep::refine::{best_pressure, Ideal, Nominal};
-//! use trainsweep::{Design, Params, SimOptions};
-//! let (p, sim) = (Params::default(), SimOptions::default());
-//! let d = |s: f64| Design { stroke_m: s, tank_radius_m: 0.095, gear_radius_m: 0.003, ..Design::TABLE4 };
-//! let strokes = [0.2, 0.25, 0.3];
-//! let side_by_side = lockstep(&Nominal(&p, Ideal), &sim, &strokes, &trainsweep::Quiet, |m, &s| {
-//!     best_pressure(m, &d(s), &sim)
-//! })
-//! .unwrap();
-//! for (ch, &s) in side_by_side.iter().zip(&strokes) {
-//!     assert_eq!(*ch, best_pressure(&Nominal(&p, Ideal), &d(s), &sim)); // the same bits
-//! }
-//! ```
 
 use crate::error::Result;
 use crate::model::{Derived, Design, Params};
@@ -302,6 +286,32 @@ mod tests {
         .unwrap();
         for (n, (many, one)) in [1, 5, 0, 3].into_iter().zip(got) {
             assert_eq!((many, one), (vec![alone; n], alone));
+        }
+    }
+    /// The module by example.
+    #[test]
+    fn example_module() {
+        use crate::refine::fiber::lockstep;
+        use crate::refine::{best_pressure, Ideal, Nominal};
+        use crate::{Design, Params, SimOptions};
+        let (p, sim) = (Params::default(), SimOptions::default());
+        let d = |s: f64| Design {
+            stroke_m: s,
+            tank_radius_m: 0.095,
+            gear_radius_m: 0.003,
+            ..Design::TABLE4
+        };
+        let strokes = [0.2, 0.25, 0.3];
+        let side_by_side = lockstep(
+            &Nominal(&p, Ideal),
+            &sim,
+            &strokes,
+            &crate::Quiet,
+            |m, &s| best_pressure(m, &d(s), &sim),
+        )
+        .unwrap();
+        for (ch, &s) in side_by_side.iter().zip(&strokes) {
+            assert_eq!(*ch, best_pressure(&Nominal(&p, Ideal), &d(s), &sim)); // the same bits
         }
     }
 }

@@ -73,16 +73,6 @@ impl CostFunction for Flat<'_> {
 }
 
 /// Runs the handout's recipe from `start`.
-///
-/// ```
-/// use trainsweep::{Design, Params, SimOptions};
-/// use trainsweep::refine::handout::handout_recipe;
-/// let run = handout_recipe(&Params::default(), &Design::TABLE4, "Table 4", &SimOptions::default())
-///     .unwrap();
-/// // every vertex of the first simplex is too wide for the tunnel: stuck at the start
-/// assert!(!run.result.feasible());
-/// assert_eq!(run.cost, 100.0);
-/// ```
 pub fn handout_recipe(
     p: &Params,
     start: &Design,
@@ -132,4 +122,27 @@ pub fn handout_recipe(
         evals: evals.get(),
         iters,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #[allow(unused_imports)]
+    use super::*;
+
+    /// `handout_recipe` by example.
+    #[test]
+    fn example_handout_recipe() {
+        use crate::refine::handout::handout_recipe;
+        use crate::{Design, Params, SimOptions};
+        let run = handout_recipe(
+            &Params::default(),
+            &Design::TABLE4,
+            "Table 4",
+            &SimOptions::default(),
+        )
+        .unwrap();
+        // every vertex of the first simplex is too wide for the tunnel: stuck at the start
+        assert!(!run.result.feasible());
+        assert_eq!(run.cost, 100.0);
+    }
 }

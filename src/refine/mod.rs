@@ -5,38 +5,38 @@
 //! (the track end, wheel slip, the tunnel height, Table 2 bounds). The method is built so that
 //! Nelder-Mead never has to balance on such a corner by itself:
 //!
-//! 1. **Pressure by closed form and root find** ([`pressure`]). For fixed other variables a
+//! 1. **Pressure by closed form and root find** (`pressure`). For fixed other variables a
 //!    higher P0_gauge always finishes earlier, so the best pressure is the largest admissible
 //!    one: the Table 2 upper bound, the wheel-slip limit (closed form, confirmed by the
 //!    kernel's largest traction), or the pressure at which the train stops exactly at the track
 //!    end (a Brent root find of `12.5 - x_stop(P0)` on the kernel), whichever is lowest.
-//! 2. **Geometry by retraction** ([`objective::retract`]). Height, width, length and gear are
+//! 2. **Geometry by retraction** (`objective::retract`). Height, width, length and gear are
 //!    closed-form in the variables; every design is evaluated at its image on them, so the
 //!    tunnel roof is reached exactly.
-//! 3. **Nelder-Mead on the other five variables** ([`nelder_mead`]): argmin's `NelderMead`
+//! 3. **Nelder-Mead on the other five variables** (`nelder_mead`): argmin's `NelderMead`
 //!    in unit-box coordinates, bounds by clamping (as scipy does), finite costs only, explicit
 //!    iteration and tolerance limits, restarted from its result until a restart no longer
 //!    improves it. The cost is the finish time plus a continuous penalty `W V` on the
-//!    normalised constraint violations ([`objective`]): zero on the feasible set, a slope back
+//!    normalised constraint violations (`objective`): zero on the feasible set, a slope back
 //!    to it elsewhere (it matters where no pressure is admissible).
-//! 4. **Active-set polish** ([`polish`]). Where two or three constraints meet, the reduced
+//! 4. **Active-set polish** (`polish`). Where two or three constraints meet, the reduced
 //!    cost is a maximum of smooth functions and the simplex stops short along the ridge. The
 //!    best result of each distinct corner is polished: the active constraints are held as
 //!    equations (Newton on one basic variable each) and Nelder-Mead searches only the
 //!    directions they leave free, where the cost is smooth.
-//! 5. **Several distinct starts** ([`candidates`], [`exploration_starts`], cross-seeding): the
+//! 5. **Several distinct starts** (`candidates`, [`exploration_starts`], cross-seeding): the
 //!    K fastest feasible sweep samples of each material and placement, filled up with the least
 //!    infeasible ones; the ends of short runs from the corners of the box (a fast basin that
 //!    the sweep barely samples is still found); and, after a first round, every other group's
 //!    optimum moved to this material and placement.
-//! 6. **Proof** ([`check`]): at least 10^5 designs in a box of ±1 % of each range around the
+//! 6. **Proof** (`check`): at least 10^5 designs in a box of ±1 % of each range around the
 //!    optimum, evaluated with the sweep kernel; the optimum is accepted only when none of them
 //!    is feasible and faster by more than 1e-6 s. If one is, the refinement restarts from it.
 //!
 //! [`Method::Penalty`] keeps the plain alternative for comparison: Nelder-Mead on all six
 //! variables with the same bounds handling and the same continuous penalty, stepped back inside
 //! at the end (tunnel geometry retracted, pressure lowered to the largest admissible one at or
-//! below its own). [`handout`] runs the handout's recipe (flat 100 s penalty, plain Nelder-Mead
+//! below its own). `handout` runs the handout's recipe (flat 100 s penalty, plain Nelder-Mead
 //! from the Table 4 guess) beside it.
 //!
 //! Everything is deterministic: work runs in parallel with rayon but is collected in order and
@@ -53,16 +53,16 @@
 //! println!("{:.6} s", winner.outcome.t_finish_s.unwrap());
 //! ```
 
-pub mod candidates;
-pub mod check;
-pub mod fiber;
-pub mod handout;
-pub mod model;
-pub mod nelder_mead;
-pub mod objective;
-pub mod output;
-pub mod polish;
-pub mod pressure;
+pub(crate) mod candidates;
+pub(crate) mod check;
+pub(crate) mod fiber;
+pub(crate) mod handout;
+pub(crate) mod model;
+pub(crate) mod nelder_mead;
+pub(crate) mod objective;
+pub(crate) mod output;
+pub(crate) mod polish;
+pub(crate) mod pressure;
 
 use std::cell::Cell;
 
@@ -76,12 +76,19 @@ use crate::model::{Constraint, Design, Material, Params, Placement, Range, Var};
 use crate::observe::{self, Observer};
 use crate::sim::{Evaluation, SimOptions};
 
-pub use candidates::{read_candidates, Candidate, CandidateSet, GroupCandidates, Source};
-pub use check::{local_check, reduced_check, CheckOptions, LocalCheck};
-pub use handout::{handout_recipe, HandoutRun};
-pub use model::{Build, Ideal, Model, Nominal};
-pub use nelder_mead::{minimize_unit_box, NmOptions, NmResult};
-pub use pressure::{best_pressure, PressureChoice, PressureLimit};
+pub use candidates::read_candidates;
+pub use candidates::CandidateSet;
+pub(crate) use candidates::{Candidate, GroupCandidates, Source};
+pub use check::CheckOptions;
+pub(crate) use check::LocalCheck;
+pub(crate) use handout::{handout_recipe, HandoutRun};
+pub use model::Ideal;
+pub use model::Nominal;
+pub(crate) use model::{Build, Model};
+pub(crate) use nelder_mead::{minimize_unit_box, NmOptions};
+pub use pressure::best_pressure;
+pub(crate) use pressure::PressureChoice;
+pub use pressure::PressureLimit;
 
 use objective::{base_time, penalised, retract, violation, Space};
 
@@ -619,7 +626,7 @@ pub fn search_one<M: Model + ?Sized>(
 }
 
 /// Polishes a search result of model `m` (nominal: [`Nominal`]) on its active set
-/// ([`polish`]), again while each polish gains (a polish may bring a new constraint into the
+/// (`polish`), again while each polish gains (a polish may bring a new constraint into the
 /// active set).
 pub fn polish_refined(m: &(impl Model + ?Sized), r: &mut Refined, opts: &RefineOptions) {
     r.polished = true;
@@ -982,7 +989,7 @@ pub fn refine(
     Ok(report)
 }
 
-/// [`refine`] for any [`Model`], without the handout's recipe (its `handout` is empty): the
+/// [`refine`] for any `Model`, without the handout's recipe (its `handout` is empty): the
 /// same starts, searches, polish, cross-seeding and local checks, every evaluation made by
 /// `m`. Stops between kernel batches when `obs` asks ([`Error::Interrupted`]).
 pub fn refine_with<M: Model + Sync + ?Sized>(

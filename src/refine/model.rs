@@ -125,17 +125,7 @@ impl Build for Ideal {
 }
 
 /// The model of `spec/model.md` with the coefficients of `params`, its trains made by a
-/// [`Build`] ([`Ideal`]: by the model's rules).
-///
-/// ```
-/// use trainsweep::{evaluate, Design, Params, SimOptions};
-/// use trainsweep::refine::model::{Ideal, Model, Nominal};
-/// let p = Params::default();
-/// let sim = SimOptions::default();
-/// let m = Nominal(&p, Ideal);
-/// assert_eq!(m.evaluate(&Design::TABLE4, &sim), evaluate(&p, &Design::TABLE4, &sim));
-/// assert!((m.slip_limit(&Design::TABLE4) - 95_050.7).abs() < 0.05);
-/// ```
+/// `Build` ([`Ideal`]: by the model's rules).
 #[derive(Debug, Clone, Copy)]
 pub struct Nominal<'a, B = Ideal>(pub &'a Params, pub B);
 
@@ -154,5 +144,26 @@ impl<B: Build> Model for Nominal<'_, B> {
 
     fn slip_limit(&self, design: &Design) -> f64 {
         self.1.derived(self.0, design).p0_gauge_max_pa
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[allow(unused_imports)]
+    use super::*;
+
+    /// `nominal` by example.
+    #[test]
+    fn example_nominal() {
+        use crate::refine::model::{Ideal, Model, Nominal};
+        use crate::{evaluate, Design, Params, SimOptions};
+        let p = Params::default();
+        let sim = SimOptions::default();
+        let m = Nominal(&p, Ideal);
+        assert_eq!(
+            m.evaluate(&Design::TABLE4, &sim),
+            evaluate(&p, &Design::TABLE4, &sim)
+        );
+        assert!((m.slip_limit(&Design::TABLE4) - 95_050.7).abs() < 0.05);
     }
 }

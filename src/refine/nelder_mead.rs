@@ -24,16 +24,6 @@
 //! by no more than `improvement_tolerance` (or `max_restarts` is reached): a collapsed simplex
 //! gets a fresh, full-size one, which is what un-sticks Nelder-Mead on the corners of the
 //! feasible set.
-//!
-//! ```
-//! use trainsweep::refine::nelder_mead::{minimize_unit_box, NmOptions};
-//! // A bowl whose minimum (1.2, 0.3) lies outside the box: the answer is on the bound u_0 = 1.
-//! let f = |u: &[f64]| (u[0] - 1.2).powi(2) + (u[1] - 0.3).powi(2);
-//! let opts = NmOptions { sd_tolerance: 1e-14, improvement_tolerance: 1e-14, ..Default::default() };
-//! let r = minimize_unit_box(f, &[0.5, 0.5], &opts).unwrap();
-//! assert_eq!(r.x[0], 1.0);
-//! assert!((r.x[1] - 0.3).abs() < 1e-7, "{r:?}");
-//! ```
 
 use std::cell::Cell;
 
@@ -264,6 +254,65 @@ pub fn minimize_unit_box<F: Fn(&[f64]) -> f64>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solve::largest_admissible;
+
+    /// Tight limits for the synthetic problems: they are cheap and smooth.
+    fn tight() -> NmOptions {
+        NmOptions {
+            sd_tolerance: 1e-15,
+            improvement_tolerance: 1e-15,
+            max_iters: 5000,
+            max_restarts: 20,
+            ..NmOptions::default()
+        }
+    }
+
+    /// minimise (x - 3)^2 + (y - 2)^2 + 1e4 (z - 0.3)^2 over x in [0, 1], y in [0, 1.5],
+    /// z in [0, 1], subject to x^2 + y^2 <= 2. The unconstrained minimum (3, 2, 0.3) is outside;
+    /// the constrained one is (1, 1, 0.3): x on its upper bound and (x, y) on the circle, with
+    /// positive multipliers for both (the gradient (-4, -2) = -(2 e_x + 1 * (2, 2))).
+    fn synthetic(x: f64, y: f64, z: f64) -> f64 {
+        (x - 3.0).powi(2) + (y - 2.0).powi(2) + 1e4 * (z - 0.3).powi(2)
+    }
+
+    #[test]
+    fn the_reduced_method_reaches_an_optimum_on_a_bound_and_a_nonlinear_constraint_to_1e_8() {
+        // y plays the pressure: the cost falls as it rises, so the best y is the largest
+        // admissible one, found by the same root finder the train uses; Nelder-Mead searches
+        // (x, z) in the unit box with the same bounds handling.
+        let best_y = |x: f64| {
+            let g = |y: f64| (2.0 - x * x - y * y, ());
+            let hi = 1.5;
+            if g(hi).0 >= 0.0 {
+                return hi;
+            }
+            largest_admissible((0.0, g(0.0).0, ()), (hi, g(hi).0, ()), 1e-14, 200, g).x
+        };
+        let f = |u: &[f64]| synthetic(u[0], best_y(u[0]), u[1]);
+        let r = minimize_unit_box(f, &[0.2, 0.9], &tight()).unwrap();
+        let (x, z) = (r.x[0], r.x[1]);
+        let y = best_y(x);
+        assert!((x - 1.0).abs() < 1e-12, "x = {x} sits on its bound");
+        assert!((y - 1.0).abs() < 1e-8, "y = {y}");
+        assert!((z - 0.3).abs() < 1e-8, "z = {z}");
+        assert!(x * x + y * y <= 2.0, "the answer is feasible");
+        assert!((r.cost - 5.0).abs() < 1e-8, "cost {}", r.cost);
+    }
+
+    #[test]
+    fn the_penalty_method_reaches_the_same_corner_to_1e_8() {
+        // (x, y) in the box (y in [0, 1.5] scaled to [0, 1]) and a continuous L1 penalty on the
+        // circle, as the train's --method penalty does. The corner is a vertex of the feasible
+        // set, where the penalised cost rises linearly in every direction.
+        let f = |u: &[f64]| {
+            let (x, y) = (u[0], 1.5 * u[1]);
+            synthetic(x, y, 0.3) + 100.0 * (x * x + y * y - 2.0).max(0.0)
+        };
+        let r = minimize_unit_box(f, &[0.2, 0.1], &tight()).unwrap();
+        let (x, y) = (r.x[0], 1.5 * r.x[1]);
+        assert!((x - 1.0).abs() < 1e-12, "x = {x}");
+        assert!((y - 1.0).abs() < 1e-8, "y = {y}");
+    }
 
     #[test]
     fn clamping_reports_the_distance_outside_the_box() {
@@ -303,5 +352,20 @@ mod tests {
             msg,
             "Nelder-Mead initial_step = 0: must be in (0, 0.5] (a fraction of each range)"
         );
+    }
+    /// The module by example.
+    #[test]
+    fn example_module() {
+        use crate::refine::nelder_mead::{minimize_unit_box, NmOptions};
+        // A bowl whose minimum (1.2, 0.3) lies outside the box: the answer is on the bound u_0 = 1.
+        let f = |u: &[f64]| (u[0] - 1.2).powi(2) + (u[1] - 0.3).powi(2);
+        let opts = NmOptions {
+            sd_tolerance: 1e-14,
+            improvement_tolerance: 1e-14,
+            ..Default::default()
+        };
+        let r = minimize_unit_box(f, &[0.5, 0.5], &opts).unwrap();
+        assert_eq!(r.x[0], 1.0);
+        assert!((r.x[1] - 0.3).abs() < 1e-7, "{r:?}");
     }
 }

@@ -45,15 +45,6 @@ pub const DEFAULT_PENALTY_WEIGHT: f64 = 100.0;
 pub use crate::model::{margin_scale, violation_of};
 
 /// The normalised violation `V` of an evaluation: 0 when it is feasible.
-///
-/// ```
-/// use trainsweep::{evaluate, Design, Params, SimOptions};
-/// use trainsweep::refine::objective::violation;
-/// let p = Params::default();
-/// let e = evaluate(&p, &Design::TABLE4, &SimOptions::default());
-/// // height 0.04 / 0.23, width 0.03 / 0.2, wheel slip 0.76 / 76.13
-/// assert!((violation(&p, &e) - (0.04 / 0.23 + 0.03 / 0.2 + 0.76 / 76.1304)).abs() < 1e-4);
-/// ```
 pub fn violation(p: &Params, e: &Evaluation) -> f64 {
     let v = violation_of(
         p,
@@ -141,17 +132,6 @@ fn step_down(x: f64) -> f64 {
 /// the set-up track; the tank radius small enough for the tunnel (and, underneath, the piston
 /// radius when the tank radius alone cannot make it fit). The result is checked against the
 /// model's own margins and nudged by single ulps where rounding would leave it a hair outside.
-///
-/// ```
-/// use trainsweep::{Derived, Design, Params};
-/// use trainsweep::refine::objective::retract;
-/// let p = Params::default();
-/// let mut d = Design::TABLE4; // r_o = 0.115: 0.27 m tall, 0.23 m wide
-/// let moved = retract(&p, &mut d);
-/// assert!((d.tank_radius_m - 0.095).abs() < 1e-15);
-/// assert!((moved - 0.02 / 0.15).abs() < 1e-12);
-/// assert!(Derived::new(&p, &d).height_m <= 0.23); // now exactly on the tunnel roof
-/// ```
 pub fn retract(p: &Params, d: &mut Design) -> f64 {
     let space = Space::new(p, d.material, d.placement);
     let before = space.coords(d);
@@ -255,5 +235,28 @@ mod tests {
         for var in Var::ALL {
             assert!((d.get(var) - Design::TABLE4.get(var)).abs() < 1e-12);
         }
+    }
+    /// `violation` by example.
+    #[test]
+    fn example_violation() {
+        use crate::refine::objective::violation;
+        use crate::{evaluate, Design, Params, SimOptions};
+        let p = Params::default();
+        let e = evaluate(&p, &Design::TABLE4, &SimOptions::default());
+        // height 0.04 / 0.23, width 0.03 / 0.2, wheel slip 0.76 / 76.13
+        assert!((violation(&p, &e) - (0.04 / 0.23 + 0.03 / 0.2 + 0.76 / 76.1304)).abs() < 1e-4);
+    }
+
+    /// `retract` by example.
+    #[test]
+    fn example_retract() {
+        use crate::refine::objective::retract;
+        use crate::{Derived, Design, Params};
+        let p = Params::default();
+        let mut d = Design::TABLE4; // r_o = 0.115: 0.27 m tall, 0.23 m wide
+        let moved = retract(&p, &mut d);
+        assert!((d.tank_radius_m - 0.095).abs() < 1e-15);
+        assert!((moved - 0.02 / 0.15).abs() < 1e-12);
+        assert!(Derived::new(&p, &d).height_m <= 0.23); // now exactly on the tunnel roof
     }
 }

@@ -17,19 +17,6 @@
 //! does; when none does, the lowest pressure is returned (its margins say what is violated) so
 //! a penalty can slope the optimiser back. Reaching the finish line is not decided here: if the
 //! train stops short at the largest admissible pressure, it stops short at every admissible one.
-//!
-//! ```
-//! use trainsweep::{Design, Params, SimOptions};
-//! use trainsweep::refine::pressure::{best_pressure, PressureLimit};
-//! let p = Params::default();
-//! let mut d = Design::TABLE4; // stainless steel, piston behind
-//! (d.tank_radius_m, d.gear_radius_m) = (0.095, 0.003);
-//! let best = best_pressure(&trainsweep::refine::Nominal(&p, trainsweep::refine::Ideal), &d, &SimOptions::default());
-//! // this train would run off the track above about 75 kPa, long before its wheels slip
-//! assert_eq!(best.limit, PressureLimit::TrackEnd);
-//! assert!(best.eval.margins.track_end_m >= 0.0 && best.eval.margins.track_end_m < 1e-8);
-//! assert!(best.eval.margins.wheel_slip_n > 0.0);
-//! ```
 
 use serde::Serialize;
 
@@ -282,5 +269,23 @@ mod tests {
             PressureLimit::Inadmissible(Constraint::WheelSlip)
         );
         assert_eq!(none.p0_gauge_pa, p.bounds.p0_gauge_pa.lo);
+    }
+    /// The module by example.
+    #[test]
+    fn example_module() {
+        use crate::refine::pressure::{best_pressure, PressureLimit};
+        use crate::{Design, Params, SimOptions};
+        let p = Params::default();
+        let mut d = Design::TABLE4; // stainless steel, piston behind
+        (d.tank_radius_m, d.gear_radius_m) = (0.095, 0.003);
+        let best = best_pressure(
+            &crate::refine::Nominal(&p, crate::refine::Ideal),
+            &d,
+            &SimOptions::default(),
+        );
+        // this train would run off the track above about 75 kPa, long before its wheels slip
+        assert_eq!(best.limit, PressureLimit::TrackEnd);
+        assert!(best.eval.margins.track_end_m >= 0.0 && best.eval.margins.track_end_m < 1e-8);
+        assert!(best.eval.margins.wheel_slip_n > 0.0);
     }
 }

@@ -18,7 +18,7 @@
 //! design's, with the slip corner's traction limit and the slip limit on the *setting*
 //! `P0_gauge,max(slip corner) - E`. So for fixed other variables its slip and track-end
 //! margins fall and its finish margin rises with the setting, as
-//! [`Model`] requires, and refine's root find, polish and checks apply unchanged.
+//! `Model` requires, and refine's root find, polish and checks apply unchanged.
 //!
 //! Runs that coincide are made once: without coefficient errors the far and slip corners are
 //! the same run (two kernel runs per evaluation), and with `E = 0` as well all three are.
@@ -61,24 +61,7 @@ enum Sharing {
 }
 
 /// The robust model for one uncertainty box (see the module docs), its trains made by a
-/// [`Build`] ([`Ideal`] by default; real parts in the parts search).
-///
-/// ```
-/// use trainsweep::refine::Model;
-/// use trainsweep::robust::{RobustModel, Uncertainty, PSI_PA};
-/// use trainsweep::{Design, Params, SimOptions};
-/// let p = Params::default();
-/// let m = RobustModel::new(&p, Uncertainty::default()).unwrap();
-/// let mut d = Design::TABLE4;
-/// (d.tank_radius_m, d.gear_radius_m, d.p0_gauge_pa) = (0.095, 0.003, 80_000.0);
-/// let sim = SimOptions::default();
-/// let c = m.corners(&d, &sim);
-/// assert_eq!(c.slow.design.p0_gauge_pa, 80_000.0 - PSI_PA);
-/// let e = m.evaluate(&d, &sim);
-/// assert_eq!(e.outcome.t_finish_s, c.slow.outcome.t_finish_s); // the worst finish time
-/// assert_eq!(e.margins.track_end_m, c.far.margins.track_end_m);
-/// assert_eq!(m.runs_per_eval(), 2); // far and slip coincide without coefficient errors
-/// ```
+/// `Build` ([`Ideal`] by default; real parts in the parts search).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobustModel<B = Ideal> {
     unc: Uncertainty,
@@ -262,5 +245,30 @@ impl<B: Build> Model for RobustModel<B> {
             Sharing::FarIsSlip => 2,
             Sharing::All => 1,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[allow(unused_imports)]
+    use super::*;
+
+    /// `robust_model` by example.
+    #[test]
+    fn example_robust_model() {
+        use crate::refine::Model;
+        use crate::robust::{RobustModel, Uncertainty, PSI_PA};
+        use crate::{Design, Params, SimOptions};
+        let p = Params::default();
+        let m = RobustModel::new(&p, Uncertainty::default()).unwrap();
+        let mut d = Design::TABLE4;
+        (d.tank_radius_m, d.gear_radius_m, d.p0_gauge_pa) = (0.095, 0.003, 80_000.0);
+        let sim = SimOptions::default();
+        let c = m.corners(&d, &sim);
+        assert_eq!(c.slow.design.p0_gauge_pa, 80_000.0 - PSI_PA);
+        let e = m.evaluate(&d, &sim);
+        assert_eq!(e.outcome.t_finish_s, c.slow.outcome.t_finish_s); // the worst finish time
+        assert_eq!(e.margins.track_end_m, c.far.margins.track_end_m);
+        assert_eq!(m.runs_per_eval(), 2); // far and slip coincide without coefficient errors
     }
 }
