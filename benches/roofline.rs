@@ -25,7 +25,7 @@
 use criterion::{criterion_group, Criterion, Throughput};
 use std::hint::black_box;
 use std::time::Instant;
-use trainsweep::sim::batch::count_lane_ops;
+use trainsweep::sim::count_lane_ops;
 use trainsweep::sim::study::box_designs;
 use trainsweep::{evaluate, evaluate_many_with, KernelPath, Params, SimOptions};
 

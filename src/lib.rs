@@ -65,8 +65,8 @@ pub use model::{
     Bounds, Constraint, Derived, Design, Margins, Material, Params, Placement, Var, Violations,
 };
 pub use observe::{Log, Observer, Quiet};
-pub use sim::batch::{evaluate_many, evaluate_many_with, KernelPath, KERNEL_ENV};
 pub use sim::{
     evaluate, evaluate_derived, record, record_derived, simulate, CoastMethod, Evaluation, Outcome,
     SimOptions, Status, Trajectory, DEFAULT_DT_S,
 };
+pub use sim::{evaluate_many, evaluate_many_with, KernelPath, KERNEL_ENV};

@@ -163,7 +163,7 @@ fn every_kernel_path_agrees_when_the_finish_line_lies_inside_the_thrust_stage() 
 
 #[test]
 fn the_batch_kernel_with_given_derived_quantities_matches_the_scalar_kernel() {
-    use trainsweep::sim::batch::evaluate_many_derived;
+    use trainsweep::sim::evaluate_many_derived;
     use trainsweep::{evaluate_derived, Derived};
     let p = Params::default();
     let opts = SimOptions::default();

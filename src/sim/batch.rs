@@ -543,7 +543,7 @@ pub fn blank() -> Evaluation {
 /// parts): the same results as [`evaluate_derived`](super::evaluate_derived) on each.
 ///
 /// ```
-/// use trainsweep::sim::batch::evaluate_many_derived;
+/// use trainsweep::sim::evaluate_many_derived;
 /// use trainsweep::{evaluate_derived, Derived, Design, Params, SimOptions};
 /// let (p, opts) = (Params::default(), SimOptions::default());
 /// let mut dv = Derived::new(&p, &Design::TABLE4);
@@ -578,14 +578,6 @@ pub const SLICE: usize = 256;
 /// Evaluates every design on the current rayon pool and returns them in order:
 /// [`evaluate_many`] over [`SLICE`]s of the designs spread over the threads, the same results
 /// as [`evaluate`](super::evaluate) on each.
-///
-/// ```
-/// use trainsweep::sim::batch::evaluate_all;
-/// use trainsweep::{evaluate, Design, Params, SimOptions};
-/// let (p, opts) = (Params::default(), SimOptions::default());
-/// let all = evaluate_all(&p, &[Design::TABLE4; 600], &opts);
-/// assert_eq!(all[599], evaluate(&p, &Design::TABLE4, &opts));
-/// ```
 pub fn evaluate_all(p: &Params, designs: &[Design], opts: &SimOptions) -> Vec<Evaluation> {
     let mut out = vec![blank(); designs.len()];
     evaluate_all_into(p, designs, opts, &mut out);
@@ -653,7 +645,7 @@ pub struct LaneOps {
 /// class's measured rate; the results are the kernel's own (the counting lane is `f64`).
 ///
 /// ```
-/// use trainsweep::sim::batch::count_lane_ops;
+/// use trainsweep::sim::count_lane_ops;
 /// use trainsweep::{evaluate, Design, Params, SimOptions};
 /// let (p, opts) = (Params::default(), SimOptions::default());
 /// let ops = count_lane_ops(&p, &[Design::TABLE4; 2], &opts);
@@ -1046,5 +1038,18 @@ impl Lanes {
         let vm = V::load(tk, &self.v_max.0[o..]);
         v_top.store_masked(V::and(plain, v_top.gt(vm)), &mut self.v_max.0[o..]);
         ([x1, v1, a1, ft1], plain)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `evaluate_all` by example: more designs than one slice, in order.
+    #[test]
+    fn example_evaluate_all() {
+        let (p, opts) = (Params::default(), SimOptions::default());
+        let all = evaluate_all(&p, &[Design::TABLE4; 600], &opts);
+        assert_eq!(all[599], crate::evaluate(&p, &Design::TABLE4, &opts));
     }
 }

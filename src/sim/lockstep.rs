@@ -21,28 +21,6 @@
 //! live tasks are unwound (their stacks dropped) and the scheduler returns
 //! [`Error::Interrupted`](crate::error::Error::Interrupted). A stage built on it stops within one
 //! batch of the request.
-//!
-//! ```
-//! use trainsweep::sim::lockstep::side_by_side;
-//! use trainsweep::{evaluate, evaluate_many, Design, Params, Quiet, SimOptions};
-//! let (p, sim) = (Params::default(), SimOptions::default());
-//! // Each task walks the pressure down until its design no longer slips.
-//! let strokes = vec![0.15, 0.2, 0.3];
-//! let answer = |ds: &[Design]| {
-//!     let mut out = vec![evaluate(&p, &ds[0], &sim); ds.len()];
-//!     evaluate_many(&p, ds, &sim, &mut out);
-//!     out
-//! };
-//! let found = side_by_side(strokes, &Quiet, answer, |kernel, stroke| {
-//!     let mut d = Design { stroke_m: stroke, tank_radius_m: 0.095, ..Design::TABLE4 };
-//!     while kernel.ask(d).margins.wheel_slip_n < 0.0 {
-//!         d.p0_gauge_pa -= 1000.0;
-//!     }
-//!     d.p0_gauge_pa
-//! })
-//! .unwrap();
-//! assert!(found.iter().all(|&p0| p0 < Design::TABLE4.p0_gauge_pa));
-//! ```
 
 use std::cell::RefCell;
 
@@ -369,5 +347,32 @@ mod tests {
             4,
             "asked before each batch"
         );
+    }
+    /// The module by example.
+    #[test]
+    fn example_module() {
+        use crate::sim::lockstep::side_by_side;
+        use crate::{evaluate, evaluate_many, Design, Params, Quiet, SimOptions};
+        let (p, sim) = (Params::default(), SimOptions::default());
+        // Each task walks the pressure down until its design no longer slips.
+        let strokes = vec![0.15, 0.2, 0.3];
+        let answer = |ds: &[Design]| {
+            let mut out = vec![evaluate(&p, &ds[0], &sim); ds.len()];
+            evaluate_many(&p, ds, &sim, &mut out);
+            out
+        };
+        let found = side_by_side(strokes, &Quiet, answer, |kernel, stroke| {
+            let mut d = Design {
+                stroke_m: stroke,
+                tank_radius_m: 0.095,
+                ..Design::TABLE4
+            };
+            while kernel.ask(d).margins.wheel_slip_n < 0.0 {
+                d.p0_gauge_pa -= 1000.0;
+            }
+            d.p0_gauge_pa
+        })
+        .unwrap();
+        assert!(found.iter().all(|&p0| p0 < Design::TABLE4.p0_gauge_pa));
     }
 }

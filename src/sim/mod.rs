@@ -8,7 +8,7 @@
 //! ```
 //!
 //! integrated with classical fixed-step RK4. Coast stage (x > L_a), Eq. 22, a = -(k v^2 + c)/m,
-//! solved in closed form by default (see [`coast`]) or with RK4 for cross-checks.
+//! solved in closed form by default (see `coast`) or with RK4 for cross-checks.
 //!
 //! Events are located inside their step, so results vary smoothly with the design:
 //! - **end of thrust**: the step that would cross L_a is cut at the crossing (a safeguarded
@@ -20,23 +20,26 @@
 //!
 //! Every formula is written once, over a lane type: the equations of motion and the traction
 //! in `ode`, the event cuts in `events`. This module runs them on `f64`, one design at a
-//! time; [`batch`] runs the same functions on vectors of designs, so the two agree bit for bit
+//! time; `batch` runs the same functions on vectors of designs, so the two agree bit for bit
 //! by construction.
 //!
 //! [`evaluate`] is the sweep path: it allocates nothing, keeps the state on the stack and reduces
 //! results in place (event times, maxima). [`record`] runs the very same loop with a recorder
 //! attached and returns the trajectory for plots and CSV.
 
-pub mod batch;
-pub mod coast;
+pub(crate) mod batch;
+pub(crate) mod coast;
 mod events;
-pub mod lockstep;
+pub(crate) mod lockstep;
 mod multi;
 mod ode;
 mod simd;
 pub mod study;
 
-pub use batch::{evaluate_many, evaluate_many_with, KernelPath};
+pub use batch::{evaluate_many, evaluate_many_with, KernelPath, KERNEL_ENV};
+// The kernel with derived quantities given (the parts search's, tested against the scalar
+// kernel in tests/batch.rs) and the roofline bench's operation count.
+pub use batch::{count_lane_ops, evaluate_many_derived, LaneOps};
 
 use events::{cut_at, locate_x, peak, root_in_step, Halt};
 use ode::{CoastOde, Ode, Traction};
