@@ -329,7 +329,7 @@ fn robust_results_are_the_same_for_any_number_of_threads() {
                 .unwrap();
             let d = r.groups[0].optimum.unwrap().eval.design;
             let mc = monte_carlo(&p, &d, &unc, 5_000, 1, &SimOptions::default());
-            (robust::output::json_array(&r), mc)
+            (r, mc)
         })
     };
     assert_eq!(run(1), run(2));

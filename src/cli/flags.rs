@@ -8,7 +8,7 @@ use std::time::Duration;
 use trainsweep::sweep::Progress;
 use trainsweep::Error;
 
-pub use trainsweep::pipeline::inputs::{parse_material, parse_placement};
+pub use trainsweep::pipeline::{parse_material, parse_placement};
 pub use trainsweep::pipeline::{ModelFile, Step, Threads};
 
 /// `--quiet`.
@@ -70,7 +70,7 @@ impl Out {
 /// A file the user named with `flag`, read whole; when it cannot be read, the message says
 /// which flag to fix.
 pub fn read(path: &Path, flag: &str) -> anyhow::Result<String> {
-    Ok(trainsweep::pipeline::inputs::read(path, flag)?)
+    Ok(trainsweep::pipeline::read(path, flag)?)
 }
 
 /// A file the user named with `flag`: when it cannot be read, the message says which flag to

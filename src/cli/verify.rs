@@ -141,7 +141,7 @@ pub fn summary(args: SummaryArgs) -> anyhow::Result<ExitCode> {
     let dir = &args.dataset.dir;
     let ctx = || format!("summary {}", dir.display());
     let plan = plan("summary", &args.dataset).with_context(ctx)?;
-    let (summary, s) = pipeline::verify::rebuild_summary(&plan, dir).with_context(ctx)?;
+    let (summary, s) = pipeline::rebuild_summary(&plan, dir).with_context(ctx)?;
     let complete = s.complete();
     let text = if args.json {
         format!("{}\n", summary.to_json())

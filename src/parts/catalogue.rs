@@ -274,7 +274,7 @@ impl Rack {
 /// Every part the realistic-train search may use.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Catalogue {
-    /// Where it was read from (a path, or [`EMBEDDED_NAME`]).
+    /// Where it was read from (a path, or `EMBEDDED_NAME`).
     pub origin: String,
     pub tubes: Vec<Tube>,
     pub cylinders: Vec<Cylinder>,

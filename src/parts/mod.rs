@@ -19,17 +19,17 @@
 //! slip limit) follows the spec with these values, and the kernel runs on them through
 //! [`evaluate_derived`].
 //!
-//! - [`catalogue`]: the parts and their file formats (TOML, CSV).
+//! - `catalogue`: the parts and their file formats (TOML, CSV).
 //! - [`search`](search()): every combination per material, the continuous pair optimised
 //!   ([`realistic_search`], [`search()`]).
-//! - [`robustness`]: the pressure window, a gauge setting that survives a 1 psi reading error,
+//! - `robustness`: the pressure window, a gauge setting that survives a 1 psi reading error,
 //!   and the sensitivity to C_r and C_d ([`RealisticTrain::robustness`]).
-//! - [`list`]: the parts list with prices and total, as markdown and JSON ([`PartsList`]).
+//! - `list`: the parts list with prices and total, as markdown and JSON ([`PartsList`]).
 
-pub mod catalogue;
-pub mod list;
-pub mod robustness;
-pub mod search;
+pub(crate) mod catalogue;
+pub(crate) mod list;
+pub(crate) mod robustness;
+pub(crate) mod search;
 
 use serde::Serialize;
 

@@ -25,7 +25,7 @@ use crate::sweep::with_outcome;
 pub const BATCH_ROWS: usize = 65_536;
 
 /// Evaluates every design, on the current rayon pool (see [`super::thread_pool`]), and
-/// returns one row per design in order, in record batches of [`BATCH_ROWS`] rows (at least
+/// returns one row per design in order, in record batches of `BATCH_ROWS` rows (at least
 /// one): `material`, then the sweep's columns ([`crate::store::schema()`]) without `sample_id`.
 /// Stops between batches with [`Error::Interrupted`] once `stop` is set (to the signal's
 /// number). The designs must already be checked (values and bounds).

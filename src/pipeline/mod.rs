@@ -15,7 +15,7 @@
 //! A config is one struct for every face: clap flattens it into the command's flags, serde
 //! fills it from Python's keyword arguments (or any JSON), code writes it as a literal; its
 //! defaults and presets live on it, and the stage validates it before any work. The inputs
-//! several stages share are in [`inputs`]: [`DatasetInput`] (with its completeness check:
+//! several stages share are in `inputs`: [`DatasetInput`] (with its completeness check:
 //! a dataset with missing chunk files is refused unless `allow_incomplete`), [`ModelFile`],
 //! [`Step`], [`Threads`].
 //!
@@ -38,26 +38,29 @@
 //! assert_eq!(sim.json["violations"], serde_json::json!(["height", "width", "wheel_slip"]));
 //! ```
 
-pub mod evaluate;
-pub mod inputs;
-pub mod parts;
-pub mod refine;
-pub mod robust;
-pub mod run;
-pub mod simulate;
-pub mod sweep;
-pub mod verify;
+pub(crate) mod evaluate;
+pub(crate) mod inputs;
+pub(crate) mod parts;
+pub(crate) mod refine;
+pub(crate) mod robust;
+pub(crate) mod run;
+pub(crate) mod simulate;
+pub(crate) mod sweep;
+pub(crate) mod verify;
 
 pub use crate::observe::{observer, Log, Observer, Quiet};
 pub use evaluate::{evaluate_rows, evaluate_rows_of};
-pub use inputs::{Dataset, DatasetInput, Incomplete, ModelFile, Step, Threads};
+pub use inputs::{
+    parse_material, parse_placement, read, Dataset, DatasetInput, Incomplete, ModelFile, Step,
+    Threads,
+};
 pub use parts::{parts, PartsConfig, PartsResult, Winner};
 pub use refine::{refine, RefineConfig, RefineResult};
 pub use robust::{robust, RobustConfig, RobustResult, UncertaintyInput};
 pub use run::{run, KeepRows, RunConfig, RunResult, DEFAULT_SPEC, DEFAULT_SPEC_LABEL};
 pub use simulate::{simulate, SimulateJob, Simulated};
 pub use sweep::{sweep, SweepJob};
-pub use verify::{verify, Verification, VerifyJob};
+pub use verify::{rebuild_summary, verify, Verification, VerifyJob};
 
 use crate::error::{Error, Result};
 

@@ -71,7 +71,7 @@ impl Simulated {
         view::full_report(&self.evaluation, &job.params, &job.title)
     }
 
-    /// Creates `dir` and writes [`FILES`] into it, each atomically; returns their paths.
+    /// Creates `dir` and writes `FILES` into it, each atomically; returns their paths.
     pub fn write(&self, dir: &Path, job: &SimulateJob) -> Result<Vec<PathBuf>> {
         io::create_dir(dir)?;
         let path = |f: &str| dir.join(f);

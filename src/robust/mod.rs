@@ -4,10 +4,10 @@
 //! stops exactly at the end of the track: a gauge that reads 1 psi high makes it slip or run
 //! off, one that reads low leaves it short. This stage optimises the *worst case* instead:
 //!
-//! 1. **The uncertainty box** ([`uncertainty`]): the gauge error `E` (the true pressure is
+//! 1. **The uncertainty box** (`uncertainty`): the gauge error `E` (the true pressure is
 //!    anywhere in `[P_set - E, P_set + E]`, the band inside Table 2) and relative errors on
 //!    C_r, C_d and mu_s.
-//! 2. **Worst corners** ([`corners`]): a design with setting `P_set` is *robust* when every
+//! 2. **Worst corners** (`corners`): a design with setting `P_set` is *robust* when every
 //!    constraint holds everywhere in the box. Each constraint is monotone in each uncertain
 //!    quantity (docs/robust.md proves it), so three corner runs decide it: the slow corner
 //!    (lowest pressure, highest C_r and C_d: the finish line and the worst finish time), the far
@@ -20,9 +20,9 @@
 //!    Nelder-Mead on the other five variables, active-set polish, several starts (the sweep's
 //!    best, exploration corners, cross-seeds and each group's nominal optimum), and both local
 //!    checks in the uncertainty-aware sense (10^5 designs, each evaluated at its corners).
-//! 4. **The trade-off** ([`tradeoff`]): the winner's material and placement re-optimised as the
+//! 4. **The trade-off** (`tradeoff`): the winner's material and placement re-optimised as the
 //!    gauge error goes from 0 to 3 psi and the C_r error from 0 to 20 %.
-//! 5. **Monte Carlo** ([`montecarlo`]): 10^5 uniform draws in the box, each a run of the sweep
+//! 5. **Monte Carlo** (`montecarlo`): 10^5 uniform draws in the box, each a run of the sweep
 //!    kernel, for the robust winner and for the nominal optimum.
 //!
 //! The parts search takes the same objective (`parts::SearchOptions::uncertainty`).
@@ -30,12 +30,12 @@
 //! Everything is deterministic for any number of threads (refine's guarantees; the draws are a
 //! pure function of seed and index).
 
-pub mod corners;
-pub mod montecarlo;
-pub mod output;
-pub mod study;
-pub mod tradeoff;
-pub mod uncertainty;
+pub(crate) mod corners;
+pub(crate) mod montecarlo;
+pub(crate) mod output;
+pub(crate) mod study;
+pub(crate) mod tradeoff;
+pub(crate) mod uncertainty;
 
 pub use corners::{Corners, RobustModel};
 pub use montecarlo::{monte_carlo, MonteCarlo};
@@ -55,7 +55,7 @@ use crate::sim::{Evaluation, SimOptions};
 /// A design with its gauge setting, evaluated robustly.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobustDesign {
-    /// The merged worst-case evaluation (design at its setting; see [`corners`]).
+    /// The merged worst-case evaluation (design at its setting; see `corners`).
     pub eval: Evaluation,
     /// The three corner runs.
     pub corners: Corners,

@@ -117,7 +117,7 @@ impl Uncertainty {
     }
 
     /// Checks the box against the model: every error finite and non-negative, relative errors
-    /// at most [`MAX_RELATIVE_ERROR`], and the band `2 E` narrower than Table 2's pressure
+    /// at most `MAX_RELATIVE_ERROR`, and the band `2 E` narrower than Table 2's pressure
     /// range. The message names the flag, the value, the allowed range and the fix.
     ///
     /// ```

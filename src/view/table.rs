@@ -85,16 +85,6 @@ impl Table {
         self.rows.push(cells.into_iter().map(Into::into).collect());
     }
 
-    /// Number of rows, not counting the header.
-    pub fn len(&self) -> usize {
-        self.rows.len()
-    }
-
-    /// Whether there are no rows.
-    pub fn is_empty(&self) -> bool {
-        self.rows.is_empty()
-    }
-
     /// The table as a GitHub-flavoured markdown table (pipes in cells escaped).
     pub fn to_markdown(&self) -> String {
         let ncol = self
