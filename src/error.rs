@@ -109,7 +109,7 @@ fn interrupted_text(signal: i32, done: u64, total: u64) -> String {
 }
 
 /// `SIGINT`, `SIGTERM`, or `signal N`.
-pub fn signal_name(signal: i32) -> String {
+pub(crate) fn signal_name(signal: i32) -> String {
     match signal {
         2 => "SIGINT".into(),
         15 => "SIGTERM".into(),
@@ -386,7 +386,7 @@ pub(crate) fn key_at(text: &str, offset: usize) -> Option<String> {
 }
 
 /// 1-based line and column of a byte offset in `text`.
-pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
+pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(text.len());
     let before = &text[..offset];
     let line = before.matches('\n').count() + 1;

@@ -8,7 +8,7 @@
 //!
 //! | layer | modules | what |
 //! |---|---|---|
-//! | foundations | [`error`], `io`, [`observe`], [`solve`] | the one error type with exit codes; files written whole; progress and stopping; the one-dimensional solvers |
+//! | foundations | [`error`], `io`, [`observe`], `solve` | the one error type with exit codes; files written whole; progress and stopping; the one-dimensional solvers |
 //! | the train | [`model`], [`sim`] | parameters, designs, materials, constraints; the RK4 kernel (scalar and batch) |
 //! | showing a result | `view` | a plain table, number formatting, an evaluation's tables and JSON |
 //! | data | [`sample`], [`store`], [`sweep`] | samplers; the Parquet dataset; the parallel sweep |
@@ -32,7 +32,7 @@
 pub mod error;
 pub(crate) mod io;
 pub mod observe;
-pub mod solve;
+pub(crate) mod solve;
 
 // The train and its physics.
 pub mod model;

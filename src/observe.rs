@@ -108,7 +108,7 @@ impl Observer for Stoppable<'_> {
 
 /// [`Error::Interrupted`] when `obs` asks to stop (no counts: the stage that stopped was not
 /// one of chunks).
-pub fn check(obs: &dyn Observer) -> Result<()> {
+pub(crate) fn check(obs: &dyn Observer) -> Result<()> {
     match obs.stop() {
         None => Ok(()),
         Some(signal) => Err(Error::Interrupted {

@@ -14,15 +14,6 @@
 //!   fails, for edges that have no margin to interpolate (the pressure window of a built
 //!   train).
 //! - [`golden`]: golden-section minimisation on an interval (the tank length of a built train).
-//!
-//! ```
-//! use trainsweep::solve::largest_admissible;
-//! // Largest x in [0, 2] with 2 - x^2 >= 0: sqrt(2).
-//! let g = |x: f64| (2.0 - x * x, ());
-//! let r = largest_admissible((0.0, 2.0, ()), (2.0, -2.0, ()), 1e-12, 100, g);
-//! assert!(r.margin >= 0.0);
-//! assert!((r.x - 2f64.sqrt()).abs() < 1e-11);
-//! ```
 
 /// The admissible end of the final bracket.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -233,5 +224,15 @@ mod tests {
             1e-7,
         );
         assert!((best.1 - 0.27).abs() < 1e-6);
+    }
+    /// The module by example.
+    #[test]
+    fn example_module() {
+        use crate::solve::largest_admissible;
+        // Largest x in [0, 2] with 2 - x^2 >= 0: sqrt(2).
+        let g = |x: f64| (2.0 - x * x, ());
+        let r = largest_admissible((0.0, 2.0, ()), (2.0, -2.0, ()), 1e-12, 100, g);
+        assert!(r.margin >= 0.0);
+        assert!((r.x - 2f64.sqrt()).abs() < 1e-11);
     }
 }

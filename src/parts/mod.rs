@@ -48,7 +48,7 @@ use crate::sim::{evaluate_derived, record_derived, Evaluation, SimOptions, Traje
 pub use crate::model::PSI_PA;
 
 /// The competition's tank pressure rule: at most 30 psig (Pa, gauge).
-pub const RULE_MAX_GAUGE_PA: f64 = 30.0 * PSI_PA;
+pub(crate) const RULE_MAX_GAUGE_PA: f64 = 30.0 * PSI_PA;
 
 /// The parts of one realistic train.
 #[derive(Debug, Clone, PartialEq, Serialize)]

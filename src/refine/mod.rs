@@ -93,7 +93,7 @@ pub use pressure::PressureLimit;
 use objective::{base_time, penalised, retract, violation, Space};
 
 /// The variables Nelder-Mead searches in the default method (all but the pressure).
-pub const REDUCED_VARS: [Var; 5] = [
+pub(crate) const REDUCED_VARS: [Var; 5] = [
     Var::TankLength,
     Var::TankRadius,
     Var::GearRadius,
@@ -103,13 +103,13 @@ pub const REDUCED_VARS: [Var; 5] = [
 
 /// A margin within this fraction of its scale of zero counts as an active constraint; a
 /// variable within this fraction of its range of a bound sits on that bound.
-pub const ACTIVE_TOLERANCE: f64 = 1e-6;
+pub(crate) const ACTIVE_TOLERANCE: f64 = 1e-6;
 
 /// Most active-set polishes after Nelder-Mead, per candidate.
 const MAX_POLISHES: usize = 4;
 
 /// Two starts closer than this in every unit coordinate count as the same start.
-pub const SEED_DISTANCE: f64 = 0.02;
+pub(crate) const SEED_DISTANCE: f64 = 0.02;
 
 /// A polish is repeated only when the previous one gained more than this (s).
 const REPOLISH_GAIN_S: f64 = 1e-10;
@@ -349,7 +349,7 @@ impl Refined {
 /// A constraint that binds at an optimum.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Active {
-    /// A constraint whose margin is (within [`ACTIVE_TOLERANCE`]) zero.
+    /// A constraint whose margin is (within `ACTIVE_TOLERANCE`) zero.
     Constraint(Constraint),
     /// A variable on its lower bound.
     Lower(Var),
@@ -378,7 +378,7 @@ impl Active {
 }
 
 /// The constraints and bounds that bind at `e`.
-pub fn active_constraints(p: &Params, e: &Evaluation) -> Vec<Active> {
+pub(crate) fn active_constraints(p: &Params, e: &Evaluation) -> Vec<Active> {
     let mut out = Vec::new();
     for c in Constraint::ALL {
         if c == Constraint::Bounds {
@@ -550,7 +550,11 @@ fn reduced_cost<M: Model + ?Sized>(
 /// Steps a design back inside the feasible set of model `m` (nominal: [`Nominal`]): tunnel
 /// geometry retracted, then the pressure lowered to the largest admissible one at or below its
 /// own.
-pub fn step_inside<M: Model + ?Sized>(m: &M, d: &Design, sim: &SimOptions) -> PressureChoice {
+pub(crate) fn step_inside<M: Model + ?Sized>(
+    m: &M,
+    d: &Design,
+    sim: &SimOptions,
+) -> PressureChoice {
     let p = m.params();
     let mut d = *d;
     retract(p, &mut d);
@@ -568,7 +572,7 @@ pub fn step_inside<M: Model + ?Sized>(m: &M, d: &Design, sim: &SimOptions) -> Pr
 
 /// Searches from one candidate of model `m` with the chosen method: Nelder-Mead with
 /// restarts, the result stepped inside the feasible set, no polish yet.
-pub fn search_one<M: Model + ?Sized>(
+pub(crate) fn search_one<M: Model + ?Sized>(
     m: &M,
     start: &Candidate,
     opts: &RefineOptions,
@@ -628,7 +632,7 @@ pub fn search_one<M: Model + ?Sized>(
 /// Polishes a search result of model `m` (nominal: [`Nominal`]) on its active set
 /// (`polish`), again while each polish gains (a polish may bring a new constraint into the
 /// active set).
-pub fn polish_refined(m: &(impl Model + ?Sized), r: &mut Refined, opts: &RefineOptions) {
+pub(crate) fn polish_refined(m: &(impl Model + ?Sized), r: &mut Refined, opts: &RefineOptions) {
     r.polished = true;
     for _ in 0..MAX_POLISHES {
         let Some(pol) = polish::polish(m, &r.eval, opts) else {
@@ -646,7 +650,7 @@ pub fn polish_refined(m: &(impl Model + ?Sized), r: &mut Refined, opts: &RefineO
 }
 
 /// Searches and polishes one candidate of model `m` (nominal: [`Nominal`]).
-pub fn refine_one(
+pub(crate) fn refine_one(
     m: &(impl Model + ?Sized),
     start: &Candidate,
     opts: &RefineOptions,
@@ -835,22 +839,22 @@ fn cross_seeds<M: Model + Sync + ?Sized>(
 }
 
 /// Level of the exploration corners in unit coordinates (and 1 minus it).
-pub const EXPLORE_LEVEL: f64 = 0.1;
+pub(crate) const EXPLORE_LEVEL: f64 = 0.1;
 
 /// The exploration corners of each group: the corners of the box of the five non-pressure
 /// variables.
 const EXPLORE_CORNERS: u64 = 1 << REDUCED_VARS.len();
 
 /// Iteration limit of the short Nelder-Mead run that screens each exploration corner.
-pub const EXPLORE_SCREEN_ITERS: u64 = 120;
+pub(crate) const EXPLORE_SCREEN_ITERS: u64 = 120;
 
 /// Exploration starts for one material and placement. The sweep's best samples crowd into the
 /// basin that is easiest to sample, and a faster corner elsewhere in the box can be missed
 /// (with the piston behind, a long stroke and a big piston beat a big tank for the steels, but
 /// their neighbourhood is mostly infeasible, so few sweep samples land there). So the 32
-/// corners of the box of the five non-pressure variables, pulled in to [`EXPLORE_LEVEL`] and
+/// corners of the box of the five non-pressure variables, pulled in to `EXPLORE_LEVEL` and
 /// `1 - EXPLORE_LEVEL`, are each screened with a short Nelder-Mead run
-/// ([`EXPLORE_SCREEN_ITERS`] iterations, no restart) and the `opts.explore` best ends
+/// (`EXPLORE_SCREEN_ITERS` iterations, no restart) and the `opts.explore` best ends
 /// (distinct: not within 0.02 in every unit coordinate) become starts. A corner's own cost says
 /// little (a fast basin is often surrounded by designs that slip); where a short run from it
 /// leads says more. Returns the starts and the kernel evaluations the screening used; model

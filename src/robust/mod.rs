@@ -164,7 +164,7 @@ impl RobustReport {
 
 /// `set` with extra starts: each group's designs in `seeds` (same material and placement)
 /// appended as `seed:<material>/<placement>` candidates.
-pub fn with_seeds(p: &Params, set: &CandidateSet, seeds: &[Evaluation]) -> CandidateSet {
+pub(crate) fn with_seeds(p: &Params, set: &CandidateSet, seeds: &[Evaluation]) -> CandidateSet {
     let mut out = set.clone();
     for g in &mut out.groups {
         for e in seeds

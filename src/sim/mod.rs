@@ -55,11 +55,11 @@ pub const DEFAULT_DT_S: f64 = 0.006;
 /// Smallest accepted RK4 step (s). The step study (README) puts the worst finish-time error at
 /// 1.9e-7 s for a 4 ms step, falling as dt^4: below 1e-5 s rounding, not the step, limits the
 /// accuracy, and a race takes more than 10^6 steps.
-pub const MIN_DT_S: f64 = 1e-5;
+pub(crate) const MIN_DT_S: f64 = 1e-5;
 
 /// Largest accepted RK4 step (s): coarser steps stop resolving the thrust stage (which lasts
 /// about 0.2 to 1 s).
-pub const MAX_DT_S: f64 = 0.1;
+pub(crate) const MAX_DT_S: f64 = 0.1;
 
 /// The most RK4 steps the kernel takes for one design (thrust, plus the coast when it is
 /// integrated). Inputs are checked against it up front ([`SimOptions::check`]: the time limit
@@ -74,7 +74,7 @@ pub const MAX_TRAJECTORY_POINTS: usize = 20_000;
 
 /// A step as written in messages: plain decimals from 1 ms up, else scientific (`1e-300`, not
 /// three hundred zeros).
-pub fn fmt_step(dt_s: f64) -> String {
+pub(crate) fn fmt_step(dt_s: f64) -> String {
     if dt_s.is_nan() {
         "nan".into() // as TOML and the flags spell it
     } else if dt_s.abs() >= 1e-3 || dt_s == 0.0 || dt_s.is_infinite() {
@@ -86,13 +86,7 @@ pub fn fmt_step(dt_s: f64) -> String {
 
 /// Checks a step on its own: finite and within [`MIN_DT_S`] ..= [`MAX_DT_S`]. Returns the
 /// reason and the fix when it is not. [`SimOptions::check`] adds the steps-per-design cap.
-///
-/// ```
-/// assert!(trainsweep::sim::check_dt(0.006).is_ok());
-/// let why = trainsweep::sim::check_dt(1e-7).unwrap_err();
-/// assert!(why.contains("1e-5 ..= 0.1 s"), "{why}");
-/// ```
-pub fn check_dt(dt_s: f64) -> std::result::Result<(), String> {
+pub(crate) fn check_dt(dt_s: f64) -> std::result::Result<(), String> {
     if dt_s.is_finite() && (MIN_DT_S..=MAX_DT_S).contains(&dt_s) {
         return Ok(());
     }
@@ -182,7 +176,7 @@ impl Default for SimOptions {
 
 impl SimOptions {
     /// The one check of a step, shared by every path that takes one (simulate and parts
-    /// flags, sweep specs, refine, the main run): the step alone ([`check_dt`]), then the
+    /// flags, sweep specs, refine, the main run): the step alone (`check_dt`), then the
     /// work per design it implies with `p`'s time limit, `max_time_s / dt_s`, against
     /// [`MAX_STEPS`]. `field` names where the step came from (`--dt`, `spec.toml: dt_s`).
     ///
@@ -736,7 +730,7 @@ fn end_coast(outcome: &mut Outcome, c: coast::CoastEnd) {
 /// maximum is at least this, so a design that slips here slips in its run; one that does not
 /// start has exactly this traction (the static drive) and never finishes. Exactly the numbers
 /// [`evaluate`] starts from.
-pub fn start_line(p: &Params, d: &Design, derived: &Derived, dt: f64) -> (bool, f64) {
+pub(crate) fn start_line(p: &Params, d: &Design, derived: &Derived, dt: f64) -> (bool, f64) {
     let tr = Train::new(p, d, derived);
     match Thrust::start(&tr, dt, &mut ()) {
         Ok((th, _)) => (true, th.out.max_traction_n),
@@ -883,4 +877,17 @@ pub fn record_derived(
         coast::sample(&tr, t1, x1, v1, &outcome, opts.dt_s, &mut rec);
     }
     (finish_evaluation(p, d, derived, outcome), rec.traj)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `check_dt` by example: the default step passes, one below the range says the range.
+    #[test]
+    fn example_check_dt() {
+        assert!(check_dt(0.006).is_ok());
+        let why = check_dt(1e-7).unwrap_err();
+        assert!(why.contains("1e-5 ..= 0.1 s"), "{why}");
+    }
 }
