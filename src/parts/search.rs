@@ -246,7 +246,7 @@ impl Ctx<'_> {
     /// pressure search ([`largest_admissible_pressure`]) on the nominal or the robust model
     /// of the train built from the parts.
     fn best_pressure(&self, a: &Assembly, lt: f64, runs: &mut u64) -> Result<Point, Fail> {
-        let build = self.queue.build(a);
+        let build = self.queue.build(*a);
         match self.stage.robust {
             None => self.point(&Nominal(self.stage.p, build), a, lt, runs),
             Some(r) => self.point(&r.built(build), a, lt, runs),

@@ -245,24 +245,25 @@ fn scan(
 
 #[cfg(test)]
 mod tests {
-    #[allow(unused_imports)]
     use super::*;
+    use crate::refine::{Ideal, Nominal};
+    use crate::Quiet;
+
+    /// A feasible train below its best pressure (Table 4 with a slimmer tank and gear, at
+    /// 72 kPa): neither check may call it an optimum.
+    fn below_its_best() -> (Params, SimOptions, Evaluation) {
+        let (p, opts) = (Params::default(), SimOptions::default());
+        let mut d = Design::TABLE4;
+        (d.tank_radius_m, d.gear_radius_m, d.p0_gauge_pa) = (0.095, 0.003, 72_000.0);
+        let e = crate::evaluate(&p, &d, &opts);
+        assert!(e.feasible());
+        (p, opts, e)
+    }
 
     /// `local_check` by example.
     #[test]
     fn example_local_check() {
-        use crate::refine::check::{local_check, CheckOptions};
-        use crate::{evaluate, Design, Params, SimOptions};
-        use crate::{
-            refine::{Ideal, Nominal},
-            Quiet,
-        };
-        let p = Params::default();
-        let opts = SimOptions::default();
-        let mut d = Design::TABLE4;
-        (d.tank_radius_m, d.gear_radius_m, d.p0_gauge_pa) = (0.095, 0.003, 72_000.0);
-        let e = evaluate(&p, &d, &opts);
-        assert!(e.feasible());
+        let (p, opts, e) = below_its_best();
         let check = CheckOptions {
             samples: 2000,
             ..Default::default()
@@ -275,17 +276,7 @@ mod tests {
     /// `reduced_check` by example.
     #[test]
     fn example_reduced_check() {
-        use crate::refine::check::{reduced_check, CheckOptions};
-        use crate::{evaluate, Design, Params, SimOptions};
-        use crate::{
-            refine::{Ideal, Nominal},
-            Quiet,
-        };
-        let p = Params::default();
-        let opts = SimOptions::default();
-        let mut d = Design::TABLE4;
-        (d.tank_radius_m, d.gear_radius_m, d.p0_gauge_pa) = (0.095, 0.003, 72_000.0);
-        let e = evaluate(&p, &d, &opts);
+        let (p, opts, e) = below_its_best();
         let check = CheckOptions {
             reduced_samples: 200,
             ..Default::default()

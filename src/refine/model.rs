@@ -25,7 +25,7 @@
 
 use crate::model::{Derived, Design, Params};
 use crate::sim::batch::evaluate_many_derived;
-use crate::sim::{evaluate, evaluate_derived, evaluate_many, Evaluation, SimOptions};
+use crate::sim::{evaluate_derived, evaluate_many, Evaluation, SimOptions};
 
 /// The train as an optimiser sees it (see the module docs).
 pub trait Model {
@@ -80,26 +80,6 @@ pub trait Build {
     }
 }
 
-impl<B: Build + ?Sized> Build for &B {
-    fn derived(&self, p: &Params, d: &Design) -> Derived {
-        (**self).derived(p, d)
-    }
-
-    fn evaluate(&self, p: &Params, d: &Design, sim: &SimOptions) -> Evaluation {
-        (**self).evaluate(p, d, sim)
-    }
-
-    fn evaluate_many(
-        &self,
-        p: &Params,
-        designs: &[Design],
-        sim: &SimOptions,
-        out: &mut [Evaluation],
-    ) {
-        (**self).evaluate_many(p, designs, sim, out);
-    }
-}
-
 /// The trains of `spec/model.md`: every part sized from the design by the model's rules.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Ideal;
@@ -109,10 +89,7 @@ impl Build for Ideal {
         Derived::new(p, d)
     }
 
-    fn evaluate(&self, p: &Params, d: &Design, sim: &SimOptions) -> Evaluation {
-        evaluate(p, d, sim)
-    }
-
+    /// The kernel sizes the train itself: no derived quantities to pass.
     fn evaluate_many(
         &self,
         p: &Params,
