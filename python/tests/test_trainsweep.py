@@ -573,6 +573,14 @@ def test_refine_returns_the_records_of_refine_json(tmp_path):
     assert got == cli
     assert json.loads((tmp_path / "files" / "optima.json").read_text()) == cli
     assert any(r["feasible"] for r in got)
+    # A record goes straight back into simulate (its other keys ignored): the same race.
+    record = next(r for r in got if r["feasible"])
+    again = trainsweep.simulate(record)
+    assert again["t_finish_s"] == record["t_finish_s"] and again["feasible"]
+    # So does a sweep's row read back with Polars.
+    rows = pl.read_parquet(data / "**" / "*.parquet", hive_partitioning=True)
+    row = rows.row(0, named=True)
+    assert trainsweep.simulate(row)["x_stop_m"] == row["x_stop_m"]
 
 
 def test_refine_takes_every_option_of_the_command_under_its_flags_name(tmp_path):

@@ -135,7 +135,8 @@ def simulate(
     """Simulate one design: the object ``trainsweep simulate --json`` prints.
 
     design: the six ``DESIGN_COLUMNS`` as numbers (m, Pa gauge), and ``material`` and
-        ``placement`` unless given as keywords (keywords win).
+        ``placement`` unless given as keywords (keywords win). Other keys are ignored, so a
+        ``refine`` or ``robust`` record or a sweep's row (``df.row(0, named=True)``) works.
     dt_s, model, allow_out_of_bounds: as for ``evaluate``.
     trajectory: also return ``"trajectory"``: a dict of float64 NumPy arrays ``t`` (s),
         ``x`` (m), ``v`` (m/s), ``a`` (m/s^2), the recorded samples of the race, and

@@ -223,17 +223,12 @@ def check_samples(name, n):
 
 
 def design_values(design) -> list:
-    """The six numbers of one design (a dict), in DESIGN_COLUMNS order."""
+    """The six numbers of one design (a dict, such as a `refine` record or a sweep's row:
+    other keys are ignored, as `evaluate` ignores other columns), in DESIGN_COLUMNS order."""
     if not isinstance(design, Mapping):
         raise TrainsweepError(
             f"design: a {type(design).__name__} is not a design; give a dict with "
             + ", ".join(DESIGN_COLUMNS)
-        )
-    known = set(DESIGN_COLUMNS) | {"material", "placement"}
-    unknown = sorted(str(k) for k in design if k not in known)
-    if unknown:
-        raise TrainsweepError(
-            f"design: unknown key {unknown[0]!r}; the keys are " + ", ".join(sorted(known))
         )
     x = []
     for name in DESIGN_COLUMNS:
