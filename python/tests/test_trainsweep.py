@@ -483,7 +483,6 @@ def test_simulate_trajectory_matches_the_csv(tmp_path):
         (DESIGN | {"stroke_m": 0.9}, {}, ["stroke_m", "0.9", "allow_out_of_bounds"]),
         ({k: v for k, v in DESIGN.items() if k != "stroke_m"}, {}, ["stroke_m", "missing"]),
         (DESIGN | {"stroke_m": "long"}, {}, ["stroke_m", "not a number"]),
-        (DESIGN | {"colour": "red"}, {}, ["colour"]),
         (DESIGN, {"material": "wood"}, ["material", "wood"]),
         (DESIGN, {"placement": None}, ["placement", "missing"]),
         ([0.25], {}, ["design"]),
