@@ -11,6 +11,7 @@ import re
 import subprocess
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -219,6 +220,11 @@ def test_dict_pyarrow_polars_pandas_give_the_same_table(smoke):
             pl.col("material").cast(pl.Categorical), pl.col("placement").cast(pl.Categorical)
         ),
         "pandas": rows.to_pandas(),
+        "list of dicts": rows.to_pylist(),
+        "polars lazy": pl.from_arrow(rows).lazy(),
+        "numpy structured": np.rec.fromarrays(
+            [np.asarray(data[c]) for c in data], names=list(data)
+        ),
         "pandas categorical": rows.to_pandas().astype({"material": "category", "placement": "category"}),
         "float32 and int": pa.table(
             {
@@ -230,7 +236,9 @@ def test_dict_pyarrow_polars_pandas_give_the_same_table(smoke):
         ),
     }
     for what, value in inputs.items():
-        got = trainsweep.evaluate(value)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # no warning of Polars' or NumPy's on the way
+            got = trainsweep.evaluate(value)
         if what == "float32 and int":
             # other numbers, but the same conversion as casting to float64 first
             expected = trainsweep.evaluate(
@@ -240,6 +248,18 @@ def test_dict_pyarrow_polars_pandas_give_the_same_table(smoke):
             assert got.equals(expected), what
         else:
             assert got.equals(base), what
+
+
+def test_an_n_by_6_array_with_material_and_placement_keywords(smoke):
+    rows = some_rows(smoke, 50)
+    one = rows.filter(pc.and_(pc.equal(rows.column("material"), rows.column("material")[0]),
+                              pc.equal(rows.column("placement"), rows.column("placement")[0])))
+    m, pl_ = one.column("material")[0].as_py(), one.column("placement")[0].as_py()
+    x = np.column_stack([one.column(c).to_numpy() for c in trainsweep.DESIGN_COLUMNS])
+    got = trainsweep.evaluate(x, material=m, placement=pl_)
+    assert got.equals(trainsweep.evaluate(one))
+    with pytest.raises(trainsweep.TrainsweepError, match=r"\(n, 6\)"):
+        trainsweep.evaluate(x[:, :5], material=m, placement=pl_)
 
 
 def test_the_sweeps_dataset_read_with_polars_and_pandas_works_as_it_comes(smoke):

@@ -39,6 +39,15 @@ def as_table(designs) -> pa.Table:
     others are dropped before any conversion, so a wide frame costs no copy of them)."""
     if isinstance(designs, pa.RecordBatch):
         designs = pa.Table.from_batches([designs])
+    if isinstance(designs, np.ndarray):
+        return as_table(array_columns(designs))
+    if isinstance(designs, list) and designs and all(isinstance(d, Mapping) for d in designs):
+        return pa.Table.from_pylist([{k: d[k] for k in COLUMNS if k in d} for d in designs])
+    if type(designs).__name__ == "LazyFrame" and hasattr(designs, "collect_schema"):
+        # Polars: only the columns read, collected once (asking a LazyFrame for `columns`
+        # resolves its schema with a PerformanceWarning).
+        keep = [c for c in designs.collect_schema().names() if c in COLUMNS]
+        return as_table(designs.select(keep).collect())
     if isinstance(designs, pa.Table):
         return designs.select([c for c in designs.column_names if c in COLUMNS])
     if isinstance(designs, Mapping):
@@ -73,7 +82,22 @@ def as_table(designs) -> pa.Table:
         return pa.Table.from_pandas(designs[keep], preserve_index=False)
     raise TrainsweepError(
         f"designs: a {type(designs).__name__} is not a table of designs; give a dict of "
-        "1-D arrays or lists, a pyarrow Table or RecordBatch, or a Polars or pandas DataFrame"
+        "1-D arrays or lists, a list of dicts, an (n, 6) NumPy array, a pyarrow Table or "
+        "RecordBatch, or a Polars (lazy or not) or pandas DataFrame"
+    )
+
+
+def array_columns(x: np.ndarray) -> dict:
+    """A NumPy array of designs as columns: a structured array by its field names, or an
+    (n, 6) float array in DESIGN_COLUMNS order (material and placement then as keywords)."""
+    if x.dtype.names:
+        return {name: x[name] for name in x.dtype.names}
+    if x.ndim == 2 and x.shape[1] == len(DESIGN_COLUMNS):
+        return {name: x[:, k] for k, name in enumerate(DESIGN_COLUMNS)}
+    raise TrainsweepError(
+        f"designs: a NumPy array of shape {x.shape} is not a table of designs; give an (n, 6) "
+        "array with the columns " + ", ".join(DESIGN_COLUMNS) + " in that order (and material= "
+        "and placement=), or a structured array with those field names"
     )
 
 
