@@ -250,6 +250,18 @@ def test_dict_pyarrow_polars_pandas_give_the_same_table(smoke):
             assert got.equals(base), what
 
 
+def test_one_chunk_in_gives_one_chunk_out_for_zero_copy_numpy(smoke):
+    rows = pa.concat_tables([smoke] * 3).combine_chunks()
+    assert rows.num_rows > 65_536  # more than one of the engine's batches
+    designs = {c: rows.column(c).to_numpy() for c in trainsweep.DESIGN_COLUMNS} | {
+        c: rows.column(c).cast(pa.string()) for c in ("material", "placement")
+    }
+    got = trainsweep.evaluate(designs)
+    assert all(c.num_chunks == 1 for c in got.columns)
+    assert got.column("x_stop_m").to_numpy(zero_copy_only=True).shape == (rows.num_rows,)
+    assert got.column("x_stop_m").equals(rows.column("x_stop_m"))
+
+
 def test_an_n_by_6_array_with_material_and_placement_keywords(smoke):
     rows = some_rows(smoke, 50)
     one = rows.filter(pc.and_(pc.equal(rows.column("material"), rows.column("material")[0]),

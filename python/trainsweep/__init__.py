@@ -98,7 +98,8 @@ def evaluate(
     (``feasible``, ``status``, ``violations``, each ``*_margin_*``, ``t_finish_s`` in s (null
     when the finish is not reached), ``x_stop_m``, ``v_max_m_s``, ``t_thrust_end_s``,
     ``mass_kg``, ``tank_volume_m3``, ``train_height_m``, ``train_length_m``,
-    ``max_traction_n``). Text columns are dictionary<int8, string>.
+    ``max_traction_n``). Text columns are dictionary<int8, string>. Each column is one chunk
+    when the input's columns were (a dict, a NumPy array, a frame of one chunk).
 
     Raises TrainsweepError naming the column and row: a missing column, a wrong type, a null,
     NaN, infinity, zero or negative value, a value out of bounds, an unknown material or
@@ -119,7 +120,12 @@ def evaluate(
         bool(allow_out_of_bounds),
         _in.threads(threads),
     )
-    return _pa.Table.from_batches(batches)
+    result = _pa.Table.from_batches(batches)
+    if all(c.num_chunks <= 1 for c in table.columns):
+        # One chunk per column when the input had one, so ``to_numpy(zero_copy_only=True)``
+        # works on it; the engine hands its results over in batches of 65,536 rows.
+        result = result.combine_chunks()
+    return result
 
 
 def simulate(
