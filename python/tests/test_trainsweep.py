@@ -258,7 +258,7 @@ def test_one_chunk_in_gives_one_chunk_out_for_zero_copy_numpy(smoke):
     }
     got = trainsweep.evaluate(designs)
     assert all(c.num_chunks == 1 for c in got.columns)
-    assert got.column("x_stop_m").to_numpy(zero_copy_only=True).shape == (rows.num_rows,)
+    assert got.column("x_stop_m").chunk(0).to_numpy(zero_copy_only=True).shape == (rows.num_rows,)
     assert got.column("x_stop_m").equals(rows.column("x_stop_m"))
 
 
