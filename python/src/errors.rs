@@ -76,20 +76,35 @@ fn keywords(message: &str) -> String {
         .join("`")
 }
 
-/// [`keywords`] of text outside code spans.
+/// [`keywords`] of text outside code spans, in Python's words: `--gauge-psi = -1` reads
+/// `gauge_psi = -1`, `pass e.g. --gauge-psi 1` reads `pass e.g. gauge_psi=1`, and a flag
+/// named alone reads as its keyword argument (`resume=True`, `out=`).
 fn keywords_in(text: &str) -> String {
     let mut out = text.to_string();
     for (flag, keyword) in FLAGS {
+        let name = keyword.split('=').next().unwrap_or(keyword);
         let mut from = 0;
         while let Some(at) = out[from..].find(flag).map(|i| from + i) {
             let end = at + flag.len();
-            let whole = !out[end..].starts_with(|c: char| c.is_ascii_alphanumeric() || c == '-');
-            if whole {
-                out.replace_range(at..end, keyword);
-                from = at + keyword.len();
-            } else {
-                from = end;
+            let rest = &out[end..];
+            if rest.starts_with(|c: char| c.is_ascii_alphanumeric() || c == '-') {
+                from = end; // a longer flag
+                continue;
             }
+            let value_follows = keyword.ends_with('=')
+                && rest.starts_with(' ')
+                && rest[1..].starts_with(|c: char| {
+                    c.is_ascii_digit() || c.is_ascii_uppercase() || "-./'\"".contains(c)
+                });
+            let (cut, with) = if rest.starts_with(" = ") {
+                (end, name) // the value it was given
+            } else if value_follows {
+                (end + 1, keyword) // the value to give
+            } else {
+                (end, keyword)
+            };
+            out.replace_range(at..cut, with);
+            from = at + with.len();
         }
     }
     out

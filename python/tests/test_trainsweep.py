@@ -567,6 +567,25 @@ def test_messages_name_keywords_not_flags(tmp_path):
     assert "--resume" not in message and "--out" not in message, message
 
 
+@pytest.mark.parametrize(
+    ("call", "kwargs", "says", "not_said"),
+    [
+        ("robust", {"gauge_psi": -1}, ["gauge_psi = -1", "pass e.g. gauge_psi=1"], ["gauge_psi= ", "--"]),
+        ("robust", {"cr_rel": 2.0}, ["cr_rel = 2", "cr_rel=0.2"], ["cr_rel= ", "--"]),
+        ("refine", {"check_box": -1.0}, ["check_box = -1"], ["--", "half-width"]),
+        ("refine", {"check_samples": 10}, ["check_samples = 10"], ["--"]),
+    ],
+)
+def test_messages_are_in_pythons_words(smoke, call, kwargs, says, not_said):
+    with pytest.raises(trainsweep.TrainsweepError) as e:
+        getattr(trainsweep, call)(smoke_dir(smoke), **kwargs)
+    message = str(e.value)
+    for w in says:
+        assert w in message, message
+    for w in not_said:
+        assert w not in message, message
+
+
 def test_sweep_bad_input(tmp_path):
     with pytest.raises(trainsweep.TrainsweepError) as e:
         trainsweep.sweep(tmp_path / "missing.toml")

@@ -271,14 +271,14 @@ impl RefineOptions {
         }
         if !(self.check.half_width > 0.0 && self.check.half_width <= 0.5) {
             return bad(
-                "local check half-width",
+                "--check-box",
                 self.check.half_width,
                 "must be in (0, 0.5] (a fraction of each range)",
             );
         }
         for (what, n) in [
-            ("check samples", self.check.samples),
-            ("reduced check samples", self.check.reduced_samples),
+            ("--check-samples", self.check.samples),
+            ("--reduced-check-samples", self.check.reduced_samples),
         ] {
             if n < 77 {
                 return bad(
@@ -290,7 +290,7 @@ impl RefineOptions {
         }
         if self.cross_seeds.is_some_and(|n| n > 100) {
             return bad(
-                "cross seeds",
+                "--cross-seeds",
                 self.cross_seeds.unwrap_or(0) as f64,
                 "must be 0 ..= 100 extra starts per group",
             );
