@@ -7,6 +7,13 @@ and ``robust`` are the command line's stages, returning what their ``--json`` pr
 Units are SI and are part of every column name: ``_m`` metres, ``_pa`` pascals (gauge),
 ``_s`` seconds, ``_m_s`` m/s, ``_n`` newtons, ``_kg`` kilograms, ``_m3`` cubic metres.
 
+Names are case-insensitive, and spaces, hyphens and underscores in them are ignored. Materials:
+``pvc``; ``acrylic`` (``pmma``, ``plexiglass``, ``perspex``); ``galvanized_steel``
+(``galvanized``, ``galvanised``); ``stainless_steel`` (``stainless``, ``ss``, ``inox``);
+``titanium`` (``ti``); ``copper`` (``cu``); ``aluminum_6061`` (``aluminium``, ``aluminum``,
+``al``, ``al6061``, ``6061``). Placements: ``behind`` (``caboose``, ``rear``) and
+``underneath`` (``under``, ``below``). Results always use the first, canonical names.
+
 Bad input raises ``TrainsweepError`` (a ``ValueError``) with the message the command line
 gives; a bug in trainsweep raises ``InternalError`` (a ``RuntimeError``). Every call releases
 the GIL while the engine works, and Ctrl-C raises ``KeyboardInterrupt`` within a second.
