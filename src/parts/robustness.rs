@@ -324,7 +324,14 @@ fn statement(p: &Params, window: &PressureWindow, setting: &Setting, err: f64) -
     let range = p.bounds.p0_gauge_pa;
     if !setting.inside_table2 {
         let inside = (lo.max(range.lo), hi.min(range.hi));
-        let within = if inside.0 <= inside.1 {
+        let within = if inside.1 - inside.0 < 50.0 && inside.0 <= inside.1 {
+            // Narrower than the 0.1 kPa the report prints: one pressure, not a range.
+            format!(
+                "works only at {} itself (a window of {:.2} Pa, far too narrow for a gauge)",
+                kpa(inside.0),
+                inside.1 - inside.0
+            )
+        } else if inside.0 <= inside.1 {
             format!("works only from {} to {}", kpa(inside.0), kpa(inside.1))
         } else {
             "does not work at all".to_string()
@@ -413,5 +420,44 @@ impl Robustness {
         }
         s.push_str(&t.to_markdown());
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A setting below Table 2 whose window only touches the range's lower end.
+    fn below_table2(hi_pa: f64) -> String {
+        let p = Params::default();
+        let window = PressureWindow {
+            lo_pa: 55_800.0,
+            hi_pa,
+            hi_limit: PressureLimit::TrackEnd,
+        };
+        let gauge = 62_700.0;
+        let setting = Setting {
+            gauge_pa: gauge,
+            gauge_kpa: gauge / 1e3,
+            gauge_psi: gauge / PSI_PA,
+            robust: true,
+            inside_table2: false,
+            t_finish_s: Some(6.27),
+            x_stop_m: 11.0,
+            t_finish_low_s: Some(8.5),
+            x_stop_high_m: 12.4,
+        };
+        statement(&p, &window, &setting, PSI_PA)
+    }
+
+    #[test]
+    fn a_window_that_only_touches_table_2_is_one_pressure_not_a_range() {
+        let s = below_table2(70_000.14);
+        assert!(
+            s.contains("works only at 70.0 kPa itself (a window of 0.14 Pa"),
+            "{s}"
+        );
+        let s = below_table2(73_700.0);
+        assert!(s.contains("works only from 70.0 kPa to 73.7 kPa"), "{s}");
     }
 }

@@ -154,8 +154,13 @@ impl Verification {
         );
         if !self.missing.is_empty() {
             t.push_str(&format!(
-                "missing chunk files (chunks {} of the sweep, numbered material after \
+                "missing chunk files ({} {} of the sweep, numbered material after \
                  material):\n",
+                if self.missing_ids.len() == 1 {
+                    "chunk"
+                } else {
+                    "chunks"
+                },
                 survey::ranges(&self.missing_ids)
             ));
             for name in self.missing.iter().take(20) {
