@@ -116,7 +116,11 @@ pub(crate) fn try_claim(path: &Path) -> Result<Attempt> {
             continue;
         }
         let previous = read_holder(&file);
-        write_holder(&file).map_err(|e| io(path, e))?;
+        if let Err(e) = write_holder(&file) {
+            // Locked and ours, but it cannot say so (a full disk): leave no claim file.
+            let _ = std::fs::remove_file(path);
+            return Err(io(path, e));
+        }
         let me = holder();
         return Ok(Attempt::Claimed {
             claim: Claim {
