@@ -122,6 +122,17 @@ fn candidate_set(p: &Params, groups: &[(Material, Placement)], n: u64, k: usize)
     )
 }
 
+/// `refine_with` on the nominal model of `p`, without the handout's recipe.
+fn nominal(p: &Params, set: &CandidateSet, opts: &RefineOptions) -> refine::RefineReport {
+    refine::refine_with(
+        &refine::Nominal(p, refine::Ideal),
+        set,
+        opts,
+        &trainsweep::Quiet,
+    )
+    .unwrap()
+}
+
 #[test]
 fn every_refined_optimum_is_feasible_and_passes_the_local_check() {
     let p = Params::default();
@@ -131,16 +142,8 @@ fn every_refined_optimum_is_feasible_and_passes_the_local_check() {
         (Material::Pvc, Placement::Underneath),
     ];
     let set = candidate_set(&p, &groups, 2000, 4);
-    let opts = RefineOptions {
-        ..RefineOptions::default()
-    };
-    let report = refine::refine_with(
-        &refine::Nominal(&p, refine::Ideal),
-        &set,
-        &opts,
-        &trainsweep::Quiet,
-    )
-    .unwrap();
+    let opts = RefineOptions::default();
+    let report = nominal(&p, &set, &opts);
     assert_eq!(report.groups.len(), 3);
     for g in &report.groups {
         if g.material == Material::Pvc {
@@ -213,17 +216,7 @@ fn results_are_the_same_for_any_number_of_threads() {
             .num_threads(threads)
             .build()
             .unwrap();
-        let r = pool
-            .install(|| {
-                refine::refine_with(
-                    &refine::Nominal(&p, refine::Ideal),
-                    &set,
-                    &opts,
-                    &trainsweep::Quiet,
-                )
-            })
-            .unwrap();
-        r
+        pool.install(|| nominal(&p, &set, &opts))
     };
     assert_eq!(run(1), run(2));
 }
@@ -240,13 +233,7 @@ fn the_penalty_method_ends_feasible_after_stepping_inside() {
         },
         ..RefineOptions::default()
     };
-    let report = refine::refine_with(
-        &refine::Nominal(&p, refine::Ideal),
-        &set,
-        &opts,
-        &trainsweep::Quiet,
-    )
-    .unwrap();
+    let report = nominal(&p, &set, &opts);
     for r in &report.groups[0].refined {
         if let Some(t) = r.t_feasible() {
             assert!(t < 5.6, "{t}");

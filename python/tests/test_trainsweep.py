@@ -814,23 +814,16 @@ def cpu_after_return(wait_s: float = 0.5) -> float:
     return time.process_time() - start
 
 
-def test_ctrl_c_stops_refine_at_once_and_writes_nothing(tmp_path):
+@pytest.mark.parametrize("stage", ["refine", "robust"])
+def test_ctrl_c_stops_the_stage_itself_and_writes_nothing(tmp_path, stage):
     data = tmp_path / "smoke"
     trainsweep.sweep(SMOKE_KEYS, out=data)
-    late = interrupted_after(0.3, lambda: trainsweep.refine(data, out=tmp_path / "files"))
+    call = getattr(trainsweep, stage)
+    late = interrupted_after(0.3, lambda: call(data, out=tmp_path / "files"))
     assert late < 1.0, late
     assert not (tmp_path / "files").exists()
     # The stage itself stopped: nothing of it runs on once the call has returned (it used
     # to go on in the background, on every core).
-    assert cpu_after_return() < 0.2
-
-
-def test_ctrl_c_stops_robust_itself(tmp_path):
-    data = tmp_path / "smoke"
-    trainsweep.sweep(SMOKE_KEYS, out=data)
-    late = interrupted_after(0.3, lambda: trainsweep.robust(data, out=tmp_path / "files"))
-    assert late < 1.0, late
-    assert not (tmp_path / "files").exists()
     assert cpu_after_return() < 0.2
 
 

@@ -141,6 +141,17 @@ pub struct Queued<'a, B> {
     sim: SimOptions,
 }
 
+impl<B: Build> Queued<'_, B> {
+    /// The run of `d` under `p` that waits for the batch.
+    fn run(&self, p: &Params, d: &Design) -> Run {
+        Run {
+            params: p.clone(),
+            design: *d,
+            derived: self.build.derived(p, d),
+        }
+    }
+}
+
 impl<B: Build> Build for Queued<'_, B> {
     fn derived(&self, p: &Params, d: &Design) -> Derived {
         self.build.derived(p, d)
@@ -150,11 +161,7 @@ impl<B: Build> Build for Queued<'_, B> {
         if *sim != self.sim {
             return self.build.evaluate(p, d, sim);
         }
-        self.kernel.ask(Run {
-            params: p.clone(),
-            design: *d,
-            derived: self.derived(p, d),
-        })
+        self.kernel.ask(self.run(p, d))
     }
 
     fn evaluate_many(
@@ -168,14 +175,7 @@ impl<B: Build> Build for Queued<'_, B> {
         if *sim != self.sim {
             return self.build.evaluate_many(p, designs, sim, out);
         }
-        let runs = designs
-            .iter()
-            .map(|d| Run {
-                params: p.clone(),
-                design: *d,
-                derived: self.derived(p, d),
-            })
-            .collect();
+        let runs = designs.iter().map(|d| self.run(p, d)).collect();
         out.copy_from_slice(&self.kernel.ask_many(runs));
     }
 }
