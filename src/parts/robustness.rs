@@ -325,7 +325,7 @@ fn statement(p: &Params, window: &PressureWindow, setting: &Setting, err: f64) -
     if !setting.inside_table2 {
         let inside = (lo.max(range.lo), hi.min(range.hi));
         let within = if inside.1 - inside.0 < 50.0 && inside.0 <= inside.1 {
-            // Narrower than the 0.1 kPa the report prints: one pressure, not a range.
+            // Both ends would print as the same 0.1 kPa: one pressure, not a range.
             format!(
                 "works only at {} itself (a window of {:.2} Pa, far too narrow for a gauge)",
                 kpa(inside.0),
