@@ -58,7 +58,7 @@ pub struct CheckOptions {
     pub half_width: f64,
     /// The optimum passes when nothing in the box is faster by more than this (s).
     #[arg(skip = 1e-6)]
-    #[serde(skip)]
+    #[serde(skip_deserializing)]
     pub tolerance_s: f64,
     /// Seed of the local checks' samples (and of robust's Monte Carlo draws); the results are
     /// the same for the same seed.

@@ -152,15 +152,15 @@ pub struct RefineOptions {
     pub method: Method,
     /// Integration options of every evaluation (the dataset's step unless `--dt` is given).
     #[arg(skip)]
-    #[serde(skip)]
+    #[serde(skip_deserializing)]
     pub sim: SimOptions,
     /// Nelder-Mead limits and tolerances.
     #[arg(skip)]
-    #[serde(skip)]
+    #[serde(skip_deserializing)]
     pub nm: NmOptions,
     /// Penalty weight `W` (s per unit of normalised violation).
     #[arg(skip = objective::DEFAULT_PENALTY_WEIGHT)]
-    #[serde(skip)]
+    #[serde(skip_deserializing)]
     pub penalty_weight: f64,
     /// The local check.
     #[command(flatten)]
@@ -168,7 +168,7 @@ pub struct RefineOptions {
     pub check: CheckOptions,
     /// Most refinements restarted from a check's faster design, per group.
     #[arg(skip = 3usize)]
-    #[serde(skip)]
+    #[serde(skip_deserializing)]
     pub max_check_restarts: usize,
     /// Active-set polish of the best result of each corner (docs/refine.md) [default: on
     /// for reduced, off for penalty, which stays the plain method].
@@ -176,7 +176,7 @@ pub struct RefineOptions {
     pub polish: Option<bool>,
     /// Most corners (distinct active sets) polished per group.
     #[arg(skip = 3usize)]
-    #[serde(skip)]
+    #[serde(skip_deserializing)]
     pub polish_corners: usize,
     /// Extra starts per material and placement from the other groups' optima
     /// (cross-seeding) [default: 3 for reduced, 0 for penalty].
@@ -185,7 +185,7 @@ pub struct RefineOptions {
     /// Exploration starts per group, from the corners of the box independently of the sweep
     /// ([`exploration_starts`], reduced method only) [default: 4 for reduced, 0 for penalty].
     #[arg(skip)]
-    #[serde(skip)]
+    #[serde(skip_deserializing)]
     pub explore: Option<usize>,
 }
 
@@ -250,6 +250,16 @@ impl RefineOptions {
     /// Exploration starts per group: as given, or the method's preset.
     pub fn explore(&self) -> usize {
         self.explore.unwrap_or(if self.plain() { 0 } else { 4 })
+    }
+
+    /// These options with the presets filled in: what a report says was used.
+    pub fn resolved(&self) -> Self {
+        RefineOptions {
+            polish: Some(self.polish()),
+            cross_seeds: Some(self.cross_seeds() as u32),
+            explore: Some(self.explore()),
+            ..self.clone()
+        }
     }
 
     /// Checks every option, naming the first bad one.

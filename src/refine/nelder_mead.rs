@@ -36,7 +36,7 @@ use crate::error::{Error, Result};
 pub const NON_FINITE_COST: f64 = 1e30;
 
 /// Limits and tolerances of the bounded, restarted Nelder-Mead.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct NmOptions {
     /// Edge of the initial simplex, in unit-box coordinates (fraction of each range).
     pub initial_step: f64,

@@ -33,7 +33,7 @@ use crate::model::{Constraint, Params, Var};
 use crate::sim::Evaluation;
 use crate::view::{constraint_table, fixed, fmt_sig, num_opt, results_table, Num, Table};
 
-use super::{GroupResult, HandoutRun, RefineReport, Refined};
+use super::{GroupResult, HandoutRun, RefineOptions, RefineReport, Refined};
 
 fn t6(v: Option<f64>) -> String {
     fixed(v, 6)
@@ -503,22 +503,6 @@ struct SweepBestJson {
     t_finish_s: Option<Num>,
 }
 
-/// The options in `refine.json`.
-#[derive(Serialize)]
-struct OptionsJson {
-    dt_s: Num,
-    penalty_weight: Num,
-    nm_initial_step: Num,
-    nm_max_iters: u64,
-    nm_sd_tolerance: Num,
-    nm_max_restarts: usize,
-    check_samples: usize,
-    check_half_width: Num,
-    check_tolerance_s: Num,
-    seed: u64,
-    polish: bool,
-}
-
 /// `refine.json`.
 #[derive(Serialize)]
 struct ReportJson {
@@ -530,12 +514,12 @@ struct ReportJson {
     handout: Value,
     kernel_evals: u64,
     check_evals: u64,
-    options: OptionsJson,
+    /// As given, with the presets filled in: a new option reaches the file by itself.
+    options: RefineOptions,
 }
 
 /// Everything in one JSON object: method, options, per-group results, winner, comparisons.
 pub fn report_json(report: &RefineReport) -> Value {
-    let o = &report.options;
     to_value(&ReportJson {
         method: report.method.name(),
         top_k: report.top_k,
@@ -557,19 +541,7 @@ pub fn report_json(report: &RefineReport) -> Value {
         handout: handout_json(report),
         kernel_evals: report.kernel_evals(),
         check_evals: report.check_evals(),
-        options: OptionsJson {
-            dt_s: n(o.sim.dt_s),
-            penalty_weight: n(o.penalty_weight),
-            nm_initial_step: n(o.nm.initial_step),
-            nm_max_iters: o.nm.max_iters,
-            nm_sd_tolerance: n(o.nm.sd_tolerance),
-            nm_max_restarts: o.nm.max_restarts,
-            check_samples: o.check.samples,
-            check_half_width: n(o.check.half_width),
-            check_tolerance_s: n(o.check.tolerance_s),
-            seed: o.check.seed,
-            polish: o.polish(),
-        },
+        options: report.options.resolved(),
     })
 }
 

@@ -137,7 +137,8 @@ impl std::fmt::Display for Status {
 }
 
 /// How to integrate the coast stage.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum CoastMethod {
     /// The exact closed form (default).
     #[default]
@@ -157,7 +158,7 @@ impl CoastMethod {
 }
 
 /// Integration options.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct SimOptions {
     /// RK4 step (s).
     pub dt_s: f64,
