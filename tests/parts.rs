@@ -150,18 +150,21 @@ fn the_embedded_catalogue_names_a_source_for_every_part_and_invents_no_part_numb
         "{}",
         cat.counts()
     );
-    assert!(cat.tubes.iter().all(|t| !t.source.is_empty()));
-    assert!(cat.cylinders.iter().all(|c| !c.source.is_empty()));
-    assert!(cat.pinions.iter().all(|p| !p.source.is_empty()));
-    assert!(cat.racks.iter().all(|r| !r.source.is_empty()));
+    assert!(cat.tubes.iter().all(|t| !t.listing.source.is_empty()));
+    assert!(cat.cylinders.iter().all(|c| !c.listing.source.is_empty()));
+    assert!(cat.pinions.iter().all(|p| !p.listing.source.is_empty()));
+    assert!(cat.racks.iter().all(|r| !r.listing.source.is_empty()));
     // No part number is known for certain, so none is given.
-    assert!(cat.tubes.iter().all(|t| t.part_number.is_empty()));
-    assert!(cat.cylinders.iter().all(|c| c.part_number.is_empty()));
+    assert!(cat.tubes.iter().all(|t| t.listing.part_number.is_empty()));
+    assert!(cat
+        .cylinders
+        .iter()
+        .all(|c| c.listing.part_number.is_empty()));
     // ASTM D1785 4 in Schedule 40: OD 4.500 in, wall 0.237 in.
     let t = cat
         .tubes
         .iter()
-        .find(|t| t.designation == "NPS 4 Sch 40" && t.material == Material::Pvc)
+        .find(|t| t.listing.designation == "NPS 4 Sch 40" && t.material == Material::Pvc)
         .unwrap();
     assert!((t.outer_diameter_m - 4.5 * INCH).abs() < 1e-12);
     assert!((t.wall_m - 0.237 * INCH).abs() < 1e-12);
@@ -257,7 +260,7 @@ fn the_search_finds_the_only_feasible_combination_of_a_tiny_catalogue() {
     assert_eq!(r.stats.rejected.get("width"), Some(&1));
     assert_eq!((r.stats.simulated, r.stats.feasible), (1, 1));
     let t = r.best.expect("the one combination is feasible");
-    assert_eq!(t.parts.tube.designation, "NPS 6 Sch 5S");
+    assert_eq!(t.parts.tube.listing.designation, "NPS 6 Sch 5S");
     assert_eq!(t.parts.cylinder.bore_m, 0.040);
     assert_eq!(t.parts.pinion.teeth, 12);
     assert!(

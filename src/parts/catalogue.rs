@@ -58,8 +58,6 @@ pub const EMBEDDED_NAME: &str = "data/catalogue.toml (embedded)";
 /// A tube or pipe that becomes the tank.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Tube {
-    /// Trade designation, e.g. "NPS 4 Sch 40" (may be empty).
-    pub designation: String,
     pub material: Material,
     /// Outer diameter (m).
     pub outer_diameter_m: f64,
@@ -67,12 +65,22 @@ pub struct Tube {
     pub wall_m: f64,
     /// Longest length sold (m): the tank is cut from one piece.
     pub max_length_m: f64,
+    /// Price per metre of tube (USD).
+    pub price_usd_per_m: Option<f64>,
+    #[serde(flatten)]
+    pub listing: Listing,
+}
+
+/// What every part's entry says besides its size: its name, where to buy it, where its size
+/// comes from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Listing {
+    /// Trade designation or series, e.g. "NPS 4 Sch 40", "ISO 15552" (may be empty).
+    pub designation: String,
     /// Vendor (may be empty or an example such as "e.g. McMaster-Carr").
     pub vendor: String,
     /// Vendor part number; empty when not known for certain.
     pub part_number: String,
-    /// Price per metre of tube (USD).
-    pub price_usd_per_m: Option<f64>,
     /// Whether the price is an estimate rather than a quoted price.
     pub price_is_estimate: bool,
     /// Where the size comes from: a standard, or "vendor catalogue (estimate)".
@@ -101,10 +109,10 @@ impl Tube {
             mm(self.outer_diameter_m),
             mm(self.wall_m)
         );
-        if self.designation.is_empty() {
+        if self.listing.designation.is_empty() {
             format!("{} tube, {size}", self.material)
         } else {
-            format!("{} ({}), {size}", self.designation, self.material)
+            format!("{} ({}), {size}", self.listing.designation, self.material)
         }
     }
 }
@@ -112,8 +120,6 @@ impl Tube {
 /// A pneumatic cylinder: the piston.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Cylinder {
-    /// Series or designation, e.g. "ISO 15552" (may be empty).
-    pub designation: String,
     /// Bore (m): the piston diameter 2 r_p.
     pub bore_m: f64,
     /// Stroke L_r (m).
@@ -124,13 +130,9 @@ pub struct Cylinder {
     pub body_width_m: Option<f64>,
     /// Mass (kg), when known (else the model's rule rho_p pi r_p^2 L_p).
     pub mass_kg: Option<f64>,
-    pub vendor: String,
-    pub part_number: String,
     pub price_usd: Option<f64>,
-    pub price_is_estimate: bool,
-    pub source: String,
-    pub note: String,
-    pub line: usize,
+    #[serde(flatten)]
+    pub listing: Listing,
 }
 
 impl Cylinder {
@@ -155,10 +157,10 @@ impl Cylinder {
             mm(self.bore_m),
             mm(self.stroke_m)
         );
-        if self.designation.is_empty() {
+        if self.listing.designation.is_empty() {
             size
         } else {
-            format!("{} {size}", self.designation)
+            format!("{} {size}", self.listing.designation)
         }
     }
 }
@@ -205,17 +207,12 @@ impl fmt::Display for ToothSize {
 /// A pinion: the gear on the driven axle.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Pinion {
-    pub designation: String,
     pub tooth_size: ToothSize,
     pub teeth: u32,
     pub pressure_angle_deg: f64,
-    pub vendor: String,
-    pub part_number: String,
     pub price_usd: Option<f64>,
-    pub price_is_estimate: bool,
-    pub source: String,
-    pub note: String,
-    pub line: usize,
+    #[serde(flatten)]
+    pub listing: Listing,
 }
 
 impl Pinion {
@@ -239,18 +236,13 @@ impl Pinion {
 /// A rack: it rides on the piston rod and turns the pinion.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Rack {
-    pub designation: String,
     pub tooth_size: ToothSize,
     pub pressure_angle_deg: f64,
     /// Longest length sold (m): the rack is cut to the stroke.
     pub length_m: f64,
-    pub vendor: String,
-    pub part_number: String,
     pub price_usd: Option<f64>,
-    pub price_is_estimate: bool,
-    pub source: String,
-    pub note: String,
-    pub line: usize,
+    #[serde(flatten)]
+    pub listing: Listing,
 }
 
 impl Rack {
@@ -288,7 +280,7 @@ impl Catalogue {
     /// ```
     /// let cat = trainsweep::parts::Catalogue::embedded();
     /// assert!(cat.tubes.len() > 50 && !cat.cylinders.is_empty());
-    /// assert!(cat.tubes.iter().all(|t| !t.source.is_empty()));
+    /// assert!(cat.tubes.iter().all(|t| !t.listing.source.is_empty()));
     /// ```
     pub fn embedded() -> Catalogue {
         Catalogue::from_toml(Path::new(EMBEDDED_NAME), EMBEDDED_TOML)
@@ -375,10 +367,10 @@ impl Catalogue {
         let all = self
             .tubes
             .iter()
-            .map(|t| &t.source)
-            .chain(self.cylinders.iter().map(|c| &c.source))
-            .chain(self.pinions.iter().map(|p| &p.source))
-            .chain(self.racks.iter().map(|r| &r.source));
+            .map(|t| &t.listing.source)
+            .chain(self.cylinders.iter().map(|c| &c.listing.source))
+            .chain(self.pinions.iter().map(|p| &p.listing.source))
+            .chain(self.racks.iter().map(|r| &r.listing.source));
         for s in all {
             match out.iter_mut().find(|(name, _)| name == s) {
                 Some((_, n)) => *n += 1,
@@ -843,16 +835,6 @@ struct Entry<'a> {
     rec: &'a Record,
 }
 
-/// Common optional fields of every part.
-struct Common {
-    designation: String,
-    vendor: String,
-    part_number: String,
-    price_is_estimate: bool,
-    source: String,
-    note: String,
-}
-
 impl Entry<'_> {
     fn kind(&self) -> &'static str {
         self.rec.kind.name()
@@ -1007,7 +989,7 @@ impl Entry<'_> {
             .ok_or_else(|| self.missing(&format!("{what} (`{}`)", names.join("` or `")), ""))
     }
 
-    fn common(&self) -> Result<Common> {
+    fn listing(&self) -> Result<Listing> {
         let source = self
             .text("source")?
             .filter(|s| !s.is_empty())
@@ -1017,18 +999,19 @@ impl Entry<'_> {
                 "; name the standard the size comes from, or write \"vendor catalogue (estimate)\"",
             )
             })?;
-        Ok(Common {
+        Ok(Listing {
             designation: self.text("designation")?.unwrap_or_default(),
             vendor: self.text("vendor")?.unwrap_or_default(),
             part_number: self.text("part_number")?.unwrap_or_default(),
             price_is_estimate: self.flag("price_is_estimate")?.unwrap_or(true),
             source,
             note: self.text("note")?.unwrap_or_default(),
+            line: self.rec.line,
         })
     }
 
     /// Refuses a part number on an entry that expands into several parts.
-    fn single_part_number(&self, c: &Common, list_key: &str, n: usize) -> Result<()> {
+    fn single_part_number(&self, c: &Listing, list_key: &str, n: usize) -> Result<()> {
         if n > 1 && !c.part_number.is_empty() {
             let f = self.field("part_number").expect("given");
             return Err(self.at(
@@ -1107,20 +1090,14 @@ impl Entry<'_> {
             "the longest length sold",
         )?;
         let price = self.number("price_usd_per_m")?;
-        let c = self.common()?;
+        let c = self.listing()?;
         Ok(Tube {
-            designation: c.designation,
             material,
             outer_diameter_m: od,
             wall_m: wall,
             max_length_m: max_length,
-            vendor: c.vendor,
-            part_number: c.part_number,
             price_usd_per_m: price,
-            price_is_estimate: c.price_is_estimate,
-            source: c.source,
-            note: c.note,
-            line: self.rec.line,
+            listing: c,
         })
     }
 
@@ -1148,7 +1125,7 @@ impl Entry<'_> {
         let body = self.number("body_width_mm")?.map(|v| v * 1e-3);
         let mass = self.number("mass_kg")?;
         let price = self.number("price_usd")?;
-        let c = self.common()?;
+        let c = self.listing()?;
         self.single_part_number(&c, "strokes_mm", strokes.len())?;
         if strokes.len() > 1 && mass.is_some() {
             let f = self.field("mass_kg").expect("given");
@@ -1162,19 +1139,13 @@ impl Entry<'_> {
         Ok(strokes
             .into_iter()
             .map(|s| Cylinder {
-                designation: c.designation.clone(),
                 bore_m: bore,
                 stroke_m: s * 1e-3,
                 dead_length_m: dead,
                 body_width_m: body,
                 mass_kg: mass,
-                vendor: c.vendor.clone(),
-                part_number: c.part_number.clone(),
                 price_usd: price,
-                price_is_estimate: c.price_is_estimate,
-                source: c.source.clone(),
-                note: c.note.clone(),
-                line: self.rec.line,
+                listing: c.clone(),
             })
             .collect())
     }
@@ -1199,22 +1170,16 @@ impl Entry<'_> {
             .collect::<Result<Vec<u32>>>()?;
         let pa = self.pressure_angle()?;
         let price = self.number("price_usd")?;
-        let c = self.common()?;
+        let c = self.listing()?;
         self.single_part_number(&c, "teeth", teeth.len())?;
         Ok(teeth
             .into_iter()
             .map(|z| Pinion {
-                designation: c.designation.clone(),
                 tooth_size: size,
                 teeth: z,
                 pressure_angle_deg: pa,
-                vendor: c.vendor.clone(),
-                part_number: c.part_number.clone(),
                 price_usd: price,
-                price_is_estimate: c.price_is_estimate,
-                source: c.source.clone(),
-                note: c.note.clone(),
-                line: self.rec.line,
+                listing: c.clone(),
             })
             .collect())
     }
@@ -1225,19 +1190,13 @@ impl Entry<'_> {
         let pa = self.pressure_angle()?;
         let length = self.required(&[("length_mm", 1e-3), ("length_in", INCH_M)], "its length")?;
         let price = self.number("price_usd")?;
-        let c = self.common()?;
+        let c = self.listing()?;
         Ok(Rack {
-            designation: c.designation,
             tooth_size: size,
             pressure_angle_deg: pa,
             length_m: length,
-            vendor: c.vendor,
-            part_number: c.part_number,
             price_usd: price,
-            price_is_estimate: c.price_is_estimate,
-            source: c.source,
-            note: c.note,
-            line: self.rec.line,
+            listing: c,
         })
     }
 }
@@ -1340,7 +1299,7 @@ mod tests {
         let csv = "kind,material,outer_diameter_in,wall_in,max_length_m,source\n\
                    tube,pvc,4.5,\"0.237\",6.1,\"ASTM D1785, Sch 40\"\n";
         let cat = Catalogue::from_csv(Path::new("c.csv"), csv).unwrap();
-        assert_eq!(cat.tubes[0].source, "ASTM D1785, Sch 40");
+        assert_eq!(cat.tubes[0].listing.source, "ASTM D1785, Sch 40");
         assert!((cat.tubes[0].wall_m - 0.237 * INCH_M).abs() < 1e-15);
     }
 
@@ -1408,9 +1367,12 @@ mod tests {
         );
         let cat = Catalogue::from_csv(Path::new("c.csv"), &csv.replace(",x,", ",16,")).unwrap();
         assert_eq!(cat.pinions.len(), 2);
-        assert_eq!(cat.pinions[0].designation, "module 0.5,\nsteel");
-        assert_eq!(cat.pinions[0].note, "two\r\nlines");
-        assert_eq!((cat.pinions[0].line, cat.pinions[1].line), (4, 8));
+        assert_eq!(cat.pinions[0].listing.designation, "module 0.5,\nsteel");
+        assert_eq!(cat.pinions[0].listing.note, "two\r\nlines");
+        assert_eq!(
+            (cat.pinions[0].listing.line, cat.pinions[1].listing.line),
+            (4, 8)
+        );
         // A cell after the newline is placed on its own line.
         let msg = Catalogue::from_csv(Path::new("c.csv"), &csv.replace(",12,", ",y,")).unwrap_err();
         assert!(

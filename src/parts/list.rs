@@ -6,10 +6,11 @@
 //! so a total is never presented as complete when it is not.
 //!
 //! ```
-//! use trainsweep::parts::{PartRow, PartsList};
+//! use trainsweep::parts::{Catalogue, PartRow, PartsList};
+//! let cat = Catalogue::embedded();
 //! let list = PartsList::new(vec![
-//!     PartRow::new("tube", "NPS 4 Sch 40", Some(4.5), true),
-//!     PartRow::new("pinion", "module 0.5, 20 teeth", None, false),
+//!     PartRow::new("tube", "NPS 4 Sch 40".into(), &cat.tubes[0].listing, Some(4.5)),
+//!     PartRow::new("pinion", "module 0.5, 20 teeth".into(), &cat.pinions[0].listing, None),
 //! ]);
 //! assert_eq!(list.total_usd, 4.5);
 //! assert_eq!(list.unpriced, 1);
@@ -18,7 +19,7 @@
 
 use serde::Serialize;
 
-use super::catalogue::mm;
+use super::catalogue::{mm, Listing};
 use super::search::{RealisticTrain, SearchReport};
 use crate::view::Table;
 
@@ -40,17 +41,17 @@ pub struct PartRow {
 }
 
 impl PartRow {
-    /// A row with a part, a size and a price; vendor, part number and source empty.
-    pub fn new(part: &str, size: &str, price_usd: Option<f64>, price_is_estimate: bool) -> Self {
+    /// One of a part: its kind, size and price, and what its catalogue entry says of it.
+    pub fn new(part: &str, size: String, listing: &Listing, price_usd: Option<f64>) -> Self {
         PartRow {
             part: part.into(),
-            size: size.into(),
-            vendor: String::new(),
-            part_number: String::new(),
+            size,
+            vendor: listing.vendor.clone(),
+            part_number: listing.part_number.clone(),
             quantity: 1,
             price_usd,
-            price_is_estimate,
-            source: String::new(),
+            price_is_estimate: listing.price_is_estimate,
+            source: listing.source.clone(),
         }
     }
 }
@@ -103,46 +104,25 @@ impl PartsList {
             ),
         };
         let mut rows = vec![
-            PartRow {
-                part: "tube (tank)".into(),
-                size: tube_size,
-                vendor: t.vendor.clone(),
-                part_number: t.part_number.clone(),
-                quantity: 1,
-                price_usd: t.price_usd_per_m.map(|p| p * train.tank_length_m),
-                price_is_estimate: t.price_is_estimate,
-                source: t.source.clone(),
-            },
-            PartRow {
-                part: "pneumatic cylinder".into(),
-                size: format!("{}; {cyl_len}", c.describe()),
-                vendor: c.vendor.clone(),
-                part_number: c.part_number.clone(),
-                quantity: 1,
-                price_usd: c.price_usd,
-                price_is_estimate: c.price_is_estimate,
-                source: c.source.clone(),
-            },
-            PartRow {
-                part: "pinion".into(),
-                size: g.describe(),
-                vendor: g.vendor.clone(),
-                part_number: g.part_number.clone(),
-                quantity: 1,
-                price_usd: g.price_usd,
-                price_is_estimate: g.price_is_estimate,
-                source: g.source.clone(),
-            },
-            PartRow {
-                part: "rack".into(),
-                size: format!("{}; cut to the stroke, {} mm", r.describe(), mm(c.stroke_m)),
-                vendor: r.vendor.clone(),
-                part_number: r.part_number.clone(),
-                quantity: 1,
-                price_usd: r.price_usd,
-                price_is_estimate: r.price_is_estimate,
-                source: r.source.clone(),
-            },
+            PartRow::new(
+                "tube (tank)",
+                tube_size,
+                &t.listing,
+                t.price_usd_per_m.map(|p| p * train.tank_length_m),
+            ),
+            PartRow::new(
+                "pneumatic cylinder",
+                format!("{}; {cyl_len}", c.describe()),
+                &c.listing,
+                c.price_usd,
+            ),
+            PartRow::new("pinion", g.describe(), &g.listing, g.price_usd),
+            PartRow::new(
+                "rack",
+                format!("{}; cut to the stroke, {} mm", r.describe(), mm(c.stroke_m)),
+                &r.listing,
+                r.price_usd,
+            ),
         ];
         for row in &mut rows {
             if row.vendor.is_empty() {

@@ -33,7 +33,7 @@ pub(crate) mod search;
 
 use serde::Serialize;
 
-pub use catalogue::{Catalogue, Cylinder, Pinion, Rack, ToothSize, Tube};
+pub use catalogue::{Catalogue, Cylinder, Listing, Pinion, Rack, ToothSize, Tube};
 pub use list::{PartRow, PartsList};
 pub use robustness::{PressureWindow, Robustness, RobustnessOptions, Sensitivity, Setting};
 pub use search::{
