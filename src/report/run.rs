@@ -147,8 +147,9 @@ impl RunReport<'_> {
                 let _ = writeln!(
                     s,
                     "Built from catalogue parts ({}, piston {}): tube cut to {:.1} mm, gauge set \
-                     to {:.1} kPa ({:.2} psi). Re-simulated, it crosses the finish line at \
-                     **{:.6} s** and stops at {:.6} m{gap}.\n",
+                     to {:.1} kPa ({:.2} psi), the fastest pressure these parts allow (below: \
+                     the setting to use when the gauge may read wrong). Re-simulated, it crosses \
+                     the finish line at **{:.6} s** and stops at {:.6} m{gap}.\n",
                     t.material,
                     t.placement,
                     t.tank_length_m * 1e3,

@@ -230,7 +230,8 @@ pub fn summary_table(report: &RobustReport) -> Table {
             g.material.name().to_string(),
             g.placement.name().to_string(),
             worst,
-            t6(r.nominal_t_finish_s()),
+            // A closest miss's own finish time would read as a time this group can reach.
+            t6(r.nominal_t_finish_s().filter(|_| g.optimum.is_some())),
             t6(nominal_opt),
             cost,
             format!("{:.3}", r.setting_pa() / 1e3),
