@@ -6,11 +6,11 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use trainsweep::pipeline::{
-    self, Observer, Quiet, RefineConfig, RobustConfig, SimulateJob, SweepJob, VerifyJob,
+    self, Observer, Quiet, RefineConfig, RobustConfig, SimulateConfig, SweepJob, VerifyConfig,
 };
 use trainsweep::refine::{CheckOptions, Method};
 use trainsweep::sweep::Spec;
-use trainsweep::{Design, Params, SimOptions};
+use trainsweep::{Design, Params};
 
 fn trainsweep(args: &[&str]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_trainsweep"))
@@ -72,12 +72,11 @@ fn a_sweep_from_the_library_writes_the_same_bytes_as_the_command_line() {
     assert!(a.len() >= 14, "{} chunk files", a.len());
     assert_eq!(a, b, "the library's and the CLI's chunk files differ");
 
-    let v = VerifyJob {
+    let v = VerifyConfig {
         dir: lib_dir.clone(),
-        spec: None,
+        ..VerifyConfig::default()
     };
-    let plan = v.plan("verify").unwrap();
-    let report = pipeline::verify(&plan, &lib_dir, true).unwrap();
+    let report = pipeline::verify(&v, true).unwrap();
     assert!(report.complete && report.missing.is_empty() && report.corrupt.is_empty());
     assert_eq!(report.valid, report.chunks);
     let cli = trainsweep(&["verify", lib_dir.to_str().unwrap(), "--json"]);
@@ -138,8 +137,7 @@ fn refine_from_the_library_gives_the_json_of_refine_json() {
 #[test]
 fn simulate_from_the_library_gives_the_object_of_simulate_json() {
     let tmp = tempfile::tempdir().unwrap();
-    let job = SimulateJob::new(Params::default(), Design::TABLE4, SimOptions::default());
-    let lib = pipeline::simulate(&job);
+    let lib = pipeline::simulate(&SimulateConfig::of(&Design::TABLE4)).unwrap();
     let cli = trainsweep(&[
         "simulate",
         "--preset",
@@ -151,7 +149,7 @@ fn simulate_from_the_library_gives_the_object_of_simulate_json() {
     assert_eq!(cli.status.code(), Some(1), "Table 4 is infeasible: exit 1");
     let cli: serde_json::Value = serde_json::from_slice(&cli.stdout).unwrap();
     assert_eq!(cli, lib.json);
-    let files = lib.write(&tmp.path().join("lib"), &job).unwrap();
+    let files = lib.write(&tmp.path().join("lib")).unwrap();
     assert_eq!(files.len(), 5);
     assert!(files.iter().all(|f| f.is_file()), "{files:?}");
 }

@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 
 use crate::errors::{guarded, py_err};
 use crate::inputs::{check_design, model_and_step};
-use trainsweep::pipeline::{self, SimulateJob};
+use trainsweep::pipeline::{self, ModelFile, SimulateConfig, Step};
 use trainsweep::{Design, Error, Material, Placement};
 
 /// Simulates one design as `trainsweep simulate --json` does: returns the JSON object's text
@@ -27,16 +27,22 @@ pub fn simulate_design(
     let m: Material = material.parse().map_err(py_err)?;
     let p: Placement = placement.parse().map_err(py_err)?;
     let design = Design::from_array(x, m, p);
-    let (params, sim) = model_and_step(model, dt_s).map_err(py_err)?;
+    // Checked here first, so that the messages name keywords rather than flags.
+    let (params, _) = model_and_step(model.clone(), dt_s).map_err(py_err)?;
     check_design(&design, &params, allow_out_of_bounds, || {
         "design".to_string()
     })
     .map_err(py_err)?;
-    let job = SimulateJob::new(params, design, sim);
+    let config = SimulateConfig {
+        step: Step { dt: dt_s },
+        model: ModelFile { model },
+        allow_out_of_bounds: true,
+        ..SimulateConfig::of(&design)
+    };
     let (json, traj) = py
         .detach(|| {
             guarded("simulate", || {
-                let s = pipeline::simulate(&job);
+                let s = pipeline::simulate(&config)?;
                 let json = serde_json::to_string(&s.json)
                     .map_err(|e| Error::Internal(format!("cannot write the JSON: {e}")))?;
                 Ok((json, s.trajectory))

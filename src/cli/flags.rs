@@ -6,10 +6,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use trainsweep::sweep::Progress;
-use trainsweep::Error;
 
-pub use trainsweep::pipeline::{parse_material, parse_placement};
-pub use trainsweep::pipeline::{ModelFile, Step, Threads};
+pub use trainsweep::pipeline::{ModelFile, Threads};
 
 /// `--quiet`.
 #[derive(Debug, Clone, clap::Args)]
@@ -67,19 +65,8 @@ impl Out {
     }
 }
 
-/// A file the user named with `flag`, read whole; when it cannot be read, the message says
-/// which flag to fix.
-pub fn read(path: &Path, flag: &str) -> anyhow::Result<String> {
-    Ok(trainsweep::pipeline::read(path, flag)?)
-}
-
 /// A file the user named with `flag`: when it cannot be read, the message says which flag to
 /// fix (the other errors already name the file, the key and the value).
 pub fn given<T>(r: trainsweep::Result<T>, flag: &str) -> anyhow::Result<T> {
     Ok(r.map_err(|e| e.naming_flag(flag))?)
-}
-
-/// A TOML error with the offending line quoted ([`trainsweep::Error::quoting_line`]).
-pub fn quote_line(err: Error, text: &str) -> anyhow::Error {
-    anyhow::Error::new(err.quoting_line(text))
 }

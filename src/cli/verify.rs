@@ -10,31 +10,12 @@
 //! chunk's counts, whatever rows the files keep), writes `DIR.summary.json` when the dataset
 //! is complete, and exits 1 when it is not.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use trainsweep::pipeline::{self, VerifyJob};
-use trainsweep::sweep::{Plan, Spec};
+use trainsweep::pipeline::{self, VerifyConfig};
+use trainsweep::sweep::Plan;
 use trainsweep::{store, Params};
-
-use super::flags::{self, ModelFile};
-
-/// The dataset and, optionally, the spec it should hold.
-#[derive(Debug, clap::Args)]
-pub struct Dataset {
-    /// The dataset directory (the union of shards, or one shard's share of it).
-    pub dir: PathBuf,
-
-    /// Use this spec instead of the one in the files' footers (needed when no file is
-    /// readable).
-    #[arg(long, value_name = "SPEC")]
-    pub spec: Option<PathBuf>,
-
-    /// Model file (TOML) that goes with --spec.
-    #[arg(long, value_name = "FILE.toml", requires = "spec")]
-    pub model: Option<PathBuf>,
-}
 
 /// Flags of `trainsweep verify`.
 #[derive(Debug, clap::Args)]
@@ -43,7 +24,7 @@ Exit codes: 0 every chunk is present and valid, 1 some are missing or corrupt, 2
 cannot be read or holds a different sweep.")]
 pub struct VerifyArgs {
     #[command(flatten)]
-    pub dataset: Dataset,
+    pub dataset: VerifyConfig,
 
     /// Check footers only, not the data checksums (does not read the files whole).
     #[arg(long)]
@@ -71,30 +52,11 @@ Exit codes: 0 the dataset is complete, 1 it is not (the counts so far are printe
 directory cannot be read or holds a different sweep.")]
 pub struct SummaryArgs {
     #[command(flatten)]
-    pub dataset: Dataset,
+    pub dataset: VerifyConfig,
 
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// The plan of the sweep `d` should hold, after checking that its directory exists.
-fn plan(command: &str, d: &Dataset) -> anyhow::Result<Plan> {
-    let spec = match &d.spec {
-        Some(path) => {
-            let model = ModelFile {
-                model: d.model.clone(),
-            };
-            let params = model.load_or_default()?;
-            Some((flags::given(Spec::from_file(path), "--spec")?, params))
-        }
-        None => None,
-    };
-    let job = VerifyJob {
-        dir: d.dir.clone(),
-        spec,
-    };
-    Ok(job.plan(command)?)
 }
 
 /// `--print-spec`: the canonical spec, with how to resume a dataset made with a model file.
@@ -118,16 +80,15 @@ fn spec_text(plan: &Plan, dir: &std::path::Path) -> String {
 pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
     let dir = &args.dataset.dir;
     let ctx = || format!("verify {}", dir.display());
-    let plan = plan("verify", &args.dataset).with_context(ctx)?;
-    if args.print_spec {
-        super::print_stdout(&spec_text(&plan, dir))?;
+    if args.print_spec || args.print_model {
+        let plan = args.dataset.plan("verify").with_context(ctx)?;
+        super::print_stdout(&match args.print_spec {
+            true => spec_text(&plan, dir),
+            false => plan.params.to_toml(),
+        })?;
         return Ok(ExitCode::SUCCESS);
     }
-    if args.print_model {
-        super::print_stdout(&plan.params.to_toml())?;
-        return Ok(ExitCode::SUCCESS);
-    }
-    let v = pipeline::verify(&plan, dir, !args.quick).with_context(ctx)?;
+    let v = pipeline::verify(&args.dataset, !args.quick).with_context(ctx)?;
     super::print_stdout(&if args.json {
         format!("{}\n", serde_json::to_string_pretty(&v)?)
     } else {
@@ -140,8 +101,7 @@ pub fn verify(args: VerifyArgs) -> anyhow::Result<ExitCode> {
 pub fn summary(args: SummaryArgs) -> anyhow::Result<ExitCode> {
     let dir = &args.dataset.dir;
     let ctx = || format!("summary {}", dir.display());
-    let plan = plan("summary", &args.dataset).with_context(ctx)?;
-    let (summary, s) = pipeline::rebuild_summary(&plan, dir).with_context(ctx)?;
+    let (summary, s) = pipeline::rebuild_summary(&args.dataset).with_context(ctx)?;
     let complete = s.complete();
     let text = if args.json {
         format!("{}\n", summary.to_json())
@@ -161,7 +121,7 @@ pub fn summary(args: SummaryArgs) -> anyhow::Result<ExitCode> {
         eprintln!(
             "incomplete: the summary covers the {valid} valid chunk files of {} (missing: \
              {missing}, corrupt: {corrupt}; `trainsweep verify {}` lists them)",
-            plan.chunks(),
+            s.states.len(),
             dir.display()
         );
         return Ok(ExitCode::from(1));

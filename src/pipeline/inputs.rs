@@ -41,17 +41,17 @@ impl ModelFile {
 }
 
 /// A file the user named with `flag`, read whole.
-pub fn read(path: &Path, flag: &str) -> Result<String> {
+pub(crate) fn read(path: &Path, flag: &str) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| Error::io(path, e).naming_flag(flag))
 }
 
 /// A `--material NAME` value: any spelling [`Material`] parses.
-pub fn parse_material(s: &str) -> std::result::Result<Material, String> {
+pub(crate) fn parse_material(s: &str) -> std::result::Result<Material, String> {
     s.parse().map_err(|e: Error| e.to_string())
 }
 
 /// A `--placement WHERE` value.
-pub fn parse_placement(s: &str) -> std::result::Result<Placement, String> {
+pub(crate) fn parse_placement(s: &str) -> std::result::Result<Placement, String> {
     s.parse().map_err(|e: Error| e.to_string())
 }
 

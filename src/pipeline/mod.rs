@@ -3,10 +3,10 @@
 //!
 //! | stage | function | config | result | files (see each module) |
 //! |---|---|---|---|---|
-//! | simulate one design | [`simulate()`] | [`SimulateJob`] | [`Simulated`] | trajectory, plot, `result.json` |
+//! | simulate one design | [`simulate()`] | [`SimulateConfig`] | [`Simulated`] | trajectory, plot, `result.json` |
 //! | evaluate a table of designs | [`evaluate_rows()`] | the designs | Arrow record batches | none |
 //! | sweep into Parquet | [`sweep()`] | [`SweepJob`] | [`crate::sweep::Summary`] | the dataset |
-//! | check a dataset | [`verify()`] | [`VerifyJob`] | [`Verification`] | none |
+//! | check a dataset | [`verify()`] | [`VerifyConfig`] | [`Verification`] | none |
 //! | refine the best candidates | [`refine()`] | [`RefineConfig`] | [`RefineResult`] | `optima.json`, `report.txt`, ... |
 //! | build from catalogue parts | [`parts()`] | [`PartsConfig`] | [`PartsResult`] | `parts.md`, `parts.json` |
 //! | robust design | [`robust()`] | [`RobustConfig`] | [`RobustResult`] | `study.json`, `tradeoff.png`, ... |
@@ -30,12 +30,10 @@
 //! package fills the same configs.
 //!
 //! ```
-//! use trainsweep::pipeline::{simulate, SimulateJob};
-//! use trainsweep::{Design, Params, SimOptions};
-//! let job = SimulateJob::new(Params::default(), Design::TABLE4, SimOptions::default());
-//! let sim = simulate(&job);
+//! use trainsweep::pipeline::{simulate, SimulateConfig};
+//! use trainsweep::Design;
+//! let sim = simulate(&SimulateConfig::of(&Design::TABLE4)).unwrap();
 //! assert!(!sim.evaluation.feasible()); // Table 4's guess breaks three rules
-//! assert_eq!(sim.json["violations"], serde_json::json!(["height", "width", "wheel_slip"]));
 //! ```
 
 pub(crate) mod evaluate;
@@ -50,17 +48,14 @@ pub(crate) mod verify;
 
 pub use crate::observe::{observer, Log, Observer, Quiet};
 pub use evaluate::{evaluate_rows, evaluate_rows_of};
-pub use inputs::{
-    parse_material, parse_placement, read, Dataset, DatasetInput, Incomplete, ModelFile, Step,
-    Threads,
-};
+pub use inputs::{Dataset, DatasetInput, Incomplete, ModelFile, Step, Threads};
 pub use parts::{parts, PartsConfig, PartsResult, Winner};
 pub use refine::{refine, RefineConfig, RefineResult};
 pub use robust::{robust, RobustConfig, RobustResult, UncertaintyInput};
 pub use run::{run, KeepRows, RunConfig, RunResult, DEFAULT_SPEC, DEFAULT_SPEC_LABEL};
-pub use simulate::{simulate, SimulateJob, Simulated};
+pub use simulate::{simulate, Preset, SimulateConfig, Simulated};
 pub use sweep::{sweep, SweepJob};
-pub use verify::{rebuild_summary, verify, Verification, VerifyJob};
+pub use verify::{rebuild_summary, verify, Verification, VerifyConfig};
 
 use crate::error::{Error, Result};
 

@@ -2,24 +2,34 @@
 //! valid, missing, or corrupt), [`rebuild_summary`] rebuilds the per-material summary from the
 //! files' footers alone.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
+use super::inputs::ModelFile;
 use crate::error::{Error, Result};
-use crate::model::Params;
 use crate::store;
 use crate::sweep::{self, survey, ChunkState, Plan, Spec, Summary, Survey};
 
-/// The dataset to check, and the sweep it should hold.
-#[derive(Debug, Clone)]
-pub struct VerifyJob {
+/// The dataset to check, and the sweep it should hold: `trainsweep verify` and `summary`
+/// flatten it into their arguments.
+#[derive(Debug, Clone, Default, PartialEq, clap::Args, Serialize, Deserialize)]
+#[serde(default)]
+pub struct VerifyConfig {
+    /// The dataset directory (the union of shards, or one shard's share of it).
     pub dir: PathBuf,
-    /// The spec and model it should hold (`None`: the ones in the files' footers).
-    pub spec: Option<(Spec, Params)>,
+
+    /// Use this spec instead of the one in the files' footers (needed when no file is
+    /// readable).
+    #[arg(long, value_name = "SPEC")]
+    pub spec: Option<PathBuf>,
+
+    /// Model file (TOML) that goes with --spec.
+    #[arg(long, value_name = "FILE.toml", requires = "spec")]
+    pub model: Option<PathBuf>,
 }
 
-impl VerifyJob {
+impl VerifyConfig {
     /// The plan of the sweep the directory should hold, after checking that it exists and is
     /// a dataset (`command` names the command in the message for a `run` directory).
     pub fn plan(&self, command: &str) -> Result<Plan> {
@@ -40,17 +50,19 @@ impl VerifyJob {
                 sweep_of_run.display()
             )));
         }
-        match &self.spec {
-            Some((spec, params)) => {
-                let mut spec = spec.clone();
-                spec.output.dir = dir.clone();
-                let mut plan = Plan::new(spec, params.clone(), true)?;
-                // The file settings do not change the data: check it against the dataset's.
-                sweep::adopt_file_settings(&mut plan)?;
-                Ok(plan)
-            }
-            None => sweep::plan_of_dataset(dir),
+        let Some(spec) = &self.spec else {
+            return sweep::plan_of_dataset(dir);
+        };
+        let params = ModelFile {
+            model: self.model.clone(),
         }
+        .load_or_default()?;
+        let mut spec = Spec::from_file(spec).map_err(|e| e.naming_flag("--spec"))?;
+        spec.output.dir = dir.clone();
+        let mut plan = Plan::new(spec, params, true)?;
+        // The file settings do not change the data: check it against the dataset's.
+        sweep::adopt_file_settings(&mut plan)?;
+        Ok(plan)
     }
 }
 
@@ -96,14 +108,14 @@ fn chunk_name(plan: &Plan, id: u64) -> String {
 /// `deep`) the CRC-32 of the data.
 ///
 /// ```no_run
-/// use std::path::Path;
-/// use trainsweep::pipeline::{self, VerifyJob};
-/// let dir = Path::new("out/smoke");
-/// let plan = VerifyJob { dir: dir.to_path_buf(), spec: None }.plan("verify").unwrap();
-/// let v = pipeline::verify(&plan, dir, true).unwrap();
+/// use trainsweep::pipeline::{self, VerifyConfig};
+/// let config = VerifyConfig { dir: "out/smoke".into(), ..VerifyConfig::default() };
+/// let v = pipeline::verify(&config, true).unwrap();
 /// print!("{}", v.text());
 /// ```
-pub fn verify(plan: &Plan, dir: &Path, deep: bool) -> Result<Verification> {
+pub fn verify(config: &VerifyConfig, deep: bool) -> Result<Verification> {
+    let plan = &config.plan("verify")?;
+    let dir = &config.dir;
     let s = survey(plan, dir, &|_| deep, &|| false)?;
     let (valid, _, _) = s.counts();
     let mut missing_ids = Vec::new();
@@ -190,9 +202,11 @@ impl Verification {
     }
 }
 
-/// The per-material summary rebuilt from the footers of the chunk files in `dir`, with the
+/// The per-material summary rebuilt from the footers of the dataset's chunk files, with the
 /// survey it came from. When the dataset is complete, its summary file is written too.
-pub fn rebuild_summary(plan: &Plan, dir: &Path) -> Result<(Summary, Survey)> {
+pub fn rebuild_summary(config: &VerifyConfig) -> Result<(Summary, Survey)> {
+    let plan = &config.plan("summary")?;
+    let dir = &config.dir;
     let s = survey(plan, dir, &|_| false, &|| false)?;
     let all: Vec<u64> = (0..plan.chunks()).collect();
     let summary = sweep::summarize(plan, &s, &all);

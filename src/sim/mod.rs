@@ -137,7 +137,17 @@ impl std::fmt::Display for Status {
 }
 
 /// How to integrate the coast stage.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum CoastMethod {
     /// The exact closed form (default).
