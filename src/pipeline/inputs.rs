@@ -195,6 +195,14 @@ impl Incomplete {
 }
 
 impl DatasetInput {
+    /// The dataset in `dir`, read under its own model and step.
+    pub fn of(dir: &Path) -> Self {
+        DatasetInput {
+            dataset: dir.to_path_buf(),
+            ..DatasetInput::default()
+        }
+    }
+
     /// Reads the dataset's model and step (its files' footers) unless `--model` or `--dt`
     /// override them, checks the step against the model, and surveys its chunk files: an
     /// incomplete dataset is refused unless `allow_incomplete` (then it is said on `obs`).

@@ -77,10 +77,7 @@ impl RefineConfig {
     /// The default refinement of `dataset`.
     pub fn of(dataset: &Path) -> Self {
         RefineConfig {
-            input: DatasetInput {
-                dataset: dataset.to_path_buf(),
-                ..DatasetInput::default()
-            },
+            input: DatasetInput::of(dataset),
             ..RefineConfig::default()
         }
     }

@@ -158,10 +158,7 @@ impl RobustConfig {
     /// The default study of `dataset` (±1 psi, the built-in catalogue).
     pub fn of(dataset: &Path) -> Self {
         RobustConfig {
-            input: DatasetInput {
-                dataset: dataset.to_path_buf(),
-                ..DatasetInput::default()
-            },
+            input: DatasetInput::of(dataset),
             ..RobustConfig::default()
         }
     }
