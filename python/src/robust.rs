@@ -11,7 +11,7 @@ use trainsweep::observe::{observer, Stoppable};
 use trainsweep::pipeline::{self, RobustConfig};
 
 /// Runs the robust study of a dataset, as `trainsweep robust DATASET --json` (its files are
-/// written to `out` when given); returns the JSON array's text. `config` is the stage's
+/// written to `out` when given); returns the text of its whole document (`study.json`). `config` is the stage's
 /// [`RobustConfig`] as JSON: the keyword arguments, each under the name of its flag.
 #[pyfunction]
 #[pyo3(signature = (config, out, quiet))]
@@ -31,6 +31,6 @@ pub fn robust_dataset(
         py,
         out.as_deref(),
         |dir| result.write(dir),
-        || result.json(),
+        || result.study_json(),
     )
 }

@@ -747,7 +747,7 @@ def test_the_union_of_the_shards_is_the_whole_sweep(tmp_path):
 # -- robust ----------------------------------------------------------------------------------
 
 
-def test_robust_returns_the_records_of_robust_json(tmp_path):
+def test_robust_returns_the_study_of_study_json(tmp_path):
     data = tmp_path / "smoke"
     trainsweep.sweep(SMOKE_KEYS, out=data)
     fast = ["--top", "1", "--draws", "500", "--no-trade-off", "--no-parts", "--check-samples", "100"]
@@ -757,7 +757,8 @@ def test_robust_returns_the_records_of_robust_json(tmp_path):
         data, gauge_psi=0.5, cr_rel=0.1, top=1, draws=500, trade_off=False, parts=False,
         check_samples=100, out=tmp_path / "py",
     )
-    assert got == cli and len(got) == 14
+    assert got["robust"] == cli and len(cli) == 14
+    assert got == json.loads((tmp_path / "cli" / "study.json").read_text())
     assert json.loads((tmp_path / "py" / "robust.json").read_text()) == cli
     for kwargs, word in [
         ({"gauge_psi": 50.0}, "gauge"),
@@ -769,6 +770,23 @@ def test_robust_returns_the_records_of_robust_json(tmp_path):
         with pytest.raises(trainsweep.TrainsweepError) as e:
             trainsweep.robust(data, **kwargs)
         assert word in str(e.value), str(e.value)
+
+
+def test_robust_gives_its_parts_train_monte_carlo_and_trade_off_without_out(tmp_path):
+    data = tmp_path / "smoke"
+    trainsweep.sweep(SMOKE_KEYS, out=data)
+    got = trainsweep.robust(data, gauge_psi=0.5, top=1, draws=200, check_samples=100)
+    cli_dir = tmp_path / "cli"
+    cli_json(["robust", str(data), "--top", "1", "--draws", "200", "--check-samples", "100",
+              "--gauge-psi", "0.5", "--json", "--quiet", "--out", str(cli_dir)])
+    assert got == json.loads((cli_dir / "study.json").read_text())  # field by field
+    train = got["robust_realistic"]
+    assert train["parts"]["tube"]["source"] and train["parts"]["cylinder"]["source"]
+    assert train["worst_t_finish_s"] >= train["t_finish_s"] > 0
+    mc = got["monte_carlo"]["robust_winner"]
+    assert mc["draws"] == 200 and 0.0 <= mc["share"] <= 1.0
+    points = got["trade_off"]["points"]
+    assert len(points) > 2 and {p["axis"] for p in points} == {"gauge_psi", "cr_rel"}
 
 
 # -- Ctrl-C ----------------------------------------------------------------------------------

@@ -321,7 +321,7 @@ def robust(
     out: Optional[PathLike] = None,
     quiet: bool = True,
     allow_incomplete: bool = False,
-) -> list:
+) -> dict:
     """The fastest train of every material and placement that obeys every rule under
     uncertainty, as ``trainsweep robust DATASET --json`` (docs/robust.md).
 
@@ -335,8 +335,13 @@ def robust(
     robust optimum's local check (>= 77). threads, dt_s, model, out, quiet,
     allow_incomplete: as for ``refine``.
 
-    Returns the records of ``robust --json``: one per material and placement. Ctrl-C stops
-    the stage (within one batch of kernel runs), which writes nothing, then raises
+    Returns the study, the document ``study.json`` holds (docs/robust.md): ``robust``, the
+    records of ``robust --json`` (one per material and placement); ``nominal``, the nominal
+    optima; ``robust_realistic``, the robust train built from catalogue parts (None without
+    one, or with parts=False); ``monte_carlo``, the draws' legal shares at the nominal optimum
+    and at the robust winner; ``trade_off``, the winner's group re-optimised as the errors
+    grow (None with trade_off=False); ``uncertainty``; and the kernel evaluations. Ctrl-C
+    stops the stage (within one batch of kernel runs), which writes nothing, then raises
     KeyboardInterrupt.
     """
     _in.check_top(top)
