@@ -24,48 +24,71 @@ pub enum Error {
          pass a value inside the range{hint}"
     )]
     OutOfBounds {
+        /// The variable's name, as in the spec and the Parquet columns (`p0_gauge_pa`).
         name: &'static str,
+        /// The value given, in the variable's unit.
         value: f64,
+        /// The smallest allowed value, in the variable's unit.
         lo: f64,
+        /// The largest allowed value, in the variable's unit.
         hi: f64,
+        /// The unit of `value`, `lo` and `hi` (`m`, `Pa`).
         unit: &'static str,
+        /// Text appended to the fix (`, or --allow-out-of-bounds to ...`); empty for none.
         hint: &'static str,
     },
 
     /// A value that is not a usable number (NaN, infinite, zero or negative, not numeric).
     #[error("{what} = {value}: {reason}")]
     InvalidValue {
+        /// What the value is for: the key, flag or quantity.
         what: String,
+        /// The value as given, printed.
         value: String,
+        /// Why it cannot be used, and what would be accepted.
         reason: String,
     },
 
     /// A name that is not one of a fixed set (material, placement, sampler, ...).
     #[error("{what} = {value:?} is not known; use one of: {allowed}")]
     UnknownName {
+        /// The kind of name asked for (`material`, `placement`, `sampler`).
         what: &'static str,
+        /// The name given.
         value: String,
+        /// The known names, comma-separated.
         allowed: String,
     },
 
     /// A TOML file that does not parse or does not match its schema.
     #[error("{}:{line}:{column}: {message}", path.display())]
     Toml {
+        /// The file that failed to parse.
         path: PathBuf,
+        /// 1-based line of the problem.
         line: usize,
+        /// 1-based column of the problem.
         column: usize,
+        /// The parser's or the schema's description of the problem.
         message: String,
     },
 
     /// A file-level problem found after parsing (a key with a bad value).
     #[error("{}: {message}", path.display())]
-    File { path: PathBuf, message: String },
+    File {
+        /// The file with the problem.
+        path: PathBuf,
+        /// What is wrong (the key, the value) and how to fix it.
+        message: String,
+    },
 
     /// An I/O failure, with the path it happened on. The cause is part of the message (and not
     /// a `source()`), so `{:#}` chains print it once.
     #[error("{}: {cause}", path.display())]
     Io {
+        /// The file or directory the operation was on.
         path: PathBuf,
+        /// The operating system's error.
         cause: std::io::Error,
     },
 
@@ -86,14 +109,26 @@ pub enum Error {
     /// (`searching pvc, piston behind: ...`). The cause is part of the message, not a
     /// `source()`, so `{:#}` chains print it once; its exit code is the cause's.
     #[error("{what}: {inner}")]
-    Context { what: String, inner: Box<Error> },
+    Context {
+        /// What was being done (`searching pvc, piston behind`).
+        what: String,
+        /// The error that happened while doing it.
+        inner: Box<Error>,
+    },
 
     /// A stop request (a signal, or an [`Observer`](crate::observe::Observer) that answered
     /// stop) ended the stage cleanly. A sweep's finished chunk files are on disk and complete
     /// (`done` of `total`), the unfinished one was removed; a stage without chunk files
     /// (`total` 0) wrote nothing.
     #[error("{}", interrupted_text(*signal, *done, *total))]
-    Interrupted { signal: i32, done: u64, total: u64 },
+    Interrupted {
+        /// The signal number (2 for SIGINT, 15 for SIGTERM); it sets the exit code 128 + signal.
+        signal: i32,
+        /// Chunk files of this run complete on disk.
+        done: u64,
+        /// Chunk files this run has in all; 0 for a stage without chunk files.
+        total: u64,
+    },
 }
 
 /// The message of [`Error::Interrupted`].
