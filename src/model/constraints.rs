@@ -18,13 +18,21 @@ use super::{Bounds, Derived, Design, Params, Var};
 /// One constraint of the race.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Constraint {
+    /// The train is taller than the tunnel.
     Height,
+    /// The train is wider than the tunnel.
     Width,
+    /// The train is longer than the set-up track behind the start line.
     Length,
+    /// The gear radius r_g is not smaller than the wheel radius r_w.
     Gear,
+    /// The peak traction force exceeds the static friction limit mu_s m g / 2: the wheels slip.
     WheelSlip,
+    /// The train stops short of the finish line, or never starts or stalls.
     Finish,
+    /// The train rolls past the end of the track.
     TrackEnd,
+    /// A design variable lies outside its allowed range.
     Bounds,
 }
 
@@ -147,13 +155,21 @@ impl Violations {
 /// Every constraint's margin (positive or zero = satisfied, except `gear`: strictly positive).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Margins {
+    /// Tunnel height minus train height H (m).
     pub height_m: f64,
+    /// Tunnel width minus train width W (m).
     pub width_m: f64,
+    /// Set-up track minus train length (m).
     pub length_m: f64,
+    /// Wheel radius minus gear radius, r_w - r_g (m); must be strictly positive.
     pub gear_m: f64,
+    /// Static friction limit minus the peak traction force (N).
     pub wheel_slip_n: f64,
+    /// Stopping position minus the finish line's (m).
     pub finish_m: f64,
+    /// Track end minus the stopping position (m).
     pub track_end_m: f64,
+    /// Smallest distance of a variable to its nearer bound, as a fraction of its range's width (-).
     pub bounds: f64,
 }
 

@@ -12,11 +12,17 @@ use crate::error::{Error, Result};
 /// One of the six continuous design variables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Var {
+    /// Tank length L_t (m).
     TankLength,
+    /// Tank outer radius r_o (m).
     TankRadius,
+    /// Initial gauge pressure of the tank P0_gauge (Pa).
     P0Gauge,
+    /// Pinion gear radius r_g (m).
     GearRadius,
+    /// Piston stroke L_r (m).
     Stroke,
+    /// Piston radius r_p (m).
     PistonRadius,
 }
 
@@ -84,12 +90,19 @@ impl Var {
 /// Tube material (Table 3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Material {
+    /// PVC, 1400 kg/m^3 by default.
     Pvc,
+    /// Acrylic (PMMA), 1200 kg/m^3 by default.
     Acrylic,
+    /// Galvanized steel, 7700 kg/m^3 by default.
     GalvanizedSteel,
+    /// Stainless steel, 8000 kg/m^3 by default.
     StainlessSteel,
+    /// Titanium, 4500 kg/m^3 by default.
     Titanium,
+    /// Copper, 8940 kg/m^3 by default.
     Copper,
+    /// Aluminum 6061, 2700 kg/m^3 by default.
     Aluminum6061,
 }
 
@@ -249,13 +262,21 @@ impl<'de> Deserialize<'de> for Placement {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Design {
+    /// Tank length L_t (m).
     pub tank_length_m: f64,
+    /// Tank outer radius r_o (m).
     pub tank_radius_m: f64,
+    /// Initial gauge pressure of the tank P0_gauge (Pa).
     pub p0_gauge_pa: f64,
+    /// Pinion gear radius r_g (m).
     pub gear_radius_m: f64,
+    /// Piston stroke L_r (m).
     pub stroke_m: f64,
+    /// Piston radius r_p (m).
     pub piston_radius_m: f64,
+    /// Tube material; sets the tube's density.
     pub material: Material,
+    /// Where the piston sits: behind or underneath the tank.
     pub placement: Placement,
 }
 

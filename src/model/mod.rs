@@ -177,12 +177,19 @@ fn outline(p: &Params, b: &Physical, piston_length: f64) -> (f64, f64) {
 /// The physical sizes the derived quantities come from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Physical {
+    /// Tube material; sets the tube's density.
     pub material: Material,
+    /// Where the piston sits: behind or underneath the tank.
     pub placement: Placement,
+    /// Tank length L_t (m).
     pub tank_length_m: f64,
+    /// Tube outer radius r_o (m).
     pub outer_radius_m: f64,
+    /// Tube inner radius r_i (m).
     pub inner_radius_m: f64,
+    /// Piston radius r_p (m).
     pub piston_radius_m: f64,
+    /// Piston length L_p (m).
     pub piston_length_m: f64,
     /// Known piston mass; `None` applies the rule M_p = rho_p pi r_p^2 L_p.
     pub piston_mass_kg: Option<f64>,
@@ -190,8 +197,11 @@ pub struct Physical {
     pub piston_height_m: f64,
     /// Width of the train, and its height above the wheels with the piston behind (m).
     pub envelope_m: f64,
+    /// Pinion gear radius r_g (m).
     pub gear_radius_m: f64,
+    /// Piston stroke L_r (m).
     pub stroke_m: f64,
+    /// Initial gauge pressure of the tank P0_gauge (Pa).
     pub p0_gauge_pa: f64,
 }
 

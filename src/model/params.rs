@@ -101,7 +101,9 @@ impl Default for Params {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(from = "[f64; 2]", into = "[f64; 2]")]
 pub struct Range {
+    /// Smallest allowed value.
     pub lo: f64,
+    /// Largest allowed value.
     pub hi: f64,
 }
 
@@ -138,11 +140,17 @@ impl Range {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Bounds {
+    /// Range of the tank length L_t (m).
     pub tank_length_m: Range,
+    /// Range of the tank outer radius r_o (m).
     pub tank_radius_m: Range,
+    /// Range of the initial gauge pressure P0_gauge (Pa).
     pub p0_gauge_pa: Range,
+    /// Range of the pinion gear radius r_g (m).
     pub gear_radius_m: Range,
+    /// Range of the piston stroke L_r (m).
     pub stroke_m: Range,
+    /// Range of the piston radius r_p (m).
     pub piston_radius_m: Range,
 }
 
@@ -215,12 +223,19 @@ impl Bounds {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Densities {
+    /// PVC (kg/m^3).
     pub pvc: f64,
+    /// Acrylic (kg/m^3).
     pub acrylic: f64,
+    /// Galvanized steel (kg/m^3).
     pub galvanized_steel: f64,
+    /// Stainless steel (kg/m^3).
     pub stainless_steel: f64,
+    /// Titanium (kg/m^3).
     pub titanium: f64,
+    /// Copper (kg/m^3).
     pub copper: f64,
+    /// Aluminum 6061 (kg/m^3).
     pub aluminum_6061: f64,
 }
 
