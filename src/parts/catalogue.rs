@@ -58,6 +58,7 @@ pub const EMBEDDED_NAME: &str = "data/catalogue.toml (embedded)";
 /// A tube or pipe that becomes the tank.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Tube {
+    /// Tube material; sets its density.
     pub material: Material,
     /// Outer diameter (m).
     pub outer_diameter_m: f64,
@@ -67,6 +68,7 @@ pub struct Tube {
     pub max_length_m: f64,
     /// Price per metre of tube (USD).
     pub price_usd_per_m: Option<f64>,
+    /// Designation, vendor, part number and source of the entry.
     #[serde(flatten)]
     pub listing: Listing,
 }
@@ -130,7 +132,9 @@ pub struct Cylinder {
     pub body_width_m: Option<f64>,
     /// Mass (kg), when known (else the model's rule rho_p pi r_p^2 L_p).
     pub mass_kg: Option<f64>,
+    /// Price of one cylinder (USD), when known.
     pub price_usd: Option<f64>,
+    /// Designation, vendor, part number and source of the entry.
     #[serde(flatten)]
     pub listing: Listing,
 }
@@ -207,10 +211,15 @@ impl fmt::Display for ToothSize {
 /// A pinion: the gear on the driven axle.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Pinion {
+    /// Module or diametral pitch; must match the rack's to mesh.
     pub tooth_size: ToothSize,
+    /// Number of teeth z; with the tooth size it sets the pitch radius r_g.
     pub teeth: u32,
+    /// Pressure angle (deg); must match the rack's to mesh.
     pub pressure_angle_deg: f64,
+    /// Price of one pinion (USD), when known.
     pub price_usd: Option<f64>,
+    /// Designation, vendor, part number and source of the entry.
     #[serde(flatten)]
     pub listing: Listing,
 }
@@ -236,11 +245,15 @@ impl Pinion {
 /// A rack: it rides on the piston rod and turns the pinion.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Rack {
+    /// Module or diametral pitch; must match the pinion's to mesh.
     pub tooth_size: ToothSize,
+    /// Pressure angle (deg); must match the pinion's to mesh.
     pub pressure_angle_deg: f64,
     /// Longest length sold (m): the rack is cut to the stroke.
     pub length_m: f64,
+    /// Price of the length sold (USD), when known.
     pub price_usd: Option<f64>,
+    /// Designation, vendor, part number and source of the entry.
     #[serde(flatten)]
     pub listing: Listing,
 }
@@ -268,9 +281,13 @@ impl Rack {
 pub struct Catalogue {
     /// Where it was read from (a path, or `EMBEDDED_NAME`).
     pub origin: String,
+    /// Tubes that can become the tank.
     pub tubes: Vec<Tube>,
+    /// Pneumatic cylinders that can become the piston.
     pub cylinders: Vec<Cylinder>,
+    /// Pinions for the driven axle.
     pub pinions: Vec<Pinion>,
+    /// Racks for the piston rod.
     pub racks: Vec<Rack>,
 }
 

@@ -30,13 +30,17 @@ pub struct PartRow {
     pub part: String,
     /// Size and how it is cut.
     pub size: String,
+    /// Vendor (may be empty or an example such as "e.g. McMaster-Carr").
     pub vendor: String,
     /// Empty when not known for certain.
     pub part_number: String,
+    /// How many of the part to buy.
     pub quantity: u32,
     /// Price of this line (USD).
     pub price_usd: Option<f64>,
+    /// Whether the price is an estimate rather than a quoted price.
     pub price_is_estimate: bool,
+    /// Where the size comes from: a standard, or "vendor catalogue (estimate)".
     pub source: String,
 }
 
@@ -59,6 +63,7 @@ impl PartRow {
 /// The parts list with its total.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PartsList {
+    /// One row per part: tube, cylinder, pinion, rack.
     pub rows: Vec<PartRow>,
     /// Sum of the known prices (USD).
     pub total_usd: f64,

@@ -53,9 +53,13 @@ pub(crate) const RULE_MAX_GAUGE_PA: f64 = 30.0 * PSI_PA;
 /// The parts of one realistic train.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Parts {
+    /// The tube the tank is cut from.
     pub tube: Tube,
+    /// The pneumatic cylinder that is the piston.
     pub cylinder: Cylinder,
+    /// The pinion on the driven axle.
     pub pinion: Pinion,
+    /// The rack on the piston rod.
     pub rack: Rack,
 }
 
@@ -64,7 +68,9 @@ pub struct Parts {
 /// around its hot loop.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Assembly {
+    /// The tube's material; sets its density.
     pub material: Material,
+    /// Where the cylinder sits: behind or underneath the tank.
     pub placement: Placement,
     /// Tube outer radius r_o (m).
     pub outer_radius_m: f64,

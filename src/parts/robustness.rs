@@ -82,14 +82,19 @@ impl PressureWindow {
 /// A gauge setting and how the train runs there and at the ends of the gauge's error.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Setting {
+    /// Gauge pressure to set at the pump (Pa).
     pub gauge_pa: f64,
+    /// The same setting (kPa).
     pub gauge_kpa: f64,
+    /// The same setting (psi).
     pub gauge_psi: f64,
     /// Whether `[gauge - e, gauge + e]` lies inside the window.
     pub robust: bool,
     /// Whether the setting lies inside Table 2's pressure range (70..200 kPa by default).
     pub inside_table2: bool,
+    /// Finish time at this setting (s); `None` when the train does not finish.
     pub t_finish_s: Option<f64>,
+    /// Stopping position at this setting (m).
     pub x_stop_m: f64,
     /// Finish time when the true pressure is e lower (the slowest case).
     pub t_finish_low_s: Option<f64>,
@@ -102,23 +107,32 @@ pub struct Setting {
 pub struct Sensitivity {
     /// "nominal", "C_r +20%", ...
     pub case: String,
+    /// Rolling resistance coefficient C_r of this case (-).
     pub rolling_resistance: f64,
+    /// Drag coefficient C_d of this case (-).
     pub drag_coefficient: f64,
+    /// Gauge pressure the case runs at (Pa).
     pub p0_gauge_pa: f64,
+    /// Finish time (s); `None` when the train does not finish.
     pub t_finish_s: Option<f64>,
+    /// Stopping position (m).
     pub x_stop_m: f64,
     /// Change of t_finish against the nominal case (s).
     pub dt_finish_s: Option<f64>,
     /// Change of x_stop against the nominal case (m).
     pub dx_stop_m: f64,
+    /// Whether the train satisfies every constraint in this case.
     pub feasible: bool,
+    /// Names of the constraints it breaks (`wheel_slip`, `finish`, ...).
     pub violations: Vec<&'static str>,
 }
 
 /// The robustness of one realistic train.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Robustness {
+    /// The gauge pressures at which the train works.
     pub window: PressureWindow,
+    /// How far off the gauge may read, e (Pa).
     pub gauge_error_pa: f64,
     /// The recommended setting (`robust` false when the window is narrower than 2 e: then it
     /// is the window's middle).
@@ -127,6 +141,7 @@ pub struct Robustness {
     pub statement: String,
     /// The pressure the sensitivity cases run at (Pa).
     pub sensitivity_pressure_pa: f64,
+    /// The nominal case, then C_r and C_d each higher and lower.
     pub sensitivity: Vec<Sensitivity>,
 }
 

@@ -394,12 +394,19 @@ fn polish(ctx: &Ctx<'_>, a: &Assembly, start: Point) -> (Option<Point>, u64) {
 /// A runner-up combination and its best point.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Candidate {
+    /// The tube, described (designation, material, size).
     pub tube: String,
+    /// The cylinder, described (designation, bore, stroke).
     pub cylinder: String,
+    /// The pinion, described (tooth size, teeth, pitch radius).
     pub pinion: String,
+    /// Best tank length for this combination (m).
     pub tank_length_m: f64,
+    /// Gauge pressure at that length (Pa): the largest admissible one.
     pub p0_gauge_pa: f64,
+    /// Finish time there (s).
     pub t_finish_s: f64,
+    /// What sets that pressure.
     pub limit: PressureLimit,
 }
 
@@ -421,7 +428,9 @@ pub struct IdealGap {
 /// The fastest feasible train built from catalogue parts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RealisticTrain {
+    /// Tube material.
     pub material: Material,
+    /// Where the cylinder sits: behind or underneath the tank.
     pub placement: Placement,
     /// The parts (the cheapest among parts with the same physics).
     pub parts: Parts,
@@ -523,11 +532,15 @@ impl RealisticTrain {
 /// Everything one search found: the winner (if any), runners-up and statistics.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SearchReport {
+    /// Tube material searched.
     pub material: Material,
+    /// Piston placement searched.
     pub placement: Placement,
+    /// The fastest feasible train; `None` when no combination of parts is feasible.
     pub best: Option<RealisticTrain>,
     /// The best few combinations (the winner first), each with its own best point.
     pub top: Vec<Candidate>,
+    /// Counts of what the search did (combinations, rejections, kernel runs) and its wall time.
     pub stats: SearchStats,
 }
 
