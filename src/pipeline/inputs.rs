@@ -112,10 +112,12 @@ pub struct DatasetInput {
     #[arg(value_name = "DATASET")]
     pub dataset: PathBuf,
 
+    /// The model file (`--model`).
     #[command(flatten)]
     #[serde(flatten)]
     pub model: ModelFile,
 
+    /// The RK4 step (`--dt`); by default the sweep's.
     #[command(flatten)]
     #[serde(flatten)]
     pub step: Step,
@@ -131,7 +133,9 @@ pub struct DatasetInput {
 pub struct Dataset {
     /// Its directory.
     pub dir: PathBuf,
+    /// The model the dataset is read under: the `--model` file's, or the one it was made with.
     pub params: Params,
+    /// Integration options: the `--dt` step, or the sweep's.
     pub sim: SimOptions,
     /// What is missing or corrupt (`None`: every chunk of its sweep is there and valid).
     pub incomplete: Option<Incomplete>,

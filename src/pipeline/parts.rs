@@ -40,6 +40,7 @@ pub struct PartsConfig {
     #[arg(long, value_name = "FILE")]
     pub catalogue: Option<PathBuf>,
 
+    /// The model file (`--model`).
     #[command(flatten)]
     #[serde(flatten)]
     pub model: ModelFile,
@@ -49,6 +50,7 @@ pub struct PartsConfig {
     #[arg(long, value_name = "FILE.toml")]
     pub ideal: Vec<PathBuf>,
 
+    /// The RK4 step (`--dt`).
     #[command(flatten)]
     #[serde(flatten)]
     pub step: Step,
@@ -83,8 +85,11 @@ impl PartsConfig {
 /// The winner of one material with its analyses.
 #[derive(Debug, Clone)]
 pub struct Winner {
+    /// The fastest feasible train from catalogue parts.
     pub train: RealisticTrain,
+    /// Its parts list with prices and the total.
     pub list: PartsList,
+    /// Its working pressure window, recommended gauge setting and sensitivity cases.
     pub robustness: Robustness,
 }
 
@@ -120,8 +125,11 @@ impl Searched {
 /// Every search, the winner of each material and why the others have none.
 #[derive(Debug, Clone)]
 pub struct PartsResult {
+    /// Where the catalogue came from and how many parts of each kind it has.
     pub catalogue: Searched,
+    /// One search per material and placement, in search order.
     pub searches: Vec<SearchReport>,
+    /// The winner of each material that has a feasible realistic train.
     pub winners: Vec<Winner>,
     /// One sentence per material without a feasible realistic train.
     pub missing: Vec<String>,

@@ -28,10 +28,12 @@ pub struct RefineConfig {
           value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub top: u32,
 
+    /// Worker threads (`--threads`).
     #[command(flatten)]
     #[serde(flatten)]
     pub threads: Threads,
 
+    /// Method, tolerances and checks of the optimiser.
     #[command(flatten)]
     #[serde(flatten)]
     pub options: RefineOptions,
@@ -41,6 +43,7 @@ pub struct RefineConfig {
           help = "Skip the handout's recipe.")]
     pub handout: bool,
 
+    /// The sweep's dataset to read the candidates from.
     #[command(flatten)]
     #[serde(flatten)]
     pub input: DatasetInput,
@@ -93,8 +96,11 @@ impl RefineConfig {
 /// from.
 #[derive(Debug, Clone)]
 pub struct RefineResult {
+    /// The model the optima were refined under.
     pub params: Params,
+    /// The candidates read from the dataset, per material and placement.
     pub candidates: CandidateSet,
+    /// The refined optima.
     pub report: RefineReport,
     /// What the dataset lacked, when it was read incomplete (`--allow-incomplete`).
     pub incomplete: Option<Incomplete>,

@@ -96,6 +96,7 @@ impl UncertaintyInput {
 #[derive(Debug, Clone, PartialEq, clap::Args, Serialize, Deserialize)]
 #[serde(default)]
 pub struct RobustConfig {
+    /// The uncertainty box: gauge error, C_r, C_d and mu_s errors.
     #[command(flatten)]
     #[serde(flatten)]
     pub uncertainty: UncertaintyInput,
@@ -125,14 +126,17 @@ pub struct RobustConfig {
           help = "Skip the parts search with the robust objective.")]
     pub parts: bool,
 
+    /// Worker threads (`--threads`).
     #[command(flatten)]
     #[serde(flatten)]
     pub threads: Threads,
 
+    /// Method, tolerances and checks of the optimiser.
     #[command(flatten)]
     #[serde(flatten)]
     pub options: RefineOptions,
 
+    /// The sweep's dataset to read the candidates from.
     #[command(flatten)]
     #[serde(flatten)]
     pub input: DatasetInput,
@@ -197,9 +201,13 @@ impl RobustConfig {
 /// The study with the nominal optima it started from and the robust catalogue searches.
 #[derive(Debug, Clone)]
 pub struct RobustResult {
+    /// The model the study ran under.
     pub params: Params,
+    /// Integration options of every evaluation.
     pub sim: SimOptions,
+    /// The nominal optima the robust search started from.
     pub nominal: RefineReport,
+    /// The robust optima, the trade-off and the Monte Carlo validation.
     pub study: Study,
     /// The parts search with the robust objective, per material and placement (empty when
     /// skipped).

@@ -82,10 +82,12 @@ pub struct RunConfig {
     #[arg(long, value_name = "FILE")]
     pub catalogue: Option<PathBuf>,
 
+    /// The model file (`--model`).
     #[command(flatten)]
     #[serde(flatten)]
     pub model: ModelFile,
 
+    /// Worker threads (`--threads`).
     #[command(flatten)]
     #[serde(flatten)]
     pub threads: Threads,
@@ -108,6 +110,7 @@ pub struct RunConfig {
           help = "Skip the robust-design stage and its report section.")]
     pub robust: bool,
 
+    /// Method, tolerances and checks of the refine stage's optimiser.
     #[command(flatten)]
     #[serde(flatten)]
     pub options: RefineOptions,
@@ -232,7 +235,9 @@ impl RunJob {
 /// Everything the main job found; the report is on disk when this exists.
 #[derive(Debug)]
 pub struct RunResult {
+    /// The sweep's summary.
     pub summary: Summary,
+    /// The refined optima.
     pub refined: RefineReport,
     /// The catalogue search of every material and placement.
     pub searches: Vec<SearchReport>,

@@ -60,9 +60,11 @@ pub struct SimulateConfig {
     /// A built-in design.
     #[arg(long, value_enum, value_name = "NAME")]
     pub preset: Option<Preset>,
+    /// The RK4 step (`--dt`).
     #[command(flatten)]
     #[serde(flatten)]
     pub step: Step,
+    /// The model file (`--model`).
     #[command(flatten)]
     #[serde(flatten)]
     pub model: ModelFile,
@@ -261,7 +263,9 @@ struct Simulation {
 /// The simulated design.
 #[derive(Debug, Clone)]
 pub struct Simulated {
+    /// The design's run and every constraint's margin.
     pub evaluation: Evaluation,
+    /// The run's points for the plot.
     pub trajectory: Trajectory,
     /// `view::evaluation_json` of the evaluation: the `--json` object.
     pub json: serde_json::Value,

@@ -20,7 +20,9 @@ use crate::sweep::{self, Plan, Progress, RunOptions, Spec, Summary};
 /// already set by the caller) and the model.
 #[derive(Debug, Clone)]
 pub struct SweepJob {
+    /// The sweep spec, as read from its TOML file.
     pub spec: Spec,
+    /// The model the designs are simulated under.
     pub params: Params,
     /// Sweeps of more than 10^10 rows run only when confirmed.
     pub confirmed: bool,

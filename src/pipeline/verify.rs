@@ -69,7 +69,9 @@ impl VerifyConfig {
 /// One corrupt chunk file and why.
 #[derive(Debug, Clone, Serialize)]
 pub struct Corrupt {
+    /// The chunk file.
     pub path: PathBuf,
+    /// What is wrong with it.
     pub reason: String,
 }
 
@@ -80,15 +82,18 @@ pub struct Verification {
     pub chunks: u64,
     /// Every chunk is present and valid.
     pub complete: bool,
+    /// The chunk files that fail to read or check, and why.
     pub corrupt: Vec<Corrupt>,
     /// Whether the data checksums were checked (not only the footers).
     pub data_checked: bool,
+    /// The dataset directory checked.
     pub dir: PathBuf,
     /// The missing chunk files, relative to the dataset (`material=pvc/part-00003.parquet`).
     pub missing: Vec<String>,
     /// The missing chunks' numbers.
     #[serde(skip)]
     pub missing_ids: Vec<u64>,
+    /// Hash (hex) of everything that determines the data, as in the chunk files' footers.
     pub spec_hash: String,
     /// The sweep's name.
     pub sweep: String,
