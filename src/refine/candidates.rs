@@ -252,6 +252,7 @@ pub struct GroupCandidates {
 pub struct CandidateSet {
     /// Candidates kept per group (K).
     pub top_k: usize,
+    /// One entry per material and placement present.
     pub groups: Vec<GroupCandidates>,
     /// Where they came from (a dataset directory), if from disk.
     pub dataset: Option<PathBuf>,

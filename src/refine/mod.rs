@@ -415,11 +415,14 @@ pub(crate) fn active_constraints(p: &Params, e: &Evaluation) -> Vec<Active> {
 /// The result of one material and placement.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GroupResult {
+    /// Tube material of this group.
     pub material: Material,
+    /// Piston placement of this group.
     pub placement: Placement,
     /// Rows of this group read from the dataset and how many were feasible (every row of the
     /// sweep only with `keep = "all"`; the summary counts the whole sweep).
     pub rows: u64,
+    /// Of those rows, the feasible ones.
     pub feasible_rows: u64,
     /// The fastest feasible sweep sample.
     pub best_sample: Option<Candidate>,
@@ -475,9 +478,11 @@ impl GroupResult {
 /// Everything [`refine`] found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RefineReport {
+    /// How the optimiser treated the pressure: reduced or penalty.
     pub method: Method,
     /// Candidates per group asked for (K).
     pub top_k: usize,
+    /// One result per material and placement, in candidate order.
     pub groups: Vec<GroupResult>,
     /// Index in `groups` of the overall fastest feasible optimum.
     pub winner: Option<usize>,

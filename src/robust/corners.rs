@@ -33,8 +33,11 @@ use crate::error::Result;
 /// The three corner runs of one design.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Corners {
+    /// The slow corner: lowest pressure, highest C_r and C_d; its finish time is the worst case.
     pub slow: Evaluation,
+    /// The far corner: highest pressure, lowest C_r and C_d; its stop is the farthest.
     pub far: Evaluation,
+    /// The slip corner: highest pressure, highest C_r and C_d, lowest mu_s; the worst wheel slip.
     pub slip: Evaluation,
 }
 

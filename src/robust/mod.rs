@@ -101,7 +101,9 @@ impl RobustDesign {
 /// The robust result of one material and placement.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobustGroup {
+    /// Tube material of this group.
     pub material: Material,
+    /// Piston placement of this group.
     pub placement: Placement,
     /// The refinement's own record (every start, the checks), with merged evaluations.
     pub refine: GroupResult,
@@ -132,12 +134,15 @@ impl RobustGroup {
 /// Everything [`robust_refine`] found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobustReport {
+    /// The uncertainty box every design had to be robust against.
     pub uncertainty: Uncertainty,
+    /// One result per material and placement.
     pub groups: Vec<RobustGroup>,
     /// Index in `groups` of the fastest robust optimum (worst case).
     pub winner: Option<usize>,
-    /// Kernel runs of the refinement and of the local checks.
+    /// Kernel runs of the refinement.
     pub kernel_evals: u64,
+    /// Kernel runs of the local checks.
     pub check_evals: u64,
     /// The options used.
     pub options: RefineOptions,

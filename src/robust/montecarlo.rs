@@ -50,8 +50,9 @@ pub struct MonteCarlo {
     pub outside_table2: usize,
     /// Draws that break each race rule (a draw may break several).
     pub violated: BTreeMap<&'static str, usize>,
-    /// Fastest and slowest finish time of the legal draws (s).
+    /// Fastest finish time of the legal draws (s).
     pub t_finish_min_s: Option<f64>,
+    /// Slowest finish time of the legal draws (s).
     pub t_finish_max_s: Option<f64>,
 }
 

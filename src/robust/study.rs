@@ -37,7 +37,9 @@ impl Default for StudyOptions {
 /// Everything [`study`] found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Study {
+    /// The robust optima of every material and placement.
     pub robust: RobustReport,
+    /// The trade-off of the winner's group, when it ran.
     pub trade_off: Option<TradeOff>,
     /// The robust winner's draws.
     pub mc_robust: Option<MonteCarlo>,

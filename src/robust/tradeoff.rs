@@ -50,6 +50,7 @@ impl TradeOffAxis {
 /// One point of the trade-off.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TradeOffPoint {
+    /// The error this point varies: the gauge's or C_r's.
     pub axis: TradeOffAxis,
     /// The error on that axis (psi for the gauge, a fraction for C_r).
     pub value: f64,
@@ -75,7 +76,9 @@ impl TradeOffPoint {
 /// The trade-off of one material and placement.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TradeOff {
+    /// Tube material of this group.
     pub material: Material,
+    /// Piston placement of this group.
     pub placement: Placement,
     /// The box the other errors come from.
     pub base: Uncertainty,
