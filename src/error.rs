@@ -124,9 +124,11 @@ pub enum Error {
     Interrupted {
         /// The signal number (2 for SIGINT, 15 for SIGTERM); it sets the exit code 128 + signal.
         signal: i32,
-        /// Chunk files of this run complete on disk.
+        /// Chunk files of this run complete on disk (`pipeline::evaluate_rows_of` counts the
+        /// designs evaluated instead, with nothing on disk).
         done: u64,
-        /// Chunk files this run has in all; 0 for a stage without chunk files.
+        /// Chunk files this run has in all (designs, for `evaluate_rows_of`); 0 for a stage
+        /// without chunk files.
         total: u64,
     },
 }

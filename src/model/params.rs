@@ -101,9 +101,9 @@ impl Default for Params {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(from = "[f64; 2]", into = "[f64; 2]")]
 pub struct Range {
-    /// Smallest allowed value.
+    /// Lower end, included.
     pub lo: f64,
-    /// Largest allowed value.
+    /// Upper end, included.
     pub hi: f64,
 }
 
@@ -223,19 +223,19 @@ impl Bounds {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Densities {
-    /// PVC (kg/m^3).
+    /// Density of PVC (kg/m^3); 1400 by default.
     pub pvc: f64,
-    /// Acrylic (kg/m^3).
+    /// Density of acrylic (kg/m^3); 1200 by default.
     pub acrylic: f64,
-    /// Galvanized steel (kg/m^3).
+    /// Density of galvanized steel (kg/m^3); 7700 by default.
     pub galvanized_steel: f64,
-    /// Stainless steel (kg/m^3).
+    /// Density of stainless steel (kg/m^3); 8000 by default.
     pub stainless_steel: f64,
-    /// Titanium (kg/m^3).
+    /// Density of titanium (kg/m^3); 4500 by default.
     pub titanium: f64,
-    /// Copper (kg/m^3).
+    /// Density of copper (kg/m^3); 8940 by default.
     pub copper: f64,
-    /// Aluminum 6061 (kg/m^3).
+    /// Density of aluminum 6061 (kg/m^3); 2700 by default.
     pub aluminum_6061: f64,
 }
 

@@ -402,11 +402,11 @@ pub struct Candidate {
     pub pinion: String,
     /// Best tank length for this combination (m).
     pub tank_length_m: f64,
-    /// Gauge pressure at that length (Pa): the largest admissible one.
+    /// Gauge pressure at that length (Pa); `limit` says what caps it.
     pub p0_gauge_pa: f64,
     /// Finish time there (s).
     pub t_finish_s: f64,
-    /// What sets that pressure.
+    /// What sets that pressure (the range's top, the 30 psig rule, wheel slip, the track end).
     pub limit: PressureLimit,
 }
 

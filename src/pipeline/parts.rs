@@ -129,7 +129,7 @@ pub struct PartsResult {
     pub catalogue: Searched,
     /// One search per material and placement, in search order.
     pub searches: Vec<SearchReport>,
-    /// The winner of each material that has a feasible realistic train.
+    /// The winner of each material that has a feasible realistic train (its faster placement).
     pub winners: Vec<Winner>,
     /// One sentence per material without a feasible realistic train.
     pub missing: Vec<String>,
