@@ -101,7 +101,9 @@ impl Default for Params {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(from = "[f64; 2]", into = "[f64; 2]")]
 pub struct Range {
+    /// Lower end, included.
     pub lo: f64,
+    /// Upper end, included.
     pub hi: f64,
 }
 
@@ -138,11 +140,17 @@ impl Range {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Bounds {
+    /// Range of the tank length L_t (m).
     pub tank_length_m: Range,
+    /// Range of the tank outer radius r_o (m).
     pub tank_radius_m: Range,
+    /// Range of the initial gauge pressure P0_gauge (Pa).
     pub p0_gauge_pa: Range,
+    /// Range of the pinion gear radius r_g (m).
     pub gear_radius_m: Range,
+    /// Range of the piston stroke L_r (m).
     pub stroke_m: Range,
+    /// Range of the piston radius r_p (m).
     pub piston_radius_m: Range,
 }
 
@@ -215,12 +223,19 @@ impl Bounds {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Densities {
+    /// Density of PVC (kg/m^3); 1400 by default.
     pub pvc: f64,
+    /// Density of acrylic (kg/m^3); 1200 by default.
     pub acrylic: f64,
+    /// Density of galvanized steel (kg/m^3); 7700 by default.
     pub galvanized_steel: f64,
+    /// Density of stainless steel (kg/m^3); 8000 by default.
     pub stainless_steel: f64,
+    /// Density of titanium (kg/m^3); 4500 by default.
     pub titanium: f64,
+    /// Density of copper (kg/m^3); 8940 by default.
     pub copper: f64,
+    /// Density of aluminum 6061 (kg/m^3); 2700 by default.
     pub aluminum_6061: f64,
 }
 
