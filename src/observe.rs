@@ -6,6 +6,9 @@
 //! batches, refine, robust and parts between the lockstep scheduler's kernel batches). Once
 //! it answers, the stage unwinds its work, writes nothing half-done and returns
 //! [`Error::Interrupted`] with the signal it was given.
+//!
+//! Its work is counted through [`Observer::work`]: the sweep's rows, and the tasks of the
+//! lockstep scheduler (each a search or a check) that refine, robust and parts run.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -32,6 +35,13 @@ pub trait Observer: Sync {
     /// flag (the stage is then stopped only between its batches, by `stop`).
     fn stop_flag(&self) -> Option<Arc<AtomicUsize>> {
         None
+    }
+    /// How much work there is and how much is done: `added` more units became known, `done`
+    /// more finished (the sweep's rows, the lockstep scheduler's tasks). The sums only grow;
+    /// a stage that starts another phase adds its work when it starts. Called from worker
+    /// threads, often: it must be cheap. Ignored by default.
+    fn work(&self, added: u64, done: u64) {
+        let _ = (added, done);
     }
 }
 
@@ -103,6 +113,9 @@ impl Observer for Stoppable<'_> {
     }
     fn stop_flag(&self) -> Option<Arc<AtomicUsize>> {
         Some(Arc::clone(self.stop))
+    }
+    fn work(&self, added: u64, done: u64) {
+        self.inner.work(added, done);
     }
 }
 

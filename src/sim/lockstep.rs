@@ -20,7 +20,8 @@
 //! Before each batch the scheduler asks its [`Observer`] whether to stop; when it says so, the
 //! live tasks are unwound (their stacks dropped) and the scheduler returns
 //! [`Error::Interrupted`](crate::error::Error::Interrupted). A stage built on it stops within one
-//! batch of the request.
+//! batch of the request. It counts its tasks to the observer ([`Observer::work`]): all of them
+//! when it starts, each one as it finishes.
 
 use std::cell::RefCell;
 
@@ -130,6 +131,7 @@ pub fn side_by_side<Q, A, T, R>(
     f: impl Fn(&Asker<'_, Q, A>, T) -> R,
 ) -> Result<Vec<R>> {
     let mut results: Vec<Option<R>> = (0..tasks.len()).map(|_| None).collect();
+    obs.work(tasks.len() as u64, 0);
     let mut queue = tasks.into_iter().enumerate();
     let f = &f;
     let start = |index: usize, task: T| {
@@ -175,6 +177,7 @@ pub fn side_by_side<Q, A, T, R>(
                     // The last task moves into slot k and is resumed next.
                     let done = live.swap_remove(k);
                     results[done.index] = Some(r);
+                    obs.work(0, 1);
                     give_stack(done.co.into_stack());
                     if let Some((i, t)) = queue.next() {
                         live.push(start(i, t));
@@ -348,6 +351,36 @@ mod tests {
             "asked before each batch"
         );
     }
+
+    /// Counts what it is told through [`Observer::work`].
+    #[derive(Default)]
+    struct Counted {
+        added: AtomicUsize,
+        done: AtomicUsize,
+    }
+
+    impl Observer for Counted {
+        fn say(&self, _: &str) {}
+        fn work(&self, added: u64, done: u64) {
+            self.added.fetch_add(added as usize, Ordering::SeqCst);
+            let done = self.done.fetch_add(done as usize, Ordering::SeqCst) + done as usize;
+            assert!(
+                done <= self.added.load(Ordering::SeqCst),
+                "done before added"
+            );
+        }
+    }
+
+    #[test]
+    fn every_task_is_counted_when_the_schedulers_start_and_when_it_finishes() {
+        let obs = Counted::default();
+        let tasks: Vec<u64> = (0..(3 * WINDOW as u64 + 5)).collect();
+        let answer = |qs: &[u64]| qs.to_vec();
+        side_by_side_par(&tasks, &obs, answer, |k, &t| k.ask(t)).unwrap();
+        assert_eq!(obs.added.load(Ordering::SeqCst), tasks.len());
+        assert_eq!(obs.done.load(Ordering::SeqCst), tasks.len());
+    }
+
     /// The module by example.
     #[test]
     fn example_module() {
