@@ -78,7 +78,7 @@ pub(crate) fn writer(
     gate: &Gate,
     props: &Arc<WriterProperties>,
     encoders: usize,
-    reporter: &mut Reporter,
+    reporter: &mut Reporter<'_>,
     opts: &RunOptions,
 ) -> Result<()> {
     let encoders =

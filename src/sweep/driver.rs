@@ -10,7 +10,7 @@ use std::time::Instant;
 use super::budget::{self, Estimate};
 use super::claim;
 use super::collect::{shared_metadata, writer};
-use super::options::RunOptions;
+use super::options::{Progress, RunOptions};
 use super::plan::Plan;
 use super::progress::Reporter;
 use super::schedule::{Gate, Schedule};
@@ -20,6 +20,7 @@ use super::survey::{self, ChunkState};
 use super::worker::{worker, Done};
 use crate::error::{Error, Result};
 use crate::model::Params;
+use crate::observe::{Observer, Quiet};
 use crate::store::{self, dataset};
 
 /// A run, checked and sized, before anything is written.
@@ -292,6 +293,16 @@ fn check_output_paths(dir: &Path, opts: &RunOptions) -> Result<()> {
 /// summary of the run's share (`DIR.summary.json`, or `DIR.shard-I-of-N.summary.json` for a
 /// shard; a shard that completes the dataset writes `DIR.summary.json` too), and returns it.
 pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Summary> {
+    execute_observed(plan, prepared, opts, &Quiet)
+}
+
+/// [`execute`], telling `obs` the rows as they are written ([`Observer::work`]).
+fn execute_observed(
+    plan: &Plan,
+    prepared: &Prepared,
+    opts: &RunOptions,
+    obs: &dyn Observer,
+) -> Result<Summary> {
     let threads = prepared.threads;
     let dir = plan.spec.output.dir.clone();
     std::fs::create_dir_all(&dir).map_err(|e| Error::File {
@@ -329,7 +340,7 @@ pub fn execute(plan: &Plan, prepared: &Prepared, opts: &RunOptions) -> Result<Su
     let schedule = Schedule::new(prepared.todo.clone());
     let start = Instant::now();
     if !prepared.todo.is_empty() {
-        pipeline(plan, &schedule, threads, opts).map_err(|e| match e {
+        pipeline(plan, &schedule, threads, opts, obs).map_err(|e| match e {
             Error::Interrupted { .. } => interrupted(plan, &prepared.own, opts),
             other => Error::File {
                 path: dir.clone(),
@@ -439,8 +450,31 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary> {
     execute(plan, &prepared, opts)
 }
 
+/// Checks, sizes and runs the sweep as [`run`] does, with `obs`: what will run (or, without
+/// progress, only the warnings) goes to [`Observer::note`] first, the rows written to
+/// [`Observer::work`], and its [`Observer::stop_flag`] stops the run unless `opts` has a flag.
+pub fn run_observed(plan: &Plan, opts: &RunOptions, obs: &dyn Observer) -> Result<Summary> {
+    let opts = &RunOptions {
+        stop: opts.stop.clone().or_else(|| obs.stop_flag()),
+        ..opts.clone()
+    };
+    let prepared = prepare(plan, opts)?;
+    obs.note(&if opts.progress == Progress::Hidden {
+        prepared.warnings()
+    } else {
+        prepared.describe(plan, opts)
+    });
+    execute_observed(plan, &prepared, opts, obs)
+}
+
 /// Evaluates and writes `schedule`'s chunks.
-fn pipeline(plan: &Plan, schedule: &Schedule, threads: usize, opts: &RunOptions) -> Result<()> {
+fn pipeline(
+    plan: &Plan,
+    schedule: &Schedule,
+    threads: usize,
+    opts: &RunOptions,
+    obs: &dyn Observer,
+) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .thread_name(|i| format!("trainsweep-worker-{i}"))
@@ -453,7 +487,7 @@ fn pipeline(plan: &Plan, schedule: &Schedule, threads: usize, opts: &RunOptions)
     // As many encoders as workers (encoding costs about as much as the kernel), at most one
     // per column.
     let encoders = threads.min(store::schema().fields().len());
-    let mut reporter = Reporter::new(schedule.rows(plan), opts.progress);
+    let mut reporter = Reporter::new(schedule.rows(plan), opts.progress, obs);
     let window = 2 * threads as u64 + 4;
     let gate = Gate::new(window);
     let (tx, rx) = sync_channel::<Done>(window as usize);

@@ -56,8 +56,8 @@ mod worker;
 
 // What a sweep will write, as the command line prints it before starting.
 pub use budget::{estimate, Estimate};
-pub use driver::run;
 pub(crate) use driver::{execute, plan_of_dataset, prepare};
+pub use driver::{run, run_observed};
 pub use options::{Progress, RunOptions};
 pub use plan::Plan;
 pub use shard::Shard;

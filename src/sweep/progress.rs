@@ -1,15 +1,19 @@
 //! Progress on stderr: a live bar on a terminal, or a log line every so often (for Slurm,
-//! nohup and CI logs) with the rate and the ETA.
+//! nohup and CI logs) with the rate and the ETA; and the rows to the run's observer
+//! ([`Observer::work`]), for a display of its own (Python's callback or bar).
 
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::options::Progress;
+use crate::observe::Observer;
 
 /// Progress on stderr: a bar, or a log line every so often with the rate and the ETA of this
-/// run (rows left over the mean rate so far, which is steady after the first seconds).
-pub(crate) struct Reporter {
+/// run (rows left over the mean rate so far, which is steady after the first seconds); and
+/// every row to `obs`.
+pub(crate) struct Reporter<'a> {
+    obs: &'a dyn Observer,
     pub(crate) bar: ProgressBar,
     log: Option<Duration>,
     /// Whether progress is shown at all.
@@ -25,10 +29,12 @@ fn hms(s: f64) -> String {
     format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
 }
 
-impl Reporter {
-    pub(crate) fn new(total: u64, progress: Progress) -> Self {
+impl<'a> Reporter<'a> {
+    pub(crate) fn new(total: u64, progress: Progress, obs: &'a dyn Observer) -> Self {
         let now = Instant::now();
+        obs.work(total, 0);
         Reporter {
+            obs,
             bar: progress_bar(total, progress == Progress::Bar),
             log: match progress {
                 Progress::Log(every) => Some(every),
@@ -42,9 +48,11 @@ impl Reporter {
         }
     }
 
-    /// Takes `rows` off what this run has to do (chunks another run wrote meanwhile).
+    /// Takes `rows` off what this run has to do (chunks another run wrote meanwhile); to the
+    /// observer, whose sums only grow, they are done.
     pub(crate) fn forgo(&mut self, rows: u64) {
         if rows > 0 {
+            self.obs.work(0, rows);
             self.total = self.total.saturating_sub(rows);
             self.bar.set_length(self.total);
         }
@@ -64,6 +72,7 @@ impl Reporter {
     pub(crate) fn inc(&mut self, rows: u64) {
         self.done += rows;
         self.bar.inc(rows);
+        self.obs.work(0, rows);
         let Some(every) = self.log else { return };
         let now = Instant::now();
         if now.duration_since(self.last) < every {
