@@ -52,12 +52,13 @@ pub fn evaluate_columns(
         placements: Names::new(placement, placement_column, "placement", rows)?,
     };
     let (params, sim) = model_and_step(model, dt_s).map_err(crate::errors::py_err)?;
-    let batches = interruptible(py, "evaluate", |stop| {
+    let batches = interruptible(py, "evaluate", None, false, |obs| {
+        let stop = obs.stop_flag();
         crate::inputs::pool(threads)?.install(|| {
             let rows = cols.rows();
             cols.check(&rows, &params, allow_out_of_bounds)?;
             let design = |row| rows.design(row).expect("every row was checked");
-            pipeline::evaluate_rows_of(&params, rows.len(), &design, &sim, Some(stop))
+            pipeline::evaluate_rows_of(&params, rows.len(), &design, &sim, stop.as_deref())
         })
     })?;
     Ok(batches.into_iter().map(PyArrowType).collect())

@@ -7,25 +7,25 @@ use pyo3::prelude::*;
 
 use crate::inputs::{config, written_json};
 use crate::interrupt::interruptible;
-use trainsweep::observe::{observer, Stoppable};
 use trainsweep::pipeline::{self, RobustConfig};
 
 /// Runs the robust study of a dataset, as `trainsweep robust DATASET --json` (its files are
 /// written to `out` when given); returns the JSON array's text. `config` is the stage's
-/// [`RobustConfig`] as JSON: the keyword arguments, each under the name of its flag.
+/// [`RobustConfig`] as JSON: the keyword arguments, each under the name of its flag. `show`
+/// as for `refine_dataset`.
 #[pyfunction]
-#[pyo3(signature = (config, out, quiet))]
+#[pyo3(signature = (config, out, quiet, show))]
 pub fn robust_dataset(
     py: Python<'_>,
     config: &str,
     out: Option<PathBuf>,
     quiet: bool,
+    show: Option<Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     let config: RobustConfig = self::config(config, "robust")?;
     // Ctrl-C stops the stage between kernel batches; it writes nothing.
-    let result = interruptible(py, "robust", |stop| {
-        let log = observer(quiet, "robust");
-        pipeline::robust(&config, &Stoppable { inner: &*log, stop })
+    let result = interruptible(py, "robust", show.as_ref(), !quiet, |obs| {
+        pipeline::robust(&config, obs)
     })?;
     written_json(
         py,

@@ -9,8 +9,9 @@ use pyo3::prelude::*;
 use crate::errors::bad;
 use crate::inputs::model_file;
 use crate::interrupt::interruptible;
-use trainsweep::pipeline::{self, SweepJob};
-use trainsweep::sweep::{Progress, RunOptions, Shard, Spec};
+use trainsweep::observe::Observer;
+use trainsweep::pipeline::SweepJob;
+use trainsweep::sweep::{self, Progress, RunOptions, Shard, Spec};
 use trainsweep::Error;
 
 /// What names a spec given as a dict in messages.
@@ -18,9 +19,10 @@ const DICT_SPEC: &str = "spec (a dict)";
 
 /// Runs a sweep spec into its Parquet dataset, as `trainsweep sweep SPEC`; returns the
 /// summary's JSON text (`--json`). `spec_json` is the spec's keys as JSON when the caller gave
-/// a dict (then `spec` is `None`).
+/// a dict (then `spec` is `None`). `show` gets the rows written ([`interruptible`]); `quiet`:
+/// no lines on stderr.
 #[pyfunction]
-#[pyo3(signature = (spec, spec_json, out, resume, shard, threads, quiet, model, allow_out_of_bounds, yes))]
+#[pyo3(signature = (spec, spec_json, out, resume, shard, threads, quiet, model, allow_out_of_bounds, yes, show))]
 #[allow(clippy::too_many_arguments)]
 pub fn sweep_spec(
     py: Python<'_>,
@@ -34,44 +36,78 @@ pub fn sweep_spec(
     model: Option<PathBuf>,
     allow_out_of_bounds: bool,
     yes: bool,
+    show: Option<Bound<'_, PyAny>>,
 ) -> PyResult<String> {
+    let job = Job {
+        spec,
+        spec_json,
+        out,
+        model,
+        allow_out_of_bounds,
+        yes,
+        options: options(resume, shard, threads, quiet)?,
+    };
+    interruptible(py, "sweep", show.as_ref(), !quiet, |obs| job.run(obs))
+}
+
+/// The sweep's options; `quiet`: no lines on stderr. Ctrl-C stops it through the observer's
+/// flag, as SIGINT stops `trainsweep sweep`: every finished chunk file is kept, and
+/// resume=True continues.
+fn options(
+    resume: bool,
+    shard: Option<String>,
+    threads: Option<usize>,
+    quiet: bool,
+) -> PyResult<RunOptions> {
     let shard = match shard.as_deref().map(Shard::parse).transpose() {
         Ok(s) => s.filter(|s| s.count > 1), // 0/1 is the whole sweep
         Err(e) => return Err(bad(format!("shard: {e}"))),
     };
-    // Ctrl-C stops the sweep the way SIGINT stops `trainsweep sweep`: every finished chunk
-    // file is kept, and resume=True continues.
-    interruptible(py, "sweep", |stop| {
-        let params = model_file(&model)?.unwrap_or_default();
-        let mut s = read_spec(spec.as_deref(), spec_json.as_deref())?;
-        if let Some(dir) = &out {
+    Ok(RunOptions {
+        threads,
+        progress: match quiet {
+            true => Progress::Hidden,
+            false => Progress::Log(Duration::from_secs(60)),
+        },
+        resume,
+        shard,
+        force: false,
+        stop: None,
+    })
+}
+
+/// One call's sweep: where its spec and model come from, what of the spec the keywords set.
+struct Job {
+    spec: Option<PathBuf>,
+    spec_json: Option<String>,
+    out: Option<PathBuf>,
+    model: Option<PathBuf>,
+    allow_out_of_bounds: bool,
+    yes: bool,
+    options: RunOptions,
+}
+
+impl Job {
+    /// Reads the spec and the model, plans and runs the sweep; the summary's JSON.
+    fn run(&self, obs: &dyn Observer) -> Result<String, Error> {
+        let params = model_file(&self.model)?.unwrap_or_default();
+        let mut s = read_spec(self.spec.as_deref(), self.spec_json.as_deref())?;
+        if let Some(dir) = &self.out {
             s.output.dir = dir.clone();
         }
-        s.allow_out_of_bounds = allow_out_of_bounds;
-        s.model_file = model.clone();
+        s.allow_out_of_bounds = self.allow_out_of_bounds;
+        s.model_file = self.model.clone();
         let name = s.path.display().to_string();
         let job = SweepJob {
-            confirmed: yes,
-            options: RunOptions {
-                threads,
-                progress: if quiet {
-                    Progress::Hidden
-                } else {
-                    Progress::Log(Duration::from_secs(60))
-                },
-                resume,
-                shard,
-                force: false,
-                stop: Some(stop.clone()),
-            },
+            confirmed: self.yes,
+            options: self.options.clone(),
             ..SweepJob::new(s, params)
         };
-        let obs = pipeline::observer(quiet, "sweep");
-        job.plan(&*obs)
-            .and_then(|plan| pipeline::sweep(&plan, &job.options, &*obs))
+        job.plan(obs)
+            .and_then(|plan| sweep::run_observed(&plan, &job.options, obs))
             .map(|summary| summary.to_json())
             .map_err(|e| e.context(format!("sweep {name}")))
-    })
+    }
 }
 
 /// The spec of a file, or of a dict's keys (JSON text, turned into the TOML the file would

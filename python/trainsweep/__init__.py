@@ -17,6 +17,11 @@ Names are case-insensitive, and spaces, hyphens and underscores in them are igno
 Bad input raises ``TrainsweepError`` (a ``ValueError``) with the message the command line
 gives; a bug in trainsweep raises ``InternalError`` (a ``RuntimeError``). Every call releases
 the GIL while the engine works, and Ctrl-C raises ``KeyboardInterrupt`` within a second.
+
+``sweep``, ``refine`` and ``robust`` show their progress: ``progress=`` is called with a
+``Progress`` (stage, done, total, message) on the calling thread; without it, a tqdm bar
+(``tqdm.auto``, a widget in Jupyter) when tqdm is installed, else the command line's lines
+on stderr; ``quiet=True`` shows nothing.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ import pyarrow as _pa
 
 from . import _inputs as _in
 from . import _trainsweep
+from ._progress import Callback, Progress, shown
 from ._trainsweep import InternalError, TrainsweepError, __version__
 
 __all__ = [
@@ -37,6 +43,7 @@ __all__ = [
     "InternalError",
     "MATERIALS",
     "PLACEMENTS",
+    "Progress",
     "TrainsweepError",
     "__version__",
     "evaluate",
@@ -199,10 +206,11 @@ def sweep(
     resume: bool = False,
     shard: Union[str, Tuple[int, int], None] = None,
     threads: Optional[int] = None,
-    quiet: bool = True,
+    quiet: bool = False,
     model: Optional[PathLike] = None,
     allow_out_of_bounds: bool = False,
     yes: bool = False,
+    progress: Optional[Callback] = None,
 ) -> dict:
     """Run a sweep spec (docs/sweeps.md) into its Parquet dataset, as ``trainsweep sweep``.
 
@@ -214,26 +222,30 @@ def sweep(
     shard: write only shard I of N, ``"I/N"`` or ``(I, N)`` counted from 0, as ``--shard``
         (default: the whole sweep; the union of all N shards is the whole dataset).
     threads: worker threads (default: one per core); the dataset does not depend on it.
-    quiet: no progress lines on stderr. model, allow_out_of_bounds: as for ``evaluate``.
-    yes: confirm a sweep of more than 10^10 rows.
+    model, allow_out_of_bounds: as for ``evaluate``. yes: confirm a sweep of more than 10^10
+    rows. progress: called with a ``Progress`` (rows written of the rows to write) on the
+    calling thread while the sweep runs; without it, a tqdm bar when tqdm is installed, else
+    the command's lines on stderr. quiet: none of these (a callback is still called).
 
     Returns the summary, the object ``trainsweep sweep --json`` prints (also written to the
     dataset's summary file). The files are the command line's, byte for byte. Ctrl-C stops
     the sweep as it stops the command: every finished chunk is kept and resume=True goes on.
     """
     spec_path, spec_json = _in.spec_source(spec)
-    text = _trainsweep.sweep_spec(
-        spec_path,
-        spec_json,
-        _in.path(out),
-        bool(resume),
-        _in.shard(shard),
-        _in.threads(threads),
-        bool(quiet),
-        _in.path(model),
-        bool(allow_out_of_bounds),
-        bool(yes),
-    )
+    with shown("sweep", progress, quiet) as (show, quiet):
+        text = _trainsweep.sweep_spec(
+            spec_path,
+            spec_json,
+            _in.path(out),
+            bool(resume),
+            _in.shard(shard),
+            _in.threads(threads),
+            quiet,
+            _in.path(model),
+            bool(allow_out_of_bounds),
+            bool(yes),
+            show,
+        )
     return _json.loads(text)
 
 
@@ -246,7 +258,8 @@ def refine(
     dt_s: Optional[float] = None,
     model: Optional[PathLike] = None,
     out: Optional[PathLike] = None,
-    quiet: bool = True,
+    quiet: bool = False,
+    progress: Optional[Callback] = None,
     check_samples: int = 100_000,
     reduced_check_samples: int = 4096,
     check_box: float = 0.01,
@@ -261,7 +274,8 @@ def refine(
     dataset: the sweep's dataset directory. top: candidates per material and placement
     (1 ..= 10000). method: "reduced" (default, with polish and 3 cross seeds) or "penalty".
     dt_s (s), model: the sweep's own (from the dataset) unless given. out: also write the
-    files of ``trainsweep refine --out DIR`` there. quiet: no progress lines on stderr.
+    files of ``trainsweep refine --out DIR`` there. progress, quiet: as for ``sweep``; the
+    units are searches and checks, and ``total`` grows as each phase starts.
     check_samples, reduced_check_samples, check_box, seed: the local check's samples (>= 77),
     box half-width (a fraction of each range, 0 < f <= 0.5) and seed, as ``--check-samples``,
     ``--reduced-check-samples``, ``--check-box``, ``--seed``. polish, cross_seeds: as
@@ -297,8 +311,7 @@ def refine(
         "handout": bool(handout),
         "allow_incomplete": bool(allow_incomplete),
     }
-    text = _trainsweep.refine_dataset(_in.config_json(config), _in.path(out), bool(quiet))
-    return _json.loads(text)
+    return _staged("refine", _trainsweep.refine_dataset, config, out, quiet, progress)
 
 
 def robust(
@@ -319,7 +332,8 @@ def robust(
     dt_s: Optional[float] = None,
     model: Optional[PathLike] = None,
     out: Optional[PathLike] = None,
-    quiet: bool = True,
+    quiet: bool = False,
+    progress: Optional[Callback] = None,
     allow_incomplete: bool = False,
 ) -> list:
     """The fastest train of every material and placement that obeys every rule under
@@ -332,7 +346,7 @@ def robust(
     local checks. trade_off: run the trade-off (gauge error 0..3 psi, C_r error 0..20 %).
     catalogue: a parts catalogue (TOML or CSV) for the robust realistic train (default: the
     built-in one); parts=False skips the parts search. check_samples: designs of each
-    robust optimum's local check (>= 77). threads, dt_s, model, out, quiet,
+    robust optimum's local check (>= 77). threads, dt_s, model, out, quiet, progress,
     allow_incomplete: as for ``refine``.
 
     Returns the records of ``robust --json``: one per material and placement. Ctrl-C stops
@@ -358,5 +372,11 @@ def robust(
         "model": _in.path(model),
         "allow_incomplete": bool(allow_incomplete),
     }
-    text = _trainsweep.robust_dataset(_in.config_json(config), _in.path(out), bool(quiet))
+    return _staged("robust", _trainsweep.robust_dataset, config, out, quiet, progress)
+
+
+def _staged(stage: str, run, config: dict, out, quiet, progress) -> list:
+    """The records of the stage `run` (refine_dataset or robust_dataset) with `config`."""
+    with shown(stage, progress, quiet) as (show, quiet):
+        text = run(_in.config_json(config), _in.path(out), quiet, show)
     return _json.loads(text)
