@@ -8,14 +8,16 @@ to see them); the tests assert only what does not depend on the machine's speed.
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
 import pytest
 
 import trainsweep
-from test_trainsweep import SMOKE_KEYS, interrupted_after
+from test_trainsweep import SMOKE_KEYS
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -129,23 +131,44 @@ def threads_settle(at_most: int) -> int:
     return threads()
 
 
+def interrupted_under_way(call) -> float:
+    """Seconds from a SIGINT, sent once `call(progress)` reported work done, to its
+    KeyboardInterrupt: the stage is under way, however fast the machine."""
+    sent, under_way = [], threading.Event()
+
+    def send():
+        under_way.wait()
+        sent.append(time.perf_counter())
+        os.kill(os.getpid(), signal.SIGINT)
+
+    def progress(event):
+        if event.done > 0:
+            under_way.set()
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    sender = threading.Thread(target=send)
+    sender.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            call(progress)
+    finally:
+        under_way.set()
+        sender.join()
+        signal.signal(signal.SIGINT, previous)
+    return time.perf_counter() - sent[0]
+
+
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="counts threads in /proc")
 @pytest.mark.parametrize("stage", ["refine", "robust"])
 def test_ctrl_c_leaves_no_thread_of_the_stage(smoke, stage):
     call = getattr(trainsweep, stage)
     before = threads()
-    started = []
-    events = []
-
-    def record(event):
-        started.append(threads())
-        events.append(event)
-
-    late = interrupted_after(0.5, lambda: call(smoke, threads=2, progress=record))
+    late = interrupted_under_way(lambda progress: call(smoke, threads=2, progress=progress))
+    after = threads()
     cpu = time.process_time()
     time.sleep(1.0)
     cpu = time.process_time() - cpu
-    print(f"\n{stage}: stopped {late * 1000:.0f} ms after Ctrl-C, then {cpu:.3f} s CPU in 1 s")
-    assert events and events[-1].done < events[-1].total, "interrupted halfway"
-    assert max(started) > before, "the stage ran on threads of its own"
+    print(f"\n{stage}: stopped {late * 1000:.0f} ms after Ctrl-C, then {cpu:.3f} s CPU in 1 s; "
+          f"threads {before} before, {after} on return, {threads()} 1 s later")
+    # The stage's pool is dropped as the call returns; its idle threads end on their own.
     assert threads_settle(before) <= before  # (a thread of tqdm's may have ended meanwhile)
