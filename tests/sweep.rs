@@ -2,6 +2,7 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use arrow_array::cast::AsArray;
 use arrow_array::types::{Float64Type, UInt64Type};
@@ -9,8 +10,10 @@ use arrow_array::{Array, RecordBatch};
 use arrow_schema::DataType;
 use assert_cmd::Command;
 use predicates::prelude::*;
+use trainsweep::pipeline::{Observer, Quiet, SweepJob};
 use trainsweep::sample::Lhs;
 use trainsweep::store::{read_dataset, read_footer, schema};
+use trainsweep::sweep::Spec;
 use trainsweep::{evaluate, Bounds, Constraint, Design, Material, Params, Placement, SimOptions};
 
 mod common;
@@ -261,6 +264,37 @@ fn the_dataset_is_byte_identical_for_any_thread_count() {
         assert!(r.0 == runs[0].0, "files differ between thread counts");
         assert_eq!(r.1, runs[0].1, "summaries differ between thread counts");
     }
+}
+
+/// Counts the work it is told of ([`Observer::work`]).
+#[derive(Default)]
+struct Counted {
+    added: AtomicU64,
+    done: AtomicU64,
+}
+
+impl Observer for Counted {
+    fn say(&self, _: &str) {}
+    fn work(&self, added: u64, done: u64) {
+        self.added.fetch_add(added, Ordering::SeqCst);
+        self.done.fetch_add(done, Ordering::SeqCst);
+    }
+}
+
+#[test]
+fn an_observed_sweep_counts_every_row_it_writes_and_writes_the_commands_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = write_spec(tmp.path(), "small", SMALL);
+    sweep(&spec, &tmp.path().join("cli"), &[]);
+    let mut s = Spec::from_file(&spec).unwrap();
+    s.output.dir = tmp.path().join("lib");
+    let job = SweepJob::new(s, Params::default());
+    let plan = job.plan(&Quiet).unwrap();
+    let obs = Counted::default();
+    let summary = trainsweep::sweep::run_observed(&plan, &job.options, &obs).unwrap();
+    assert_eq!(obs.added.load(Ordering::SeqCst), summary.rows);
+    assert_eq!(obs.done.load(Ordering::SeqCst), summary.rows);
+    assert!(files(&tmp.path().join("lib")) == files(&tmp.path().join("cli")));
 }
 
 #[test]
