@@ -18,9 +18,9 @@ use crate::errors::{guarded, is_interrupted, py_err};
 use trainsweep::observe::{observer, Observer, Stoppable};
 use trainsweep::Error;
 
-/// The stop flag of one call: 0 while running, 2 (SIGINT's number) once Ctrl-C was pressed,
-/// as the engine's sweep reads its `RunOptions::stop` and the other stages their observer.
-pub type Stop = Arc<AtomicUsize>;
+/// The stop flag of one call: 0 while running, 2 (SIGINT's number) once Ctrl-C was pressed
+/// or the callback raised; the stages read it through their observer.
+type Stop = Arc<AtomicUsize>;
 
 /// Runs `work(obs)` on a scoped thread. `show`, when given, is called on this thread as
 /// `show(done, total, line)` whenever the counts of [`Observer::work`] changed (at most every
@@ -56,10 +56,13 @@ pub fn interruptible<T: Send>(
             counts: &counts,
             lines: tx,
         };
-        s.spawn(move || {
+        let worker = s.spawn(move || {
             let _ = obs.lines.send(Message::Done(guarded(what, || work(&obs))));
         });
-        call.wait_for(py, rx)
+        let result = call.wait_for(py, rx);
+        // Joined, not only finished: its thread is gone when the call returns.
+        let _ = worker.join();
+        result
     });
     match (call.raised, result) {
         (_, Err(e)) if !is_interrupted(&e) => Err(py_err(e)),
