@@ -14,7 +14,7 @@
 use crate::error::Result;
 use crate::model::Params;
 use crate::observe::Observer;
-use crate::sweep::{self, Plan, Progress, RunOptions, Spec, Summary};
+use crate::sweep::{self, Plan, RunOptions, Spec, Summary};
 
 /// A sweep to plan: the spec (its `output.dir`, `allow_out_of_bounds` and `model_file`
 /// already set by the caller) and the model.
@@ -60,15 +60,5 @@ impl SweepJob {
 /// `options.stop`, or else the observer's [`Observer::stop_flag`]) ends it with
 /// [`crate::Error::Interrupted`], every finished chunk on disk.
 pub fn sweep(plan: &Plan, options: &RunOptions, obs: &dyn Observer) -> Result<Summary> {
-    let options = &RunOptions {
-        stop: options.stop.clone().or_else(|| obs.stop_flag()),
-        ..options.clone()
-    };
-    let prepared = sweep::prepare(plan, options)?;
-    obs.note(&if options.progress == Progress::Hidden {
-        prepared.warnings()
-    } else {
-        prepared.describe(plan, options)
-    });
-    sweep::execute(plan, &prepared, options)
+    sweep::run_observed(plan, options, obs)
 }

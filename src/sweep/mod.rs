@@ -56,7 +56,7 @@ mod worker;
 
 // What a sweep will write, as the command line prints it before starting.
 pub use budget::{estimate, Estimate};
-pub(crate) use driver::{execute, plan_of_dataset, prepare};
+pub(crate) use driver::plan_of_dataset;
 pub use driver::{run, run_observed};
 pub use options::{Progress, RunOptions};
 pub use plan::Plan;
