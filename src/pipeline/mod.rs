@@ -52,7 +52,7 @@ pub use inputs::{Dataset, DatasetInput, Incomplete, ModelFile, Step, Threads};
 pub use parts::{parts, PartsConfig, PartsResult, Winner};
 pub use refine::{refine, RefineConfig, RefineResult};
 pub use robust::{robust, RobustConfig, RobustResult, UncertaintyInput};
-pub use run::{run, KeepRows, RunConfig, RunResult, DEFAULT_SPEC, DEFAULT_SPEC_LABEL};
+pub use run::{run, RunConfig, RunResult, DEFAULT_SPEC, DEFAULT_SPEC_LABEL};
 pub use simulate::{simulate, Preset, SimulateConfig, Simulated};
 pub use sweep::{sweep, SweepJob};
 pub use verify::{rebuild_summary, verify, Verification, VerifyConfig};

@@ -1,7 +1,7 @@
 //! The main job, from nothing to the report: [`run`] composes the stages.
 //!
 //! 1. **sweep** the spec (default: the embedded `sweeps/default.toml`) into `OUT/sweep`,
-//!    keeping by default only what the later stages read ([`KeepRows::Top`]); rerunning
+//!    keeping by default only what the later stages read (`keep = "top"`); rerunning
 //!    resumes it;
 //! 2. **refine** the best `top` candidates of every material and placement (`OUT/refine`);
 //! 3. **parts**: the fastest train buildable from the catalogue, per material and placement;
@@ -15,6 +15,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use clap::builder::TypedValueParser as _;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
@@ -40,19 +41,6 @@ pub const DEFAULT_SPEC: &str = include_str!("../../sweeps/default.toml");
 /// Where [`DEFAULT_SPEC`] says it comes from in messages and the report.
 pub const DEFAULT_SPEC_LABEL: &str = "sweeps/default.toml (built in)";
 
-/// Which sweep rows the main job keeps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum KeepRows {
-    /// Every row (the full dataset: 3.0 GB for the default spec).
-    All,
-    /// The feasible rows.
-    Feasible,
-    /// Per chunk file, material and placement, the max(100, --top) fastest feasible and as
-    /// many least infeasible designs: everything refinement reads.
-    Top,
-}
-
 /// Everything `trainsweep run` is told: the sweep, what it keeps, the later stages' settings
 /// and where the report goes (the command line flattens it into its flags; Python and code
 /// fill it through serde). The refinement's options are those of refine and of the robust
@@ -68,10 +56,13 @@ pub struct RunConfig {
     #[arg(long, value_name = "DIR", default_value = "out/run")]
     pub out: PathBuf,
 
-    /// Sweep rows to keep [default: top for the built-in spec, the spec's own `output.keep`
-    /// for a spec file].
-    #[arg(long, value_enum, value_name = "MODE")]
-    pub keep: Option<KeepRows>,
+    /// Sweep rows to keep: all (the full dataset: 3.0 GB for the default spec), feasible, or
+    /// top (per chunk file, material and placement, the max(100, --top) fastest feasible and
+    /// as many least infeasible designs: everything refinement reads) [default: top for the
+    /// built-in spec, the spec's own `output.keep` for a spec file].
+    #[arg(long, value_name = "MODE", value_parser = clap::builder::PossibleValuesParser::new(["all", "feasible", "top"])
+          .try_map(|s| s.parse::<sweep::Keep>()))]
+    pub keep: Option<sweep::Keep>,
 
     /// Candidates refined per material and placement.
     #[arg(long, value_name = "K", default_value_t = DEFAULT_TOP,
@@ -184,7 +175,9 @@ impl RunConfig {
             catalogue,
             out: self.out.clone(),
             // The built-in spec keeps what the later stages read; a spec file its own.
-            keep: self.keep.or(self.spec.is_none().then_some(KeepRows::Top)),
+            keep: self
+                .keep
+                .or(self.spec.is_none().then_some(sweep::Keep::Top(0))),
             top: self.top as usize,
             uncertainty,
             options: self.options.clone(),
@@ -208,7 +201,7 @@ struct RunJob {
     /// The output directory.
     out: PathBuf,
     /// Sweep rows to keep (`None`: the spec's own `output.keep`).
-    keep: Option<KeepRows>,
+    keep: Option<sweep::Keep>,
     /// Candidates refined per material and placement.
     top: usize,
     /// The robust stage's uncertainty box (`None`: no robust stage).
@@ -354,11 +347,10 @@ fn plan(job: &RunJob, obs: &dyn Observer) -> Result<Plan> {
     if let Some(k) = job.keep {
         let top = sweep::spec::DEFAULT_TOP_K.max(job.top as u64);
         (spec.output.keep, spec.output.infeasible_k) = match k {
-            KeepRows::All => (sweep::Keep::All, 0),
-            KeepRows::Feasible => (sweep::Keep::Feasible, 0),
             // Refinement takes the `top` fastest feasible rows of each group and fills up
             // with its least infeasible ones: each chunk keeps at least that many of both.
-            KeepRows::Top => (sweep::Keep::Top(top), top),
+            sweep::Keep::Top(_) => (sweep::Keep::Top(top), top),
+            k => (k, 0),
         };
     }
     let mut plan = Plan::new(spec, job.params.clone(), job.confirmed)?;

@@ -149,6 +149,36 @@ impl Keep {
     }
 }
 
+impl std::str::FromStr for Keep {
+    type Err = String;
+
+    /// `all`, `feasible` or `top` (with the default `top_k`).
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "all" => Ok(Keep::All),
+            "feasible" => Ok(Keep::Feasible),
+            "top" => Ok(Keep::Top(DEFAULT_TOP_K)),
+            other => Err(format!(
+                "{other:?} is not known; use one of: all, feasible, top"
+            )),
+        }
+    }
+}
+
+impl serde::Serialize for Keep {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Keep {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        String::deserialize(d)?
+            .parse()
+            .map_err(serde::de::Error::custom)
+    }
+}
+
 /// The `[output]` table, resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OutputSpec {

@@ -6,8 +6,8 @@ use toml::Spanned;
 
 use super::raw::{Located, RawOutput};
 use super::{
-    Compression, Keep, OutputSpec, DEFAULT_CHUNK_ROWS, DEFAULT_ROW_GROUP_ROWS, DEFAULT_TOP_K,
-    DEFAULT_ZSTD_LEVEL, ZSTD_LEVELS,
+    Compression, Keep, OutputSpec, DEFAULT_CHUNK_ROWS, DEFAULT_ROW_GROUP_ROWS, DEFAULT_ZSTD_LEVEL,
+    ZSTD_LEVELS,
 };
 use crate::error::Result;
 
@@ -51,17 +51,10 @@ pub(super) fn parse(loc: &Located<'_>, raw: Option<&RawOutput>, name: &str) -> R
 fn keep(loc: &Located<'_>, raw: &RawOutput) -> Result<Keep> {
     let mut keep = Keep::All;
     if let Some(k) = &raw.keep {
-        keep = match k.get_ref().as_str() {
-            "all" => Keep::All,
-            "feasible" => Keep::Feasible,
-            "top" => Keep::Top(DEFAULT_TOP_K),
-            other => {
-                return Err(loc.err(
-                    k.span(),
-                    format!("output.keep = {other:?} is not known; use one of: all, feasible, top"),
-                ))
-            }
-        };
+        keep = k
+            .get_ref()
+            .parse()
+            .map_err(|e| loc.err(k.span(), format!("output.keep = {e}")))?;
     }
     let Some(t) = &raw.top_k else {
         return Ok(keep);
