@@ -96,10 +96,16 @@ impl Threads {
         self.threads.map(|n| n as usize)
     }
 
-    /// A pool of this many worker threads (every core when not given) for a stage's parallel
-    /// work. Results do not depend on the number of threads.
-    pub fn pool(&self) -> Result<rayon::ThreadPool> {
-        super::thread_pool(self.get())
+    /// Runs `work` with a pool of this many worker threads (every core when not given) for a
+    /// stage's parallel work; the threads are joined before this returns, so none outlives the
+    /// stage (a Python call returns with its threads gone). Results do not depend on the
+    /// number of threads.
+    pub fn scoped<R>(&self, work: impl FnOnce(&rayon::ThreadPool) -> Result<R>) -> Result<R> {
+        let n = self.get().unwrap_or(0);
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_scoped(|thread| thread.run(), work)
+            .map_err(|e| super::pool_error(n, e))?
     }
 }
 

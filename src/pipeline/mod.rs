@@ -66,14 +66,16 @@ pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(n)
         .build()
-        .map_err(|e| {
-            Error::Input(format!(
-                "cannot start {} worker threads: {e}; pass a smaller --threads",
-                if n == 0 {
-                    "the".to_string()
-                } else {
-                    n.to_string()
-                }
-            ))
-        })
+        .map_err(|e| pool_error(n, e))
+}
+
+/// The error of a pool of `n` threads (0: one per core) that could not start.
+fn pool_error(n: usize, e: rayon::ThreadPoolBuildError) -> Error {
+    let what = match n {
+        0 => "the".to_string(),
+        n => n.to_string(),
+    };
+    Error::Input(format!(
+        "cannot start {what} worker threads: {e}; pass a smaller --threads"
+    ))
 }

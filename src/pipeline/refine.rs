@@ -121,15 +121,17 @@ pub struct RefineResult {
 pub fn refine(config: &RefineConfig, obs: &dyn Observer) -> Result<RefineResult> {
     config.validate()?;
     let data = config.input.open(obs)?;
-    let pool = config.threads.pool()?;
     let options = RefineOptions {
         sim: data.sim,
         ..config.options.clone()
     };
-    let candidates = read_candidates(&pool, &data, config.top, obs)?;
-    let report = pool.install(|| match config.handout {
-        true => refine::refine(&data.params, &candidates, &options, obs),
-        false => refine::refine_with(&Nominal(&data.params, Ideal), &candidates, &options, obs),
+    let (candidates, report) = config.threads.scoped(|pool| {
+        let candidates = read_candidates(pool, &data, config.top, obs)?;
+        let report = pool.install(|| match config.handout {
+            true => refine::refine(&data.params, &candidates, &options, obs),
+            false => refine::refine_with(&Nominal(&data.params, Ideal), &candidates, &options, obs),
+        })?;
+        Ok((candidates, report))
     })?;
     obs.say(&format!(
         "{} kernel evaluations, {} in local checks",

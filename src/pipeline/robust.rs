@@ -241,27 +241,29 @@ pub fn robust(config: &RobustConfig, obs: &dyn Observer) -> Result<RobustResult>
         sim: data.sim,
         ..config.options.clone()
     };
-    let pool = config.threads.pool()?;
-    let set = super::refine::read_candidates(&pool, &data, config.top, obs)?;
-    let nominal =
-        pool.install(|| refine::refine_with(&Nominal(&data.params, Ideal), &set, &options, obs))?;
-    obs.say(&format!(
-        "nominal optima refined (winner {})",
-        nominal
-            .winner()
-            .and_then(|e| e.outcome.t_finish_s)
-            .map_or("none".into(), |t| format!("{t:.6} s"))
-    ));
-    let stage = Stage {
-        params: &data.params,
-        set: &set,
-        nominal: &nominal,
-        unc,
-        options: &options,
-        study,
-        catalogue: catalogue.as_ref(),
-    };
-    let (st, searches) = stage.run(&pool, obs)?;
+    let (nominal, st, searches) = config.threads.scoped(|pool| {
+        let set = super::refine::read_candidates(pool, &data, config.top, obs)?;
+        let nominal = pool
+            .install(|| refine::refine_with(&Nominal(&data.params, Ideal), &set, &options, obs))?;
+        obs.say(&format!(
+            "nominal optima refined (winner {})",
+            nominal
+                .winner()
+                .and_then(|e| e.outcome.t_finish_s)
+                .map_or("none".into(), |t| format!("{t:.6} s"))
+        ));
+        let stage = Stage {
+            params: &data.params,
+            set: &set,
+            nominal: &nominal,
+            unc,
+            options: &options,
+            study,
+            catalogue: catalogue.as_ref(),
+        };
+        let (st, searches) = stage.run(pool, obs)?;
+        Ok((nominal, st, searches))
+    })?;
     let result = RobustResult {
         params: data.params.clone(),
         sim: options.sim,
