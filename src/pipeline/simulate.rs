@@ -117,15 +117,16 @@ impl SimulateConfig {
         }
     }
 
+    /// The value given for `var`, if any (the order of [`Var::ALL`], as a design's array).
     fn value(&self, var: Var) -> Option<f64> {
-        match var {
-            Var::TankLength => self.tank_length_m,
-            Var::TankRadius => self.tank_radius_m,
-            Var::P0Gauge => self.p0_gauge_pa,
-            Var::GearRadius => self.gear_radius_m,
-            Var::Stroke => self.stroke_m,
-            Var::PistonRadius => self.piston_radius_m,
-        }
+        [
+            self.tank_length_m,
+            self.tank_radius_m,
+            self.p0_gauge_pa,
+            self.gear_radius_m,
+            self.stroke_m,
+            self.piston_radius_m,
+        ][var as usize]
     }
 
     fn any_value(&self) -> bool {
