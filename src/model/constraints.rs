@@ -131,6 +131,11 @@ impl Violations {
         self.0
     }
 
+    /// The set whose raw bit mask is `bits` (see [`Violations::bits`]).
+    pub(crate) fn from_bits(bits: u8) -> Self {
+        Violations(bits)
+    }
+
     /// The violated constraints in report order.
     pub fn iter(self) -> impl Iterator<Item = Constraint> {
         Constraint::ALL

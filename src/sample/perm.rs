@@ -13,7 +13,7 @@
 //! sampler a small share of a sweep's time.
 
 /// Rounds of the Feistel network.
-const ROUNDS: usize = 4;
+pub(super) const ROUNDS: usize = 4;
 
 /// The splitmix64 finaliser: a fast, well-mixing 64-bit hash.
 #[inline(always)]

@@ -33,7 +33,7 @@ mod events;
 pub(crate) mod lockstep;
 mod multi;
 mod ode;
-mod simd;
+pub(crate) mod simd;
 pub mod study;
 
 pub use batch::{evaluate_many, evaluate_many_with, KernelPath, KERNEL_ENV};

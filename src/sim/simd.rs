@@ -14,12 +14,17 @@
 //! CPU has the instruction set. A vector (or an SSE2/AVX2 mask) can only be made from a token
 //! ([`Simd::splat`], [`Simd::load`]) or from other vectors, so a value of the type proves the
 //! instruction set is there, and every method on it can be safe. The fields are private to
-//! this module, which holds the proof up: nothing here makes a vector or a token any other way.
+//! this module and its child [`bits`] (the lanes as 64-bit integers, for the sampler), which
+//! hold the proof up: nothing there makes a vector or a token any other way.
 //!
 //! The methods are `#[inline(always)]` and call `std::arch` intrinsics. The kernel calls them
 //! from inside a function compiled with the matching `#[target_feature]` (see
 //! [`super::batch`]), which is where they are inlined into single instructions; called from
 //! anywhere else they would still be correct, only slower.
+
+pub(crate) mod bits;
+
+pub(crate) use bits::Bits;
 
 /// A vector of `W` f64 lanes with comparison masks.
 pub(crate) trait Simd: Copy {
@@ -418,7 +423,7 @@ impl Simd for Counted {
 }
 
 #[cfg(target_arch = "x86_64")]
-pub(crate) use x86::{Avx2, Avx2Token, Avx512, Avx512Token, Sse2, Sse2Token};
+pub(crate) use x86::{Avx2, Avx2Mask, Avx2Token, Avx512, Avx512Token, Sse2, Sse2Mask, Sse2Token};
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
@@ -504,26 +509,26 @@ mod x86 {
 
     /// Two lanes in an SSE2 register. Made only from an [`Sse2Token`] or other `Sse2` values.
     #[derive(Clone, Copy)]
-    pub(crate) struct Sse2(__m128d);
+    pub(crate) struct Sse2(pub(super) __m128d);
 
     /// An SSE2 comparison mask (all bits of a lane set or clear), made only by comparing `Sse2`
     /// values, so it proves SSE2 too.
     #[derive(Clone, Copy)]
-    pub(crate) struct Sse2Mask(__m128d);
+    pub(crate) struct Sse2Mask(pub(super) __m128d);
 
     /// Four lanes in an AVX register. Made only from an [`Avx2Token`] or other `Avx2` values.
     #[derive(Clone, Copy)]
-    pub(crate) struct Avx2(__m256d);
+    pub(crate) struct Avx2(pub(super) __m256d);
 
     /// An AVX comparison mask, made only by comparing `Avx2` values, so it proves AVX2 too.
     #[derive(Clone, Copy)]
-    pub(crate) struct Avx2Mask(__m256d);
+    pub(crate) struct Avx2Mask(pub(super) __m256d);
 
     /// Eight lanes in an AVX-512 register, with `k` mask registers (plain `u8`s: their
     /// operations are integer ones, which need no proof). Made only from an [`Avx512Token`] or
     /// other `Avx512` values.
     #[derive(Clone, Copy)]
-    pub(crate) struct Avx512(__m512d);
+    pub(crate) struct Avx512(pub(super) __m512d);
 
     // SAFETY, for every `unsafe` block below: the intrinsic needs its instruction set (SSE2 for
     // `Sse2`, AVX/AVX2 for `Avx2`, AVX-512F for `Avx512`), and the block runs only in a method

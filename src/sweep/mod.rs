@@ -48,6 +48,7 @@ pub(crate) mod plan;
 mod progress;
 pub(crate) mod schedule;
 pub(crate) mod screen;
+pub(crate) mod screen_block;
 pub(crate) mod shard;
 pub(crate) mod spec;
 pub(crate) mod summary;

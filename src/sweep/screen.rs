@@ -19,10 +19,9 @@
 //! kernel reports it), and nothing of `finish` or `track_end`, which are counted among the
 //! integrated designs only ([`super::Group::screened`]).
 
-use crate::model::{
-    violation_of, Constraint, Derived, Design, Margins, Material, Params, Placement, Var,
-    Violations,
-};
+use crate::model::{violation_of, Derived, Design, Margins, Material, Params, Placement};
+#[cfg(test)]
+use crate::model::{Constraint, Var, Violations};
 use crate::sim::start_line;
 
 /// The constraints a screened design's counts report.
@@ -41,7 +40,9 @@ pub const MAX_PLACEMENTS: usize = Placement::ALL.len();
 
 /// What is known, without a run, of a design point's rows, one per placement of `placements`
 /// (same order): `Some` when the point is screened out, with the violations known for each
-/// placement; `None` when it must be integrated (some placement passes every check).
+/// placement; `None` when it must be integrated (some placement passes every check). The
+/// readable reference that the sweep's block screen (`super::screen_block`) is tested against.
+#[cfg(test)]
 pub fn screen(
     p: &Params,
     x: [f64; 6],

@@ -10,12 +10,13 @@ use super::group::Group;
 use super::options::RunOptions;
 use super::plan::{Batch, Plan};
 use super::schedule::{Gate, Schedule};
-use super::screen::{least_violation, screen, MAX_PLACEMENTS};
+use super::screen::{least_violation, MAX_PLACEMENTS};
+use super::screen_block::{screen_block, Known};
 use super::spec::Keep;
 use crate::model::{
     violation_of, Derived, Design, Margins, Material, Params, Placement, Violations,
 };
-use crate::sim::{evaluate_many, finish_evaluation, Evaluation, Outcome, Status};
+use crate::sim::{evaluate_many, finish_evaluation, Evaluation, KernelPath, Outcome, Status};
 use crate::store;
 
 /// A kept row of `keep = "top"`, ranked by (finish time, design point), or for the least
@@ -141,11 +142,13 @@ struct Scratch {
     /// Where each design point of the batch's range sits in `points` (`u32::MAX`: absent).
     slot: Vec<u32>,
     /// The batch's distinct design point indices, in order of first appearance, and their
-    /// coordinates.
+    /// coordinates (one column per variable).
     js: Vec<u64>,
-    xs: Vec<[f64; 6]>,
+    xs: [Vec<f64>; 6],
     /// The batch's design points to integrate, with the first placement of the sweep.
     points: Vec<Design>,
+    /// What the screen says of each of `js` ([`screen_block`]).
+    known: Vec<Known>,
     /// What is known of the screened-out points, per placement (slots with [`SCREENED`]).
     screened: Vec<[Violations; MAX_PLACEMENTS]>,
     /// With `infeasible_k`: where each screened point is in `js` and `xs`, and the lower bounds
@@ -201,8 +204,9 @@ impl Scratch {
             rows: Vec::with_capacity(n),
             slot: Vec::with_capacity(2 * n),
             js: Vec::with_capacity(n),
-            xs: Vec::with_capacity(n),
+            xs: std::array::from_fn(|_| Vec::with_capacity(n)),
             points: Vec::with_capacity(n),
+            known: Vec::with_capacity(n),
             screened: Vec::with_capacity(n),
             screened_at: Vec::with_capacity(n),
             bounds: Vec::with_capacity(n),
@@ -246,13 +250,24 @@ impl Scratch {
                 self.js.push(j);
             }
         }
-        self.xs.resize(self.js.len(), [0.0; 6]);
-        plan.sampler.points(&self.js, &mut self.xs);
-        for (at, (&j, &x)) in self.js.iter().zip(&self.xs).enumerate() {
+        for c in &mut self.xs {
+            c.resize(self.js.len(), 0.0);
+        }
+        plan.sampler
+            .columns(&self.js, self.xs.each_mut().map(|c| &mut c[..]));
+        let dt = plan.sim.dt_s;
+        self.known.clear();
+        self.known.resize(self.js.len(), None);
+        if screening {
+            let cols = self.xs.each_ref().map(|c| &c[..]);
+            let (m, path) = (batch.material, KernelPath::best());
+            screen_block(path, &plan.params, cols, m, placements, dt, &mut self.known);
+        }
+        for (at, &j) in self.js.iter().enumerate() {
+            let x = self.point(at);
             let s = &mut self.slot[(j - jmin) as usize];
             if screening {
-                let dt = plan.sim.dt_s;
-                if let Some(known) = screen(&plan.params, x, batch.material, placements, dt) {
+                if let Some(known) = self.known[at] {
                     *s = SCREENED | self.screened.len() as u32;
                     self.screened.push(known);
                     if least_infeasible {
@@ -343,6 +358,11 @@ impl Scratch {
 }
 
 impl Scratch {
+    /// The coordinates of the batch's `at`-th distinct design point.
+    fn point(&self, at: usize) -> [f64; 6] {
+        self.xs.each_ref().map(|c| c[at])
+    }
+
     /// `keep = "top"` with `infeasible_k`: integrates, after all, the screened design points
     /// whose rows may be among the batch's least infeasible ones, so that those are exactly
     /// what integrating every point would give, and leaves the rest screened.
@@ -415,7 +435,7 @@ impl Scratch {
                 let j = self.js[at];
                 self.slot[(j - jmin) as usize] = self.points.len() as u32;
                 self.points
-                    .push(Design::from_array(self.xs[at], material, placements[0]));
+                    .push(Design::from_array(self.point(at), material, placements[0]));
             }
             self.point_evals.resize(self.points.len(), self.filler);
             for (designs, out) in self.points[first..]
