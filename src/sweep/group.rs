@@ -89,18 +89,17 @@ impl Group {
         }
     }
 
-    /// Counts one screened-out design with the violations known without its run.
-    #[inline]
-    pub fn add_screened(&mut self, known: Violations) {
-        self.designs += 1;
-        self.screened += 1;
-        self.count_violations(known.bits());
+    /// Counts `n` screened-out designs with the same violations, known without their run.
+    pub fn add_screened_times(&mut self, known: Violations, n: u64) {
+        self.designs += n;
+        self.screened += n;
+        self.count_violations(known.bits(), n);
     }
 
     #[inline]
-    fn count_violations(&mut self, mut b: u8) {
+    fn count_violations(&mut self, mut b: u8, n: u64) {
         while b != 0 {
-            self.violated[b.trailing_zeros() as usize] += 1;
+            self.violated[b.trailing_zeros() as usize] += n;
             b &= b - 1;
         }
     }
@@ -128,7 +127,7 @@ impl Group {
                 self.fastest = Fastest::better(self.fastest, Some(f));
             }
         } else {
-            self.count_violations(bits);
+            self.count_violations(bits, 1);
         }
     }
 

@@ -246,16 +246,17 @@ impl Plan {
         let start = rows.start;
         let (mut block, mut o) = (start / (q * p), start % (q * p));
         let mut qk = q.min(designs - (block * q).min(designs)).max(1);
-        let (mut j, mut k) = (block * q + o % qk, o / qk);
+        // `i` is `o % qk`, counted.
+        let (mut j, mut k, mut i) = (block * q + o % qk, o / qk, o % qk);
         rows.map(move |_| {
             let here = (j, k as usize);
-            o += 1;
+            (o, i) = (o + 1, i + 1);
             if o == q * p {
                 (block, o) = (block + 1, 0);
                 qk = q.min(designs - (block * q).min(designs)).max(1);
-                (j, k) = (block * q, 0);
-            } else if o % qk == 0 {
-                (j, k) = (block * q, k + 1);
+                (j, k, i) = (block * q, 0, 0);
+            } else if i == qk {
+                (j, k, i) = (block * q, k + 1, 0);
             } else {
                 j += 1;
             }

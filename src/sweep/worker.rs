@@ -264,25 +264,20 @@ impl Scratch {
             screen_block(path, &plan.params, cols, m, placements, dt, &mut self.known);
         }
         for (at, &j) in self.js.iter().enumerate() {
-            let x = self.point(at);
             let s = &mut self.slot[(j - jmin) as usize];
-            if screening {
-                if let Some(known) = self.known[at] {
-                    *s = SCREENED | self.screened.len() as u32;
-                    self.screened.push(known);
-                    if least_infeasible {
-                        self.screened_at.push(at);
-                        self.bounds.push(least_violation(
-                            &plan.params,
-                            x,
-                            batch.material,
-                            placements,
-                            dt,
-                        ));
-                    }
-                    continue;
+            if let Some(known) = self.known[at] {
+                *s = SCREENED | self.screened.len() as u32;
+                self.screened.push(known);
+                if least_infeasible {
+                    self.screened_at.push(at);
+                    let x = self.xs.each_ref().map(|c| c[at]);
+                    let m = batch.material;
+                    self.bounds
+                        .push(least_violation(&plan.params, x, m, placements, dt));
                 }
+                continue;
             }
+            let x = self.xs.each_ref().map(|c| c[at]);
             *s = self.points.len() as u32;
             self.points
                 .push(Design::from_array(x, batch.material, placements[0]));
@@ -313,10 +308,13 @@ impl Scratch {
         };
         self.evals.clear();
         self.ids.clear();
+        // The screened rows, counted by placement and known violations.
+        let mut screened = [[0u32; 256]; MAX_PLACEMENTS];
         for (i, &(j, p)) in self.rows.iter().enumerate() {
             let slot = self.slot[(j - jmin) as usize];
             if slot & SCREENED != 0 {
-                groups[p].add_screened(self.screened[(slot & !SCREENED) as usize][p]);
+                let known = self.screened[(slot & !SCREENED) as usize][p];
+                screened[p][known.bits() as usize] += 1;
                 continue;
             }
             let point = &self.point_evals[slot as usize];
@@ -346,6 +344,11 @@ impl Scratch {
                 _ => {}
             }
         }
+        for (group, counts) in groups.iter_mut().zip(&screened) {
+            for (bits, &n) in counts.iter().enumerate().filter(|c| *c.1 > 0) {
+                group.add_screened_times(Violations::from_bits(bits as u8), n.into());
+            }
+        }
         let top: Vec<Vec<Ranked>> = top.into_iter().map(Best::into_rows).collect();
         let rows = (!self.evals.is_empty()).then(|| rows_of(plan, &self.evals, &self.ids));
         Some(Done {
@@ -358,11 +361,6 @@ impl Scratch {
 }
 
 impl Scratch {
-    /// The coordinates of the batch's `at`-th distinct design point.
-    fn point(&self, at: usize) -> [f64; 6] {
-        self.xs.each_ref().map(|c| c[at])
-    }
-
     /// `keep = "top"` with `infeasible_k`: integrates, after all, the screened design points
     /// whose rows may be among the batch's least infeasible ones, so that those are exactly
     /// what integrating every point would give, and leaves the rest screened.
@@ -434,8 +432,9 @@ impl Scratch {
                 let at = self.screened_at[i as usize];
                 let j = self.js[at];
                 self.slot[(j - jmin) as usize] = self.points.len() as u32;
+                let x = self.xs.each_ref().map(|c| c[at]);
                 self.points
-                    .push(Design::from_array(self.point(at), material, placements[0]));
+                    .push(Design::from_array(x, material, placements[0]));
             }
             self.point_evals.resize(self.points.len(), self.filler);
             for (designs, out) in self.points[first..]
