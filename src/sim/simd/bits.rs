@@ -108,11 +108,7 @@ impl Bits for f64 {
 impl<const N: usize> Portable<N> {
     #[inline(always)]
     fn zip_u64(self, o: Self, f: impl Fn(u64, u64) -> u64) -> Self {
-        let mut r = self.0;
-        for (r, o) in r.iter_mut().zip(o.0) {
-            *r = f64::from_bits(f(r.to_bits(), o.to_bits()));
-        }
-        Portable(r)
+        self.zip(o, |a, b| f64::from_bits(f(a.to_bits(), b.to_bits())))
     }
 
     #[inline(always)]
@@ -166,11 +162,7 @@ impl<const N: usize> Bits for Portable<N> {
     }
     #[inline(always)]
     fn lt_u64(self, o: Self) -> u32 {
-        let mut m = 0;
-        for i in 0..N {
-            m |= u32::from(self.0[i].to_bits() < o.0[i].to_bits()) << i;
-        }
-        m
+        self.cmp(o, |a, b| a.to_bits() < b.to_bits())
     }
 }
 
@@ -184,72 +176,95 @@ mod x86 {
     // instruction set of its type (SSE2, AVX2, AVX-512F), which the token or the vector the
     // method is given proves; loads and stores go through a slice already cut to the width.
 
-    impl Sse2 {
-        #[inline(always)]
-        fn int(self) -> __m128i {
-            // SAFETY: SSE2 is proven by `self`.
-            unsafe { _mm_castpd_si128(self.0) }
-        }
-        #[inline(always)]
-        fn of(x: __m128i) -> Self {
-            // SAFETY: only called on a value made by SSE2 intrinsics, so SSE2 is there.
-            Sse2(unsafe { _mm_castsi128_pd(x) })
-        }
+    /// The integer view of a vector type (`int`, `of`: bit casts).
+    macro_rules! lanes {
+        ($t:ident, $int:ty, $to_int:ident, $to_pd:ident) => {
+            impl $t {
+                #[inline(always)]
+                fn int(self) -> $int {
+                    // SAFETY: the instruction set is proven by `self`.
+                    unsafe { $to_int(self.0) }
+                }
+                #[inline(always)]
+                fn of(x: $int) -> Self {
+                    // SAFETY: only called on a value made by this type's intrinsics.
+                    $t(unsafe { $to_pd(x) })
+                }
+            }
+        };
     }
 
+    /// The [`Bits`] methods that are one intrinsic each: the type, its token and width, then
+    /// the intrinsics of splat, load, store, xor, and, or, add, shift left, shift right and
+    /// multiply.
+    macro_rules! ops {
+        ($t:ident, $tk:ident, $w:literal: $set1:ident, $load:ident, $store:ident, $xor:ident,
+         $and:ident, $or:ident, $add:ident, $sll:ident, $srl:ident, $mul:ident) => {
+            #[inline(always)]
+            fn splat_u64(_: $tk, x: u64) -> Self {
+                // SAFETY: the instruction set is proven by the token.
+                $t::of(unsafe { $set1(x as i64) })
+            }
+            #[inline(always)]
+            fn load_u64(_: $tk, p: &[u64]) -> Self {
+                let p = &p[..$w];
+                // SAFETY: the instruction set is proven by the token; `p` holds the values
+                // read.
+                $t::of(unsafe { $load(p.as_ptr().cast()) })
+            }
+            #[inline(always)]
+            fn store_u64(self, p: &mut [u64]) {
+                let p = &mut p[..$w];
+                // SAFETY: the instruction set is proven by `self`; `p` holds the values
+                // written.
+                unsafe { $store(p.as_mut_ptr().cast(), self.int()) }
+            }
+            #[inline(always)]
+            fn xor(self, o: Self) -> Self {
+                // SAFETY: the instruction set is proven by `self`.
+                $t::of(unsafe { $xor(self.int(), o.int()) })
+            }
+            #[inline(always)]
+            fn and_u64(self, o: Self) -> Self {
+                // SAFETY: the instruction set is proven by `self`.
+                $t::of(unsafe { $and(self.int(), o.int()) })
+            }
+            #[inline(always)]
+            fn or_u64(self, o: Self) -> Self {
+                // SAFETY: the instruction set is proven by `self`.
+                $t::of(unsafe { $or(self.int(), o.int()) })
+            }
+            #[inline(always)]
+            fn add_u64(self, o: Self) -> Self {
+                // SAFETY: the instruction set is proven by `self`.
+                $t::of(unsafe { $add(self.int(), o.int()) })
+            }
+            #[inline(always)]
+            fn shl(self, n: u32) -> Self {
+                // SAFETY: the instruction set is proven by `self` (SSE2 for the count).
+                $t::of(unsafe { $sll(self.int(), _mm_cvtsi32_si128(n as i32)) })
+            }
+            #[inline(always)]
+            fn shr(self, n: u32) -> Self {
+                // SAFETY: as `shl`.
+                $t::of(unsafe { $srl(self.int(), _mm_cvtsi32_si128(n as i32)) })
+            }
+            #[inline(always)]
+            fn mul_u32(self, o: Self) -> Self {
+                // SAFETY: the instruction set is proven by `self`.
+                $t::of(unsafe { $mul(self.int(), o.int()) })
+            }
+        };
+    }
+
+    lanes!(Sse2, __m128i, _mm_castpd_si128, _mm_castsi128_pd);
+    lanes!(Avx2, __m256i, _mm256_castpd_si256, _mm256_castsi256_pd);
+    lanes!(Avx512, __m512i, _mm512_castpd_si512, _mm512_castsi512_pd);
+
     impl Bits for Sse2 {
-        #[inline(always)]
-        fn splat_u64(_: Sse2Token, x: u64) -> Self {
-            // SAFETY: SSE2 is proven by the token.
-            Sse2::of(unsafe { _mm_set1_epi64x(x as i64) })
-        }
-        #[inline(always)]
-        fn load_u64(_: Sse2Token, p: &[u64]) -> Self {
-            let p = &p[..2];
-            // SAFETY: SSE2 is proven by the token; `p` holds the 2 values read.
-            Sse2::of(unsafe { _mm_loadu_si128(p.as_ptr().cast()) })
-        }
-        #[inline(always)]
-        fn store_u64(self, p: &mut [u64]) {
-            let p = &mut p[..2];
-            // SAFETY: SSE2 is proven by `self`; `p` holds the 2 values written.
-            unsafe { _mm_storeu_si128(p.as_mut_ptr().cast(), self.int()) }
-        }
-        #[inline(always)]
-        fn xor(self, o: Self) -> Self {
-            // SAFETY: SSE2 is proven by `self`.
-            Sse2::of(unsafe { _mm_xor_si128(self.int(), o.int()) })
-        }
-        #[inline(always)]
-        fn and_u64(self, o: Self) -> Self {
-            // SAFETY: SSE2 is proven by `self`.
-            Sse2::of(unsafe { _mm_and_si128(self.int(), o.int()) })
-        }
-        #[inline(always)]
-        fn or_u64(self, o: Self) -> Self {
-            // SAFETY: SSE2 is proven by `self`.
-            Sse2::of(unsafe { _mm_or_si128(self.int(), o.int()) })
-        }
-        #[inline(always)]
-        fn add_u64(self, o: Self) -> Self {
-            // SAFETY: SSE2 is proven by `self`.
-            Sse2::of(unsafe { _mm_add_epi64(self.int(), o.int()) })
-        }
-        #[inline(always)]
-        fn shl(self, n: u32) -> Self {
-            // SAFETY: SSE2 is proven by `self`.
-            Sse2::of(unsafe { _mm_sll_epi64(self.int(), _mm_cvtsi32_si128(n as i32)) })
-        }
-        #[inline(always)]
-        fn shr(self, n: u32) -> Self {
-            // SAFETY: SSE2 is proven by `self`.
-            Sse2::of(unsafe { _mm_srl_epi64(self.int(), _mm_cvtsi32_si128(n as i32)) })
-        }
-        #[inline(always)]
-        fn mul_u32(self, o: Self) -> Self {
-            // SAFETY: SSE2 is proven by `self`.
-            Sse2::of(unsafe { _mm_mul_epu32(self.int(), o.int()) })
-        }
+        ops!(Sse2, Sse2Token, 2:
+            _mm_set1_epi64x, _mm_loadu_si128, _mm_storeu_si128, _mm_xor_si128, _mm_and_si128,
+            _mm_or_si128, _mm_add_epi64, _mm_sll_epi64, _mm_srl_epi64, _mm_mul_epu32);
         #[inline(always)]
         fn lt_u64(self, o: Self) -> Sse2Mask {
             // SSE2 has no 64-bit comparison: lane by lane.
@@ -262,72 +277,11 @@ mod x86 {
         }
     }
 
-    impl Avx2 {
-        #[inline(always)]
-        fn int(self) -> __m256i {
-            // SAFETY: AVX is proven by `self`.
-            unsafe { _mm256_castpd_si256(self.0) }
-        }
-        #[inline(always)]
-        fn of(x: __m256i) -> Self {
-            // SAFETY: only called on a value made by AVX2 intrinsics, so AVX2 is there.
-            Avx2(unsafe { _mm256_castsi256_pd(x) })
-        }
-    }
-
     impl Bits for Avx2 {
-        #[inline(always)]
-        fn splat_u64(_: Avx2Token, x: u64) -> Self {
-            // SAFETY: AVX is proven by the token.
-            Avx2::of(unsafe { _mm256_set1_epi64x(x as i64) })
-        }
-        #[inline(always)]
-        fn load_u64(_: Avx2Token, p: &[u64]) -> Self {
-            let p = &p[..4];
-            // SAFETY: AVX is proven by the token; `p` holds the 4 values read.
-            Avx2::of(unsafe { _mm256_loadu_si256(p.as_ptr().cast()) })
-        }
-        #[inline(always)]
-        fn store_u64(self, p: &mut [u64]) {
-            let p = &mut p[..4];
-            // SAFETY: AVX is proven by `self`; `p` holds the 4 values written.
-            unsafe { _mm256_storeu_si256(p.as_mut_ptr().cast(), self.int()) }
-        }
-        #[inline(always)]
-        fn xor(self, o: Self) -> Self {
-            // SAFETY: AVX2 is proven by `self`.
-            Avx2::of(unsafe { _mm256_xor_si256(self.int(), o.int()) })
-        }
-        #[inline(always)]
-        fn and_u64(self, o: Self) -> Self {
-            // SAFETY: AVX2 is proven by `self`.
-            Avx2::of(unsafe { _mm256_and_si256(self.int(), o.int()) })
-        }
-        #[inline(always)]
-        fn or_u64(self, o: Self) -> Self {
-            // SAFETY: AVX2 is proven by `self`.
-            Avx2::of(unsafe { _mm256_or_si256(self.int(), o.int()) })
-        }
-        #[inline(always)]
-        fn add_u64(self, o: Self) -> Self {
-            // SAFETY: AVX2 is proven by `self`.
-            Avx2::of(unsafe { _mm256_add_epi64(self.int(), o.int()) })
-        }
-        #[inline(always)]
-        fn shl(self, n: u32) -> Self {
-            // SAFETY: AVX2 is proven by `self`.
-            Avx2::of(unsafe { _mm256_sll_epi64(self.int(), _mm_cvtsi32_si128(n as i32)) })
-        }
-        #[inline(always)]
-        fn shr(self, n: u32) -> Self {
-            // SAFETY: AVX2 is proven by `self`.
-            Avx2::of(unsafe { _mm256_srl_epi64(self.int(), _mm_cvtsi32_si128(n as i32)) })
-        }
-        #[inline(always)]
-        fn mul_u32(self, o: Self) -> Self {
-            // SAFETY: AVX2 is proven by `self`.
-            Avx2::of(unsafe { _mm256_mul_epu32(self.int(), o.int()) })
-        }
+        ops!(Avx2, Avx2Token, 4:
+            _mm256_set1_epi64x, _mm256_loadu_si256, _mm256_storeu_si256, _mm256_xor_si256,
+            _mm256_and_si256, _mm256_or_si256, _mm256_add_epi64, _mm256_sll_epi64,
+            _mm256_srl_epi64, _mm256_mul_epu32);
         #[inline(always)]
         fn lt_u64(self, o: Self) -> Avx2Mask {
             // Unsigned through the signed comparison, with the sign bits flipped.
@@ -343,72 +297,11 @@ mod x86 {
         }
     }
 
-    impl Avx512 {
-        #[inline(always)]
-        fn int(self) -> __m512i {
-            // SAFETY: AVX-512F is proven by `self`.
-            unsafe { _mm512_castpd_si512(self.0) }
-        }
-        #[inline(always)]
-        fn of(x: __m512i) -> Self {
-            // SAFETY: only called on a value made by AVX-512F intrinsics.
-            Avx512(unsafe { _mm512_castsi512_pd(x) })
-        }
-    }
-
     impl Bits for Avx512 {
-        #[inline(always)]
-        fn splat_u64(_: Avx512Token, x: u64) -> Self {
-            // SAFETY: AVX-512F is proven by the token.
-            Avx512::of(unsafe { _mm512_set1_epi64(x as i64) })
-        }
-        #[inline(always)]
-        fn load_u64(_: Avx512Token, p: &[u64]) -> Self {
-            let p = &p[..8];
-            // SAFETY: AVX-512F is proven by the token; `p` holds the 8 values read.
-            Avx512::of(unsafe { _mm512_loadu_si512(p.as_ptr().cast()) })
-        }
-        #[inline(always)]
-        fn store_u64(self, p: &mut [u64]) {
-            let p = &mut p[..8];
-            // SAFETY: AVX-512F is proven by `self`; `p` holds the 8 values written.
-            unsafe { _mm512_storeu_si512(p.as_mut_ptr().cast(), self.int()) }
-        }
-        #[inline(always)]
-        fn xor(self, o: Self) -> Self {
-            // SAFETY: AVX-512F is proven by `self`.
-            Avx512::of(unsafe { _mm512_xor_si512(self.int(), o.int()) })
-        }
-        #[inline(always)]
-        fn and_u64(self, o: Self) -> Self {
-            // SAFETY: AVX-512F is proven by `self`.
-            Avx512::of(unsafe { _mm512_and_si512(self.int(), o.int()) })
-        }
-        #[inline(always)]
-        fn or_u64(self, o: Self) -> Self {
-            // SAFETY: AVX-512F is proven by `self`.
-            Avx512::of(unsafe { _mm512_or_si512(self.int(), o.int()) })
-        }
-        #[inline(always)]
-        fn add_u64(self, o: Self) -> Self {
-            // SAFETY: AVX-512F is proven by `self`.
-            Avx512::of(unsafe { _mm512_add_epi64(self.int(), o.int()) })
-        }
-        #[inline(always)]
-        fn shl(self, n: u32) -> Self {
-            // SAFETY: AVX-512F is proven by `self`.
-            Avx512::of(unsafe { _mm512_sll_epi64(self.int(), _mm_cvtsi32_si128(n as i32)) })
-        }
-        #[inline(always)]
-        fn shr(self, n: u32) -> Self {
-            // SAFETY: AVX-512F is proven by `self`.
-            Avx512::of(unsafe { _mm512_srl_epi64(self.int(), _mm_cvtsi32_si128(n as i32)) })
-        }
-        #[inline(always)]
-        fn mul_u32(self, o: Self) -> Self {
-            // SAFETY: AVX-512F is proven by `self`.
-            Avx512::of(unsafe { _mm512_mul_epu32(self.int(), o.int()) })
-        }
+        ops!(Avx512, Avx512Token, 8:
+            _mm512_set1_epi64, _mm512_loadu_si512, _mm512_storeu_si512, _mm512_xor_si512,
+            _mm512_and_si512, _mm512_or_si512, _mm512_add_epi64, _mm512_sll_epi64,
+            _mm512_srl_epi64, _mm512_mul_epu32);
         #[inline(always)]
         fn lt_u64(self, o: Self) -> __mmask8 {
             // SAFETY: AVX-512F is proven by `self`.
