@@ -27,6 +27,7 @@
 
 // Comparisons like `!(x > 0.0)` are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+#![warn(missing_docs)]
 
 // Foundations.
 pub mod error;

@@ -210,9 +210,13 @@ impl Lhs {
 /// six permutations or 6 x 32 direction numbers.)
 #[derive(Debug, Clone, PartialEq)]
 pub enum Sampler {
+    /// Every combination of each variable's levels (`sampler = "grid"`).
     Grid(Grid),
+    /// A Latin hypercube (`sampler = "lhs"`).
     Lhs(Box<Lhs>),
+    /// A scrambled Sobol sequence (`sampler = "sobol"`).
     Sobol(Box<Sobol>),
+    /// The user's own designs from a CSV table (`sampler = "table"`).
     Table(std::sync::Arc<DesignTable>),
 }
 

@@ -246,6 +246,7 @@ impl SimOptions {
 /// What one run produced. `Copy`, no heap.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome {
+    /// How the run ended: normally, without starting, stalled, or at the step cap.
     pub status: Status,
     /// Time the thrust stage ended (x = L_a), if it did.
     pub t_thrust_end_s: Option<f64>,
@@ -268,10 +269,15 @@ pub struct Outcome {
 /// A design with everything the kernel and the constraints say about it. `Copy`, no heap.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Evaluation {
+    /// The design that was run.
     pub design: Design,
+    /// Its derived quantities: masses, areas, volumes, the tank's inner radius.
     pub derived: Derived,
+    /// The race: end of thrust, finish, stop, peaks.
     pub outcome: Outcome,
+    /// Every constraint's margin (>= 0 holds; the gear needs > 0).
     pub margins: Margins,
+    /// The constraints it breaks.
     pub violations: Violations,
 }
 
@@ -815,9 +821,13 @@ pub(crate) fn judge(
 /// first and last points and the events (end of thrust, stall, finish).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Trajectory {
+    /// Time of each point (s).
     pub t_s: Vec<f64>,
+    /// Position along the track (m).
     pub x_m: Vec<f64>,
+    /// Speed (m/s).
     pub v_m_s: Vec<f64>,
+    /// Acceleration (m/s^2).
     pub a_m_s2: Vec<f64>,
 }
 

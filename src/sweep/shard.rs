@@ -14,7 +14,10 @@ use super::plan::Plan;
 /// Shard `index` of `count` (0 <= index < count).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
+    /// This shard's number, 0-based: it writes the chunks whose number is `index` modulo
+    /// `count`.
     pub index: u64,
+    /// How many shards the sweep is split into.
     pub count: u64,
 }
 
