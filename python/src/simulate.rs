@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use crate::errors::{guarded, py_err};
 use crate::inputs::{check_design, model_and_step};
 use trainsweep::pipeline::{self, ModelFile, SimulateConfig, Step};
-use trainsweep::{Design, Error, Material, Placement};
+use trainsweep::{Design, Error, Placement, Trajectory};
 
 /// Simulates one design as `trainsweep simulate --json` does: returns the JSON object's text
 /// and, with `trajectory`, the recorded (t, x, v, a) samples.
@@ -24,31 +24,42 @@ pub fn simulate_design(
     allow_out_of_bounds: bool,
     trajectory: bool,
 ) -> PyResult<(String, Option<[Vec<f64>; 4]>)> {
-    let m: Material = material.parse().map_err(py_err)?;
-    let p: Placement = placement.parse().map_err(py_err)?;
-    let design = Design::from_array(x, m, p);
-    // Checked here first, so that the messages name keywords rather than flags.
-    let (params, _) = model_and_step(model.clone(), dt_s).map_err(py_err)?;
+    let config = checked(x, &material, &placement, dt_s, model, allow_out_of_bounds);
+    let config = config.map_err(py_err)?;
+    let (json, traj) = py
+        .detach(|| guarded("simulate", || run(&config)))
+        .map_err(py_err)?;
+    let traj = trajectory.then_some([traj.t_s, traj.x_m, traj.v_m_s, traj.a_m_s2]);
+    Ok((json, traj))
+}
+
+/// The stage's config of one design, checked here first so that the messages name keywords
+/// rather than the command line's flags.
+fn checked(
+    x: [f64; 6],
+    material: &str,
+    placement: &str,
+    dt_s: Option<f64>,
+    model: Option<PathBuf>,
+    allow_out_of_bounds: bool,
+) -> Result<SimulateConfig, Error> {
+    let design = Design::from_array(x, material.parse()?, placement.parse::<Placement>()?);
+    let (params, _) = model_and_step(model.clone(), dt_s)?;
     check_design(&design, &params, allow_out_of_bounds, || {
         "design".to_string()
-    })
-    .map_err(py_err)?;
-    let config = SimulateConfig {
+    })?;
+    Ok(SimulateConfig {
         step: Step { dt: dt_s },
         model: ModelFile { model },
         allow_out_of_bounds: true,
         ..SimulateConfig::of(&design)
-    };
-    let (json, traj) = py
-        .detach(|| {
-            guarded("simulate", || {
-                let s = pipeline::simulate(&config)?;
-                let json = serde_json::to_string(&s.json)
-                    .map_err(|e| Error::Internal(format!("cannot write the JSON: {e}")))?;
-                Ok((json, s.trajectory))
-            })
-        })
-        .map_err(py_err)?;
-    let traj = trajectory.then_some([traj.t_s, traj.x_m, traj.v_m_s, traj.a_m_s2]);
-    Ok((json, traj))
+    })
+}
+
+/// The simulation's JSON object as text and its trajectory.
+fn run(config: &SimulateConfig) -> Result<(String, Trajectory), Error> {
+    let s = pipeline::simulate(config)?;
+    let json = serde_json::to_string(&s.json)
+        .map_err(|e| Error::Internal(format!("cannot write the JSON: {e}")))?;
+    Ok((json, s.trajectory))
 }
