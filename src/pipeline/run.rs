@@ -174,7 +174,8 @@ impl RunConfig {
             params,
             catalogue,
             out: self.out.clone(),
-            // The built-in spec keeps what the later stages read; a spec file its own.
+            // The built-in spec keeps what the later stages read; a spec file its own. The
+            // `k` of `top` is set by `plan` from `--top`, whatever it is here.
             keep: self
                 .keep
                 .or(self.spec.is_none().then_some(sweep::Keep::Top(0))),
