@@ -111,7 +111,8 @@ impl fmt::Display for Constraint {
     }
 }
 
-/// The set of violated constraints, as a bit mask (no allocation).
+/// The set of violated constraints, as a bit mask (no allocation); serialized as their
+/// names in report order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
 pub struct Violations(u8);
 
@@ -157,7 +158,14 @@ impl Violations {
     }
 }
 
+impl serde::Serialize for Violations {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(self.iter().map(Constraint::name))
+    }
+}
+
 /// Every constraint's margin (positive or zero = satisfied, except `gear`: strictly positive).
+/// Serialized as a map from each constraint's name to its margin.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Margins {
     /// Tunnel height minus train height H (m).
@@ -230,6 +238,12 @@ impl Margins {
             }
         }
         v
+    }
+}
+
+impl serde::Serialize for Margins {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_map(Constraint::ALL.map(|c| (c.name(), self.get(c))))
     }
 }
 

@@ -21,8 +21,9 @@ pub use params::{Bounds, Densities, Params, Range};
 
 use std::f64::consts::PI;
 
-/// Every derived quantity of a design, in SI units.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Every derived quantity of a design, in SI units (serialized by the field names, the
+/// train's height, width and length as `train_height_m`, `train_width_m`, `train_length_m`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Derived {
     /// Tube inner radius r_i (m).
     pub inner_radius_m: f64,
@@ -47,10 +48,13 @@ pub struct Derived {
     /// Absolute initial pressure P0 (Pa).
     pub p0_abs_pa: f64,
     /// Train height H (m).
+    #[serde(rename = "train_height_m")]
     pub height_m: f64,
     /// Train width W (m).
+    #[serde(rename = "train_width_m")]
     pub width_m: f64,
     /// Train length on the set-up track (m).
+    #[serde(rename = "train_length_m")]
     pub length_m: f64,
     /// Static friction limit on the driven axle, mu_s m g / 2 (N).
     pub traction_limit_n: f64,

@@ -89,16 +89,19 @@ impl Default for CheckOptions {
     }
 }
 
-/// What the local check found.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// What the local check found (serialized without the optimum's time, with the best design
+/// as its finish time `best_t_finish_s`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct LocalCheck {
     /// Designs evaluated.
     pub samples: usize,
     /// How many of them are feasible.
     pub feasible: usize,
     /// The fastest feasible design in the box, if any.
+    #[serde(rename = "best_t_finish_s", serialize_with = "t_finish")]
     pub best: Option<Evaluation>,
     /// The optimum's finish time (s).
+    #[serde(skip)]
     pub optimum_t_s: f64,
     /// How much faster the box's best is than the optimum (s); negative or zero when the
     /// optimum is the fastest.
@@ -111,6 +114,14 @@ pub struct LocalCheck {
     pub tolerance_s: f64,
     /// Kernel evaluations used (the reduced check's root finds take several per sample).
     pub kernel_evals: u64,
+}
+
+/// A design's finish time, if any.
+fn t_finish<S: serde::Serializer>(
+    e: &Option<Evaluation>,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    e.and_then(|e| e.outcome.t_finish_s).serialize(s)
 }
 
 /// The clipped box around `center`: `(lo, hi)` per variable in [`Var::ALL`] order.

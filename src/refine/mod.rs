@@ -356,7 +356,7 @@ impl Refined {
     }
 }
 
-/// A constraint that binds at an optimum.
+/// A constraint that binds at an optimum; serialized as its [`label`](Active::label).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Active {
     /// A constraint whose margin is (within `ACTIVE_TOLERANCE`) zero.
@@ -384,6 +384,12 @@ impl Active {
             Active::Lower(v) => format!("{}=min", v.symbol()),
             Active::Upper(v) => format!("{}=max", v.symbol()),
         }
+    }
+}
+
+impl Serialize for Active {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(&self.label())
     }
 }
 

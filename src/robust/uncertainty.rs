@@ -55,7 +55,9 @@ pub const MAX_RELATIVE_ERROR: f64 = 0.9;
 /// let r = u.setting_range(&trainsweep::Params::default());
 /// assert!((r.lo - 76_894.757).abs() < 1e-3 && (r.hi - 193_105.243).abs() < 1e-3);
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+///
+/// Serialized as in every document: its fields and the gauge error in psi too.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Uncertainty {
     /// Gauge reading error `E` (Pa): the true pressure is within `E` of the setting.
     pub gauge_error_pa: f64,
@@ -218,25 +220,22 @@ impl Uncertainty {
         )
     }
 
-    /// The box as JSON: the flags' values and the same in model units.
+    /// The box as JSON (see [`Uncertainty`]).
     pub fn to_json(&self) -> serde_json::Value {
-        /// The box as written in every document.
-        #[derive(serde::Serialize)]
-        struct Doc {
-            gauge_error_psi: f64,
-            gauge_error_pa: f64,
-            rolling_resistance_rel: f64,
-            drag_rel: f64,
-            friction_rel: f64,
-        }
-        serde_json::to_value(Doc {
-            gauge_error_psi: self.gauge_error_psi(),
-            gauge_error_pa: self.gauge_error_pa,
-            rolling_resistance_rel: self.rolling_resistance_rel,
-            drag_rel: self.drag_rel,
-            friction_rel: self.friction_rel,
-        })
-        .unwrap_or_default()
+        serde_json::to_value(self).unwrap_or_default()
+    }
+}
+
+impl Serialize for Uncertainty {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut doc = s.serialize_struct("Uncertainty", 5)?;
+        doc.serialize_field("gauge_error_psi", &self.gauge_error_psi())?;
+        doc.serialize_field("gauge_error_pa", &self.gauge_error_pa)?;
+        doc.serialize_field("rolling_resistance_rel", &self.rolling_resistance_rel)?;
+        doc.serialize_field("drag_rel", &self.drag_rel)?;
+        doc.serialize_field("friction_rel", &self.friction_rel)?;
+        doc.end()
     }
 }
 

@@ -104,8 +104,9 @@ pub(crate) fn check_dt(dt_s: f64) -> std::result::Result<(), String> {
          {DEFAULT_DT_S} (the default, finish-time error at most 1e-6 s)"
     ))
 }
-/// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// How a run ended; serialized as its [`name`](Status::name).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Status {
     /// The train ran through its thrust stage and coasted to a stop.
     Ok,
@@ -244,7 +245,7 @@ impl SimOptions {
 }
 
 /// What one run produced. `Copy`, no heap.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Outcome {
     /// How the run ended: normally, without starting, stalled, or at the step cap.
     pub status: Status,
@@ -267,13 +268,18 @@ pub struct Outcome {
 }
 
 /// A design with everything the kernel and the constraints say about it. `Copy`, no heap.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Serialized flat (the design's, derived and run keys side by side, then `margins` and
+/// `violations`): the keys of [`evaluation_json`](crate::view::evaluation_json).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Evaluation {
     /// The design that was run.
+    #[serde(flatten)]
     pub design: Design,
     /// Its derived quantities: masses, areas, volumes, the tank's inner radius.
+    #[serde(flatten)]
     pub derived: Derived,
     /// The race: end of thrust, finish, stop, peaks.
+    #[serde(flatten)]
     pub outcome: Outcome,
     /// Every constraint's margin (>= 0 holds; the gear needs > 0).
     pub margins: Margins,
