@@ -11,6 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+use serde_json::json;
 
 use super::inputs::{DatasetInput, Incomplete, Threads};
 use super::refine::DEFAULT_TOP;
@@ -493,35 +494,15 @@ fn parts_text(train: Option<&crate::parts::RealisticTrain>, skipped: bool) -> St
 
 /// The study as one JSON document.
 pub(crate) fn study_json(st: &Study, nominal: &refine::RefineReport) -> serde_json::Value {
-    /// `study.json` (its keys end up in alphabetical order, as in every document).
-    #[derive(serde::Serialize)]
-    struct Doc<'a> {
-        uncertainty: serde_json::Value,
-        robust: serde_json::Value,
-        nominal: serde_json::Value,
-        trade_off: Option<serde_json::Value>,
-        monte_carlo: MonteCarloDoc<'a>,
-        kernel_evals: u64,
-        check_evals: u64,
-    }
-    #[derive(serde::Serialize)]
-    struct MonteCarloDoc<'a> {
-        robust_winner: Option<&'a robust::MonteCarlo>,
-        nominal_optimum: Option<&'a robust::MonteCarlo>,
-    }
-    serde_json::to_value(Doc {
-        uncertainty: st.robust.uncertainty.to_json(),
-        robust: output::json_array(&st.robust),
-        nominal: refine::output::json_array(nominal),
-        trade_off: st.trade_off.as_ref().map(output::tradeoff_json),
-        monte_carlo: MonteCarloDoc {
-            robust_winner: st.mc_robust.as_ref(),
-            nominal_optimum: st.mc_nominal.as_ref(),
-        },
-        kernel_evals: st.robust.kernel_evals,
-        check_evals: st.robust.check_evals,
+    json!({
+        "uncertainty": st.robust.uncertainty,
+        "robust": output::json_array(&st.robust),
+        "nominal": refine::output::json_array(nominal),
+        "trade_off": st.trade_off.as_ref().map(output::tradeoff_json),
+        "monte_carlo": {"robust_winner": st.mc_robust, "nominal_optimum": st.mc_nominal},
+        "kernel_evals": st.robust.kernel_evals,
+        "check_evals": st.robust.check_evals,
     })
-    .unwrap_or_default()
 }
 
 /// The trade-off's CSV and plot, when there is one.

@@ -615,18 +615,6 @@ struct Memo<'a> {
     stages: &'a [(&'static str, f64)],
 }
 
-/// `report.json`; the fields in the order of the document's keys.
-#[derive(Serialize)]
-struct ReportJson {
-    handout: Value,
-    optima: Value,
-    realistic: Option<Value>,
-    robust: Option<Value>,
-    robust_realistic: Option<Value>,
-    stages_s: Vec<Value>,
-    sweep: Value,
-}
-
 impl Memo<'_> {
     /// Writes `report.md` and `report.json`; returns the path of `report.md`.
     fn write(&self, drawn: &Drawn) -> Result<PathBuf> {
@@ -671,25 +659,24 @@ impl Memo<'_> {
         Ok(path)
     }
 
-    fn json(&self, drawn: &Drawn) -> ReportJson {
-        ReportJson {
-            handout: output::handout_json(self.refined),
-            optima: output::json_array(self.refined),
-            realistic: drawn.realistic.as_ref().map(|(t, list, rob)| {
-                json!({
-                    "train": t.to_json(),
-                    "parts": list.to_json(),
-                    "robustness": serde_json::to_value(rob).unwrap_or_default(),
-                })
-            }),
-            robust: self.study.map(|s| study_json(s, self.refined)),
-            robust_realistic: fastest(self.robust_searches).map(RealisticTrain::to_json),
-            stages_s: self
-                .stages
-                .iter()
-                .map(|(n, t)| json!({"stage": n, "seconds": t}))
-                .collect(),
-            sweep: serde_json::to_value(self.summary).unwrap_or_default(),
-        }
+    /// `report.json`.
+    fn json(&self, drawn: &Drawn) -> Value {
+        let realistic = drawn.realistic.as_ref().map(|(t, list, rob)| {
+            json!({"train": t.to_json(), "parts": list.to_json(), "robustness": rob})
+        });
+        let stages: Vec<Value> = self
+            .stages
+            .iter()
+            .map(|(n, t)| json!({"stage": n, "seconds": t}))
+            .collect();
+        json!({
+            "handout": self.refined.handout,
+            "optima": output::json_array(self.refined),
+            "realistic": realistic,
+            "robust": self.study.map(|s| study_json(s, self.refined)),
+            "robust_realistic": fastest(self.robust_searches).map(RealisticTrain::to_json),
+            "stages_s": stages,
+            "sweep": self.summary,
+        })
     }
 }

@@ -19,25 +19,38 @@ use argmin::solver::neldermead::NelderMead;
 use crate::error::{Error, Result};
 use crate::model::{Design, Params};
 use crate::sim::{evaluate, Evaluation, SimOptions};
+use crate::view::json::{evaluation_keys, VARS};
 
 /// The handout's penalty (s).
 pub const FLAT_PENALTY_S: f64 = 100.0;
 
-/// One run of the handout's recipe.
-#[derive(Debug, Clone, PartialEq)]
+/// One run of the handout's recipe (serialized for `refine.json` with the result in brief).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct HandoutRun {
     /// What it started from, in words.
+    #[serde(rename = "start")]
     pub start_label: String,
     /// The start.
+    #[serde(skip)]
     pub start: Evaluation,
     /// Where it ended.
+    #[serde(flatten, serialize_with = "brief")]
     pub result: Evaluation,
     /// Its cost there (the finish time, or 100 s).
+    #[serde(rename = "cost_s")]
     pub cost: f64,
     /// Kernel evaluations used.
+    #[serde(rename = "kernel_evals")]
     pub evals: u64,
     /// Nelder-Mead iterations.
+    #[serde(rename = "iterations")]
     pub iters: u64,
+}
+
+/// The verdict, finish time and variables of a run's result.
+fn brief<S: serde::Serializer>(e: &Evaluation, s: S) -> std::result::Result<S::Ok, S::Error> {
+    let keys = ["feasible", "violations", "t_finish_s"].into_iter();
+    serde::Serialize::serialize(&evaluation_keys(e, keys.chain(VARS)), s)
 }
 
 struct Flat<'a> {

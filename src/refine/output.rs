@@ -24,16 +24,14 @@
 
 use std::fmt::Write as _;
 
-use std::collections::BTreeMap;
-
-use serde::Serialize;
-use serde_json::Value;
+use serde_json::{json, Value};
 
 use crate::model::{Constraint, Params, Var};
 use crate::sim::Evaluation;
-use crate::view::{constraint_table, fixed, fmt_sig, num_opt, results_table, Num, Table};
+use crate::view::json::{evaluation_keys, object, VARS};
+use crate::view::{constraint_table, fixed, fmt_sig, results_table, Table};
 
-use super::{GroupResult, HandoutRun, RefineOptions, RefineReport, Refined};
+use super::{GroupResult, HandoutRun, RefineReport, Refined};
 
 fn t6(v: Option<f64>) -> String {
     fixed(v, 6)
@@ -323,225 +321,74 @@ pub fn text_report(report: &RefineReport, p: &Params, all_groups: bool) -> Strin
 
 /// The `--json` array: one object per material and placement (see the module docs).
 pub fn json_array(report: &RefineReport) -> Value {
-    Value::Array(
-        report
-            .groups
-            .iter()
-            .enumerate()
-            .map(|(i, g)| to_value(&group_json(report, i, g)))
-            .collect(),
-    )
+    let group = |(i, g): (usize, &GroupResult)| group_json(g, report.winner == Some(i));
+    report.groups.iter().enumerate().map(group).collect()
 }
 
-/// A document as a JSON value (keys in alphabetical order, as every document of trainsweep).
-fn to_value<T: Serialize>(doc: &T) -> Value {
-    serde_json::to_value(doc).unwrap_or(Value::Null)
-}
-
-/// A number for a JSON document.
-fn n(v: f64) -> Num {
-    Num(v)
-}
+/// The keys of a group's reported design besides the six variables.
+const DESIGN_KEYS: [&str; 8] = [
+    "feasible",
+    "violations",
+    "t_finish_s",
+    "x_stop_m",
+    "t_stop_s",
+    "v_max_m_s",
+    "mass_kg",
+    "margins",
+];
 
 /// One group of the `--json` array.
-#[derive(Serialize)]
-struct GroupJson<'a> {
-    material: &'static str,
-    placement: &'static str,
-    result: &'static str,
-    /// The reported design, when there is one.
-    #[serde(flatten)]
-    design: Option<DesignJson<'a>>,
-    sweep_best_t_finish_s: Option<Num>,
-    improvement_s: Option<Num>,
-    starts: usize,
-    starts_on_optimum_corner: usize,
-    corners: usize,
-    kernel_evals: u64,
-    check: Option<CheckJson>,
-    check_restarts: usize,
-    reduced_check: Option<CheckJson>,
-    winner: bool,
-}
-
-/// The reported design of a group: verdict, race, design variables, margins, active set.
-#[derive(Serialize)]
-struct DesignJson<'a> {
-    feasible: bool,
-    violations: Vec<&'static str>,
-    t_finish_s: Option<Num>,
-    x_stop_m: Num,
-    t_stop_s: Num,
-    v_max_m_s: Num,
-    mass_kg: Num,
-    #[serde(flatten)]
-    vars: BTreeMap<&'static str, Num>,
-    margins: BTreeMap<&'static str, Num>,
-    active: Vec<String>,
-    pressure_limit: &'a str,
-}
-
-fn design_json<'a>(g: &GroupResult, r: &'a Refined) -> DesignJson<'a> {
-    let e = &r.eval;
-    DesignJson {
-        feasible: e.feasible(),
-        violations: e.violations.names(),
-        t_finish_s: num_opt(e.outcome.t_finish_s),
-        x_stop_m: n(e.outcome.x_stop_m),
-        t_stop_s: n(e.outcome.t_stop_s),
-        v_max_m_s: n(e.outcome.v_max_m_s),
-        mass_kg: n(e.derived.mass_kg),
-        vars: Var::ALL.map(|v| (v.name(), n(e.design.get(v)))).into(),
-        margins: Constraint::ALL
-            .map(|c| (c.name(), n(e.margins.get(c))))
-            .into(),
-        active: g.active.iter().map(|a| a.label()).collect(),
-        pressure_limit: r.pressure_limit.name(),
+fn group_json(g: &GroupResult, winner: bool) -> Value {
+    let mut doc = object(json!({
+        "material": g.material,
+        "placement": g.placement,
+        "result": if g.best.is_some() { "optimum" } else { "no feasible design found" },
+        "sweep_best_t_finish_s": g.best_sample.and_then(|c| c.t_finish_s),
+        "improvement_s": g.improvement_s(),
+        "starts": g.refined.len(),
+        "starts_on_optimum_corner": starts_on_corner(g),
+        "corners": corners(g),
+        "kernel_evals": g.kernel_evals(),
+        "check": g.check,
+        "check_restarts": g.check_restarts,
+        "reduced_check": g.reduced_check,
+        "winner": winner,
+    }));
+    if let Some(r) = reported(g) {
+        doc.extend(evaluation_keys(
+            &r.eval,
+            DESIGN_KEYS.into_iter().chain(VARS),
+        ));
+        doc.insert("active".into(), json!(g.active));
+        doc.insert("pressure_limit".into(), json!(r.pressure_limit));
     }
-}
-
-fn group_json<'a>(report: &RefineReport, i: usize, g: &'a GroupResult) -> GroupJson<'a> {
-    GroupJson {
-        material: g.material.name(),
-        placement: g.placement.name(),
-        result: if g.best.is_some() {
-            "optimum"
-        } else {
-            "no feasible design found"
-        },
-        design: reported(g).map(|r| design_json(g, r)),
-        sweep_best_t_finish_s: num_opt(g.best_sample.and_then(|c| c.t_finish_s)),
-        improvement_s: num_opt(g.improvement_s()),
-        starts: g.refined.len(),
-        starts_on_optimum_corner: starts_on_corner(g),
-        corners: corners(g),
-        kernel_evals: g.kernel_evals(),
-        check: g.check.map(check_json),
-        check_restarts: g.check_restarts,
-        reduced_check: g.reduced_check.map(check_json),
-        winner: report.winner == Some(i),
-    }
-}
-
-/// A local check's result.
-#[derive(Serialize)]
-struct CheckJson {
-    samples: usize,
-    feasible: usize,
-    best_t_finish_s: Option<Num>,
-    gain_s: Num,
-    passed: bool,
-    half_width: Num,
-    tolerance_s: Num,
-    kernel_evals: u64,
-}
-
-fn check_json(c: super::LocalCheck) -> CheckJson {
-    CheckJson {
-        samples: c.samples,
-        feasible: c.feasible,
-        best_t_finish_s: num_opt(c.best.and_then(|b| b.outcome.t_finish_s)),
-        gain_s: n(c.gain_s),
-        passed: c.passed,
-        half_width: n(c.half_width),
-        tolerance_s: n(c.tolerance_s),
-        kernel_evals: c.kernel_evals,
-    }
-}
-
-/// One run of the handout's recipe.
-#[derive(Serialize)]
-struct HandoutJson<'a> {
-    start: &'a str,
-    feasible: bool,
-    violations: Vec<&'static str>,
-    t_finish_s: Option<Num>,
-    cost_s: Num,
-    #[serde(flatten)]
-    vars: BTreeMap<&'static str, Num>,
-    kernel_evals: u64,
-    iterations: u64,
-}
-
-/// The handout comparison as JSON (for `refine.json`).
-pub fn handout_json(report: &RefineReport) -> Value {
-    Value::Array(
-        report
-            .handout
-            .iter()
-            .map(|h| {
-                let e = &h.result;
-                to_value(&HandoutJson {
-                    start: &h.start_label,
-                    feasible: e.feasible(),
-                    violations: e.violations.names(),
-                    t_finish_s: num_opt(e.outcome.t_finish_s),
-                    cost_s: n(h.cost),
-                    vars: Var::ALL.map(|v| (v.name(), n(e.design.get(v)))).into(),
-                    kernel_evals: h.evals,
-                    iterations: h.iters,
-                })
-            })
-            .collect(),
-    )
-}
-
-/// The winner in `refine.json`.
-#[derive(Serialize)]
-struct WinnerJson {
-    material: &'static str,
-    placement: &'static str,
-    t_finish_s: Option<Num>,
-}
-
-/// The best sweep sample in `refine.json`.
-#[derive(Serialize)]
-struct SweepBestJson {
-    material: &'static str,
-    placement: &'static str,
-    source: String,
-    t_finish_s: Option<Num>,
-}
-
-/// `refine.json`.
-#[derive(Serialize)]
-struct ReportJson {
-    method: &'static str,
-    top_k: usize,
-    groups: Value,
-    winner: Option<WinnerJson>,
-    sweep_best: Option<SweepBestJson>,
-    handout: Value,
-    kernel_evals: u64,
-    check_evals: u64,
-    /// As given, with the presets filled in: a new option reaches the file by itself.
-    options: RefineOptions,
+    Value::Object(doc)
 }
 
 /// Everything in one JSON object: method, options, per-group results, winner, comparisons.
 pub fn report_json(report: &RefineReport) -> Value {
-    to_value(&ReportJson {
-        method: report.method.name(),
-        top_k: report.top_k,
-        groups: json_array(report),
-        winner: report
-            .winner
-            .map(|i| &report.groups[i])
-            .map(|g| WinnerJson {
-                material: g.material.name(),
-                placement: g.placement.name(),
-                t_finish_s: num_opt(g.t_finish_s()),
-            }),
-        sweep_best: report.best_sample().map(|c| SweepBestJson {
-            material: c.design.material.name(),
-            placement: c.design.placement.name(),
-            source: c.source.label(),
-            t_finish_s: num_opt(c.t_finish_s),
-        }),
-        handout: handout_json(report),
-        kernel_evals: report.kernel_evals(),
-        check_evals: report.check_evals(),
-        options: report.options.resolved(),
+    let winner = report.winner.map(|i| &report.groups[i]).map(
+        |g| json!({"material": g.material, "placement": g.placement, "t_finish_s": g.t_finish_s()}),
+    );
+    let sweep_best = report.best_sample().map(|c| {
+        json!({
+            "material": c.design.material,
+            "placement": c.design.placement,
+            "source": c.source.label(),
+            "t_finish_s": c.t_finish_s,
+        })
+    });
+    json!({
+        "method": report.method,
+        "top_k": report.top_k,
+        "groups": json_array(report),
+        "winner": winner,
+        "sweep_best": sweep_best,
+        "handout": report.handout,
+        "kernel_evals": report.kernel_evals(),
+        "check_evals": report.check_evals(),
+        // As given, with the presets filled in: a new option reaches the file by itself.
+        "options": report.options.resolved(),
     })
 }
 

@@ -20,13 +20,10 @@
 //! | `uncertainty` | the box: `gauge_error_psi`, `gauge_error_pa`, `rolling_resistance_rel`, `drag_rel`, `friction_rel` |
 //! | `winner` | true for the fastest worst case |
 
-use std::collections::BTreeMap;
+use serde_json::{json, Map, Value};
 
-use serde::Serialize;
-use serde_json::{Map, Value};
-
-use crate::model::{Constraint, Var};
-use crate::view::{fixed, num_opt, Num, Table};
+use crate::view::json::{evaluation_keys, object, VARS};
+use crate::view::{fixed, Table};
 
 use super::montecarlo::MonteCarlo;
 use super::tradeoff::{TradeOff, TradeOffAxis};
@@ -46,130 +43,55 @@ fn reported(g: &RobustGroup) -> Option<&RobustDesign> {
     g.optimum.as_ref().or(g.closest_miss.as_ref())
 }
 
-/// A document as a JSON value (keys in alphabetical order, as every document of trainsweep).
-fn to_value<T: Serialize>(doc: &T) -> Value {
-    serde_json::to_value(doc).unwrap_or(Value::Null)
-}
+/// The keys of one corner's run.
+const CORNER_KEYS: [&str; 5] = [
+    "p0_gauge_pa",
+    "t_finish_s",
+    "x_stop_m",
+    "max_traction_n",
+    "traction_limit_n",
+];
 
-/// One corner of a robust design.
-#[derive(Serialize)]
-struct CornerJson {
-    p0_gauge_pa: Num,
-    t_finish_s: Option<Num>,
-    x_stop_m: Num,
-    max_traction_n: Num,
-    traction_limit_n: Num,
-}
-
-/// One robust design (no group keys).
-#[derive(Serialize)]
-struct DesignJson {
-    worst_t_finish_s: Option<Num>,
-    nominal_t_finish_s: Option<Num>,
-    #[serde(flatten)]
-    vars: BTreeMap<&'static str, Num>,
-    p0_gauge_psi: Num,
-    p0_band_pa: [Num; 2],
-    mass_kg: Num,
-    worst_margins: BTreeMap<&'static str, Num>,
-    corners: BTreeMap<&'static str, CornerJson>,
-    uncertainty: Value,
-}
-
-/// The JSON object of one robust design (no group keys).
-pub fn design_json(r: &RobustDesign, report_unc: &super::Uncertainty) -> Map<String, Value> {
+/// The JSON object of one robust design (no group keys), or of the box alone without one.
+pub fn design_json(r: Option<&RobustDesign>, unc: &super::Uncertainty) -> Map<String, Value> {
+    let Some(r) = r else {
+        return Map::from_iter([("uncertainty".into(), json!(unc))]);
+    };
     let e = &r.eval;
-    let corner = |c: Corner| {
-        let ev = r.corners.get(c);
-        let corner = CornerJson {
-            p0_gauge_pa: Num(ev.design.p0_gauge_pa),
-            t_finish_s: num_opt(ev.outcome.t_finish_s),
-            x_stop_m: Num(ev.outcome.x_stop_m),
-            max_traction_n: Num(ev.outcome.max_traction_n),
-            traction_limit_n: Num(ev.derived.traction_limit_n),
-        };
-        (c.name(), corner)
-    };
-    let doc = DesignJson {
-        worst_t_finish_s: num_opt(e.outcome.t_finish_s),
-        nominal_t_finish_s: num_opt(r.nominal_t_finish_s()),
-        vars: Var::ALL.map(|v| (v.name(), Num(e.design.get(v)))).into(),
-        p0_gauge_psi: Num(r.setting_pa() / PSI_PA),
-        p0_band_pa: [Num(r.band.lo), Num(r.band.hi)],
-        mass_kg: Num(e.derived.mass_kg),
-        worst_margins: Constraint::ALL
-            .map(|c| (c.name(), Num(e.margins.get(c))))
-            .into(),
-        corners: Corner::ALL.map(corner).into_iter().collect(),
-        uncertainty: report_unc.to_json(),
-    };
-    match to_value(&doc) {
-        Value::Object(o) => o,
-        _ => Map::new(),
-    }
-}
-
-/// One group of the `--json` array.
-#[derive(Serialize)]
-struct GroupJson {
-    material: &'static str,
-    placement: &'static str,
-    result: &'static str,
-    closest_miss: Option<Vec<&'static str>>,
-    #[serde(flatten)]
-    design: Map<String, Value>,
-    active: Vec<String>,
-    nominal_optimum_t_finish_s: Option<Num>,
-    check: bool,
-    winner: bool,
+    let corner = |c: Corner| (c.name(), evaluation_keys(r.corners.get(c), CORNER_KEYS));
+    let mut doc = object(json!({
+        "worst_t_finish_s": r.worst_t_finish_s(),
+        "nominal_t_finish_s": r.nominal_t_finish_s(),
+        "p0_gauge_psi": r.setting_pa() / PSI_PA,
+        "p0_band_pa": [r.band.lo, r.band.hi],
+        "worst_margins": e.margins,
+        "corners": Map::from_iter(Corner::ALL.map(corner).map(|(k, v)| (k.into(), v.into()))),
+        "uncertainty": unc,
+    }));
+    doc.extend(evaluation_keys(e, VARS.into_iter().chain(["mass_kg"])));
+    doc
 }
 
 /// The `--json` array (see the module docs).
 pub fn json_array(report: &RobustReport) -> Value {
-    Value::Array(
-        report
-            .groups
-            .iter()
-            .enumerate()
-            .map(|(i, g)| {
-                let r = reported(g);
-                let design = match r {
-                    Some(r) => design_json(r, &report.uncertainty),
-                    None => Map::from_iter([("uncertainty".into(), report.uncertainty.to_json())]),
-                };
-                let mut v = to_value(&GroupJson {
-                    material: g.material.name(),
-                    placement: g.placement.name(),
-                    result: if g.optimum.is_some() {
-                        "robust optimum"
-                    } else {
-                        "no robust design"
-                    },
-                    closest_miss: r
-                        .filter(|_| g.optimum.is_none())
-                        .map(|r| r.eval.violations.names()),
-                    design,
-                    active: g.active.iter().map(|a| a.label()).collect(),
-                    nominal_optimum_t_finish_s: num_opt(
-                        g.nominal_optimum.and_then(|e| e.outcome.t_finish_s),
-                    ),
-                    check: g.check_passed(),
-                    winner: report.winner == Some(i),
-                });
-                drop_null(&mut v, "closest_miss");
-                v
-            })
-            .collect(),
-    )
-}
-
-/// Removes `key` from an object where it is `null` (a key that is absent rather than empty).
-fn drop_null(v: &mut Value, key: &str) {
-    if let Value::Object(o) = v {
-        if o.get(key).is_some_and(Value::is_null) {
-            o.remove(key);
+    let group = |(i, g): (usize, &RobustGroup)| {
+        let r = reported(g);
+        let mut doc = design_json(r, &report.uncertainty);
+        doc.extend(object(json!({
+            "material": g.material,
+            "placement": g.placement,
+            "result": if g.optimum.is_some() { "robust optimum" } else { "no robust design" },
+            "active": g.active,
+            "nominal_optimum_t_finish_s": g.nominal_optimum.and_then(|e| e.outcome.t_finish_s),
+            "check": g.check_passed(),
+            "winner": report.winner == Some(i),
+        })));
+        if let Some(r) = r.filter(|_| g.optimum.is_none()) {
+            doc.insert("closest_miss".into(), json!(r.eval.violations));
         }
-    }
+        Value::Object(doc)
+    };
+    report.groups.iter().enumerate().map(group).collect()
 }
 
 /// The robust optimum of every group beside the nominal optimum.
@@ -380,54 +302,26 @@ pub fn tradeoff_csv(tr: &TradeOff) -> String {
     s
 }
 
-/// One point of the trade-off.
-#[derive(Serialize)]
-struct PointJson {
-    axis: &'static str,
-    value: Num,
-    ran: bool,
-    result: &'static str,
-    #[serde(flatten)]
-    design: Map<String, Value>,
-    check: Option<bool>,
-}
-
-/// The trade-off.
-#[derive(Serialize)]
-struct TradeOffJson {
-    material: &'static str,
-    placement: &'static str,
-    base_uncertainty: Value,
-    points: Vec<Value>,
-}
-
 /// The trade-off as JSON.
 pub fn tradeoff_json(tr: &TradeOff) -> Value {
     let point = |pt: &super::TradeOffPoint| {
-        let design = match &pt.optimum {
-            Some(r) => design_json(r, &pt.uncertainty),
-            None => Map::from_iter([("uncertainty".into(), pt.uncertainty.to_json())]),
-        };
-        let mut v = to_value(&PointJson {
-            axis: pt.axis.name(),
-            value: Num(pt.value),
-            ran: pt.ran,
-            result: if pt.optimum.is_some() {
-                "robust optimum"
-            } else {
-                "no robust design"
-            },
-            design,
-            check: pt.optimum.is_some().then_some(pt.check_passed),
-        });
-        drop_null(&mut v, "check");
-        v
+        let mut doc = design_json(pt.optimum.as_ref(), &pt.uncertainty);
+        doc.extend(object(json!({
+            "axis": pt.axis.name(),
+            "value": pt.value,
+            "ran": pt.ran,
+            "result": if pt.optimum.is_some() { "robust optimum" } else { "no robust design" },
+        })));
+        if pt.optimum.is_some() {
+            doc.insert("check".into(), json!(pt.check_passed));
+        }
+        Value::Object(doc)
     };
-    to_value(&TradeOffJson {
-        material: tr.material.name(),
-        placement: tr.placement.name(),
-        base_uncertainty: tr.base.to_json(),
-        points: tr.points.iter().map(point).collect(),
+    json!({
+        "material": tr.material,
+        "placement": tr.placement,
+        "base_uncertainty": tr.base,
+        "points": tr.points.iter().map(point).collect::<Vec<_>>(),
     })
 }
 

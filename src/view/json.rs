@@ -1,7 +1,8 @@
 //! One JSON object per evaluated design, for `--json` output and `result.json` files.
 //!
 //! Keys carry their units (`t_finish_s`, `mass_kg`, `p0_gauge_max_pa`), matching the Parquet
-//! columns. Absent values (no finish, no end of thrust) and non-finite numbers are `null`.
+//! columns. Absent values (no finish, no end of thrust) and non-finite numbers are `null` (as
+//! `serde_json` writes a non-finite `f64` in every document of trainsweep).
 //!
 //! | key | meaning |
 //! |---|---|
@@ -14,129 +15,69 @@
 //! | `design` | the design again as a `--design` file's fields (round-trips into [`Design`](crate::Design)) |
 //! | `dt_s`, `coast`, `steps` | how it was integrated |
 
-use std::collections::BTreeMap;
-
 use serde::Serialize;
-use serde_json::Value;
+use serde_json::{Map, Value};
 
-use crate::model::{Constraint, Var};
-use crate::sim::{CoastMethod, Evaluation, SimOptions};
+use crate::model::{Design, Var};
+use crate::sim::{Evaluation, SimOptions};
 
-/// The name of a coast method as the CLI spells it.
-pub fn coast_name(c: CoastMethod) -> &'static str {
-    match c {
-        CoastMethod::ClosedForm => "closed-form",
-        CoastMethod::Rk4 => "rk4",
+/// The keys of the six design variables, in [`Var::ALL`] order.
+pub(crate) const VARS: [&str; 6] = [
+    Var::TankLength.name(),
+    Var::TankRadius.name(),
+    Var::P0Gauge.name(),
+    Var::GearRadius.name(),
+    Var::Stroke.name(),
+    Var::PistonRadius.name(),
+];
+
+/// The object a document's [`json!`](serde_json::json) built (empty for anything else).
+pub(crate) fn object(v: Value) -> Map<String, Value> {
+    match v {
+        Value::Object(o) => o,
+        _ => Map::new(),
     }
 }
 
-/// A number field of a `Serialize` struct: `null` when not finite, as every JSON document
-/// of trainsweep writes a number.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Num(pub f64);
-
-impl serde::Serialize for Num {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        if self.0.is_finite() {
-            s.serialize_f64(self.0)
-        } else {
-            s.serialize_none()
-        }
-    }
+/// An evaluation's object: its own keys (see [`Evaluation`]), its verdict, the design again
+/// and, for [`evaluation_json`], how it was integrated.
+#[derive(Serialize)]
+struct Evaluated<'a> {
+    #[serde(flatten)]
+    eval: &'a Evaluation,
+    feasible: bool,
+    design: &'a Design,
+    #[serde(flatten)]
+    sim: Option<&'a SimOptions>,
 }
 
-/// An optional number field (`null` when absent or not finite).
-pub fn num_opt(v: Option<f64>) -> Option<Num> {
-    v.map(Num)
-}
-
-/// The evaluation as one JSON object (see the module docs for the keys).
-pub fn evaluation_json(e: &Evaluation, opts: &SimOptions) -> Value {
-    let d = &e.design;
-    let dv = &e.derived;
-    let o = &e.outcome;
-    let doc = EvaluationJson {
+fn evaluated(e: &Evaluation, sim: Option<&SimOptions>) -> Value {
+    let doc = Evaluated {
+        eval: e,
         feasible: e.feasible(),
-        status: o.status.name(),
-        violations: e.violations.names(),
-        margins: Constraint::ALL
-            .map(|c| (c.name(), Num(e.margins.get(c))))
-            .into(),
-        t_finish_s: num_opt(o.t_finish_s),
-        x_stop_m: Num(o.x_stop_m),
-        t_stop_s: Num(o.t_stop_s),
-        v_max_m_s: Num(o.v_max_m_s),
-        t_thrust_end_s: num_opt(o.t_thrust_end_s),
-        v_thrust_end_m_s: num_opt(o.v_thrust_end_m_s),
-        mass_kg: Num(dv.mass_kg),
-        tube_mass_kg: Num(dv.tube_mass_kg),
-        piston_mass_kg: Num(dv.piston_mass_kg),
-        piston_length_m: Num(dv.piston_length_m),
-        tank_volume_m3: Num(dv.tank_volume_m3),
-        inner_radius_m: Num(dv.inner_radius_m),
-        frontal_area_m2: Num(dv.frontal_area_m2),
-        piston_area_m2: Num(dv.piston_area_m2),
-        gear_ratio: Num(dv.gear_ratio),
-        thrust_length_m: Num(dv.thrust_length_m),
-        p0_abs_pa: Num(dv.p0_abs_pa),
-        train_height_m: Num(dv.height_m),
-        train_width_m: Num(dv.width_m),
-        train_length_m: Num(dv.length_m),
-        max_traction_n: Num(o.max_traction_n),
-        traction_limit_n: Num(dv.traction_limit_n),
-        p0_gauge_max_pa: Num(dv.p0_gauge_max_pa),
-        vars: Var::ALL.map(|v| (v.name(), Num(d.get(v)))).into(),
-        material: d.material.name(),
-        placement: d.placement.name(),
-        design: d,
-        dt_s: Num(opts.dt_s),
-        coast: coast_name(opts.coast),
-        steps: o.steps,
+        design: &e.design,
+        sim,
     };
     serde_json::to_value(doc).unwrap_or(Value::Null)
 }
 
-/// The object [`evaluation_json`] builds; turned into a [`Value`], its keys are in alphabetical
-/// order.
-#[derive(Serialize)]
-struct EvaluationJson<'a> {
-    feasible: bool,
-    status: &'static str,
-    violations: Vec<&'static str>,
-    margins: BTreeMap<&'static str, Num>,
-    t_finish_s: Option<Num>,
-    x_stop_m: Num,
-    t_stop_s: Num,
-    v_max_m_s: Num,
-    t_thrust_end_s: Option<Num>,
-    v_thrust_end_m_s: Option<Num>,
-    mass_kg: Num,
-    tube_mass_kg: Num,
-    piston_mass_kg: Num,
-    piston_length_m: Num,
-    tank_volume_m3: Num,
-    inner_radius_m: Num,
-    frontal_area_m2: Num,
-    piston_area_m2: Num,
-    gear_ratio: Num,
-    thrust_length_m: Num,
-    p0_abs_pa: Num,
-    train_height_m: Num,
-    train_width_m: Num,
-    train_length_m: Num,
-    max_traction_n: Num,
-    traction_limit_n: Num,
-    p0_gauge_max_pa: Num,
-    /// The six design variables by their Parquet names.
-    #[serde(flatten)]
-    vars: BTreeMap<&'static str, Num>,
-    material: &'static str,
-    placement: &'static str,
-    /// The design again as a `--design` file's fields.
-    design: &'a crate::model::Design,
-    dt_s: Num,
-    coast: &'static str,
-    steps: u32,
+/// The evaluation as one JSON object (see the module docs for the keys).
+pub fn evaluation_json(e: &Evaluation, opts: &SimOptions) -> Value {
+    evaluated(e, Some(opts))
+}
+
+/// Some keys of [`evaluation_json`]'s object (not `dt_s` nor `coast`), for the documents that
+/// report a design in brief.
+pub(crate) fn evaluation_keys<'k>(
+    e: &Evaluation,
+    keys: impl IntoIterator<Item = &'k str>,
+) -> Map<String, Value> {
+    let Value::Object(mut all) = evaluated(e, None) else {
+        return Map::new();
+    };
+    keys.into_iter()
+        .filter_map(|k| all.remove_entry(k))
+        .collect()
 }
 
 #[cfg(test)]

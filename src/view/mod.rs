@@ -20,5 +20,5 @@ pub mod markup;
 pub mod table;
 
 pub use evaluation::{constraint_table, full_report, race_table, results_table};
-pub use json::{evaluation_json, num_opt, Num};
+pub use json::evaluation_json;
 pub use table::{fixed, fmt_sig, Table};
