@@ -162,17 +162,19 @@ pub fn local_check(
     opts: &CheckOptions,
     obs: &dyn Observer,
 ) -> Result<LocalCheck> {
-    let center = optimum.design;
-    let b = check_box(model.params(), &center, opts.half_width);
-    let seed = opts.seed;
-    scan(optimum, opts.samples.max(77), opts, |s, e| {
-        observe::check(obs)?;
-        let designs: Vec<Design> = (s..e).map(|i| sample(&center, &b, i, seed)).collect();
-        let mut out = vec![*optimum; designs.len()];
-        model.evaluate_many(&designs, sim, &mut out);
-        let n = out.len() as u64 * u64::from(model.runs_per_eval());
-        Ok((out, n))
-    })
+    scan(
+        model.params(),
+        optimum,
+        opts.samples.max(77),
+        opts,
+        |designs| {
+            observe::check(obs)?;
+            let mut out = vec![*optimum; designs.len()];
+            model.evaluate_many(&designs, sim, &mut out);
+            let n = out.len() as u64 * u64::from(model.runs_per_eval());
+            Ok((out, n))
+        },
+    )
 }
 
 /// The reduced local check: the same box and sample sequence, but every sample's pressure is
@@ -188,27 +190,31 @@ pub fn reduced_check(
     opts: &CheckOptions,
     obs: &dyn Observer,
 ) -> Result<LocalCheck> {
-    let center = optimum.design;
-    let b = check_box(model.params(), &center, opts.half_width);
-    let seed = opts.seed;
-    scan(optimum, opts.reduced_samples.max(77), opts, |s, e| {
-        // The samples' root finds side by side on this thread (scan spreads the chunks).
-        let found = lockstep_here(model, sim, (s..e).collect(), obs, |f, i| {
-            best_pressure(f, &sample(&center, &b, i, seed), sim)
-        })?;
-        let evals = found.iter().map(|ch| u64::from(ch.evals)).sum();
-        Ok((found.into_iter().map(|ch| ch.eval).collect(), evals))
-    })
+    scan(
+        model.params(),
+        optimum,
+        opts.reduced_samples.max(77),
+        opts,
+        |designs| {
+            // The samples' root finds side by side on this thread (scan spreads the chunks).
+            let found = lockstep_here(model, sim, designs, obs, |f, d| best_pressure(f, &d, sim))?;
+            let evals = found.iter().map(|ch| u64::from(ch.evals)).sum();
+            Ok((found.into_iter().map(|ch| ch.eval).collect(), evals))
+        },
+    )
 }
 
-/// Evaluates samples `0..n` in parallel chunks with `eval(start, end)` and reduces them to the
-/// fastest feasible one (ties by index).
+/// Evaluates samples `0..n` of the box around `optimum` in parallel chunks with
+/// `eval(designs)` and reduces them to the fastest feasible one (ties by index).
 fn scan(
+    p: &Params,
     optimum: &Evaluation,
     n: usize,
     opts: &CheckOptions,
-    eval: impl Fn(usize, usize) -> Result<(Vec<Evaluation>, u64)> + Sync,
+    eval: impl Fn(Vec<Design>) -> Result<(Vec<Evaluation>, u64)> + Sync,
 ) -> Result<LocalCheck> {
+    let center = optimum.design;
+    let b = check_box(p, &center, opts.half_width);
     let chunks: Vec<(usize, usize)> = (0..n)
         .step_by(CHUNK)
         .map(|s| (s, (s + CHUNK).min(n)))
@@ -225,7 +231,8 @@ fn scan(
     let (feasible, best, kernel_evals) = chunks
         .par_iter()
         .map(|&(s, e)| {
-            let (out, evals) = eval(s, e)?;
+            let designs = (s..e).map(|i| sample(&center, &b, i, opts.seed)).collect();
+            let (out, evals) = eval(designs)?;
             let mut feasible = 0usize;
             let mut best: Best = None;
             for (j, ev) in out.iter().enumerate() {
