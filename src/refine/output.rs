@@ -26,15 +26,21 @@ use std::fmt::Write as _;
 
 use serde_json::{json, Value};
 
-use crate::model::{Constraint, Params, Var};
+use crate::model::{Constraint, Material, Params, Placement, Var};
 use crate::sim::Evaluation;
 use crate::view::json::{evaluation_keys, object, VARS};
 use crate::view::{constraint_table, fixed, fmt_sig, results_table, Table};
 
 use super::{GroupResult, HandoutRun, RefineReport, Refined};
 
-fn t6(v: Option<f64>) -> String {
+/// A time in seconds with six decimals, `-` when absent.
+pub(crate) fn t6(v: Option<f64>) -> String {
     fixed(v, 6)
+}
+
+/// The summary row of a group without candidates.
+pub(crate) fn no_candidates(t: &mut Table, m: Material, pl: Placement) {
+    t.row([m.name(), pl.name(), "no candidates"].map(String::from));
 }
 
 /// The active constraints of a group as one comma-separated cell.
@@ -99,11 +105,7 @@ pub fn summary_table(report: &RefineReport) -> Table {
     for (i, g) in report.groups.iter().enumerate() {
         let sweep = t6(g.best_sample.and_then(|c| c.t_finish_s));
         let Some(r) = reported(g) else {
-            t.row([
-                g.material.name().to_string(),
-                g.placement.name().to_string(),
-                "no candidates".into(),
-            ]);
+            no_candidates(&mut t, g.material, g.placement);
             continue;
         };
         let e = &r.eval;
@@ -189,9 +191,10 @@ pub fn handout_table(report: &RefineReport) -> Table {
     for h in &report.handout {
         row_handout(&mut t, h);
     }
-    let ss = report.groups.iter().find(|g| {
-        g.material == crate::Material::StainlessSteel && g.placement == crate::Placement::Behind
-    });
+    let ss = report
+        .groups
+        .iter()
+        .find(|g| g.material == Material::StainlessSteel && g.placement == Placement::Behind);
     if let Some(g) = ss {
         if let Some(e) = g.optimum() {
             t.row([

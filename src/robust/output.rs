@@ -22,16 +22,13 @@
 
 use serde_json::{json, Map, Value};
 
+use crate::refine::output::{no_candidates, t6};
 use crate::view::json::{evaluation_keys, object, VARS};
-use crate::view::{fixed, Table};
+use crate::view::Table;
 
 use super::montecarlo::MonteCarlo;
 use super::tradeoff::{TradeOff, TradeOffAxis};
 use super::{Corner, RobustDesign, RobustGroup, RobustReport, PSI_PA};
-
-fn t6(v: Option<f64>) -> String {
-    fixed(v, 6)
-}
 
 /// `72.10 kPa (10.46 psi)`.
 pub fn kpa_psi(pa: f64) -> String {
@@ -120,11 +117,7 @@ pub fn summary_table(report: &RobustReport) -> Table {
     for (i, g) in report.groups.iter().enumerate() {
         let nominal_opt = g.nominal_optimum.and_then(|e| e.outcome.t_finish_s);
         let Some(r) = reported(g) else {
-            t.row([
-                g.material.name().to_string(),
-                g.placement.name().to_string(),
-                "no candidates".into(),
-            ]);
+            no_candidates(&mut t, g.material, g.placement);
             continue;
         };
         let d = &r.eval.design;
