@@ -192,8 +192,8 @@ impl RefineResult {
         write_optima(dir, &self.report)?;
         io::write_atomic(&dir.join("report.txt"), self.text(true).as_bytes())?;
         let mut json = output::report_json(&self.report);
-        if let (Some(inc), Some(obj)) = (&self.incomplete, json.as_object_mut()) {
-            obj.insert("incomplete".into(), inc.to_json());
+        if let Some(inc) = &self.incomplete {
+            json["incomplete"] = inc.to_json();
         }
         io::write_json(&dir.join("refine.json"), &json)?;
         let Some(w) = self.report.winner() else {

@@ -20,6 +20,8 @@
 //! | `uncertainty` | the box: `gauge_error_psi`, `gauge_error_pa`, `rolling_resistance_rel`, `drag_rel`, `friction_rel` |
 //! | `winner` | true for the fastest worst case |
 
+use std::collections::BTreeMap;
+
 use serde_json::{json, Map, Value};
 
 use crate::refine::output::{no_candidates, t6};
@@ -50,7 +52,7 @@ const CORNER_KEYS: [&str; 5] = [
 ];
 
 /// The JSON object of one robust design (no group keys), or of the box alone without one.
-pub fn design_json(r: Option<&RobustDesign>, unc: &super::Uncertainty) -> Map<String, Value> {
+fn design_json(r: Option<&RobustDesign>, unc: &super::Uncertainty) -> Map<String, Value> {
     let Some(r) = r else {
         return Map::from_iter([("uncertainty".into(), json!(unc))]);
     };
@@ -62,7 +64,7 @@ pub fn design_json(r: Option<&RobustDesign>, unc: &super::Uncertainty) -> Map<St
         "p0_gauge_psi": r.setting_pa() / PSI_PA,
         "p0_band_pa": [r.band.lo, r.band.hi],
         "worst_margins": e.margins,
-        "corners": Map::from_iter(Corner::ALL.map(corner).map(|(k, v)| (k.into(), v.into()))),
+        "corners": BTreeMap::from(Corner::ALL.map(corner)),
         "uncertainty": unc,
     }));
     doc.extend(evaluation_keys(e, VARS.into_iter().chain(["mass_kg"])));
