@@ -117,10 +117,7 @@ pub struct LocalCheck {
 }
 
 /// A design's finish time, if any.
-fn t_finish<S: serde::Serializer>(
-    e: &Option<Evaluation>,
-    s: S,
-) -> std::result::Result<S::Ok, S::Error> {
+fn t_finish<S: serde::Serializer>(e: &Option<Evaluation>, s: S) -> Result<S::Ok, S::Error> {
     e.and_then(|e| e.outcome.t_finish_s).serialize(s)
 }
 
@@ -162,19 +159,13 @@ pub fn local_check(
     opts: &CheckOptions,
     obs: &dyn Observer,
 ) -> Result<LocalCheck> {
-    scan(
-        model.params(),
-        optimum,
-        opts.samples.max(77),
-        opts,
-        |designs| {
-            observe::check(obs)?;
-            let mut out = vec![*optimum; designs.len()];
-            model.evaluate_many(&designs, sim, &mut out);
-            let n = out.len() as u64 * u64::from(model.runs_per_eval());
-            Ok((out, n))
-        },
-    )
+    scan(model, optimum, opts.samples.max(77), opts, |designs| {
+        observe::check(obs)?;
+        let mut out = vec![*optimum; designs.len()];
+        model.evaluate_many(&designs, sim, &mut out);
+        let n = out.len() as u64 * u64::from(model.runs_per_eval());
+        Ok((out, n))
+    })
 }
 
 /// The reduced local check: the same box and sample sequence, but every sample's pressure is
@@ -191,7 +182,7 @@ pub fn reduced_check(
     obs: &dyn Observer,
 ) -> Result<LocalCheck> {
     scan(
-        model.params(),
+        model,
         optimum,
         opts.reduced_samples.max(77),
         opts,
@@ -207,14 +198,14 @@ pub fn reduced_check(
 /// Evaluates samples `0..n` of the box around `optimum` in parallel chunks with
 /// `eval(designs)` and reduces them to the fastest feasible one (ties by index).
 fn scan(
-    p: &Params,
+    model: &(impl Model + ?Sized),
     optimum: &Evaluation,
     n: usize,
     opts: &CheckOptions,
     eval: impl Fn(Vec<Design>) -> Result<(Vec<Evaluation>, u64)> + Sync,
 ) -> Result<LocalCheck> {
     let center = optimum.design;
-    let b = check_box(p, &center, opts.half_width);
+    let b = check_box(model.params(), &center, opts.half_width);
     let chunks: Vec<(usize, usize)> = (0..n)
         .step_by(CHUNK)
         .map(|s| (s, (s + CHUNK).min(n)))

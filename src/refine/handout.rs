@@ -48,7 +48,7 @@ pub struct HandoutRun {
 }
 
 /// The verdict, finish time and variables of a run's result.
-fn brief<S: serde::Serializer>(e: &Evaluation, s: S) -> std::result::Result<S::Ok, S::Error> {
+fn brief<S: serde::Serializer>(e: &Evaluation, s: S) -> Result<S::Ok, S::Error> {
     let keys = ["feasible", "violations", "t_finish_s"].into_iter();
     serde::Serialize::serialize(&evaluation_keys(e, keys.chain(VARS)), s)
 }

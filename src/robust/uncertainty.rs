@@ -227,7 +227,7 @@ impl Uncertainty {
 }
 
 impl Serialize for Uncertainty {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
         let mut doc = s.serialize_struct("Uncertainty", 5)?;
         doc.serialize_field("gauge_error_psi", &self.gauge_error_psi())?;
