@@ -269,7 +269,8 @@ pub struct Outcome {
 
 /// A design with everything the kernel and the constraints say about it. `Copy`, no heap.
 /// Serialized flat (the design's, derived and run keys side by side, then `margins` and
-/// `violations`): the keys of [`evaluation_json`](crate::view::evaluation_json).
+/// `violations`): the `--json` object of `trainsweep simulate` without `feasible`, `design`,
+/// `dt_s` and `coast`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Evaluation {
     /// The design that was run.

@@ -51,6 +51,7 @@ struct Evaluated<'a> {
     sim: Option<&'a SimOptions>,
 }
 
+/// [`Evaluated`] as a JSON value.
 fn evaluated(e: &Evaluation, sim: Option<&SimOptions>) -> Value {
     let doc = Evaluated {
         eval: e,
