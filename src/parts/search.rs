@@ -529,8 +529,15 @@ impl RealisticTrain {
     }
 }
 
+impl Serialize for RealisticTrain {
+    /// As [`RealisticTrain::to_json`].
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        self.to_json().serialize(s)
+    }
+}
+
 /// Everything one search found: the winner (if any), runners-up and statistics.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SearchReport {
     /// Tube material searched.
     pub material: Material,

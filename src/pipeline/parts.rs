@@ -5,8 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use serde::{Deserialize, Serialize};
-use serde_json::Value;
+use serde::{Deserialize, Serialize, Serializer};
 
 use super::inputs::{self, parse_material, parse_placement, ModelFile, Step};
 use crate::error::Result;
@@ -82,24 +81,44 @@ impl PartsConfig {
     }
 }
 
-/// The winner of one material with its analyses.
-#[derive(Debug, Clone)]
+/// The winner of one material with its analyses; in `parts.json` also its material and
+/// placement.
+#[derive(Debug, Clone, Serialize)]
 pub struct Winner {
     /// The fastest feasible train from catalogue parts.
+    #[serde(flatten, serialize_with = "grouped")]
     pub train: RealisticTrain,
     /// Its parts list with prices and the total.
+    #[serde(rename = "parts_list")]
     pub list: PartsList,
     /// Its working pressure window, recommended gauge setting and sensitivity cases.
     pub robustness: Robustness,
 }
 
+/// `material`, `placement` and `train` of a winner in `parts.json`.
+fn grouped<S: Serializer>(t: &RealisticTrain, s: S) -> std::result::Result<S::Ok, S::Error> {
+    let group = serde_json::json!({"material": t.material, "placement": t.placement, "train": t});
+    group.serialize(s)
+}
+
 /// What the report says of the catalogue searched.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize)]
 pub struct Searched {
     /// Where the catalogue came from (a file, or the embedded one).
+    #[serde(rename = "catalogue")]
     pub origin: String,
     /// Its tubes, cylinders, pinions and racks.
+    #[serde(rename = "catalogue_counts", serialize_with = "counts")]
     pub counts: [usize; 4],
+}
+
+/// The counts by kind in `parts.json`.
+fn counts<S: Serializer>(n: &[usize; 4], s: S) -> std::result::Result<S::Ok, S::Error> {
+    s.collect_map(
+        ["tubes", "cylinders", "pinions", "racks"]
+            .into_iter()
+            .zip(n),
+    )
 }
 
 impl Searched {
@@ -123,9 +142,10 @@ impl Searched {
 }
 
 /// Every search, the winner of each material and why the others have none.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize)]
 pub struct PartsResult {
     /// Where the catalogue came from and how many parts of each kind it has.
+    #[serde(flatten)]
     pub catalogue: Searched,
     /// One search per material and placement, in search order.
     pub searches: Vec<SearchReport>,
@@ -271,9 +291,10 @@ impl PartsResult {
         out.finish()
     }
 
-    /// `parts.json` (the `--json` object).
+    /// `parts.json` (the `--json` object): the result itself, turned into a JSON value, whose
+    /// keys are in alphabetical order, as in every document of trainsweep.
     pub fn json(&self) -> serde_json::Value {
-        render_json(self)
+        serde_json::to_value(self).unwrap_or_default()
     }
 
     /// Creates `dir` and writes `parts.md` and `parts.json` into it, each atomically.
@@ -328,79 +349,4 @@ fn render(r: &PartsResult, out: &mut dyn Markup) {
         out.heading(2, "Materials without a feasible realistic train");
         out.items(&r.missing);
     }
-}
-
-/// `parts.json`; every object is turned into a JSON value, whose keys are in alphabetical
-/// order, as in every document of trainsweep.
-#[derive(Serialize)]
-struct PartsJson<'a> {
-    catalogue: &'a str,
-    catalogue_counts: CountsJson,
-    elapsed_s: f64,
-    searches: Vec<SearchJson<'a>>,
-    winners: Vec<WinnerJson<'a>>,
-    missing: &'a [String],
-}
-
-#[derive(Serialize)]
-struct CountsJson {
-    tubes: usize,
-    cylinders: usize,
-    pinions: usize,
-    racks: usize,
-}
-
-#[derive(Serialize)]
-struct SearchJson<'a> {
-    material: Material,
-    placement: Placement,
-    stats: &'a crate::parts::SearchStats,
-    top: &'a [crate::parts::search::Candidate],
-    best: Option<Value>,
-}
-
-#[derive(Serialize)]
-struct WinnerJson<'a> {
-    material: Material,
-    placement: Placement,
-    train: Value,
-    parts_list: Value,
-    robustness: &'a Robustness,
-}
-
-fn render_json(r: &PartsResult) -> Value {
-    let (reports, winners, missing, elapsed) = (&r.searches, &r.winners, &r.missing, r.elapsed_s);
-    let [tubes, cylinders, pinions, racks] = r.catalogue.counts;
-    let doc = PartsJson {
-        catalogue: &r.catalogue.origin,
-        catalogue_counts: CountsJson {
-            tubes,
-            cylinders,
-            pinions,
-            racks,
-        },
-        elapsed_s: elapsed,
-        searches: reports
-            .iter()
-            .map(|r| SearchJson {
-                material: r.material,
-                placement: r.placement,
-                stats: &r.stats,
-                top: &r.top,
-                best: r.best.as_ref().map(RealisticTrain::to_json),
-            })
-            .collect(),
-        winners: winners
-            .iter()
-            .map(|w| WinnerJson {
-                material: w.train.material,
-                placement: w.train.placement,
-                train: w.train.to_json(),
-                parts_list: w.list.to_json(),
-                robustness: &w.robustness,
-            })
-            .collect(),
-        missing,
-    };
-    serde_json::to_value(doc).unwrap_or_default()
 }
