@@ -205,39 +205,12 @@ impl Fail {
     }
 }
 
-/// What one stage of the search (the scan or the polish) evaluates with: its step and
-/// root tolerance, and the objective's model.
-struct Stage<'a> {
-    /// The parameters with the pressure range capped at the pressure rule.
-    p: &'a Params,
-    /// Whether the pressure rule lies below Table 2's upper bound (and so caps the range).
-    rule_caps: bool,
-    opts: &'a SearchOptions,
+/// One combination's view of its stage of the search (the scan or the polish): the search,
+/// the stage's kernel options and root tolerance, and its task's queue to the kernel.
+struct Ctx<'a> {
+    search: &'a Search<'a>,
     sim: SimOptions,
     pressure_tol_pa: f64,
-    /// The robust objective's model, when there is one.
-    robust: Option<&'a RobustModel>,
-    /// Asked between kernel batches whether to stop.
-    obs: &'a dyn Observer,
-}
-
-impl Stage<'_> {
-    /// `f` on every item side by side ([`lockstep_built`]), each as a lockstep task with its
-    /// own [`Ctx`]: the same results as one at a time.
-    fn lockstep<T: Sync, R: Send>(
-        &self,
-        items: &[T],
-        f: impl Fn(&Ctx<'_>, &T) -> R + Sync,
-    ) -> Result<Vec<R>> {
-        lockstep_built(&self.sim, items, self.obs, |queue, item| {
-            f(&Ctx { stage: self, queue }, item)
-        })
-    }
-}
-
-/// One combination's view of its stage: the [`Stage`] and its task's queue to the kernel.
-struct Ctx<'a> {
-    stage: &'a Stage<'a>,
     queue: &'a Queue<'a>,
 }
 
@@ -247,8 +220,8 @@ impl Ctx<'_> {
     /// of the train built from the parts.
     fn best_pressure(&self, a: &Assembly, lt: f64, runs: &mut u64) -> Result<Point, Fail> {
         let build = self.queue.build(*a);
-        match self.stage.robust {
-            None => self.point(&Nominal(self.stage.p, build), a, lt, runs),
+        match &self.search.robust {
+            None => self.point(&Nominal(&self.search.capped, build), a, lt, runs),
             Some(r) => self.point(&r.built(build), a, lt, runs),
         }
     }
@@ -256,7 +229,7 @@ impl Ctx<'_> {
     /// The largest admissible pressure (the setting, under the robust model) of `a` at length
     /// `lt` and its finish time (the worst case, under the robust model).
     fn point(&self, m: &impl Model, a: &Assembly, lt: f64, runs: &mut u64) -> Result<Point, Fail> {
-        let s = self.stage;
+        let s = self.search;
         let mut d = a.design(lt, 0.0);
         let range = m.params().bounds.p0_gauge_pa;
         let p_slip = m.slip_limit(&d);
@@ -265,21 +238,23 @@ impl Ctx<'_> {
             // the same: most combinations of a light tube end here, without a run.
             return Err(Fail::SlipsAtLowestPressure);
         }
-        let ch = largest_admissible_pressure(range, p_slip, s.pressure_tol_pa, |p0| {
+        let ch = largest_admissible_pressure(range, p_slip, self.pressure_tol_pa, |p0| {
             d.p0_gauge_pa = p0;
-            m.evaluate(&d, &s.sim)
+            m.evaluate(&d, &self.sim)
         });
         *runs += u64::from(ch.evals * m.runs_per_eval());
+        // Whether the pressure rule lies below Table 2's upper bound (and so caps the range).
+        let rule_caps = s.opts.max_gauge_pa < s.p.bounds.p0_gauge_pa.hi;
         let limit = match ch.limit {
             PressureLimit::Inadmissible(Constraint::WheelSlip) => {
                 return Err(Fail::SlipsAtLowestPressure)
             }
             PressureLimit::Inadmissible(_) => return Err(Fail::OvershootsAtLowestPressure),
-            PressureLimit::UpperBound if s.rule_caps => PressureLimit::PressureRule,
+            PressureLimit::UpperBound if rule_caps => PressureLimit::PressureRule,
             limit => limit,
         };
         let e = &ch.eval;
-        if e.outcome.status != Status::Ok || e.outcome.x_stop_m < s.p.finish_line_m {
+        if e.outcome.status != Status::Ok || e.outcome.x_stop_m < s.capped.finish_line_m {
             return Err(Fail::NoFinish);
         }
         match (e.feasible(), e.outcome.t_finish_s) {
@@ -291,6 +266,75 @@ impl Ctx<'_> {
             }),
             _ => Err(Fail::Other),
         }
+    }
+
+    /// [`Ctx::best_pressure`] at length `lt`, kept in `best` when it is faster.
+    fn try_length(
+        &self,
+        a: &Assembly,
+        lt: f64,
+        best: &mut Option<Point>,
+        runs: &mut u64,
+    ) -> Result<Point, Fail> {
+        let pt = self.best_pressure(a, lt, runs)?;
+        if best.is_none_or(|b| pt.t_finish_s < b.t_finish_s) {
+            *best = Some(pt);
+        }
+        Ok(pt)
+    }
+
+    /// The scan: `a` at `length_points` lengths over its range (one when the range is a
+    /// point), its best point and, when none is feasible, why (at the mid length).
+    fn scan(&self, a: &Assembly) -> ScanResult {
+        let (mut best, mut fail, mut runs) = (None, None, 0);
+        let Some((lo, hi)) = a.tank_length_range(&self.search.capped) else {
+            fail = Some(Fail::Other);
+            return ScanResult { best, fail, runs };
+        };
+        let n = if hi > lo {
+            self.search.opts.length_points
+        } else {
+            1
+        };
+        for i in 0..n {
+            let lt = match n {
+                1 => lo,
+                _ => lo + (hi - lo) * i as f64 / (n - 1) as f64,
+            };
+            if let Err(f) = self.try_length(a, lt, &mut best, &mut runs) {
+                if i == n / 2 || fail.is_none() {
+                    fail = Some(f);
+                }
+            }
+        }
+        ScanResult { best, fail, runs }
+    }
+
+    /// Golden-section polish of the length around the scan's best point `start`, everything
+    /// at the polish's step and tolerance (the scan's own numbers are not kept).
+    fn polish(&self, a: &Assembly, start: Point) -> (Option<Point>, u64) {
+        let (mut best, mut runs) = (None, 0);
+        let Some((lo, hi)) = a.tank_length_range(&self.search.capped) else {
+            return (best, runs);
+        };
+        let _ = self.try_length(a, start.tank_length_m, &mut best, &mut runs);
+        let n = self.search.opts.length_points;
+        if hi <= lo || n < 2 {
+            return (best, runs);
+        }
+        let step = (hi - lo) / (n - 1) as f64;
+        let a_lo = (start.tank_length_m - step).max(lo);
+        let a_hi = (start.tank_length_m + step).min(hi);
+        golden(
+            |lt| match self.try_length(a, lt, &mut best, &mut runs) {
+                Ok(pt) => pt.t_finish_s,
+                Err(_) => f64::INFINITY,
+            },
+            a_lo,
+            a_hi,
+            self.search.opts.length_tol_m,
+        );
+        (best, runs)
     }
 }
 
@@ -310,85 +354,6 @@ struct ScanResult {
     best: Option<Point>,
     fail: Option<Fail>,
     runs: u64,
-}
-
-fn linspace(lo: f64, hi: f64, n: usize) -> impl Iterator<Item = f64> {
-    (0..n).map(move |i| {
-        if n == 1 || hi <= lo {
-            lo
-        } else {
-            lo + (hi - lo) * i as f64 / (n - 1) as f64
-        }
-    })
-}
-
-fn better(a: &Point, b: &Point) -> bool {
-    a.t_finish_s < b.t_finish_s
-}
-
-fn scan(ctx: &Ctx<'_>, a: &Assembly) -> ScanResult {
-    let mut runs = 0;
-    let Some((lo, hi)) = a.tank_length_range(ctx.stage.p) else {
-        return ScanResult {
-            best: None,
-            fail: Some(Fail::Other),
-            runs,
-        };
-    };
-    let n = if hi > lo {
-        ctx.stage.opts.length_points
-    } else {
-        1
-    };
-    let mut best: Option<Point> = None;
-    let mut fail = None;
-    for (i, lt) in linspace(lo, hi, n).enumerate() {
-        match ctx.best_pressure(a, lt, &mut runs) {
-            Ok(pt) => {
-                if best.as_ref().is_none_or(|b| better(&pt, b)) {
-                    best = Some(pt);
-                }
-            }
-            Err(f) => {
-                if i == n / 2 || fail.is_none() {
-                    fail = Some(f);
-                }
-            }
-        }
-    }
-    ScanResult { best, fail, runs }
-}
-
-/// Golden-section polish of the length around the scan's best point `start`, everything at
-/// the polish's step and tolerance (the scan's own numbers are not kept).
-fn polish(ctx: &Ctx<'_>, a: &Assembly, start: Point) -> (Option<Point>, u64) {
-    let mut runs = 0;
-    let Some((lo, hi)) = a.tank_length_range(ctx.stage.p) else {
-        return (None, runs);
-    };
-    let mut best = ctx.best_pressure(a, start.tank_length_m, &mut runs).ok();
-    let n = ctx.stage.opts.length_points;
-    if hi <= lo || n < 2 {
-        return (best, runs);
-    }
-    let step = (hi - lo) / (n - 1) as f64;
-    let a_lo = (start.tank_length_m - step).max(lo);
-    let a_hi = (start.tank_length_m + step).min(hi);
-    golden(
-        |lt| match ctx.best_pressure(a, lt, &mut runs) {
-            Ok(pt) => {
-                if best.as_ref().is_none_or(|b| better(&pt, b)) {
-                    best = Some(pt);
-                }
-                pt.t_finish_s
-            }
-            Err(_) => f64::INFINITY,
-        },
-        a_lo,
-        a_hi,
-        ctx.stage.opts.length_tol_m,
-    );
-    (best, runs)
 }
 
 /// A runner-up combination and its best point.
@@ -750,17 +715,24 @@ struct Search<'a> {
 }
 
 impl Search<'_> {
-    /// The scan's or the polish's [`Stage`]: its kernel options and root tolerance.
-    fn stage(&self, sim: SimOptions, pressure_tol_pa: f64) -> Stage<'_> {
-        Stage {
-            p: &self.capped,
-            rule_caps: self.opts.max_gauge_pa < self.p.bounds.p0_gauge_pa.hi,
-            opts: self.opts,
-            sim,
-            pressure_tol_pa,
-            robust: self.robust.as_ref(),
-            obs: self.obs,
-        }
+    /// `f` on every item side by side ([`lockstep_built`]), each a lockstep task with its own
+    /// [`Ctx`] at the stage's kernel options and root tolerance: the same results as one at a
+    /// time.
+    fn lockstep<T: Sync, R: Send>(
+        &self,
+        (sim, pressure_tol_pa): (SimOptions, f64),
+        items: &[T],
+        f: impl Fn(&Ctx<'_>, &T) -> R + Sync,
+    ) -> Result<Vec<R>> {
+        lockstep_built(&sim, items, self.obs, |queue, item| {
+            let ctx = Ctx {
+                search: self,
+                sim,
+                pressure_tol_pa,
+                queue,
+            };
+            f(&ctx, item)
+        })
     }
 
     /// The catalogue's tubes of the material (indices), after checking that every kind of part
@@ -874,8 +846,9 @@ impl Search<'_> {
             dt_s: opts.sim.dt_s * opts.scan_dt_factor,
             ..opts.sim
         };
-        let stage = self.stage(sim, opts.scan_pressure_tol_pa);
-        let scans: Vec<ScanResult> = stage.lockstep(combos, |ctx, c| scan(ctx, &c.assembly))?;
+        let stage = (sim, opts.scan_pressure_tol_pa);
+        let scans: Vec<ScanResult> =
+            self.lockstep(stage, combos, |ctx, c| ctx.scan(&c.assembly))?;
         stats.kernel_runs += scans.iter().map(|s| s.runs).sum::<u64>();
         for s in &scans {
             match (&s.best, s.fail) {
@@ -919,11 +892,11 @@ impl Search<'_> {
             None => Vec::new(),
         };
         stats.polished = polish_set.len();
-        let stage = self.stage(opts.sim, opts.pressure_tol_pa);
+        let stage = (opts.sim, opts.pressure_tol_pa);
         let polished: Vec<(usize, Option<Point>, u64)> =
-            stage.lockstep(&polish_set, |ctx, &i| {
+            self.lockstep(stage, &polish_set, |ctx, &i| {
                 let start = scans[i].best.expect("feasible");
-                let (pt, runs) = polish(ctx, &combos[i].assembly, start);
+                let (pt, runs) = ctx.polish(&combos[i].assembly, start);
                 (i, pt, runs)
             })?;
         stats.kernel_runs += polished.iter().map(|x| x.2).sum::<u64>();
