@@ -418,87 +418,56 @@ enum Kind {
 
 impl Kind {
     const NAMES: &'static str = "tube, cylinder, pinion, rack";
+    const ALL: [(Kind, &'static str); 4] = [
+        (Kind::Tube, "tube"),
+        (Kind::Cylinder, "cylinder"),
+        (Kind::Pinion, "pinion"),
+        (Kind::Rack, "rack"),
+    ];
 
     fn parse(s: &str) -> Option<Kind> {
-        match s {
-            "tube" => Some(Kind::Tube),
-            "cylinder" => Some(Kind::Cylinder),
-            "pinion" => Some(Kind::Pinion),
-            "rack" => Some(Kind::Rack),
-            _ => None,
-        }
+        Kind::ALL.iter().find(|(_, n)| *n == s).map(|(k, _)| *k)
     }
 
     fn name(self) -> &'static str {
-        match self {
-            Kind::Tube => "tube",
-            Kind::Cylinder => "cylinder",
-            Kind::Pinion => "pinion",
-            Kind::Rack => "rack",
-        }
+        Kind::ALL[self as usize].1 // `ALL` is in declaration order
     }
 
-    fn allowed(self) -> &'static [&'static str] {
-        match self {
-            Kind::Tube => &[
-                "designation",
-                "material",
-                "outer_diameter_mm",
-                "outer_diameter_in",
-                "wall_mm",
-                "wall_in",
-                "max_length_m",
-                "max_length_ft",
-                "vendor",
-                "part_number",
+    /// The fields an entry of this kind takes, in the order messages list them: the
+    /// designation, the kind's own fields, then the listing's with the kind's price.
+    fn allowed(self) -> Vec<&'static str> {
+        let (own, price) = match self {
+            Kind::Tube => (
+                "material outer_diameter_mm outer_diameter_in wall_mm wall_in max_length_m \
+                 max_length_ft",
                 "price_usd_per_m",
-                "price_is_estimate",
-                "source",
-                "note",
-            ],
-            Kind::Cylinder => &[
-                "designation",
-                "bore_mm",
-                "stroke_mm",
-                "strokes_mm",
-                "dead_length_mm",
-                "body_width_mm",
-                "mass_kg",
-                "vendor",
-                "part_number",
+            ),
+            Kind::Cylinder => (
+                "bore_mm stroke_mm strokes_mm dead_length_mm body_width_mm mass_kg",
                 "price_usd",
-                "price_is_estimate",
-                "source",
-                "note",
-            ],
-            Kind::Pinion => &[
-                "designation",
-                "module_mm",
-                "diametral_pitch",
-                "teeth",
-                "pressure_angle_deg",
-                "vendor",
-                "part_number",
+            ),
+            Kind::Pinion => (
+                "module_mm diametral_pitch teeth pressure_angle_deg",
                 "price_usd",
-                "price_is_estimate",
-                "source",
-                "note",
-            ],
-            Kind::Rack => &[
-                "designation",
-                "module_mm",
-                "diametral_pitch",
-                "pressure_angle_deg",
-                "length_mm",
-                "length_in",
-                "vendor",
-                "part_number",
+            ),
+            Kind::Rack => (
+                "module_mm diametral_pitch pressure_angle_deg length_mm length_in",
                 "price_usd",
-                "price_is_estimate",
-                "source",
-                "note",
-            ],
-        }
+            ),
+        };
+        let listing = [
+            "vendor",
+            "part_number",
+            price,
+            "price_is_estimate",
+            "source",
+            "note",
+        ];
+        let own = own.split_whitespace();
+        std::iter::once("designation")
+            .chain(own)
+            .chain(listing)
+            .collect()
     }
 }
 
@@ -881,6 +850,11 @@ impl Entry<'_> {
         self.rec.fields.iter().find(|f| f.key == key)
     }
 
+    /// [`Entry::at`] the field `key`, which the entry gives.
+    fn at_key(&self, key: &str, message: String) -> Error {
+        self.at(self.field(key).expect("given"), message)
+    }
+
     fn check_keys(&self) -> Result<()> {
         let allowed = self.rec.kind.allowed();
         for f in &self.rec.fields {
@@ -899,29 +873,28 @@ impl Entry<'_> {
         Ok(())
     }
 
+    /// The field `key` read by `read`; `None` when the entry does not give it.
+    fn read<T>(&self, key: &str, read: impl FnOnce(&Field) -> Result<T>) -> Result<Option<T>> {
+        self.field(key).map(read).transpose()
+    }
+
     fn text(&self, key: &str) -> Result<Option<String>> {
-        let Some(f) = self.field(key) else {
-            return Ok(None);
-        };
-        match &f.val {
-            Val::Text(s) | Val::Str(s) => Ok(Some(s.trim().to_string())),
+        self.read(key, |f| match &f.val {
+            Val::Text(s) | Val::Str(s) => Ok(s.trim().to_string()),
             _ => Err(self.bad(f, "must be a string; put it in quotes")),
-        }
+        })
     }
 
     fn flag(&self, key: &str) -> Result<Option<bool>> {
-        let Some(f) = self.field(key) else {
-            return Ok(None);
-        };
-        match &f.val {
-            Val::Bool(b) => Ok(Some(*b)),
+        self.read(key, |f| match &f.val {
+            Val::Bool(b) => Ok(*b),
             Val::Text(s) => match s.to_ascii_lowercase().as_str() {
-                "true" | "yes" => Ok(Some(true)),
-                "false" | "no" => Ok(Some(false)),
+                "true" | "yes" => Ok(true),
+                "false" | "no" => Ok(false),
                 _ => Err(self.bad(f, "must be true or false")),
             },
             _ => Err(self.bad(f, "must be true or false")),
-        }
+        })
     }
 
     fn number_of(&self, f: &Field, v: &Val) -> Result<f64> {
@@ -944,66 +917,49 @@ impl Entry<'_> {
     }
 
     fn number(&self, key: &str) -> Result<Option<f64>> {
-        match self.field(key) {
-            Some(f) => self.number_of(f, &f.val).map(Some),
-            None => Ok(None),
-        }
+        self.read(key, |f| self.number_of(f, &f.val))
     }
 
     /// A list of numbers: a TOML array, a CSV cell with `;` between values, or one number.
     fn numbers(&self, key: &str) -> Result<Option<Vec<f64>>> {
-        let Some(f) = self.field(key) else {
-            return Ok(None);
-        };
-        let items: Vec<Val> = match &f.val {
-            Val::List(items) => items.clone(),
-            Val::Text(s) => s
-                .split(';')
-                .map(|p| Val::Text(p.trim().to_string()))
-                .collect(),
-            other => vec![other.clone()],
-        };
-        if items.is_empty() {
-            return Err(self.bad(f, "the list is empty; give at least one value"));
-        }
-        items
-            .iter()
-            .map(|v| self.number_of(f, v))
-            .collect::<Result<Vec<_>>>()
-            .map(Some)
+        self.read(key, |f| {
+            let items: Vec<Val> = match &f.val {
+                Val::List(items) => items.clone(),
+                Val::Text(s) => s
+                    .split(';')
+                    .map(|p| Val::Text(p.trim().to_string()))
+                    .collect(),
+                other => vec![other.clone()],
+            };
+            if items.is_empty() {
+                return Err(self.bad(f, "the list is empty; give at least one value"));
+            }
+            items.iter().map(|v| self.number_of(f, v)).collect()
+        })
     }
 
-    /// One of several spellings of a quantity (`wall_mm` or `wall_in`), converted to SI.
-    fn one_of(&self, keys: &[(&str, f64)], what: &str, hint: &str) -> Result<Option<f64>> {
+    /// One of several spellings of a required quantity (`wall_mm` or `wall_in`), in SI.
+    fn required(&self, keys: &[(&str, f64)], what: &str) -> Result<f64> {
         let given: Vec<&(&str, f64)> = keys
             .iter()
             .filter(|(k, _)| self.field(k).is_some())
             .collect();
         match given.as_slice() {
-            [] => Ok(None),
-            [(key, factor)] => Ok(self.number(key)?.map(|v| v * factor)),
+            [] => {
+                let all: Vec<&str> = keys.iter().map(|(k, _)| *k).collect();
+                Err(self.missing(&format!("{what} (`{}`)", all.join("` or `")), ""))
+            }
+            [(key, factor)] => Ok(self.number(key)?.expect("given") * factor),
             [_, (second, _), ..] => {
-                let f = self.field(second).expect("given");
-                Err(self.at(
-                    f,
-                    format!(
-                        "{} gives {what} twice ({}); keep one{hint}",
-                        self.kind(),
-                        given
-                            .iter()
-                            .map(|(k, _)| *k)
-                            .collect::<Vec<_>>()
-                            .join(" and ")
-                    ),
-                ))
+                let both: Vec<&str> = given.iter().map(|(k, _)| *k).collect();
+                let kind = self.kind();
+                let message = format!(
+                    "{kind} gives {what} twice ({}); keep one",
+                    both.join(" and ")
+                );
+                Err(self.at_key(second, message))
             }
         }
-    }
-
-    fn required(&self, keys: &[(&str, f64)], what: &str) -> Result<f64> {
-        let names: Vec<&str> = keys.iter().map(|(k, _)| *k).collect();
-        self.one_of(keys, what, "")?
-            .ok_or_else(|| self.missing(&format!("{what} (`{}`)", names.join("` or `")), ""))
     }
 
     fn listing(&self) -> Result<Listing> {
@@ -1030,9 +986,8 @@ impl Entry<'_> {
     /// Refuses a part number on an entry that expands into several parts.
     fn single_part_number(&self, c: &Listing, list_key: &str, n: usize) -> Result<()> {
         if n > 1 && !c.part_number.is_empty() {
-            let f = self.field("part_number").expect("given");
-            return Err(self.at(
-                f,
+            return Err(self.at_key(
+                "part_number",
                 format!(
                     "{}.part_number: a part number names one part, but `{list_key}` lists {n}; \
                      give it on an entry with a single value",
@@ -1047,16 +1002,13 @@ impl Entry<'_> {
         match (self.number("module_mm")?, self.number("diametral_pitch")?) {
             (Some(m), None) => Ok(ToothSize::ModuleMm(m)),
             (None, Some(dp)) => Ok(ToothSize::DiametralPitch(dp)),
-            (Some(_), Some(_)) => {
-                let f = self.field("diametral_pitch").expect("given");
-                Err(self.at(
-                    f,
-                    format!(
-                        "{} gives both module_mm and diametral_pitch; a gear has one tooth size",
-                        self.kind()
-                    ),
-                ))
-            }
+            (Some(_), Some(_)) => Err(self.at_key(
+                "diametral_pitch",
+                format!(
+                    "{} gives both module_mm and diametral_pitch; a gear has one tooth size",
+                    self.kind()
+                ),
+            )),
             (None, None) => {
                 Err(self.missing("its tooth size (`module_mm` or `diametral_pitch`)", ""))
             }
@@ -1128,9 +1080,8 @@ impl Entry<'_> {
             (Some(s), None) => vec![s],
             (None, Some(list)) => list,
             (Some(_), Some(_)) => {
-                let f = self.field("strokes_mm").expect("given");
-                return Err(self.at(
-                    f,
+                return Err(self.at_key(
+                    "strokes_mm",
                     "cylinder gives both stroke_mm and strokes_mm; keep one".into(),
                 ));
             }
@@ -1145,9 +1096,8 @@ impl Entry<'_> {
         let c = self.listing()?;
         self.single_part_number(&c, "strokes_mm", strokes.len())?;
         if strokes.len() > 1 && mass.is_some() {
-            let f = self.field("mass_kg").expect("given");
-            return Err(self.at(
-                f,
+            return Err(self.at_key(
+                "mass_kg",
                 "cylinder.mass_kg: one mass cannot fit several strokes; give each stroke its own \
                  entry with its mass"
                     .into(),
