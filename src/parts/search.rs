@@ -534,33 +534,24 @@ impl SearchReport {
 impl SearchStats {
     /// One sentence: how many combinations, what removed them.
     pub fn explain(&self) -> String {
-        let list = |m: &BTreeMap<&'static str, usize>| {
-            m.iter()
-                .map(|(k, v)| format!("{k} {v}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+        let list = |what: &str, m: &BTreeMap<&'static str, usize>| {
+            let items: Vec<String> = m.iter().map(|(k, v)| format!("{k} {v}")).collect();
+            (!m.is_empty()).then(|| format!("{what}: {}", items.join(", ")))
         };
-        let mut s = format!(
-            "{} part combinations ({} distinct)",
-            self.combinations, self.distinct
-        );
-        if !self.rejected.is_empty() {
-            s.push_str(&format!(
-                "; rejected before simulation: {}",
-                list(&self.rejected)
-            ));
-        }
-        s.push_str(&format!(
-            "; {} simulated, {} feasible",
-            self.simulated, self.feasible
-        ));
-        if !self.infeasible.is_empty() {
-            s.push_str(&format!(
-                "; infeasible at every length: {}",
-                list(&self.infeasible)
-            ));
-        }
-        s
+        let (n, distinct) = (self.combinations, self.distinct);
+        [
+            Some(format!("{n} part combinations ({distinct} distinct)")),
+            list("rejected before simulation", &self.rejected),
+            Some(format!(
+                "{} simulated, {} feasible",
+                self.simulated, self.feasible
+            )),
+            list("infeasible at every length", &self.infeasible),
+        ]
+        .into_iter()
+        .flatten()
+        .collect::<Vec<_>>()
+        .join("; ")
     }
 }
 
