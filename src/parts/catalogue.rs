@@ -347,6 +347,7 @@ impl Catalogue {
         };
         for rec in records {
             let e = Entry { path, rec };
+            e.check_keys()?;
             match rec.kind {
                 Kind::Tube => cat.tubes.push(e.tube()?),
                 Kind::Cylinder => cat.cylinders.extend(e.cylinders()?),
@@ -357,9 +358,15 @@ impl Catalogue {
         Ok(cat)
     }
 
+    /// How many tubes, cylinders, pinions and racks it holds ([`KINDS`]).
+    pub(crate) fn sizes(&self) -> [usize; 4] {
+        let (t, c) = (self.tubes.len(), self.cylinders.len());
+        [t, c, self.pinions.len(), self.racks.len()]
+    }
+
     /// Total number of parts.
     pub fn len(&self) -> usize {
-        self.tubes.len() + self.cylinders.len() + self.pinions.len() + self.racks.len()
+        self.sizes().iter().sum()
     }
 
     /// Whether the catalogue holds no part at all.
@@ -369,13 +376,7 @@ impl Catalogue {
 
     /// "120 tubes, 155 cylinders, 92 pinions, 20 racks".
     pub fn counts(&self) -> String {
-        format!(
-            "{} tubes, {} cylinders, {} pinions, {} racks",
-            self.tubes.len(),
-            self.cylinders.len(),
-            self.pinions.len(),
-            self.racks.len()
-        )
+        counts(self.sizes())
     }
 
     /// Each distinct source with the number of parts citing it, in first-seen order.
@@ -396,6 +397,19 @@ impl Catalogue {
         }
         out
     }
+}
+
+/// The kinds of part as counts name them, in the order of [`Catalogue::sizes`].
+pub(crate) const KINDS: [&str; 4] = ["tubes", "cylinders", "pinions", "racks"];
+
+/// "120 tubes, 155 cylinders, 92 pinions, 20 racks" of [`Catalogue::sizes`].
+pub(crate) fn counts(sizes: [usize; 4]) -> String {
+    let each: Vec<String> = KINDS
+        .iter()
+        .zip(sizes)
+        .map(|(k, n)| format!("{n} {k}"))
+        .collect();
+    each.join(", ")
 }
 
 /// A length in millimetres with up to 3 decimals, trailing zeros dropped.
@@ -1025,13 +1039,11 @@ impl Entry<'_> {
     }
 
     fn tube(&self) -> Result<Tube> {
-        self.check_keys()?;
-        let material_field = self.field("material");
-        let material = match (self.text("material")?, material_field) {
-            (Some(name), Some(f)) => name
+        let material = match self.text("material")? {
+            Some(name) => name
                 .parse::<Material>()
-                .map_err(|e| self.at(f, format!("{}.material: {e}", self.kind())))?,
-            _ => return Err(self.missing("`material`", &format!(" (one of: {})", materials()))),
+                .map_err(|e| self.at_key("material", format!("{}.material: {e}", self.kind())))?,
+            None => return Err(self.missing("`material`", &format!(" (one of: {})", materials()))),
         };
         let od = self.required(
             &[("outer_diameter_mm", 1e-3), ("outer_diameter_in", INCH_M)],
@@ -1054,24 +1066,18 @@ impl Entry<'_> {
                 ),
             ));
         }
-        let max_length = self.required(
-            &[("max_length_m", 1.0), ("max_length_ft", FOOT_M)],
-            "the longest length sold",
-        )?;
-        let price = self.number("price_usd_per_m")?;
-        let c = self.listing()?;
+        let lengths = [("max_length_m", 1.0), ("max_length_ft", FOOT_M)];
         Ok(Tube {
             material,
             outer_diameter_m: od,
             wall_m: wall,
-            max_length_m: max_length,
-            price_usd_per_m: price,
-            listing: c,
+            max_length_m: self.required(&lengths, "the longest length sold")?,
+            price_usd_per_m: self.number("price_usd_per_m")?,
+            listing: self.listing()?,
         })
     }
 
     fn cylinders(&self) -> Result<Vec<Cylinder>> {
-        self.check_keys()?;
         let bore = self
             .number("bore_mm")?
             .ok_or_else(|| self.missing("`bore_mm`", ""))?
@@ -1118,7 +1124,6 @@ impl Entry<'_> {
     }
 
     fn pinions(&self) -> Result<Vec<Pinion>> {
-        self.check_keys()?;
         let size = self.tooth_size()?;
         let teeth_f = self.field("teeth");
         let teeth = self
@@ -1152,18 +1157,13 @@ impl Entry<'_> {
     }
 
     fn rack(&self) -> Result<Rack> {
-        self.check_keys()?;
-        let size = self.tooth_size()?;
-        let pa = self.pressure_angle()?;
-        let length = self.required(&[("length_mm", 1e-3), ("length_in", INCH_M)], "its length")?;
-        let price = self.number("price_usd")?;
-        let c = self.listing()?;
+        let lengths = [("length_mm", 1e-3), ("length_in", INCH_M)];
         Ok(Rack {
-            tooth_size: size,
-            pressure_angle_deg: pa,
-            length_m: length,
-            price_usd: price,
-            listing: c,
+            tooth_size: self.tooth_size()?,
+            pressure_angle_deg: self.pressure_angle()?,
+            length_m: self.required(&lengths, "its length")?,
+            price_usd: self.number("price_usd")?,
+            listing: self.listing()?,
         })
     }
 }

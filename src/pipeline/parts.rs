@@ -12,8 +12,8 @@ use crate::error::Result;
 use crate::model::{Design, Material, Params, Placement};
 use crate::observe::Observer;
 use crate::parts::{
-    list, Catalogue, PartsList, RealisticTrain, Robustness, RobustnessOptions, SearchOptions,
-    SearchReport,
+    catalogue, list, Catalogue, PartsList, RealisticTrain, Robustness, RobustnessOptions,
+    SearchOptions, SearchReport,
 };
 use crate::sim::SimOptions;
 use crate::view::markup::{Markdown, Markup, Text};
@@ -113,31 +113,16 @@ pub struct Searched {
 }
 
 /// The counts by kind in `parts.json`.
-fn counts<S: Serializer>(n: &[usize; 4], s: S) -> std::result::Result<S::Ok, S::Error> {
-    s.collect_map(
-        ["tubes", "cylinders", "pinions", "racks"]
-            .into_iter()
-            .zip(n),
-    )
+fn counts<S: Serializer>(sizes: &[usize; 4], s: S) -> std::result::Result<S::Ok, S::Error> {
+    s.collect_map(catalogue::KINDS.into_iter().zip(sizes))
 }
 
 impl Searched {
     fn of(c: &Catalogue) -> Self {
         Searched {
             origin: c.origin.clone(),
-            counts: [
-                c.tubes.len(),
-                c.cylinders.len(),
-                c.pinions.len(),
-                c.racks.len(),
-            ],
+            counts: c.sizes(),
         }
-    }
-
-    /// `12 tubes, 5 cylinders, 8 pinions, 3 racks`.
-    fn describe(&self) -> String {
-        let [t, c, p, r] = self.counts;
-        format!("{t} tubes, {c} cylinders, {p} pinions, {r} racks")
     }
 }
 
@@ -313,7 +298,7 @@ fn render(r: &PartsResult, out: &mut dyn Markup) {
     out.para(&format!(
         "Catalogue: {} ({}). Search time: {:.1} s.",
         r.catalogue.origin,
-        r.catalogue.describe(),
+        catalogue::counts(r.catalogue.counts),
         r.elapsed_s
     ));
     out.table(&list::summary_table(&r.searches));
