@@ -370,32 +370,28 @@ impl Robustness {
         let mut t = Table::new(&["pressure", "kPa", "psi", "limit"])
             .right_align(1)
             .right_align(2);
+        let setting = match r.robust {
+            true => (
+                "recommended gauge setting",
+                format!("±{:.0} psi stays inside", self.gauge_error_pa / PSI_PA),
+            ),
+            false => (
+                "middle of the window (not robust)",
+                "window narrower than 2 psi".into(),
+            ),
+        };
         for (what, pa, limit) in [
-            ("window low", w.lo_pa, "reaches the finish line"),
-            ("window high", w.hi_pa, w.hi_limit.describe()),
+            ("window low", w.lo_pa, "reaches the finish line".into()),
+            ("window high", w.hi_pa, w.hi_limit.describe().into()),
+            (setting.0, r.gauge_pa, setting.1),
         ] {
             t.row([
                 what.to_string(),
                 format!("{:.1}", pa / 1e3),
                 format!("{:.2}", pa / PSI_PA),
-                limit.to_string(),
+                limit,
             ]);
         }
-        t.row([
-            if r.robust {
-                "recommended gauge setting"
-            } else {
-                "middle of the window (not robust)"
-            }
-            .to_string(),
-            format!("{:.1}", r.gauge_kpa),
-            format!("{:.2}", r.gauge_psi),
-            if r.robust {
-                format!("±{:.0} psi stays inside", self.gauge_error_pa / PSI_PA)
-            } else {
-                "window narrower than 2 psi".into()
-            },
-        ]);
         let mut s = t.to_markdown();
         s.push('\n');
         s.push_str(&self.statement);

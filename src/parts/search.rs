@@ -780,35 +780,36 @@ impl Search<'_> {
         );
         let mut combos = Vec::new();
         for (_, tm) in &tube_groups {
-            let ti = tm[0];
             for (_, cm) in &cyl_groups {
-                let ci = cm[0];
-                let cyl = &catalogue.cylinders[ci];
                 for (_, gm) in &pinion_groups {
                     stats.distinct += 1;
-                    let Some((gi, ri, drive_price)) = self.drive(gm, cyl.stroke_m) else {
-                        *stats.rejected.entry(Reject::NoRack.name()).or_default() += 1;
-                        continue;
-                    };
-                    let tube = &catalogue.tubes[ti];
-                    let pinion = &catalogue.pinions[gi];
-                    let assembly = Assembly::new(p, tube, cyl, pinion, self.placement);
-                    if let Err(r) = assembly.check_geometry(p) {
-                        *stats.rejected.entry(r.name()).or_default() += 1;
-                        continue;
+                    match self.combo(tm[0], cm[0], gm) {
+                        Ok(c) => combos.push(c),
+                        Err(r) => *stats.rejected.entry(r.name()).or_default() += 1,
                     }
-                    combos.push(Combo {
-                        tube: ti,
-                        cylinder: ci,
-                        pinion: gi,
-                        rack: ri,
-                        assembly,
-                        price: drive_price + price_or_inf(cyl.price_usd),
-                    });
                 }
             }
         }
         combos
+    }
+
+    /// Tube `ti` and cylinder `ci` with the cheapest drive of the pinion group `gm`, or why
+    /// they are dropped.
+    fn combo(&self, ti: usize, ci: usize, gm: &[usize]) -> Result<Combo, Reject> {
+        let (p, catalogue) = (self.p, self.catalogue);
+        let cyl = &catalogue.cylinders[ci];
+        let (gi, ri, drive_price) = self.drive(gm, cyl.stroke_m).ok_or(Reject::NoRack)?;
+        let (tube, pinion) = (&catalogue.tubes[ti], &catalogue.pinions[gi]);
+        let assembly = Assembly::new(p, tube, cyl, pinion, self.placement);
+        assembly.check_geometry(p)?;
+        Ok(Combo {
+            tube: ti,
+            cylinder: ci,
+            pinion: gi,
+            rack: ri,
+            assembly,
+            price: drive_price + price_or_inf(cyl.price_usd),
+        })
     }
 
     /// The cheapest (pinion, rack, price) of a pinion group whose rack covers `stroke`.
@@ -842,13 +843,11 @@ impl Search<'_> {
             self.lockstep(stage, combos, |ctx, c| ctx.scan(&c.assembly))?;
         stats.kernel_runs += scans.iter().map(|s| s.runs).sum::<u64>();
         for s in &scans {
-            match (&s.best, s.fail) {
-                (Some(_), _) => stats.feasible += 1,
-                (None, f) => {
-                    *stats
-                        .infeasible
-                        .entry(f.unwrap_or(Fail::Other).name())
-                        .or_default() += 1
+            match s.best {
+                Some(_) => stats.feasible += 1,
+                None => {
+                    let why = s.fail.unwrap_or(Fail::Other).name();
+                    *stats.infeasible.entry(why).or_default() += 1
                 }
             }
         }
@@ -870,18 +869,13 @@ impl Search<'_> {
             .collect();
         let t_of = |i: usize| scans[i].best.map_or(f64::INFINITY, |b| b.t_finish_s);
         order.sort_by(|&a, &b| t_of(a).total_cmp(&t_of(b)).then(a.cmp(&b)));
-        let polish_set: Vec<usize> = match order.first() {
-            Some(&first) => {
-                let cut = t_of(first) + opts.polish_window_s;
-                order
-                    .iter()
-                    .enumerate()
-                    .filter(|(rank, &i)| *rank < opts.min_polished || t_of(i) <= cut)
-                    .map(|(_, &i)| i)
-                    .collect()
-            }
-            None => Vec::new(),
-        };
+        let cut = order.first().map_or(0.0, |&first| t_of(first)) + opts.polish_window_s;
+        let polish_set: Vec<usize> = order
+            .iter()
+            .enumerate()
+            .filter(|(rank, &i)| *rank < opts.min_polished || t_of(i) <= cut)
+            .map(|(_, &i)| i)
+            .collect();
         stats.polished = polish_set.len();
         let stage = (opts.sim, opts.pressure_tol_pa);
         let polished: Vec<(usize, Option<Point>, u64)> =
