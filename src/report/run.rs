@@ -154,7 +154,7 @@ impl RunReport<'_> {
                     t.placement,
                     t.tank_length_m * 1e3,
                     t.p0_gauge_pa / 1e3,
-                    t.p0_gauge_pa / 6894.757,
+                    t.p0_gauge_pa / crate::model::PSI_PA,
                     t.t_finish_s(),
                     t.evaluation.outcome.x_stop_m,
                 );
