@@ -537,7 +537,7 @@ struct Record {
     fields: Vec<Field>,
 }
 
-fn toml_error(path: &Path, line: usize, column: usize, message: String) -> Error {
+fn toml_error(path: &Path, (line, column): (usize, usize), message: String) -> Error {
     Error::Toml {
         path: PathBuf::from(path),
         line,
@@ -578,7 +578,7 @@ fn toml_records(path: &Path, text: &str) -> Result<Vec<Record>> {
     let doc = DeTable::parse(text).map_err(|e| Error::toml(path, text, &e))?;
     let mut out = Vec::new();
     for (key, value) in doc.get_ref() {
-        let (kl, kc) = line_col(text, key.span().start);
+        let at = line_col(text, key.span().start);
         let name: &str = key.get_ref();
         let Some(kind) = Kind::parse(name) else {
             let hint = match name.strip_suffix('s').and_then(Kind::parse) {
@@ -587,8 +587,7 @@ fn toml_records(path: &Path, text: &str) -> Result<Vec<Record>> {
             };
             return Err(toml_error(
                 path,
-                kl,
-                kc,
+                at,
                 format!(
                     "unknown table `{name}`{hint}; a catalogue holds arrays of tables named {}",
                     Kind::NAMES
@@ -598,8 +597,7 @@ fn toml_records(path: &Path, text: &str) -> Result<Vec<Record>> {
         let DeValue::Array(items) = value.get_ref() else {
             return Err(toml_error(
                 path,
-                kl,
-                kc,
+                at,
                 format!("`{name}` must be an array of tables: write each part as [[{name}]]"),
             ));
         };
@@ -608,8 +606,7 @@ fn toml_records(path: &Path, text: &str) -> Result<Vec<Record>> {
             let DeValue::Table(table) = item.get_ref() else {
                 return Err(toml_error(
                     path,
-                    line,
-                    col,
+                    (line, col),
                     format!("each `{name}` entry must be a table: write it as [[{name}]]"),
                 ));
             };
@@ -662,7 +659,7 @@ fn csv_rows(path: &Path, text: &str) -> Result<Vec<Vec<Cell>>> {
         let read = reader.read_record(&mut record).map_err(|e| {
             let offset = e.position().map_or(text.len(), |p| p.byte() as usize);
             let (line, col) = char_line_col(text, offset);
-            toml_error(path, line, col, format!("not readable as CSV: {e}"))
+            toml_error(path, (line, col), format!("not readable as CSV: {e}"))
         })?;
         if !read {
             break;
@@ -693,7 +690,7 @@ fn csv_rows(path: &Path, text: &str) -> Result<Vec<Vec<Cell>>> {
                     } else {
                         "text after the closing quote; put the whole cell inside the quotes"
                     };
-                    return Err(toml_error(path, line, col, reason.into()));
+                    return Err(toml_error(path, (line, col), reason.into()));
                 }
                 at += quoted.len();
             } else {
@@ -739,16 +736,14 @@ fn csv_header(path: &Path, cells: &[Cell]) -> Result<Vec<String>> {
         if name.is_empty() {
             return Err(toml_error(
                 path,
-                cell.line,
-                cell.col,
+                (cell.line, cell.col),
                 "empty column name in the header".into(),
             ));
         }
         if names[..j].contains(name) {
             return Err(toml_error(
                 path,
-                cell.line,
-                cell.col,
+                (cell.line, cell.col),
                 format!("column `{name}` appears twice in the header"),
             ));
         }
@@ -756,8 +751,7 @@ fn csv_header(path: &Path, cells: &[Cell]) -> Result<Vec<String>> {
     if !names.iter().any(|n| n == "kind") {
         return Err(toml_error(
             path,
-            cells[0].line,
-            1,
+            (cells[0].line, 1),
             format!(
                 "the header has no `kind` column; the first line must name the columns, one of \
                  them `kind` ({})",
@@ -774,8 +768,7 @@ fn csv_record(path: &Path, names: &[String], cells: &[Cell]) -> Result<Record> {
     if let Some(extra) = cells.get(names.len()) {
         return Err(toml_error(
             path,
-            extra.line,
-            extra.col,
+            (extra.line, extra.col),
             format!(
                 "{} cells but the header names {} columns; quote cells that contain commas",
                 cells.len(),
@@ -794,8 +787,7 @@ fn csv_record(path: &Path, names: &[String], cells: &[Cell]) -> Result<Record> {
             kind = Some(Kind::parse(value).ok_or_else(|| {
                 toml_error(
                     path,
-                    cell.line,
-                    cell.col,
+                    (cell.line, cell.col),
                     format!(
                         "kind = {value}: not a part kind; use one of {}",
                         Kind::NAMES
@@ -814,8 +806,7 @@ fn csv_record(path: &Path, names: &[String], cells: &[Cell]) -> Result<Record> {
     let kind = kind.ok_or_else(|| {
         toml_error(
             path,
-            line,
-            1,
+            (line, 1),
             format!("the `kind` cell is empty; use one of {}", Kind::NAMES),
         )
     })?;
@@ -841,7 +832,7 @@ impl Entry<'_> {
     }
 
     fn at(&self, f: &Field, message: String) -> Error {
-        toml_error(self.path, f.line, f.col, message)
+        toml_error(self.path, (f.line, f.col), message)
     }
 
     fn bad(&self, f: &Field, reason: &str) -> Error {
@@ -854,8 +845,7 @@ impl Entry<'_> {
     fn missing(&self, what: &str, hint: &str) -> Error {
         toml_error(
             self.path,
-            self.rec.line,
-            self.rec.col,
+            (self.rec.line, self.rec.col),
             format!("{} entry is missing {what}{hint}", self.kind()),
         )
     }
@@ -1203,6 +1193,12 @@ mod tests {
             .to_string()
     }
 
+    fn csv_err(text: &str) -> String {
+        Catalogue::from_csv(Path::new("c.csv"), text)
+            .unwrap_err()
+            .to_string()
+    }
+
     const TUBE: &str = "[[tube]]\nmaterial = \"pvc\"\nouter_diameter_in = 4.5\nwall_in = 0.237\n\
                         max_length_m = 6.1\nsource = \"ASTM D1785\"\n";
 
@@ -1299,17 +1295,12 @@ mod tests {
         let want = [("pinion", 1), ("a \"b\"", 8), ("0.5", 18), ("12", 22)];
         assert_eq!(at[..4], want);
         assert_eq!(at[4..], [("ISO 54", 25), ("x", 32)]);
-        let err = |text: &str| {
-            Catalogue::from_csv(Path::new("c.csv"), text)
-                .unwrap_err()
-                .to_string()
-        };
-        let msg = err(&format!("{good}pinion,,0.5,12,ISO 54,\"y\n"));
+        let msg = csv_err(&format!("{good}pinion,,0.5,12,ISO 54,\"y\n"));
         assert_eq!(
             msg,
             "c.csv:3:23: unterminated quote; close the cell with \""
         );
-        let msg = err(&format!("{good}pinion,,0.5,12,ISO 54,\"y\"z\n"));
+        let msg = csv_err(&format!("{good}pinion,,0.5,12,ISO 54,\"y\"z\n"));
         assert_eq!(
             msg,
             "c.csv:3:23: text after the closing quote; put the whole cell inside the quotes"
@@ -1324,9 +1315,7 @@ mod tests {
                    pinion,\"module 0.5,\nsteel\",0.5,12,ISO 54,\"two\r\nlines\"\r\n\
                    \x20 # an indented comment\n\
                    pinion,,0.5,x,ISO 54,\n";
-        let msg = Catalogue::from_csv(Path::new("c.csv"), csv)
-            .unwrap_err()
-            .to_string();
+        let msg = csv_err(csv);
         // The row after the two two-line cells and the comment is on line 8.
         assert!(
             msg.starts_with("c.csv:8:13: pinion.teeth = x: not a number"),
@@ -1341,10 +1330,7 @@ mod tests {
             (4, 8)
         );
         // A cell after the newline is placed on its own line.
-        let msg = Catalogue::from_csv(Path::new("c.csv"), &csv.replace(",12,", ",y,")).unwrap_err();
-        assert!(
-            msg.to_string().starts_with("c.csv:5:12: pinion.teeth = y"),
-            "{msg}"
-        );
+        let msg = csv_err(&csv.replace(",12,", ",y,"));
+        assert!(msg.starts_with("c.csv:5:12: pinion.teeth = y"), "{msg}");
     }
 }
