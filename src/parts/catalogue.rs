@@ -507,14 +507,8 @@ impl fmt::Display for Val {
             Val::Num(v) => write!(f, "{v}"),
             Val::Bool(b) => write!(f, "{b}"),
             Val::List(items) => {
-                f.write_str("[")?;
-                for (i, v) in items.iter().enumerate() {
-                    if i > 0 {
-                        f.write_str(", ")?;
-                    }
-                    write!(f, "{v}")?;
-                }
-                f.write_str("]")
+                let items: Vec<String> = items.iter().map(Val::to_string).collect();
+                write!(f, "[{}]", items.join(", "))
             }
             Val::Other(what) => write!(f, "<{what}>"),
         }
