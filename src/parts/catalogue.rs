@@ -347,6 +347,7 @@ impl Catalogue {
         };
         for rec in records {
             let e = Entry { path, rec };
+            e.check_keys()?;
             match rec.kind {
                 Kind::Tube => cat.tubes.push(e.tube()?),
                 Kind::Cylinder => cat.cylinders.extend(e.cylinders()?),
@@ -357,9 +358,15 @@ impl Catalogue {
         Ok(cat)
     }
 
+    /// How many tubes, cylinders, pinions and racks it holds ([`KINDS`]).
+    pub(crate) fn sizes(&self) -> [usize; 4] {
+        let (t, c) = (self.tubes.len(), self.cylinders.len());
+        [t, c, self.pinions.len(), self.racks.len()]
+    }
+
     /// Total number of parts.
     pub fn len(&self) -> usize {
-        self.tubes.len() + self.cylinders.len() + self.pinions.len() + self.racks.len()
+        self.sizes().iter().sum()
     }
 
     /// Whether the catalogue holds no part at all.
@@ -369,13 +376,7 @@ impl Catalogue {
 
     /// "120 tubes, 155 cylinders, 92 pinions, 20 racks".
     pub fn counts(&self) -> String {
-        format!(
-            "{} tubes, {} cylinders, {} pinions, {} racks",
-            self.tubes.len(),
-            self.cylinders.len(),
-            self.pinions.len(),
-            self.racks.len()
-        )
+        counts(self.sizes())
     }
 
     /// Each distinct source with the number of parts citing it, in first-seen order.
@@ -398,6 +399,19 @@ impl Catalogue {
     }
 }
 
+/// The kinds of part as counts name them, in the order of [`Catalogue::sizes`].
+pub(crate) const KINDS: [&str; 4] = ["tubes", "cylinders", "pinions", "racks"];
+
+/// "120 tubes, 155 cylinders, 92 pinions, 20 racks" of [`Catalogue::sizes`].
+pub(crate) fn counts(sizes: [usize; 4]) -> String {
+    let each: Vec<String> = KINDS
+        .iter()
+        .zip(sizes)
+        .map(|(k, n)| format!("{n} {k}"))
+        .collect();
+    each.join(", ")
+}
+
 /// A length in millimetres with up to 3 decimals, trailing zeros dropped.
 pub(crate) fn mm(v_m: f64) -> String {
     let s = format!("{:.3}", v_m * 1e3);
@@ -418,87 +432,56 @@ enum Kind {
 
 impl Kind {
     const NAMES: &'static str = "tube, cylinder, pinion, rack";
+    const ALL: [(Kind, &'static str); 4] = [
+        (Kind::Tube, "tube"),
+        (Kind::Cylinder, "cylinder"),
+        (Kind::Pinion, "pinion"),
+        (Kind::Rack, "rack"),
+    ];
 
     fn parse(s: &str) -> Option<Kind> {
-        match s {
-            "tube" => Some(Kind::Tube),
-            "cylinder" => Some(Kind::Cylinder),
-            "pinion" => Some(Kind::Pinion),
-            "rack" => Some(Kind::Rack),
-            _ => None,
-        }
+        Kind::ALL.iter().find(|(_, n)| *n == s).map(|(k, _)| *k)
     }
 
     fn name(self) -> &'static str {
-        match self {
-            Kind::Tube => "tube",
-            Kind::Cylinder => "cylinder",
-            Kind::Pinion => "pinion",
-            Kind::Rack => "rack",
-        }
+        Kind::ALL[self as usize].1 // `ALL` is in declaration order
     }
 
-    fn allowed(self) -> &'static [&'static str] {
-        match self {
-            Kind::Tube => &[
-                "designation",
-                "material",
-                "outer_diameter_mm",
-                "outer_diameter_in",
-                "wall_mm",
-                "wall_in",
-                "max_length_m",
-                "max_length_ft",
-                "vendor",
-                "part_number",
+    /// The fields an entry of this kind takes, in the order messages list them: the
+    /// designation, the kind's own fields, then the listing's with the kind's price.
+    fn allowed(self) -> Vec<&'static str> {
+        let (own, price) = match self {
+            Kind::Tube => (
+                "material outer_diameter_mm outer_diameter_in wall_mm wall_in max_length_m \
+                 max_length_ft",
                 "price_usd_per_m",
-                "price_is_estimate",
-                "source",
-                "note",
-            ],
-            Kind::Cylinder => &[
-                "designation",
-                "bore_mm",
-                "stroke_mm",
-                "strokes_mm",
-                "dead_length_mm",
-                "body_width_mm",
-                "mass_kg",
-                "vendor",
-                "part_number",
+            ),
+            Kind::Cylinder => (
+                "bore_mm stroke_mm strokes_mm dead_length_mm body_width_mm mass_kg",
                 "price_usd",
-                "price_is_estimate",
-                "source",
-                "note",
-            ],
-            Kind::Pinion => &[
-                "designation",
-                "module_mm",
-                "diametral_pitch",
-                "teeth",
-                "pressure_angle_deg",
-                "vendor",
-                "part_number",
+            ),
+            Kind::Pinion => (
+                "module_mm diametral_pitch teeth pressure_angle_deg",
                 "price_usd",
-                "price_is_estimate",
-                "source",
-                "note",
-            ],
-            Kind::Rack => &[
-                "designation",
-                "module_mm",
-                "diametral_pitch",
-                "pressure_angle_deg",
-                "length_mm",
-                "length_in",
-                "vendor",
-                "part_number",
+            ),
+            Kind::Rack => (
+                "module_mm diametral_pitch pressure_angle_deg length_mm length_in",
                 "price_usd",
-                "price_is_estimate",
-                "source",
-                "note",
-            ],
-        }
+            ),
+        };
+        let listing = [
+            "vendor",
+            "part_number",
+            price,
+            "price_is_estimate",
+            "source",
+            "note",
+        ];
+        let own = own.split_whitespace();
+        std::iter::once("designation")
+            .chain(own)
+            .chain(listing)
+            .collect()
     }
 }
 
@@ -524,14 +507,8 @@ impl fmt::Display for Val {
             Val::Num(v) => write!(f, "{v}"),
             Val::Bool(b) => write!(f, "{b}"),
             Val::List(items) => {
-                f.write_str("[")?;
-                for (i, v) in items.iter().enumerate() {
-                    if i > 0 {
-                        f.write_str(", ")?;
-                    }
-                    write!(f, "{v}")?;
-                }
-                f.write_str("]")
+                let items: Vec<String> = items.iter().map(Val::to_string).collect();
+                write!(f, "[{}]", items.join(", "))
             }
             Val::Other(what) => write!(f, "<{what}>"),
         }
@@ -554,7 +531,7 @@ struct Record {
     fields: Vec<Field>,
 }
 
-fn toml_error(path: &Path, line: usize, column: usize, message: String) -> Error {
+fn toml_error(path: &Path, (line, column): (usize, usize), message: String) -> Error {
     Error::Toml {
         path: PathBuf::from(path),
         line,
@@ -595,7 +572,7 @@ fn toml_records(path: &Path, text: &str) -> Result<Vec<Record>> {
     let doc = DeTable::parse(text).map_err(|e| Error::toml(path, text, &e))?;
     let mut out = Vec::new();
     for (key, value) in doc.get_ref() {
-        let (kl, kc) = line_col(text, key.span().start);
+        let at = line_col(text, key.span().start);
         let name: &str = key.get_ref();
         let Some(kind) = Kind::parse(name) else {
             let hint = match name.strip_suffix('s').and_then(Kind::parse) {
@@ -604,8 +581,7 @@ fn toml_records(path: &Path, text: &str) -> Result<Vec<Record>> {
             };
             return Err(toml_error(
                 path,
-                kl,
-                kc,
+                at,
                 format!(
                     "unknown table `{name}`{hint}; a catalogue holds arrays of tables named {}",
                     Kind::NAMES
@@ -615,8 +591,7 @@ fn toml_records(path: &Path, text: &str) -> Result<Vec<Record>> {
         let DeValue::Array(items) = value.get_ref() else {
             return Err(toml_error(
                 path,
-                kl,
-                kc,
+                at,
                 format!("`{name}` must be an array of tables: write each part as [[{name}]]"),
             ));
         };
@@ -625,8 +600,7 @@ fn toml_records(path: &Path, text: &str) -> Result<Vec<Record>> {
             let DeValue::Table(table) = item.get_ref() else {
                 return Err(toml_error(
                     path,
-                    line,
-                    col,
+                    (line, col),
                     format!("each `{name}` entry must be a table: write it as [[{name}]]"),
                 ));
             };
@@ -679,7 +653,7 @@ fn csv_rows(path: &Path, text: &str) -> Result<Vec<Vec<Cell>>> {
         let read = reader.read_record(&mut record).map_err(|e| {
             let offset = e.position().map_or(text.len(), |p| p.byte() as usize);
             let (line, col) = char_line_col(text, offset);
-            toml_error(path, line, col, format!("not readable as CSV: {e}"))
+            toml_error(path, (line, col), format!("not readable as CSV: {e}"))
         })?;
         if !read {
             break;
@@ -710,7 +684,7 @@ fn csv_rows(path: &Path, text: &str) -> Result<Vec<Vec<Cell>>> {
                     } else {
                         "text after the closing quote; put the whole cell inside the quotes"
                     };
-                    return Err(toml_error(path, line, col, reason.into()));
+                    return Err(toml_error(path, (line, col), reason.into()));
                 }
                 at += quoted.len();
             } else {
@@ -756,16 +730,14 @@ fn csv_header(path: &Path, cells: &[Cell]) -> Result<Vec<String>> {
         if name.is_empty() {
             return Err(toml_error(
                 path,
-                cell.line,
-                cell.col,
+                (cell.line, cell.col),
                 "empty column name in the header".into(),
             ));
         }
         if names[..j].contains(name) {
             return Err(toml_error(
                 path,
-                cell.line,
-                cell.col,
+                (cell.line, cell.col),
                 format!("column `{name}` appears twice in the header"),
             ));
         }
@@ -773,8 +745,7 @@ fn csv_header(path: &Path, cells: &[Cell]) -> Result<Vec<String>> {
     if !names.iter().any(|n| n == "kind") {
         return Err(toml_error(
             path,
-            cells[0].line,
-            1,
+            (cells[0].line, 1),
             format!(
                 "the header has no `kind` column; the first line must name the columns, one of \
                  them `kind` ({})",
@@ -791,8 +762,7 @@ fn csv_record(path: &Path, names: &[String], cells: &[Cell]) -> Result<Record> {
     if let Some(extra) = cells.get(names.len()) {
         return Err(toml_error(
             path,
-            extra.line,
-            extra.col,
+            (extra.line, extra.col),
             format!(
                 "{} cells but the header names {} columns; quote cells that contain commas",
                 cells.len(),
@@ -811,8 +781,7 @@ fn csv_record(path: &Path, names: &[String], cells: &[Cell]) -> Result<Record> {
             kind = Some(Kind::parse(value).ok_or_else(|| {
                 toml_error(
                     path,
-                    cell.line,
-                    cell.col,
+                    (cell.line, cell.col),
                     format!(
                         "kind = {value}: not a part kind; use one of {}",
                         Kind::NAMES
@@ -831,8 +800,7 @@ fn csv_record(path: &Path, names: &[String], cells: &[Cell]) -> Result<Record> {
     let kind = kind.ok_or_else(|| {
         toml_error(
             path,
-            line,
-            1,
+            (line, 1),
             format!("the `kind` cell is empty; use one of {}", Kind::NAMES),
         )
     })?;
@@ -858,7 +826,7 @@ impl Entry<'_> {
     }
 
     fn at(&self, f: &Field, message: String) -> Error {
-        toml_error(self.path, f.line, f.col, message)
+        toml_error(self.path, (f.line, f.col), message)
     }
 
     fn bad(&self, f: &Field, reason: &str) -> Error {
@@ -871,14 +839,18 @@ impl Entry<'_> {
     fn missing(&self, what: &str, hint: &str) -> Error {
         toml_error(
             self.path,
-            self.rec.line,
-            self.rec.col,
+            (self.rec.line, self.rec.col),
             format!("{} entry is missing {what}{hint}", self.kind()),
         )
     }
 
     fn field(&self, key: &str) -> Option<&Field> {
         self.rec.fields.iter().find(|f| f.key == key)
+    }
+
+    /// [`Entry::at`] the field `key`, which the entry gives.
+    fn at_key(&self, key: &str, message: String) -> Error {
+        self.at(self.field(key).expect("given"), message)
     }
 
     fn check_keys(&self) -> Result<()> {
@@ -899,29 +871,28 @@ impl Entry<'_> {
         Ok(())
     }
 
+    /// The field `key` read by `read`; `None` when the entry does not give it.
+    fn read<T>(&self, key: &str, read: impl FnOnce(&Field) -> Result<T>) -> Result<Option<T>> {
+        self.field(key).map(read).transpose()
+    }
+
     fn text(&self, key: &str) -> Result<Option<String>> {
-        let Some(f) = self.field(key) else {
-            return Ok(None);
-        };
-        match &f.val {
-            Val::Text(s) | Val::Str(s) => Ok(Some(s.trim().to_string())),
+        self.read(key, |f| match &f.val {
+            Val::Text(s) | Val::Str(s) => Ok(s.trim().to_string()),
             _ => Err(self.bad(f, "must be a string; put it in quotes")),
-        }
+        })
     }
 
     fn flag(&self, key: &str) -> Result<Option<bool>> {
-        let Some(f) = self.field(key) else {
-            return Ok(None);
-        };
-        match &f.val {
-            Val::Bool(b) => Ok(Some(*b)),
+        self.read(key, |f| match &f.val {
+            Val::Bool(b) => Ok(*b),
             Val::Text(s) => match s.to_ascii_lowercase().as_str() {
-                "true" | "yes" => Ok(Some(true)),
-                "false" | "no" => Ok(Some(false)),
+                "true" | "yes" => Ok(true),
+                "false" | "no" => Ok(false),
                 _ => Err(self.bad(f, "must be true or false")),
             },
             _ => Err(self.bad(f, "must be true or false")),
-        }
+        })
     }
 
     fn number_of(&self, f: &Field, v: &Val) -> Result<f64> {
@@ -944,66 +915,49 @@ impl Entry<'_> {
     }
 
     fn number(&self, key: &str) -> Result<Option<f64>> {
-        match self.field(key) {
-            Some(f) => self.number_of(f, &f.val).map(Some),
-            None => Ok(None),
-        }
+        self.read(key, |f| self.number_of(f, &f.val))
     }
 
     /// A list of numbers: a TOML array, a CSV cell with `;` between values, or one number.
     fn numbers(&self, key: &str) -> Result<Option<Vec<f64>>> {
-        let Some(f) = self.field(key) else {
-            return Ok(None);
-        };
-        let items: Vec<Val> = match &f.val {
-            Val::List(items) => items.clone(),
-            Val::Text(s) => s
-                .split(';')
-                .map(|p| Val::Text(p.trim().to_string()))
-                .collect(),
-            other => vec![other.clone()],
-        };
-        if items.is_empty() {
-            return Err(self.bad(f, "the list is empty; give at least one value"));
-        }
-        items
-            .iter()
-            .map(|v| self.number_of(f, v))
-            .collect::<Result<Vec<_>>>()
-            .map(Some)
+        self.read(key, |f| {
+            let items: Vec<Val> = match &f.val {
+                Val::List(items) => items.clone(),
+                Val::Text(s) => s
+                    .split(';')
+                    .map(|p| Val::Text(p.trim().to_string()))
+                    .collect(),
+                other => vec![other.clone()],
+            };
+            if items.is_empty() {
+                return Err(self.bad(f, "the list is empty; give at least one value"));
+            }
+            items.iter().map(|v| self.number_of(f, v)).collect()
+        })
     }
 
-    /// One of several spellings of a quantity (`wall_mm` or `wall_in`), converted to SI.
-    fn one_of(&self, keys: &[(&str, f64)], what: &str, hint: &str) -> Result<Option<f64>> {
+    /// One of several spellings of a required quantity (`wall_mm` or `wall_in`), in SI.
+    fn required(&self, keys: &[(&str, f64)], what: &str) -> Result<f64> {
         let given: Vec<&(&str, f64)> = keys
             .iter()
             .filter(|(k, _)| self.field(k).is_some())
             .collect();
         match given.as_slice() {
-            [] => Ok(None),
-            [(key, factor)] => Ok(self.number(key)?.map(|v| v * factor)),
+            [] => {
+                let all: Vec<&str> = keys.iter().map(|(k, _)| *k).collect();
+                Err(self.missing(&format!("{what} (`{}`)", all.join("` or `")), ""))
+            }
+            [(key, factor)] => Ok(self.number(key)?.expect("given") * factor),
             [_, (second, _), ..] => {
-                let f = self.field(second).expect("given");
-                Err(self.at(
-                    f,
-                    format!(
-                        "{} gives {what} twice ({}); keep one{hint}",
-                        self.kind(),
-                        given
-                            .iter()
-                            .map(|(k, _)| *k)
-                            .collect::<Vec<_>>()
-                            .join(" and ")
-                    ),
-                ))
+                let both: Vec<&str> = given.iter().map(|(k, _)| *k).collect();
+                let kind = self.kind();
+                let message = format!(
+                    "{kind} gives {what} twice ({}); keep one",
+                    both.join(" and ")
+                );
+                Err(self.at_key(second, message))
             }
         }
-    }
-
-    fn required(&self, keys: &[(&str, f64)], what: &str) -> Result<f64> {
-        let names: Vec<&str> = keys.iter().map(|(k, _)| *k).collect();
-        self.one_of(keys, what, "")?
-            .ok_or_else(|| self.missing(&format!("{what} (`{}`)", names.join("` or `")), ""))
     }
 
     fn listing(&self) -> Result<Listing> {
@@ -1030,9 +984,8 @@ impl Entry<'_> {
     /// Refuses a part number on an entry that expands into several parts.
     fn single_part_number(&self, c: &Listing, list_key: &str, n: usize) -> Result<()> {
         if n > 1 && !c.part_number.is_empty() {
-            let f = self.field("part_number").expect("given");
-            return Err(self.at(
-                f,
+            return Err(self.at_key(
+                "part_number",
                 format!(
                     "{}.part_number: a part number names one part, but `{list_key}` lists {n}; \
                      give it on an entry with a single value",
@@ -1047,16 +1000,13 @@ impl Entry<'_> {
         match (self.number("module_mm")?, self.number("diametral_pitch")?) {
             (Some(m), None) => Ok(ToothSize::ModuleMm(m)),
             (None, Some(dp)) => Ok(ToothSize::DiametralPitch(dp)),
-            (Some(_), Some(_)) => {
-                let f = self.field("diametral_pitch").expect("given");
-                Err(self.at(
-                    f,
-                    format!(
-                        "{} gives both module_mm and diametral_pitch; a gear has one tooth size",
-                        self.kind()
-                    ),
-                ))
-            }
+            (Some(_), Some(_)) => Err(self.at_key(
+                "diametral_pitch",
+                format!(
+                    "{} gives both module_mm and diametral_pitch; a gear has one tooth size",
+                    self.kind()
+                ),
+            )),
             (None, None) => {
                 Err(self.missing("its tooth size (`module_mm` or `diametral_pitch`)", ""))
             }
@@ -1073,13 +1023,11 @@ impl Entry<'_> {
     }
 
     fn tube(&self) -> Result<Tube> {
-        self.check_keys()?;
-        let material_field = self.field("material");
-        let material = match (self.text("material")?, material_field) {
-            (Some(name), Some(f)) => name
+        let material = match self.text("material")? {
+            Some(name) => name
                 .parse::<Material>()
-                .map_err(|e| self.at(f, format!("{}.material: {e}", self.kind())))?,
-            _ => return Err(self.missing("`material`", &format!(" (one of: {})", materials()))),
+                .map_err(|e| self.at_key("material", format!("{}.material: {e}", self.kind())))?,
+            None => return Err(self.missing("`material`", &format!(" (one of: {})", materials()))),
         };
         let od = self.required(
             &[("outer_diameter_mm", 1e-3), ("outer_diameter_in", INCH_M)],
@@ -1102,24 +1050,18 @@ impl Entry<'_> {
                 ),
             ));
         }
-        let max_length = self.required(
-            &[("max_length_m", 1.0), ("max_length_ft", FOOT_M)],
-            "the longest length sold",
-        )?;
-        let price = self.number("price_usd_per_m")?;
-        let c = self.listing()?;
+        let lengths = [("max_length_m", 1.0), ("max_length_ft", FOOT_M)];
         Ok(Tube {
             material,
             outer_diameter_m: od,
             wall_m: wall,
-            max_length_m: max_length,
-            price_usd_per_m: price,
-            listing: c,
+            max_length_m: self.required(&lengths, "the longest length sold")?,
+            price_usd_per_m: self.number("price_usd_per_m")?,
+            listing: self.listing()?,
         })
     }
 
     fn cylinders(&self) -> Result<Vec<Cylinder>> {
-        self.check_keys()?;
         let bore = self
             .number("bore_mm")?
             .ok_or_else(|| self.missing("`bore_mm`", ""))?
@@ -1128,9 +1070,8 @@ impl Entry<'_> {
             (Some(s), None) => vec![s],
             (None, Some(list)) => list,
             (Some(_), Some(_)) => {
-                let f = self.field("strokes_mm").expect("given");
-                return Err(self.at(
-                    f,
+                return Err(self.at_key(
+                    "strokes_mm",
                     "cylinder gives both stroke_mm and strokes_mm; keep one".into(),
                 ));
             }
@@ -1145,9 +1086,8 @@ impl Entry<'_> {
         let c = self.listing()?;
         self.single_part_number(&c, "strokes_mm", strokes.len())?;
         if strokes.len() > 1 && mass.is_some() {
-            let f = self.field("mass_kg").expect("given");
-            return Err(self.at(
-                f,
+            return Err(self.at_key(
+                "mass_kg",
                 "cylinder.mass_kg: one mass cannot fit several strokes; give each stroke its own \
                  entry with its mass"
                     .into(),
@@ -1168,7 +1108,6 @@ impl Entry<'_> {
     }
 
     fn pinions(&self) -> Result<Vec<Pinion>> {
-        self.check_keys()?;
         let size = self.tooth_size()?;
         let teeth_f = self.field("teeth");
         let teeth = self
@@ -1202,18 +1141,13 @@ impl Entry<'_> {
     }
 
     fn rack(&self) -> Result<Rack> {
-        self.check_keys()?;
-        let size = self.tooth_size()?;
-        let pa = self.pressure_angle()?;
-        let length = self.required(&[("length_mm", 1e-3), ("length_in", INCH_M)], "its length")?;
-        let price = self.number("price_usd")?;
-        let c = self.listing()?;
+        let lengths = [("length_mm", 1e-3), ("length_in", INCH_M)];
         Ok(Rack {
-            tooth_size: size,
-            pressure_angle_deg: pa,
-            length_m: length,
-            price_usd: price,
-            listing: c,
+            tooth_size: self.tooth_size()?,
+            pressure_angle_deg: self.pressure_angle()?,
+            length_m: self.required(&lengths, "its length")?,
+            price_usd: self.number("price_usd")?,
+            listing: self.listing()?,
         })
     }
 }
@@ -1249,6 +1183,12 @@ mod tests {
 
     fn toml_err(text: &str) -> String {
         Catalogue::from_toml(Path::new("c.toml"), text)
+            .unwrap_err()
+            .to_string()
+    }
+
+    fn csv_err(text: &str) -> String {
+        Catalogue::from_csv(Path::new("c.csv"), text)
             .unwrap_err()
             .to_string()
     }
@@ -1349,17 +1289,12 @@ mod tests {
         let want = [("pinion", 1), ("a \"b\"", 8), ("0.5", 18), ("12", 22)];
         assert_eq!(at[..4], want);
         assert_eq!(at[4..], [("ISO 54", 25), ("x", 32)]);
-        let err = |text: &str| {
-            Catalogue::from_csv(Path::new("c.csv"), text)
-                .unwrap_err()
-                .to_string()
-        };
-        let msg = err(&format!("{good}pinion,,0.5,12,ISO 54,\"y\n"));
+        let msg = csv_err(&format!("{good}pinion,,0.5,12,ISO 54,\"y\n"));
         assert_eq!(
             msg,
             "c.csv:3:23: unterminated quote; close the cell with \""
         );
-        let msg = err(&format!("{good}pinion,,0.5,12,ISO 54,\"y\"z\n"));
+        let msg = csv_err(&format!("{good}pinion,,0.5,12,ISO 54,\"y\"z\n"));
         assert_eq!(
             msg,
             "c.csv:3:23: text after the closing quote; put the whole cell inside the quotes"
@@ -1374,9 +1309,7 @@ mod tests {
                    pinion,\"module 0.5,\nsteel\",0.5,12,ISO 54,\"two\r\nlines\"\r\n\
                    \x20 # an indented comment\n\
                    pinion,,0.5,x,ISO 54,\n";
-        let msg = Catalogue::from_csv(Path::new("c.csv"), csv)
-            .unwrap_err()
-            .to_string();
+        let msg = csv_err(csv);
         // The row after the two two-line cells and the comment is on line 8.
         assert!(
             msg.starts_with("c.csv:8:13: pinion.teeth = x: not a number"),
@@ -1391,10 +1324,7 @@ mod tests {
             (4, 8)
         );
         // A cell after the newline is placed on its own line.
-        let msg = Catalogue::from_csv(Path::new("c.csv"), &csv.replace(",12,", ",y,")).unwrap_err();
-        assert!(
-            msg.to_string().starts_with("c.csv:5:12: pinion.teeth = y"),
-            "{msg}"
-        );
+        let msg = csv_err(&csv.replace(",12,", ",y,"));
+        assert!(msg.starts_with("c.csv:5:12: pinion.teeth = y"), "{msg}");
     }
 }
