@@ -5,7 +5,7 @@
 //! because what it aggregates (groups, top rows, footer counts) is the sweep's; `store/`
 //! stays free of sweep types.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::sync::Arc;
 use std::time::Duration;
@@ -66,9 +66,139 @@ fn top_rows(plan: &Plan, top: Vec<Best>) -> Option<RecordBatch> {
     (!evals.is_empty()).then(|| super::worker::rows_of(plan, &evals, &ids))
 }
 
-/// How long the writer waits for a batch before it looks whether the last file it finished
-/// has its final name, to release its claim.
+/// How long the writer waits for a batch before it looks whether the files it finished have
+/// their final names, to release their claims.
 const IDLE: Duration = Duration::from_millis(20);
+
+/// A chunk whose file is open: the file, and its counts and `keep = "top"` lists so far.
+struct Open<'e> {
+    file: ChunkWriter<'e>,
+    groups: Vec<Group>,
+    top: Vec<Best>,
+}
+
+/// The files being written. One at a time, or when the plan shares its points one for each
+/// material, each with its own encoders (a file's row group is encoded while it is open).
+struct Files<'e> {
+    encoders: &'e [Encoders],
+    open: BTreeMap<u64, Open<'e>>,
+    /// Finished files whose footer, sync and rename go on in the background, oldest first;
+    /// at most one a slot.
+    pending: VecDeque<(u64, PendingFile)>,
+}
+
+impl<'e> Files<'e> {
+    /// The open file of `chunk`, opened with its counts and lists when it is not yet.
+    fn of(
+        &mut self,
+        plan: &Plan,
+        chunk: u64,
+        props: &Arc<WriterProperties>,
+    ) -> Result<&mut Open<'e>> {
+        if !self.open.contains_key(&chunk) {
+            let c = plan.chunk(chunk);
+            let slot = if plan.shares_points() {
+                (chunk / plan.chunks_per_material()) as usize
+            } else {
+                0
+            };
+            let path = store::chunk_path(&plan.spec.output.dir, c.material, c.part);
+            let file = ChunkWriter::create(
+                &path,
+                props.clone(),
+                chunk_metadata(plan, &c),
+                plan.spec.output.writer_config().row_group_rows,
+                &self.encoders[slot],
+            )?;
+            let placements = &plan.spec.placements;
+            let groups = placements
+                .iter()
+                .map(|&p| Group::new(c.material, p))
+                .collect();
+            self.open.insert(
+                chunk,
+                Open {
+                    file,
+                    groups,
+                    top: new_top(plan),
+                },
+            );
+        }
+        Ok(self.open.get_mut(&chunk).expect("opened above"))
+    }
+
+    /// Finishes the file of `chunk`: it goes on in the background, and the oldest pending
+    /// file beyond one a slot is waited for, and its claim released.
+    fn finish(&mut self, chunk: u64, schedule: &Schedule) -> Result<()> {
+        let open = self.open.remove(&chunk).expect("written to");
+        let counts = KeyValue::new(
+            dataset::META_GROUPS.into(),
+            group::groups_to_footer(&open.groups),
+        );
+        self.pending
+            .push_back((chunk, open.file.finish(vec![counts])?));
+        while self.pending.len() > self.encoders.len() {
+            self.release_oldest(schedule)?;
+        }
+        Ok(())
+    }
+
+    /// Waits for the oldest pending file; once it has its final name, another run may take
+    /// its claim.
+    fn release_oldest(&mut self, schedule: &Schedule) -> Result<()> {
+        let (chunk, f) = self.pending.pop_front().expect("pending");
+        f.wait()?;
+        schedule.release(chunk);
+        Ok(())
+    }
+
+    /// Releases the claims of the pending files that have their final names.
+    fn release_finished(&mut self, schedule: &Schedule) -> Result<()> {
+        while self.pending.front().is_some_and(|(_, f)| f.is_finished()) {
+            self.release_oldest(schedule)?;
+        }
+        Ok(())
+    }
+}
+
+fn new_top(plan: &Plan) -> Vec<Best> {
+    (0..2 * plan.spec.placements.len())
+        .map(|i| Best::new(top_limit(plan, i)))
+        .collect()
+}
+
+/// Adds one evaluated batch to its chunk's file, and finishes the file at its last batch.
+fn write_batch(
+    plan: &Plan,
+    files: &mut Files<'_>,
+    done: Done,
+    props: &Arc<WriterProperties>,
+    schedule: &Schedule,
+) -> Result<()> {
+    let batch = &done.batch;
+    let open = files.of(plan, batch.chunk, props)?;
+    if let Some(rows) = &done.rows {
+        open.file.write(rows)?;
+    }
+    for (g, d) in open.groups.iter_mut().zip(&done.groups) {
+        g.merge(d);
+    }
+    if let Keep::Top(_) = plan.spec.output.keep {
+        for (t, d) in open.top.iter_mut().zip(done.top) {
+            d.into_iter().for_each(|r| t.offer(r));
+        }
+        if batch.last_in_chunk {
+            let lists = std::mem::replace(&mut open.top, new_top(plan));
+            if let Some(rows) = top_rows(plan, lists) {
+                open.file.write(&rows)?;
+            }
+        }
+    }
+    if batch.last_in_chunk {
+        files.finish(batch.chunk, schedule)?;
+    }
+    Ok(())
+}
 
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn writer(
@@ -81,24 +211,23 @@ pub(crate) fn writer(
     reporter: &mut Reporter<'_>,
     opts: &RunOptions,
 ) -> Result<()> {
-    let encoders =
-        Encoders::with_schema(encoders, store::schema_for(plan.sampler.has_design_id()))?;
-    let encoders = &encoders;
-    let dir = &plan.spec.output.dir;
-    let placements = &plan.spec.placements;
+    let slots = if plan.shares_points() {
+        plan.spec.materials.len()
+    } else {
+        1
+    };
+    let schema = store::schema_for(plan.sampler.has_design_id());
+    let encoders: Vec<Encoders> = (0..slots)
+        .map(|_| Encoders::with_schema(encoders, schema.clone()))
+        .collect::<Result<_>>()?;
+    let mut files = Files {
+        encoders: &encoders,
+        open: BTreeMap::new(),
+        pending: VecDeque::new(),
+    };
     let mut pending: BTreeMap<u64, Done> = BTreeMap::new();
     let mut next = 0u64;
-    let mut file: Option<ChunkWriter> = None;
-    // The chunk whose file is being finished, and its file.
-    let mut pending_file: Option<(u64, PendingFile)> = None;
     let mut rows_by_others = 0;
-    let mut chunk_groups: Vec<Group> = Vec::new();
-    let new_top = || -> Vec<Best> {
-        (0..2 * placements.len())
-            .map(|i| Best::new(top_limit(plan, i)))
-            .collect()
-    };
-    let mut chunk_top: Vec<Best> = new_top();
     let mut run = || -> Result<()> {
         loop {
             let done = match rx.recv_timeout(IDLE) {
@@ -106,13 +235,9 @@ pub(crate) fn writer(
                 Err(RecvTimeoutError::Disconnected) => break,
                 Err(RecvTimeoutError::Timeout) => {
                     // No batch for a while (the workers may be waiting for a chunk another run
-                    // holds, which may be waiting for this run's last one): release the claim
-                    // of a file that has its final name now, not only when the next is done.
-                    if pending_file.as_ref().is_some_and(|(_, f)| f.is_finished()) {
-                        let (chunk, f) = pending_file.take().expect("checked");
-                        f.wait()?;
-                        schedule.release(chunk);
-                    }
+                    // holds, which may be waiting for this run's last one): release the claims
+                    // of files that have their final names now, not only when the next is done.
+                    files.release_finished(schedule)?;
                     continue;
                 }
             };
@@ -121,59 +246,13 @@ pub(crate) fn writer(
                 if opts.stop_signal().is_some() {
                     return Ok(());
                 }
-                let batch = &done.batch;
-                if file.is_none() {
-                    let chunk = plan.chunk(batch.chunk);
-                    let path = store::chunk_path(dir, chunk.material, chunk.part);
-                    file = Some(ChunkWriter::create(
-                        &path,
-                        props.clone(),
-                        chunk_metadata(plan, &chunk),
-                        plan.spec.output.writer_config().row_group_rows,
-                        encoders,
-                    )?);
-                    chunk_groups = placements
-                        .iter()
-                        .map(|&p| Group::new(chunk.material, p))
-                        .collect();
-                }
-                let w = file.as_mut().expect("opened above");
-                if let Some(rows) = &done.rows {
-                    w.write(rows)?;
-                }
-                for (g, d) in chunk_groups.iter_mut().zip(&done.groups) {
-                    g.merge(d);
-                }
-                if let Keep::Top(_) = plan.spec.output.keep {
-                    for (t, d) in chunk_top.iter_mut().zip(done.top) {
-                        d.into_iter().for_each(|r| t.offer(r));
-                    }
-                    if batch.last_in_chunk {
-                        let lists = std::mem::replace(&mut chunk_top, new_top());
-                        if let Some(rows) = top_rows(plan, lists) {
-                            w.write(&rows)?;
-                        }
-                    }
-                }
-                if batch.last_in_chunk {
-                    // Footer, sync and rename go on in the background; at most one file at
-                    // a time is pending.
-                    let counts = KeyValue::new(
-                        dataset::META_GROUPS.into(),
-                        group::groups_to_footer(&chunk_groups),
-                    );
-                    let finished = file.take().expect("open").finish(vec![counts])?;
-                    if let Some((chunk, previous)) = pending_file.replace((batch.chunk, finished)) {
-                        previous.wait()?;
-                        // Its file has its final name: another run may take the claim now.
-                        schedule.release(chunk);
-                    }
-                }
+                let rows = done.batch.rows.end - done.batch.rows.start;
+                write_batch(plan, &mut files, done, props, schedule)?;
                 // Chunks another run wrote are no longer this run's to show.
                 let (_, others) = schedule.by_others();
                 reporter.forgo(others - rows_by_others);
                 rows_by_others = others;
-                reporter.inc(batch.rows.end - batch.rows.start);
+                reporter.inc(rows);
                 next += 1;
                 gate.advance(next);
             }
@@ -181,16 +260,17 @@ pub(crate) fn writer(
         Ok(())
     };
     let result = run();
-    // An unfinished file removes itself; the last finished one still gets its final name.
-    drop(file);
-    let last = pending_file
-        .take()
-        .map(|(chunk, f)| f.wait().map(|_| schedule.release(chunk)));
+    // Unfinished files remove themselves; the finished ones still get their final names.
+    files.open.clear();
+    let mut last = Ok(());
+    while !files.pending.is_empty() {
+        if let Err(e) = files.release_oldest(schedule) {
+            last = last.and(Err(e));
+        }
+    }
     gate.abort();
     result?;
-    if let Some(last) = last {
-        last?;
-    }
+    last?;
     if let Some(e) = schedule.take_error() {
         return Err(e);
     }

@@ -73,10 +73,11 @@ impl Prepared {
             })
             .sum();
         let mut s = format!(
-            "sweep {:?}: {} rows in {} chunk files{}; ",
+            "sweep {:?}: {} rows in {} chunk files ({} per material){}; ",
             plan.spec.name,
             super::summary::thousands(plan.rows()),
             plan.chunks(),
+            plan.chunks_per_material(),
             opts.shard
                 .map(|sh| format!(", shard {sh} takes {} of them", self.own.len()))
                 .unwrap_or_default()
@@ -161,7 +162,7 @@ pub fn prepare(plan: &Plan, opts: &RunOptions) -> Result<Prepared> {
     let threads = thread_count(opts)?;
     let dir = &plan.spec.output.dir;
     check_output_paths(dir, opts)?;
-    let owns = |id: u64| opts.shard.is_none_or(|s| s.owns(id));
+    let owns = |id: u64| opts.shard.is_none_or(|s| s.owns(plan, id));
     let own: Vec<u64> = match opts.shard {
         Some(s) => s.chunks(plan),
         None => (0..plan.chunks()).collect(),
@@ -337,7 +338,7 @@ fn execute_observed(
         store::writer::remove_if_stale(path)?;
     }
 
-    let schedule = Schedule::new(prepared.todo.clone());
+    let schedule = Schedule::new(plan, prepared.todo.clone());
     let start = Instant::now();
     if !prepared.todo.is_empty() {
         pipeline(plan, &schedule, threads, opts, obs).map_err(|e| match e {
@@ -488,7 +489,13 @@ fn pipeline(
     // per column.
     let encoders = threads.min(store::schema().fields().len());
     let mut reporter = Reporter::new(schedule.rows(plan), opts.progress, obs);
-    let window = 2 * threads as u64 + 4;
+    // A task is one batch of each material when the points are shared.
+    let per_task = if plan.shares_points() {
+        plan.spec.materials.len() as u64
+    } else {
+        1
+    };
+    let window = (2 * threads as u64 + 4) * per_task;
     let gate = Gate::new(window);
     let (tx, rx) = sync_channel::<Done>(window as usize);
     let say = reporter.sayer();

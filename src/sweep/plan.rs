@@ -20,7 +20,7 @@ use crate::sample::{Grid, Lhs, Sampler, Sobol};
 use crate::sim::SimOptions;
 use crate::store::Identity;
 
-use super::spec::{SamplerSpec, Spec};
+use super::spec::{Keep, SamplerSpec, Spec};
 
 /// Rows per batch: the unit of work handed to one thread and to the writer.
 pub const BATCH_ROWS: u64 = 8192;
@@ -218,6 +218,20 @@ impl Plan {
         let per = self.chunks_per_material();
         let (m, part) = (chunk / per, chunk % per);
         self.batch(m * self.batches_per_material + part * self.batches_per_chunk + k)
+    }
+
+    /// Whether the rows of infeasible designs are left unwritten, so that designs known to
+    /// be infeasible before their run are screened out and not integrated.
+    pub fn screens(&self) -> bool {
+        self.spec.output.screen && matches!(self.spec.output.keep, Keep::Feasible | Keep::Top(_))
+    }
+
+    /// Whether a worker takes the same batch of every material's chunk of one part at once,
+    /// sampling its design points once for all of them. So it does when the sweep screens
+    /// (sampling then costs more than the few runs); with `keep = "all"` every row is
+    /// integrated and written, and one chunk at a time keeps one row group in memory.
+    pub fn shares_points(&self) -> bool {
+        self.screens() && self.spec.materials.len() > 1
     }
 
     /// Design points per block (see the module docs).

@@ -69,9 +69,13 @@ impl Gate {
 /// that is valid on disk by the time it is claimed (another run wrote it) is left as it is. So
 /// two runs of the same chunks share them, and a run alone claims every chunk in order and
 /// numbers their batches as one list.
+///
+/// When the plan [shares its points](Plan::shares_points), the chunks of one part (the same
+/// rows of every material) are claimed together and handed out as one task a batch: the same
+/// rows of each of those chunks, which sample the same design points.
 #[derive(Debug)]
 pub struct Schedule {
-    /// The chunks to write, ascending.
+    /// The chunks to write: ascending, or by part and then material when points are shared.
     chunks: Vec<u64>,
     state: Mutex<State>,
     /// The first error, which stops the run.
@@ -82,8 +86,8 @@ pub struct Schedule {
 struct State {
     /// Index into `chunks` of the next chunk to try.
     next_chunk: usize,
-    /// The claimed chunk being handed out: id, its next batch, its number of batches.
-    current: Option<(u64, u64, u64)>,
+    /// The claimed chunks being handed out, their next batch and their number of batches.
+    current: Option<(Vec<u64>, u64, u64)>,
     /// Chunks another run held when they were tried.
     put_off: VecDeque<u64>,
     /// The claims held, by chunk, until their file has its final name.
@@ -99,6 +103,16 @@ struct State {
     told: BTreeSet<u64>,
 }
 
+/// What trying to claim a chunk gave.
+enum Took {
+    /// This run writes it.
+    Claimed,
+    /// Another run wrote it.
+    Written,
+    /// Another live run holds it.
+    Held(String),
+}
+
 /// How long a run that has nothing else to do waits between two looks at a chunk another run
 /// holds.
 const POLL: Duration = Duration::from_millis(50);
@@ -106,7 +120,10 @@ const POLL: Duration = Duration::from_millis(50);
 impl Schedule {
     /// The run of `chunks` (ascending chunk ids) of `plan`, claimed in its output directory
     /// (whose partition directories must exist when the batches are taken).
-    pub fn new(chunks: Vec<u64>) -> Self {
+    pub fn new(plan: &Plan, mut chunks: Vec<u64>) -> Self {
+        if plan.shares_points() {
+            chunks.sort_by_key(|&c| (plan.chunk(c).part, c));
+        }
         Schedule {
             chunks,
             state: Mutex::new(State::default()),
@@ -123,72 +140,107 @@ impl Schedule {
         self.state.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// The next batch, claiming its chunk first when it is the chunk's first; `None` when
-    /// every chunk is handed out or written by another run, or when `stop()` turns true while
-    /// waiting for one. `say` gets a line for the user when a dead run's claim is taken over
-    /// or the run waits for another.
+    /// The next task: the same batch of one or more claimed chunks (one per material, of one
+    /// part), claiming them first when it is their first; `None` when every chunk is handed
+    /// out or written by another run, or when `stop()` turns true while waiting for one. `say`
+    /// gets a line for the user when a dead run's claim is taken over or the run waits for
+    /// another.
     pub(crate) fn next(
         &self,
         plan: &Plan,
         stop: &dyn Fn() -> bool,
         say: &dyn Fn(&str),
-    ) -> Result<Option<Batch>> {
-        loop {
+    ) -> Result<Option<Vec<Batch>>> {
+        'next: loop {
             let mut st = self.state();
-            if let Some((c, k, n)) = st.current {
-                let mut b = plan.chunk_batch(c, k);
-                b.id = st.issued;
-                st.issued += 1;
-                st.current = (k + 1 < n).then_some((c, k + 1, n));
-                return Ok(Some(b));
+            if let Some((chunks, k, n)) = st.current.take() {
+                let first = st.issued;
+                st.issued += chunks.len() as u64;
+                let task = (first..).zip(&chunks).map(|(id, &c)| Batch {
+                    id,
+                    ..plan.chunk_batch(c, k)
+                });
+                let task = task.collect();
+                st.current = (k + 1 < n).then_some((chunks, k + 1, n));
+                return Ok(Some(task));
             }
-            let (c, again) = if st.next_chunk < self.chunks.len() {
-                st.next_chunk += 1;
-                (self.chunks[st.next_chunk - 1], false)
+            let (group, again) = if st.next_chunk < self.chunks.len() {
+                let from = st.next_chunk;
+                let part = plan.chunk(self.chunks[from]).part;
+                let same = |&c: &u64| plan.shares_points() && plan.chunk(c).part == part;
+                let n = 1 + self.chunks[from + 1..]
+                    .iter()
+                    .take_while(|c| same(c))
+                    .count();
+                st.next_chunk += n;
+                (self.chunks[from..from + n].to_vec(), false)
             } else if let Some(c) = st.put_off.pop_front() {
-                (c, true)
+                (vec![c], true)
             } else {
                 return Ok(None);
             };
-            let chunk = plan.chunk(c);
-            let path = store::chunk_path(&plan.spec.output.dir, chunk.material, chunk.part);
-            match claim::try_claim(&claim::claim_path(&path))? {
-                Attempt::Claimed { claim, left_by } => {
-                    if survey::chunk_state(plan, c)?.is_valid() {
-                        // Another run wrote it after this one surveyed the directory.
-                        st.by_others += 1;
-                        st.rows_by_others += chunk_rows(plan, c);
-                        continue;
-                    }
-                    if let Some(who) = left_by {
-                        say(&format!(
-                            "note: {} was claimed by {who}, which is gone; this run writes it",
-                            path.display()
-                        ));
-                    }
-                    st.claims.insert(c, claim);
-                    st.rows += chunk_rows(plan, c);
-                    st.current = Some((c, 0, plan.batches_in_chunk(c)));
-                }
-                Attempt::Held { by } => {
-                    st.put_off.push_back(c);
-                    if again {
-                        // Nothing else is left: wait for its holder to finish it (or die).
-                        if st.told.insert(c) {
-                            say(&format!(
-                                "waiting for {}, which {by} is writing",
-                                path.display()
-                            ));
+            let mut claimed = Vec::new();
+            for c in group {
+                match self.take(&mut st, plan, c, say)? {
+                    Took::Claimed => claimed.push(c),
+                    Took::Written => {}
+                    Took::Held(by) => {
+                        st.put_off.push_back(c);
+                        if again {
+                            // Nothing else is left: wait for its holder to finish it (or die).
+                            if st.told.insert(c) {
+                                let chunk = plan.chunk(c);
+                                let path = store::chunk_path(
+                                    &plan.spec.output.dir,
+                                    chunk.material,
+                                    chunk.part,
+                                );
+                                say(&format!(
+                                    "waiting for {}, which {by} is writing",
+                                    path.display()
+                                ));
+                            }
+                            drop(st);
+                            if stop() {
+                                return Ok(None);
+                            }
+                            std::thread::sleep(POLL);
+                            continue 'next;
                         }
-                        drop(st);
-                        if stop() {
-                            return Ok(None);
-                        }
-                        std::thread::sleep(POLL);
                     }
                 }
             }
+            if let Some(&c) = claimed.first() {
+                let n = plan.batches_in_chunk(c);
+                st.current = Some((claimed, 0, n));
+            }
         }
+    }
+
+    /// Tries to claim chunk `c`.
+    fn take(&self, st: &mut State, plan: &Plan, c: u64, say: &dyn Fn(&str)) -> Result<Took> {
+        let chunk = plan.chunk(c);
+        let path = store::chunk_path(&plan.spec.output.dir, chunk.material, chunk.part);
+        Ok(match claim::try_claim(&claim::claim_path(&path))? {
+            Attempt::Claimed { claim, left_by } => {
+                if survey::chunk_state(plan, c)?.is_valid() {
+                    // Another run wrote it after this one surveyed the directory.
+                    st.by_others += 1;
+                    st.rows_by_others += chunk_rows(plan, c);
+                    return Ok(Took::Written);
+                }
+                if let Some(who) = left_by {
+                    say(&format!(
+                        "note: {} was claimed by {who}, which is gone; this run writes it",
+                        path.display()
+                    ));
+                }
+                st.claims.insert(c, claim);
+                st.rows += chunk_rows(plan, c);
+                Took::Claimed
+            }
+            Attempt::Held { by } => Took::Held(by),
+        })
     }
 
     /// Releases the claim on `chunk`, whose file has its final name.
@@ -239,10 +291,16 @@ mod tests {
     use std::cell::RefCell;
 
     fn plan(dir: &std::path::Path) -> Plan {
+        plan_keeping(dir, "all")
+    }
+
+    fn plan_keeping(dir: &std::path::Path, keep: &str) -> Plan {
         let spec = Spec::from_toml(
             std::path::Path::new("s.toml"),
-            "sampler = \"lhs\"\nsamples = 20000\nmaterials = [\"pvc\", \"copper\"]\n\
-             [output]\nchunk_rows = 15000\n",
+            &format!(
+                "sampler = \"lhs\"\nsamples = 20000\nmaterials = [\"pvc\", \"copper\"]\n\
+                 [output]\nchunk_rows = 15000\nkeep = \"{keep}\"\n"
+            ),
         )
         .unwrap();
         let mut plan = Plan::new(spec, Params::default(), false).unwrap();
@@ -255,9 +313,14 @@ mod tests {
 
     /// Every batch of `chunks` in chunk order, numbered from 0.
     fn numbered(plan: &Plan, chunks: &[u64]) -> Vec<Batch> {
-        chunks
+        let each = chunks
             .iter()
-            .flat_map(|&c| (0..plan.batches_in_chunk(c)).map(move |k| (c, k)))
+            .flat_map(|&c| (0..plan.batches_in_chunk(c)).map(move |k| (c, k)));
+        number(plan, each)
+    }
+
+    fn number(plan: &Plan, batches: impl Iterator<Item = (u64, u64)>) -> Vec<Batch> {
+        batches
             .enumerate()
             .map(|(i, (c, k))| Batch {
                 id: i as u64,
@@ -267,7 +330,9 @@ mod tests {
     }
 
     fn take_all(s: &Schedule, plan: &Plan, stop: &dyn Fn() -> bool) -> Vec<Batch> {
-        std::iter::from_fn(|| s.next(plan, stop, &|_| {}).unwrap()).collect()
+        std::iter::from_fn(|| s.next(plan, stop, &|_| {}).unwrap())
+            .flatten()
+            .collect()
     }
 
     #[test]
@@ -275,7 +340,7 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let plan = plan(tmp.path());
         assert_eq!(plan.chunks(), 6);
-        let s = Schedule::new(vec![1, 2, 4]);
+        let s = Schedule::new(&plan, vec![1, 2, 4]);
         assert_eq!(s.rows(&plan), 15_000 + 10_000 + 15_000);
         let got = take_all(&s, &plan, &|| false);
         assert_eq!(got, numbered(&plan, &[1, 2, 4]));
@@ -283,7 +348,7 @@ mod tests {
         assert_eq!(s.rows_claimed(), s.rows(&plan));
         assert_eq!(s.by_others(), (0, 0));
         assert_eq!(
-            Schedule::new((0..plan.chunks()).collect()).rows(&plan),
+            Schedule::new(&plan, (0..plan.chunks()).collect()).rows(&plan),
             plan.rows()
         );
     }
@@ -301,7 +366,7 @@ mod tests {
             panic!("free");
         };
         let held = RefCell::new(Some(held));
-        let s = Schedule::new(vec![1, 2, 4]);
+        let s = Schedule::new(&plan, vec![1, 2, 4]);
         let got = take_all(&s, &plan, &|| {
             held.borrow_mut().take();
             false
@@ -314,5 +379,28 @@ mod tests {
             s.release(c);
             assert!(!claim_of(c).exists());
         }
+    }
+
+    #[test]
+    fn a_screening_sweep_hands_out_each_part_of_every_material_together() {
+        let tmp = tempfile::tempdir().unwrap();
+        let plan = plan_keeping(tmp.path(), "feasible");
+        assert!(plan.shares_points());
+        // Chunks 1 and 4 are part 1 of pvc and of copper, chunk 2 is part 2 of pvc.
+        let s = Schedule::new(&plan, vec![1, 2, 4]);
+        let tasks: Vec<Vec<Batch>> =
+            std::iter::from_fn(|| s.next(&plan, &|| false, &|_| {}).unwrap()).collect();
+        let n = plan.batches_in_chunk(1);
+        assert_eq!(tasks.len() as u64, n + plan.batches_in_chunk(2));
+        for task in &tasks[..n as usize] {
+            assert_eq!(task.len(), 2);
+            assert_eq!(task[0].rows, task[1].rows);
+        }
+        let each = (0..n).flat_map(|k| [(1, k), (4, k)]);
+        let each = each.chain((0..plan.batches_in_chunk(2)).map(|k| (2, k)));
+        let got: Vec<Batch> = tasks.into_iter().flatten().collect();
+        assert_eq!(got, number(&plan, each));
+        assert_eq!(s.issued(), got.len() as u64);
+        assert_eq!(s.rows_claimed(), s.rows(&plan));
     }
 }

@@ -2,7 +2,10 @@
 //!
 //! Shard `i` of `N` (0-based, `--shard i/N`) takes the chunks whose id is `i` modulo `N`, so
 //! every shard gets a share of every material, the shards are disjoint, and together they are
-//! the whole sweep. Each chunk keeps its own file name, so shards written into one directory,
+//! the whole sweep. A sweep that [shares its points](Plan::shares_points) across materials,
+//! and has at least `N` parts (chunks per material), is cut by part instead: shard `i` takes
+//! parts `i`, `i + N`, ... of every material, so that each design point is still sampled once
+//! for all of them. Each chunk keeps its own file name, so shards written into one directory,
 //! or into several that are copied together later, never clash.
 
 use std::fmt;
@@ -14,8 +17,8 @@ use super::plan::Plan;
 /// Shard `index` of `count` (0 <= index < count).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
-    /// This shard's number, 0-based: it writes the chunks whose number is `index` modulo
-    /// `count`.
+    /// This shard's number, 0-based: it writes the chunks (or parts, see the module docs)
+    /// whose number is `index` modulo `count`.
     pub index: u64,
     /// How many shards the sweep is split into.
     pub count: u64,
@@ -102,16 +105,17 @@ impl Shard {
         })
     }
 
-    /// Whether chunk `id` belongs to this shard.
-    pub fn owns(&self, id: u64) -> bool {
-        id % self.count == self.index
+    /// Whether chunk `id` of `plan` belongs to this shard.
+    pub fn owns(&self, plan: &Plan, id: u64) -> bool {
+        let parts = plan.chunks_per_material();
+        let by_part = plan.shares_points() && parts >= self.count;
+        let unit = if by_part { id % parts } else { id };
+        unit % self.count == self.index
     }
 
     /// This shard's chunks of `plan`, ascending.
     pub fn chunks(&self, plan: &Plan) -> Vec<u64> {
-        (self.index..plan.chunks())
-            .step_by(self.count as usize)
-            .collect()
+        (0..plan.chunks()).filter(|&c| self.owns(plan, c)).collect()
     }
 }
 
@@ -158,5 +162,32 @@ mod tests {
             ("SLURM_ARRAY_TASK_COUNT", "3"),
         ]));
         assert!(s.unwrap_err().to_string().contains("--shard"));
+    }
+
+    #[test]
+    fn a_screening_sweep_is_cut_by_part_when_it_has_enough_parts() {
+        let plan = |keep: &str| {
+            let text = format!(
+                "sampler = \"lhs\"\nsamples = 20000\nmaterials = [\"pvc\", \"copper\"]\n\
+                 [output]\nchunk_rows = 15000\nkeep = \"{keep}\"\n"
+            );
+            let spec = crate::sweep::Spec::from_toml(std::path::Path::new("s.toml"), &text);
+            Plan::new(spec.unwrap(), crate::model::Params::default(), false).unwrap()
+        };
+        // 3 parts of 2 materials: chunks 0, 1, 2 (pvc) and 3, 4, 5 (copper).
+        let shards = |p: &Plan, n: u64| -> Vec<Vec<u64>> {
+            (0..n)
+                .map(|index| Shard { index, count: n }.chunks(p))
+                .collect()
+        };
+        let feasible = plan("feasible");
+        assert_eq!(shards(&feasible, 2), [vec![0, 2, 3, 5], vec![1, 4]]);
+        assert_eq!(shards(&feasible, 3), [vec![0, 3], vec![1, 4], vec![2, 5]]);
+        // More shards than parts, or every row kept: every N-th chunk.
+        assert_eq!(
+            shards(&feasible, 4),
+            [vec![0, 4], vec![1, 5], vec![2], vec![3]]
+        );
+        assert_eq!(shards(&plan("all"), 2), [vec![0, 2, 4], vec![1, 3, 5]]);
     }
 }

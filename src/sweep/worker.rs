@@ -161,6 +161,8 @@ struct Scratch {
     evals: Vec<Evaluation>,
     /// One design point index per row.
     ids: Vec<u64>,
+    /// The first design point of the rows.
+    jmin: u64,
     filler: Evaluation,
 }
 
@@ -213,35 +215,35 @@ impl Scratch {
             point_evals: Vec::with_capacity(n),
             evals: Vec::with_capacity(n),
             ids: Vec::with_capacity(n),
+            jmin: 0,
             filler: crate::sim::batch::blank(),
         }
     }
 
-    /// Evaluates one batch, or returns `None` when `stop()` turns true between two of its
-    /// slices of [`SLICE`] design points, so a stop request is seen within one slice's work
-    /// (a fraction of a second even at the smallest step) rather than one batch's.
-    fn run(&mut self, plan: &Plan, batch: Batch, stop: impl Fn() -> bool) -> Option<Done> {
-        let placements = &plan.spec.placements;
-        // The batch's rows, as (design point, placement index); their design points lie in a
-        // range of at most two blocks.
+    /// Evaluates a task (the same rows of one or more materials' chunks), or returns `None`
+    /// when `stop()` turns true between two of its slices of [`SLICE`] design points, so a stop
+    /// request is seen within one slice's work (a fraction of a second even at the smallest
+    /// step) rather than one batch's. The design points are sampled once for the whole task.
+    fn run(&mut self, plan: &Plan, task: Vec<Batch>, stop: impl Fn() -> bool) -> Option<Vec<Done>> {
+        let rows = task.first()?.rows.clone();
+        self.sample(plan, rows);
+        task.into_iter()
+            .map(|batch| self.evaluate(plan, batch, &stop))
+            .collect()
+    }
+
+    /// The rows of `rows` as (design point, placement index), and their distinct design
+    /// points, sampled in one go.
+    fn sample(&mut self, plan: &Plan, rows: std::ops::Range<u64>) {
+        // Their design points lie in a range of at most two blocks.
         self.rows.clear();
-        self.rows.extend(plan.row_indices(batch.rows.clone()));
+        self.rows.extend(plan.row_indices(rows));
         let jmin = self.rows.iter().map(|r| r.0).min().unwrap_or(0);
         let jmax = self.rows.iter().map(|r| r.0).max().unwrap_or(0);
+        self.jmin = jmin;
         self.slot.clear();
         self.slot.resize((jmax - jmin + 1) as usize, u32::MAX);
-        self.points.clear();
-        self.screened.clear();
-        self.screened_at.clear();
-        self.bounds.clear();
-        let keep = plan.spec.output.keep;
-        // Rows of infeasible designs are not written with these keep modes, so designs known
-        // to be infeasible before their run are not integrated (exact screening). With
-        // `infeasible_k`, the least infeasible rows need exact margins: a screened design that
-        // may be among them is integrated after all ([`Scratch::integrate_near_misses`]).
-        let screening = plan.spec.output.screen && matches!(keep, Keep::Feasible | Keep::Top(_));
-        let least_infeasible = plan.spec.output.infeasible_k > 0;
-        // The distinct design points, in order of first appearance, sampled in one go.
+        // The distinct design points, in order of first appearance.
         self.js.clear();
         for &(j, _) in &self.rows {
             let s = &mut self.slot[(j - jmin) as usize];
@@ -255,6 +257,23 @@ impl Scratch {
         }
         plan.sampler
             .columns(&self.js, self.xs.each_mut().map(|c| &mut c[..]));
+    }
+
+    /// Evaluates `batch`, whose rows [`Scratch::sample`] sampled.
+    fn evaluate(&mut self, plan: &Plan, batch: Batch, stop: &impl Fn() -> bool) -> Option<Done> {
+        let placements = &plan.spec.placements;
+        let jmin = self.jmin;
+        self.points.clear();
+        self.screened.clear();
+        self.screened_at.clear();
+        self.bounds.clear();
+        let keep = plan.spec.output.keep;
+        // Rows of infeasible designs are not written with these keep modes, so designs known
+        // to be infeasible before their run are not integrated (exact screening). With
+        // `infeasible_k`, the least infeasible rows need exact margins: a screened design that
+        // may be among them is integrated after all ([`Scratch::integrate_near_misses`]).
+        let screening = plan.screens();
+        let least_infeasible = plan.spec.output.infeasible_k > 0;
         let dt = plan.sim.dt_s;
         self.known.clear();
         self.known.resize(self.js.len(), None);
@@ -294,7 +313,7 @@ impl Scratch {
             evaluate_many(&plan.params, designs, &plan.sim, out);
         }
         if screening && least_infeasible && !self.screened.is_empty() {
-            self.integrate_near_misses(plan, batch.material, jmin, &stop)?;
+            self.integrate_near_misses(plan, batch.material, jmin, stop)?;
         }
 
         let mut groups: Vec<Group> = placements
@@ -497,8 +516,8 @@ pub(crate) fn worker(
         if stop() {
             return;
         }
-        let batch = match schedule.next(plan, &stop, say) {
-            Ok(Some(b)) => b,
+        let task = match schedule.next(plan, &stop, say) {
+            Ok(Some(t)) => t,
             Ok(None) => return,
             Err(e) => {
                 schedule.fail(e);
@@ -506,15 +525,18 @@ pub(crate) fn worker(
                 return;
             }
         };
-        if !gate.enter(batch.id) {
+        let last = task.last().map_or(0, |b| b.id);
+        if !gate.enter(last) {
             return;
         }
-        let Some(done) = scratch.run(plan, batch, stop) else {
+        let Some(dones) = scratch.run(plan, task, stop) else {
             return;
         };
-        if tx.send(done).is_err() {
-            gate.abort();
-            return;
+        for done in dones {
+            if tx.send(done).is_err() {
+                gate.abort();
+                return;
+            }
         }
     }
 }
