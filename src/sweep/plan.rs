@@ -239,6 +239,17 @@ impl Plan {
         (BATCH_ROWS / self.spec.placements.len() as u64).max(1)
     }
 
+    /// Whether `rows` (of a material's index space) are one whole block: its `q` points in
+    /// order with the first placement, then with the next, so that row `k q + i` is point `i`
+    /// of the block with placement `k`.
+    pub fn whole_block(&self, rows: &Span<u64>) -> bool {
+        let (q, p) = (self.block_points(), self.spec.placements.len() as u64);
+        let first = rows.start / (q * p) * q;
+        rows.start % (q * p) == 0
+            && first < self.designs
+            && rows.end - rows.start == q.min(self.designs - first) * p
+    }
+
     /// Design point and placement index (into the spec's placements) of row `r` of a
     /// material's index space.
     #[inline]
@@ -392,5 +403,38 @@ mod tests {
                 assert_eq!(got, want);
             }
         }
+    }
+
+    #[test]
+    fn a_whole_block_holds_its_points_in_order_with_each_placement_in_turn() {
+        for text in [
+            "sampler = \"lhs\"\nsamples = 10000\n[output]\nchunk_rows = 8192\n",
+            "sampler = \"lhs\"\nsamples = 10000\n[output]\nchunk_rows = 9000\n",
+            "sampler = \"lhs\"\nsamples = 10000\nplacements = [\"behind\"]\n",
+        ] {
+            let p = plan(text);
+            let np = p.spec.placements.len() as u64;
+            let mut whole = 0;
+            for b in 0..p.batches() {
+                let rows = p.batch(b).rows;
+                let is_whole = p.whole_block(&rows);
+                let n = (rows.end - rows.start) / np;
+                let (first, _) = p.row_index(rows.start);
+                let laid_out = (rows.end - rows.start) % np == 0
+                    && (0..rows.end - rows.start)
+                        .all(|i| p.row_index(rows.start + i) == (first + i % n, (i / n) as usize));
+                if is_whole {
+                    whole += 1;
+                    assert!(
+                        laid_out && rows.start % (p.block_points() * np) == 0,
+                        "{text} {b}"
+                    );
+                }
+            }
+            // Chunks of whole blocks give whole blocks only; the others some.
+            assert!(whole > 0, "{text}");
+        }
+        let p = plan("sampler = \"lhs\"\nsamples = 10000\n[output]\nchunk_rows = 8192\n");
+        assert!((0..p.batches()).all(|b| p.whole_block(&p.batch(b).rows)));
     }
 }

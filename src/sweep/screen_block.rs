@@ -20,27 +20,31 @@ use std::f64::consts::PI;
 /// What `super::screen::screen` says of a design point.
 pub type Known = Option<[Violations; MAX_PLACEMENTS]>;
 
-/// `out[i] = screen(p, x_i, material, placements, dt)` for the design point `x_i` of row `i`
-/// of the columns `cols` (one per variable, as long as `out`), on `path`.
+/// `out[m n + i] = screen(p, x_i, materials[m], placements, dt)` for the design point `x_i` of
+/// row `i` of the columns `cols` (one per variable, each `n` long) and each of `materials`, on
+/// `path`. What does not depend on the material (the geometry, the volumes, the gear) is
+/// computed once for all of them.
 pub fn screen_block(
     path: KernelPath,
     p: &Params,
     cols: [&[f64]; 6],
-    material: Material,
+    materials: &[Material],
     placements: &[Placement],
     dt: f64,
     out: &mut [Known],
 ) {
+    let n = cols[0].len();
     assert!(
-        cols.iter().all(|c| c.len() == out.len()),
-        "one column value per point"
+        cols.iter().all(|c| c.len() == n) && out.len() == n * materials.len(),
+        "one column value per point, one verdict per point and material"
     );
+    assert!(!materials.is_empty() && materials.len() <= Material::ALL.len());
     assert!(placements.len() <= MAX_PLACEMENTS && !placements.is_empty());
     assert!(path.is_available(), "the {path} path needs a CPU with it");
     let job = Job {
         p,
         cols,
-        material,
+        materials,
         placements,
         dt,
     };
@@ -75,7 +79,7 @@ pub fn screen_block(
 struct Job<'a> {
     p: &'a Params,
     cols: [&'a [f64]; 6],
-    material: Material,
+    materials: &'a [Material],
     placements: &'a [Placement],
     dt: f64,
 }
@@ -104,14 +108,15 @@ fn block_avx512(tk: Avx512Token, job: &Job<'_>, out: &mut [Known]) {
 /// The block in vectors of `V::W` points (the tail at width 1).
 #[inline(always)]
 fn block<V: Simd>(tk: V::Token, job: &Job<'_>, out: &mut [Known]) {
-    let whole = out.len() / V::W * V::W;
+    let n = job.cols[0].len();
+    let whole = n / V::W * V::W;
     let wide = Consts::<V>::new(tk, job);
     for at in (0..whole).step_by(V::W) {
-        wide.vector(job, at, &mut out[at..at + V::W]);
+        wide.vector(job, at, out);
     }
     let one = Consts::<f64>::new((), job);
-    for at in whole..out.len() {
-        one.vector(job, at, &mut out[at..at + 1]);
+    for at in whole..n {
+        one.vector(job, at, out);
     }
 }
 
@@ -123,8 +128,8 @@ struct Consts<V: Simd> {
     bounds: [(V, V); 6],
     ratio: V,
     pi: V,
-    /// The material's density times pi (as `Derived::from_physical` multiplies them).
-    rho_pi: V,
+    /// Each material's density times pi (as `Derived::from_physical` multiplies them).
+    rho_pi: [V; Material::ALL.len()],
     piston_length_ratio: V,
     piston_density: V,
     mw: V,
@@ -157,7 +162,10 @@ impl<V: Simd> Consts<V> {
             bounds: Var::ALL.map(|v| (k(p.bounds.get(v).lo), k(p.bounds.get(v).hi))),
             ratio: k(p.tube_radius_ratio),
             pi: k(PI),
-            rho_pi: k(p.density_kg_m3.get(job.material) * PI),
+            rho_pi: std::array::from_fn(|m| {
+                let m = job.materials.get(m).copied().unwrap_or(Material::ALL[0]);
+                k(p.density_kg_m3.get(m) * PI)
+            }),
             piston_length_ratio: k(p.piston_length_ratio),
             piston_density: k(p.piston_density_kg_m3),
             mw: k(p.wheel_mass_kg),
@@ -193,7 +201,8 @@ impl<V: Simd> Consts<V> {
         V::select(V::or(b.gt(a), V::not(tk, a.eq(a))), b, a)
     }
 
-    /// Screens the points `at .. at + W` of the job into `out[..W]`.
+    /// Screens the points `at .. at + W` of the job, for each of its materials `m`, into
+    /// `out[m n + at..][..W]`.
     #[inline(always)]
     fn vector(&self, job: &Job<'_>, at: usize, out: &mut [Known]) {
         let tk = self.zero.token();
@@ -203,22 +212,14 @@ impl<V: Simd> Consts<V> {
         for (xv, (lo, hi)) in x.into_iter().zip(self.bounds) {
             out_of_bounds = V::or(out_of_bounds, V::or(xv.lt(lo), xv.gt(hi)));
         }
-        // Derived::new.
+        // What the materials share: the geometry and its checks.
         let r_i = r_o.div(self.ratio);
         let volume = self.pi.mul(r_i).mul(r_i).mul(lt);
-        let tube_mass = self.rho_pi.mul(r_o.mul(r_o).sub(r_i.mul(r_i))).mul(lt);
         let piston_length = self.piston_length_ratio.mul(stroke);
         let piston_area = self.pi.mul(rp).mul(rp);
         let piston_mass = self.piston_density.mul(piston_area).mul(piston_length);
-        let mass = tube_mass.add(piston_mass).add(self.mw);
         let gear_ratio = rg.div(self.rw);
         let envelope = self.two.mul(r_o);
-        // x / 2 and x * 0.5 are the same number.
-        let half = V::splat(tk, 0.5);
-        let traction_limit = self.mu.mul(mass).mul(self.g).mul(half);
-        let traction = self.start_line(x, volume, mass, piston_area, gear_ratio);
-        let slips = V::not(tk, traction_limit.sub(traction.1).ge(self.zero));
-        // The checks of each placement.
         let gear_ok = self.rw.sub(rg).gt(self.zero);
         let width_ok = self.tunnel_width.sub(envelope).ge(self.zero);
         let mut geometry_passes = V::and_not(V::all(tk), V::all(tk));
@@ -244,18 +245,28 @@ impl<V: Simd> Consts<V> {
                 .add(self.flag(V::not(tk, width_ok), Constraint::Width))
                 .add(self.flag(V::not(tk, length_ok), Constraint::Length))
                 .add(self.flag(V::not(tk, gear_ok), Constraint::Gear))
-                .add(self.flag(out_of_bounds, Constraint::Bounds))
-                .add(self.flag(slips, Constraint::WheelSlip));
+                .add(self.flag(out_of_bounds, Constraint::Bounds));
         }
-        let integrate = V::and_not(V::and(geometry_passes, traction.0), slips);
-        let integrate = V::bits(integrate);
-        let mut code = [[0.0; 8]; MAX_PLACEMENTS];
-        for (c, v) in code.iter_mut().zip(codes) {
-            v.store(&mut c[..]);
-        }
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = (integrate >> i & 1 == 0)
-                .then(|| std::array::from_fn(|k| Violations::from_bits(code[k][i] as u8)));
+        // Each material's mass, start line and traction.
+        let n = job.cols[0].len();
+        let half = V::splat(tk, 0.5);
+        for (m, rho_pi) in self.rho_pi[..job.materials.len()].iter().enumerate() {
+            let tube_mass = rho_pi.mul(r_o.mul(r_o).sub(r_i.mul(r_i))).mul(lt);
+            let mass = tube_mass.add(piston_mass).add(self.mw);
+            let traction_limit = self.mu.mul(mass).mul(self.g).mul(half);
+            let traction = self.start_line(x, volume, mass, piston_area, gear_ratio);
+            let slips = V::not(tk, traction_limit.sub(traction.1).ge(self.zero));
+            let integrate = V::and_not(V::and(geometry_passes, traction.0), slips);
+            let integrate = V::bits(integrate);
+            let mut code = [[0.0; 8]; MAX_PLACEMENTS];
+            let slip = self.flag(slips, Constraint::WheelSlip);
+            for (c, v) in code.iter_mut().zip(codes).take(job.placements.len()) {
+                v.add(slip).store(&mut c[..]);
+            }
+            for (i, o) in out[m * n + at..][..V::W].iter_mut().enumerate() {
+                *o = (integrate >> i & 1 == 0)
+                    .then(|| std::array::from_fn(|k| Violations::from_bits(code[k][i] as u8)));
+            }
         }
     }
 
@@ -328,13 +339,21 @@ mod tests {
             &[Placement::Underneath],
             &[Placement::Underneath, Placement::Behind],
         ];
+        let materials: [&[Material]; 3] = [
+            &Material::ALL,
+            &[Material::Copper],
+            &[Material::Pvc, Material::Titanium, Material::Acrylic],
+        ];
         for path in KernelPath::available() {
-            for m in Material::ALL {
+            for ms in materials {
                 for pl in placements {
-                    let mut out = vec![None; n];
+                    let mut out = vec![None; n * ms.len()];
                     let c = cols.each_ref().map(|c| &c[..]);
-                    screen_block(path, &p, c, m, pl, 0.001, &mut out);
-                    for (j, o) in out.iter().enumerate() {
+                    screen_block(path, &p, c, ms, pl, 0.001, &mut out);
+                    for (o, (m, j)) in out
+                        .iter()
+                        .zip(ms.iter().flat_map(|&m| (0..n).map(move |j| (m, j))))
+                    {
                         let x = std::array::from_fn(|v| cols[v][j]);
                         assert_eq!(*o, screen(&p, x, m, pl, 0.001), "{path} {m:?} {pl:?} {x:?}");
                     }

@@ -161,6 +161,10 @@ struct Scratch {
     evals: Vec<Evaluation>,
     /// One design point index per row.
     ids: Vec<u64>,
+    /// The rows that were not screened out, as (row in the batch, design point, placement
+    /// index), and for a whole block their points' places in `js`.
+    live: Vec<(u32, u64, usize)>,
+    live_at: Vec<usize>,
     /// The first design point of the rows.
     jmin: u64,
     filler: Evaluation,
@@ -215,6 +219,8 @@ impl Scratch {
             point_evals: Vec::with_capacity(n),
             evals: Vec::with_capacity(n),
             ids: Vec::with_capacity(n),
+            live: Vec::with_capacity(n),
+            live_at: Vec::with_capacity(n),
             jmin: 0,
             filler: crate::sim::batch::blank(),
         }
@@ -227,8 +233,10 @@ impl Scratch {
     fn run(&mut self, plan: &Plan, task: Vec<Batch>, stop: impl Fn() -> bool) -> Option<Vec<Done>> {
         let rows = task.first()?.rows.clone();
         self.sample(plan, rows);
-        task.into_iter()
-            .map(|batch| self.evaluate(plan, batch, &stop))
+        let materials: Vec<Material> = task.iter().map(|b| b.material).collect();
+        self.screen(plan, &materials);
+        (task.into_iter().enumerate())
+            .map(|(m, batch)| self.evaluate(plan, m, batch, &stop))
             .collect()
     }
 
@@ -259,8 +267,36 @@ impl Scratch {
             .columns(&self.js, self.xs.each_mut().map(|c| &mut c[..]));
     }
 
-    /// Evaluates `batch`, whose rows [`Scratch::sample`] sampled.
-    fn evaluate(&mut self, plan: &Plan, batch: Batch, stop: &impl Fn() -> bool) -> Option<Done> {
+    /// What the screen says of the sampled points, for each of `materials` (nothing is known
+    /// of any when the sweep does not screen).
+    fn screen(&mut self, plan: &Plan, materials: &[Material]) {
+        let n = self.js.len();
+        self.known.clear();
+        self.known.resize(n * materials.len(), None);
+        if plan.screens() {
+            let cols = self.xs.each_ref().map(|c| &c[..]);
+            let (p, placements, dt) = (&plan.params, &plan.spec.placements, plan.sim.dt_s);
+            screen_block(
+                KernelPath::best(),
+                p,
+                cols,
+                materials,
+                placements,
+                dt,
+                &mut self.known,
+            );
+        }
+    }
+
+    /// Evaluates `batch`, the `m`-th material of the task whose rows [`Scratch::sample`]
+    /// sampled and [`Scratch::screen`] screened.
+    fn evaluate(
+        &mut self,
+        plan: &Plan,
+        m: usize,
+        batch: Batch,
+        stop: &impl Fn() -> bool,
+    ) -> Option<Done> {
         let placements = &plan.spec.placements;
         let jmin = self.jmin;
         self.points.clear();
@@ -275,24 +311,18 @@ impl Scratch {
         let screening = plan.screens();
         let least_infeasible = plan.spec.output.infeasible_k > 0;
         let dt = plan.sim.dt_s;
-        self.known.clear();
-        self.known.resize(self.js.len(), None);
-        if screening {
-            let cols = self.xs.each_ref().map(|c| &c[..]);
-            let (m, path) = (batch.material, KernelPath::best());
-            screen_block(path, &plan.params, cols, m, placements, dt, &mut self.known);
-        }
+        let n = self.js.len();
         for (at, &j) in self.js.iter().enumerate() {
             let s = &mut self.slot[(j - jmin) as usize];
-            if let Some(known) = self.known[at] {
+            if let Some(known) = self.known[m * n + at] {
                 *s = SCREENED | self.screened.len() as u32;
                 self.screened.push(known);
                 if least_infeasible {
                     self.screened_at.push(at);
                     let x = self.xs.each_ref().map(|c| c[at]);
-                    let m = batch.material;
+                    let material = batch.material;
                     self.bounds
-                        .push(least_violation(&plan.params, x, m, placements, dt));
+                        .push(least_violation(&plan.params, x, material, placements, dt));
                 }
                 continue;
             }
@@ -327,15 +357,10 @@ impl Scratch {
         };
         self.evals.clear();
         self.ids.clear();
-        // The screened rows, counted by placement and known violations.
-        let mut screened = [[0u32; 256]; MAX_PLACEMENTS];
-        for (i, &(j, p)) in self.rows.iter().enumerate() {
+        let mut screened = [[[0u32; 256]; MAX_PLACEMENTS]; 4];
+        self.live_rows(plan, &batch, &mut screened);
+        for &(i, j, p) in &self.live {
             let slot = self.slot[(j - jmin) as usize];
-            if slot & SCREENED != 0 {
-                let known = self.screened[(slot & !SCREENED) as usize][p];
-                screened[p][known.bits() as usize] += 1;
-                continue;
-            }
             let point = &self.point_evals[slot as usize];
             let e = with_placement(&plan.params, point, placements[p]);
             groups[p].add(&e, j);
@@ -351,21 +376,24 @@ impl Scratch {
                 Keep::Top(_) if e.feasible() => top[p].offer(Ranked {
                     t: e.outcome.t_finish_s.unwrap_or(f64::INFINITY),
                     j,
-                    r: batch.rows.start + i as u64,
+                    r: batch.rows.start + u64::from(i),
                     e,
                 }),
                 Keep::Top(_) if least_infeasible => top[np + p].offer(Ranked {
                     t: infeasibility(&plan.params, &e),
                     j,
-                    r: batch.rows.start + i as u64,
+                    r: batch.rows.start + u64::from(i),
                     e,
                 }),
                 _ => {}
             }
         }
-        for (group, counts) in groups.iter_mut().zip(&screened) {
-            for (bits, &n) in counts.iter().enumerate().filter(|c| *c.1 > 0) {
-                group.add_screened_times(Violations::from_bits(bits as u8), n.into());
+        for (p, group) in groups.iter_mut().enumerate() {
+            for bits in 0..256 {
+                let n: u64 = screened.iter().map(|h| u64::from(h[p][bits])).sum();
+                if n > 0 {
+                    group.add_screened_times(Violations::from_bits(bits as u8), n);
+                }
             }
         }
         let top: Vec<Vec<Ranked>> = top.into_iter().map(Best::into_rows).collect();
@@ -379,7 +407,50 @@ impl Scratch {
     }
 }
 
+/// The screened rows of a batch, counted by placement and known violations: four histograms
+/// taken in turn, so that rows with the same verdict (most of them) do not wait for each
+/// other's increment of one counter.
+type Screened = [[[u32; 256]; MAX_PLACEMENTS]; 4];
+
 impl Scratch {
+    /// Counts `batch`'s screened rows into `screened`, and lists its other rows in
+    /// [`Scratch::live`], in row order. A batch that is one whole block (its points in order
+    /// with each placement in turn: every batch of a sweep whose chunks hold whole blocks) is
+    /// counted point by point, without a look at each row.
+    fn live_rows(&mut self, plan: &Plan, batch: &Batch, screened: &mut Screened) {
+        self.live.clear();
+        let jmin = self.jmin;
+        if plan.whole_block(&batch.rows) {
+            let n = self.js.len();
+            self.live_at.clear();
+            for (at, &j) in self.js.iter().enumerate() {
+                let slot = self.slot[(j - jmin) as usize];
+                if slot & SCREENED == 0 {
+                    self.live_at.push(at);
+                    continue;
+                }
+                let known = &self.screened[(slot & !SCREENED) as usize];
+                for (p, k) in known.iter().enumerate().take(plan.spec.placements.len()) {
+                    screened[at % 4][p][k.bits() as usize] += 1;
+                }
+            }
+            for p in 0..plan.spec.placements.len() {
+                let row = |&at: &usize| ((p * n + at) as u32, self.js[at], p);
+                self.live.extend(self.live_at.iter().map(row));
+            }
+            return;
+        }
+        for (i, &(j, p)) in self.rows.iter().enumerate() {
+            let slot = self.slot[(j - jmin) as usize];
+            if slot & SCREENED != 0 {
+                let known = self.screened[(slot & !SCREENED) as usize][p];
+                screened[i % 4][p][known.bits() as usize] += 1;
+            } else {
+                self.live.push((i as u32, j, p));
+            }
+        }
+    }
+
     /// `keep = "top"` with `infeasible_k`: integrates, after all, the screened design points
     /// whose rows may be among the batch's least infeasible ones, so that those are exactly
     /// what integrating every point would give, and leaves the rest screened.
