@@ -23,6 +23,11 @@
 //! - **One run per design point.** The placement changes only the train's height and length.
 //!   Each design point is simulated once, and its other placement only redoes the geometry and
 //!   the constraints (`worker::with_placement`).
+//! - **One sample per design point.** Every material's chunk of one part holds the same
+//!   design points. A sweep that screens (`keep = "feasible"` or `"top"`) hands out the same
+//!   batch of each of them as one task (`Plan::shares_points`): its points are sampled, and
+//!   their geometry screened, once for all materials, and the writer keeps a file open per
+//!   material, each with its own encoders. With `keep = "all"` the chunks go one at a time.
 //! - **Write errors.** A write error stops the workers and removes the unfinished file. Every
 //!   file that already has its final name is complete.
 
@@ -46,6 +51,7 @@ pub(crate) mod group;
 mod options;
 pub(crate) mod plan;
 mod progress;
+pub(crate) mod reach;
 pub(crate) mod schedule;
 pub(crate) mod screen;
 pub(crate) mod screen_block;

@@ -239,8 +239,9 @@ impl Summary {
             let _ = writeln!(
                 s,
                 "screened: infeasible before the run (geometry, ranges, no start or wheel slip \
-                 at the start line on every placement), not integrated\n\
-                 * among the {} integrated designs only\n\
+                 at the start line on every placement, or a stopping point beyond doubt short \
+                 of the finish or past the track's end), not integrated\n\
+                 * among the {} integrated designs and those screened by their stopping point\n\
                  ** integrated designs that slip, and screened ones that slip at the start line",
                 thousands(d - screened)
             );

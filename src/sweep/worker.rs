@@ -9,6 +9,7 @@ use arrow_array::RecordBatch;
 use super::group::Group;
 use super::options::RunOptions;
 use super::plan::{Batch, Plan};
+use super::reach;
 use super::schedule::{Gate, Schedule};
 use super::screen::{least_violation, MAX_PLACEMENTS};
 use super::screen_block::{screen_block, Known};
@@ -314,19 +315,27 @@ impl Scratch {
         let n = self.js.len();
         for (at, &j) in self.js.iter().enumerate() {
             let s = &mut self.slot[(j - jmin) as usize];
-            if let Some(known) = self.known[m * n + at] {
+            let x = self.xs.each_ref().map(|c| c[at]);
+            let reach = || {
+                let mut designs = [Design::from_array(x, batch.material, placements[0]); 2];
+                for (d, &pl) in designs.iter_mut().zip(placements.iter()) {
+                    d.placement = pl;
+                }
+                reach::certain(&plan.params, &designs[..placements.len()], dt)
+            };
+            let by_reach = screening && !least_infeasible;
+            let known = self.known[m * n + at].or_else(|| by_reach.then(reach).flatten());
+            if let Some(known) = known {
                 *s = SCREENED | self.screened.len() as u32;
                 self.screened.push(known);
                 if least_infeasible {
                     self.screened_at.push(at);
-                    let x = self.xs.each_ref().map(|c| c[at]);
                     let material = batch.material;
                     self.bounds
                         .push(least_violation(&plan.params, x, material, placements, dt));
                 }
                 continue;
             }
-            let x = self.xs.each_ref().map(|c| c[at]);
             *s = self.points.len() as u32;
             self.points
                 .push(Design::from_array(x, batch.material, placements[0]));
