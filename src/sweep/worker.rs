@@ -9,6 +9,7 @@ use arrow_array::RecordBatch;
 use super::group::Group;
 use super::options::RunOptions;
 use super::plan::{Batch, Plan};
+use super::reach;
 use super::schedule::{Gate, Schedule};
 use super::screen::{least_violation, MAX_PLACEMENTS};
 use super::screen_block::{screen_block, Known};
@@ -161,6 +162,12 @@ struct Scratch {
     evals: Vec<Evaluation>,
     /// One design point index per row.
     ids: Vec<u64>,
+    /// The rows that were not screened out, as (row in the batch, design point, placement
+    /// index), and for a whole block their points' places in `js`.
+    live: Vec<(u32, u64, usize)>,
+    live_at: Vec<usize>,
+    /// The first design point of the rows.
+    jmin: u64,
     filler: Evaluation,
 }
 
@@ -213,35 +220,39 @@ impl Scratch {
             point_evals: Vec::with_capacity(n),
             evals: Vec::with_capacity(n),
             ids: Vec::with_capacity(n),
+            live: Vec::with_capacity(n),
+            live_at: Vec::with_capacity(n),
+            jmin: 0,
             filler: crate::sim::batch::blank(),
         }
     }
 
-    /// Evaluates one batch, or returns `None` when `stop()` turns true between two of its
-    /// slices of [`SLICE`] design points, so a stop request is seen within one slice's work
-    /// (a fraction of a second even at the smallest step) rather than one batch's.
-    fn run(&mut self, plan: &Plan, batch: Batch, stop: impl Fn() -> bool) -> Option<Done> {
-        let placements = &plan.spec.placements;
-        // The batch's rows, as (design point, placement index); their design points lie in a
-        // range of at most two blocks.
+    /// Evaluates a task (the same rows of one or more materials' chunks), or returns `None`
+    /// when `stop()` turns true between two of its slices of [`SLICE`] design points, so a stop
+    /// request is seen within one slice's work (a fraction of a second even at the smallest
+    /// step) rather than one batch's. The design points are sampled once for the whole task.
+    fn run(&mut self, plan: &Plan, task: Vec<Batch>, stop: impl Fn() -> bool) -> Option<Vec<Done>> {
+        let rows = task.first()?.rows.clone();
+        self.sample(plan, rows);
+        let materials: Vec<Material> = task.iter().map(|b| b.material).collect();
+        self.screen(plan, &materials);
+        (task.into_iter().enumerate())
+            .map(|(m, batch)| self.evaluate(plan, m, batch, &stop))
+            .collect()
+    }
+
+    /// The rows of `rows` as (design point, placement index), and their distinct design
+    /// points, sampled in one go.
+    fn sample(&mut self, plan: &Plan, rows: std::ops::Range<u64>) {
+        // Their design points lie in a range of at most two blocks.
         self.rows.clear();
-        self.rows.extend(plan.row_indices(batch.rows.clone()));
+        self.rows.extend(plan.row_indices(rows));
         let jmin = self.rows.iter().map(|r| r.0).min().unwrap_or(0);
         let jmax = self.rows.iter().map(|r| r.0).max().unwrap_or(0);
+        self.jmin = jmin;
         self.slot.clear();
         self.slot.resize((jmax - jmin + 1) as usize, u32::MAX);
-        self.points.clear();
-        self.screened.clear();
-        self.screened_at.clear();
-        self.bounds.clear();
-        let keep = plan.spec.output.keep;
-        // Rows of infeasible designs are not written with these keep modes, so designs known
-        // to be infeasible before their run are not integrated (exact screening). With
-        // `infeasible_k`, the least infeasible rows need exact margins: a screened design that
-        // may be among them is integrated after all ([`Scratch::integrate_near_misses`]).
-        let screening = plan.spec.output.screen && matches!(keep, Keep::Feasible | Keep::Top(_));
-        let least_infeasible = plan.spec.output.infeasible_k > 0;
-        // The distinct design points, in order of first appearance, sampled in one go.
+        // The distinct design points, in order of first appearance.
         self.js.clear();
         for &(j, _) in &self.rows {
             let s = &mut self.slot[(j - jmin) as usize];
@@ -255,29 +266,76 @@ impl Scratch {
         }
         plan.sampler
             .columns(&self.js, self.xs.each_mut().map(|c| &mut c[..]));
-        let dt = plan.sim.dt_s;
+    }
+
+    /// What the screen says of the sampled points, for each of `materials` (nothing is known
+    /// of any when the sweep does not screen).
+    fn screen(&mut self, plan: &Plan, materials: &[Material]) {
+        let n = self.js.len();
         self.known.clear();
-        self.known.resize(self.js.len(), None);
-        if screening {
+        self.known.resize(n * materials.len(), None);
+        if plan.screens() {
             let cols = self.xs.each_ref().map(|c| &c[..]);
-            let (m, path) = (batch.material, KernelPath::best());
-            screen_block(path, &plan.params, cols, m, placements, dt, &mut self.known);
+            let (p, placements, dt) = (&plan.params, &plan.spec.placements, plan.sim.dt_s);
+            screen_block(
+                KernelPath::best(),
+                p,
+                cols,
+                materials,
+                placements,
+                dt,
+                &mut self.known,
+            );
         }
+    }
+
+    /// Evaluates `batch`, the `m`-th material of the task whose rows [`Scratch::sample`]
+    /// sampled and [`Scratch::screen`] screened.
+    fn evaluate(
+        &mut self,
+        plan: &Plan,
+        m: usize,
+        batch: Batch,
+        stop: &impl Fn() -> bool,
+    ) -> Option<Done> {
+        let placements = &plan.spec.placements;
+        let jmin = self.jmin;
+        self.points.clear();
+        self.screened.clear();
+        self.screened_at.clear();
+        self.bounds.clear();
+        let keep = plan.spec.output.keep;
+        // Rows of infeasible designs are not written with these keep modes, so designs known
+        // to be infeasible before their run are not integrated (exact screening). With
+        // `infeasible_k`, the least infeasible rows need exact margins: a screened design that
+        // may be among them is integrated after all ([`Scratch::integrate_near_misses`]).
+        let screening = plan.screens();
+        let least_infeasible = plan.spec.output.infeasible_k > 0;
+        let dt = plan.sim.dt_s;
+        let n = self.js.len();
         for (at, &j) in self.js.iter().enumerate() {
             let s = &mut self.slot[(j - jmin) as usize];
-            if let Some(known) = self.known[at] {
+            let x = self.xs.each_ref().map(|c| c[at]);
+            let reach = || {
+                let mut designs = [Design::from_array(x, batch.material, placements[0]); 2];
+                for (d, &pl) in designs.iter_mut().zip(placements.iter()) {
+                    d.placement = pl;
+                }
+                reach::certain(&plan.params, &designs[..placements.len()], dt)
+            };
+            let by_reach = screening && !least_infeasible;
+            let known = self.known[m * n + at].or_else(|| by_reach.then(reach).flatten());
+            if let Some(known) = known {
                 *s = SCREENED | self.screened.len() as u32;
                 self.screened.push(known);
                 if least_infeasible {
                     self.screened_at.push(at);
-                    let x = self.xs.each_ref().map(|c| c[at]);
-                    let m = batch.material;
+                    let material = batch.material;
                     self.bounds
-                        .push(least_violation(&plan.params, x, m, placements, dt));
+                        .push(least_violation(&plan.params, x, material, placements, dt));
                 }
                 continue;
             }
-            let x = self.xs.each_ref().map(|c| c[at]);
             *s = self.points.len() as u32;
             self.points
                 .push(Design::from_array(x, batch.material, placements[0]));
@@ -294,7 +352,7 @@ impl Scratch {
             evaluate_many(&plan.params, designs, &plan.sim, out);
         }
         if screening && least_infeasible && !self.screened.is_empty() {
-            self.integrate_near_misses(plan, batch.material, jmin, &stop)?;
+            self.integrate_near_misses(plan, batch.material, jmin, stop)?;
         }
 
         let mut groups: Vec<Group> = placements
@@ -308,15 +366,10 @@ impl Scratch {
         };
         self.evals.clear();
         self.ids.clear();
-        // The screened rows, counted by placement and known violations.
-        let mut screened = [[0u32; 256]; MAX_PLACEMENTS];
-        for (i, &(j, p)) in self.rows.iter().enumerate() {
+        let mut screened = [[[0u32; 256]; MAX_PLACEMENTS]; 4];
+        self.live_rows(plan, &batch, &mut screened);
+        for &(i, j, p) in &self.live {
             let slot = self.slot[(j - jmin) as usize];
-            if slot & SCREENED != 0 {
-                let known = self.screened[(slot & !SCREENED) as usize][p];
-                screened[p][known.bits() as usize] += 1;
-                continue;
-            }
             let point = &self.point_evals[slot as usize];
             let e = with_placement(&plan.params, point, placements[p]);
             groups[p].add(&e, j);
@@ -332,21 +385,24 @@ impl Scratch {
                 Keep::Top(_) if e.feasible() => top[p].offer(Ranked {
                     t: e.outcome.t_finish_s.unwrap_or(f64::INFINITY),
                     j,
-                    r: batch.rows.start + i as u64,
+                    r: batch.rows.start + u64::from(i),
                     e,
                 }),
                 Keep::Top(_) if least_infeasible => top[np + p].offer(Ranked {
                     t: infeasibility(&plan.params, &e),
                     j,
-                    r: batch.rows.start + i as u64,
+                    r: batch.rows.start + u64::from(i),
                     e,
                 }),
                 _ => {}
             }
         }
-        for (group, counts) in groups.iter_mut().zip(&screened) {
-            for (bits, &n) in counts.iter().enumerate().filter(|c| *c.1 > 0) {
-                group.add_screened_times(Violations::from_bits(bits as u8), n.into());
+        for (p, group) in groups.iter_mut().enumerate() {
+            for bits in 0..256 {
+                let n: u64 = screened.iter().map(|h| u64::from(h[p][bits])).sum();
+                if n > 0 {
+                    group.add_screened_times(Violations::from_bits(bits as u8), n);
+                }
             }
         }
         let top: Vec<Vec<Ranked>> = top.into_iter().map(Best::into_rows).collect();
@@ -360,7 +416,50 @@ impl Scratch {
     }
 }
 
+/// The screened rows of a batch, counted by placement and known violations: four histograms
+/// taken in turn, so that rows with the same verdict (most of them) do not wait for each
+/// other's increment of one counter.
+type Screened = [[[u32; 256]; MAX_PLACEMENTS]; 4];
+
 impl Scratch {
+    /// Counts `batch`'s screened rows into `screened`, and lists its other rows in
+    /// [`Scratch::live`], in row order. A batch that is one whole block (its points in order
+    /// with each placement in turn: every batch of a sweep whose chunks hold whole blocks) is
+    /// counted point by point, without a look at each row.
+    fn live_rows(&mut self, plan: &Plan, batch: &Batch, screened: &mut Screened) {
+        self.live.clear();
+        let jmin = self.jmin;
+        if plan.whole_block(&batch.rows) {
+            let n = self.js.len();
+            self.live_at.clear();
+            for (at, &j) in self.js.iter().enumerate() {
+                let slot = self.slot[(j - jmin) as usize];
+                if slot & SCREENED == 0 {
+                    self.live_at.push(at);
+                    continue;
+                }
+                let known = &self.screened[(slot & !SCREENED) as usize];
+                for (p, k) in known.iter().enumerate().take(plan.spec.placements.len()) {
+                    screened[at % 4][p][k.bits() as usize] += 1;
+                }
+            }
+            for p in 0..plan.spec.placements.len() {
+                let row = |&at: &usize| ((p * n + at) as u32, self.js[at], p);
+                self.live.extend(self.live_at.iter().map(row));
+            }
+            return;
+        }
+        for (i, &(j, p)) in self.rows.iter().enumerate() {
+            let slot = self.slot[(j - jmin) as usize];
+            if slot & SCREENED != 0 {
+                let known = self.screened[(slot & !SCREENED) as usize][p];
+                screened[i % 4][p][known.bits() as usize] += 1;
+            } else {
+                self.live.push((i as u32, j, p));
+            }
+        }
+    }
+
     /// `keep = "top"` with `infeasible_k`: integrates, after all, the screened design points
     /// whose rows may be among the batch's least infeasible ones, so that those are exactly
     /// what integrating every point would give, and leaves the rest screened.
@@ -497,8 +596,8 @@ pub(crate) fn worker(
         if stop() {
             return;
         }
-        let batch = match schedule.next(plan, &stop, say) {
-            Ok(Some(b)) => b,
+        let task = match schedule.next(plan, &stop, say) {
+            Ok(Some(t)) => t,
             Ok(None) => return,
             Err(e) => {
                 schedule.fail(e);
@@ -506,15 +605,18 @@ pub(crate) fn worker(
                 return;
             }
         };
-        if !gate.enter(batch.id) {
+        let last = task.last().map_or(0, |b| b.id);
+        if !gate.enter(last) {
             return;
         }
-        let Some(done) = scratch.run(plan, batch, stop) else {
+        let Some(dones) = scratch.run(plan, task, stop) else {
             return;
         };
-        if tx.send(done).is_err() {
-            gate.abort();
-            return;
+        for done in dones {
+            if tx.send(done).is_err() {
+                gate.abort();
+                return;
+            }
         }
     }
 }
