@@ -245,7 +245,7 @@ impl Plan {
     pub fn whole_block(&self, rows: &Span<u64>) -> bool {
         let (q, p) = (self.block_points(), self.spec.placements.len() as u64);
         let first = rows.start / (q * p) * q;
-        rows.start % (q * p) == 0
+        rows.start.is_multiple_of(q * p)
             && first < self.designs
             && rows.end - rows.start == q.min(self.designs - first) * p
     }
@@ -420,13 +420,13 @@ mod tests {
                 let is_whole = p.whole_block(&rows);
                 let n = (rows.end - rows.start) / np;
                 let (first, _) = p.row_index(rows.start);
-                let laid_out = (rows.end - rows.start) % np == 0
+                let laid_out = (rows.end - rows.start).is_multiple_of(np)
                     && (0..rows.end - rows.start)
                         .all(|i| p.row_index(rows.start + i) == (first + i % n, (i / n) as usize));
                 if is_whole {
                     whole += 1;
                     assert!(
-                        laid_out && rows.start % (p.block_points() * np) == 0,
+                        laid_out && rows.start.is_multiple_of(p.block_points() * np),
                         "{text} {b}"
                     );
                 }

@@ -317,7 +317,8 @@ impl Scratch {
             let s = &mut self.slot[(j - jmin) as usize];
             let x = self.xs.each_ref().map(|c| c[at]);
             let reach = || {
-                let mut designs = [Design::from_array(x, batch.material, placements[0]); 2];
+                let mut designs =
+                    [Design::from_array(x, batch.material, placements[0]); MAX_PLACEMENTS];
                 for (d, &pl) in designs.iter_mut().zip(placements.iter()) {
                     d.placement = pl;
                 }
