@@ -22,7 +22,8 @@
 //! run's largest, as for every screened design). `tests/reach.rs` holds the margin to at least
 //! ten times the largest difference from the kernel over the box and its short-thrust corner.
 
-use crate::model::{Derived, Design, Margins, Params, Violations};
+use super::screen::MAX_PLACEMENTS;
+use crate::model::{violation_of, Derived, Design, Margins, Params, Violations};
 use crate::sim::{start_line, Train};
 
 /// Gauss-Legendre nodes on -1..1 (the positive half) and their weights, 10 points.
@@ -64,13 +65,20 @@ pub(crate) fn stop(tr: &Train) -> (f64, f64) {
     (u, x_stop)
 }
 
-/// What the kernel would report of `x`'s rows (one per placement), when its stopping point
-/// decides them infeasible for certain; `None` when it needs its run.
-pub(crate) fn certain(
-    p: &Params,
-    designs: &[Design],
-    dt: f64,
-) -> Option<[Violations; super::screen::MAX_PLACEMENTS]> {
+/// What is certain of a design point whose stopping point decides its rows.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Certain {
+    /// The violations the kernel would report of each placement's row.
+    pub known: [Violations; MAX_PLACEMENTS],
+    /// A lower bound on each row's ranking key among the least infeasible rows (the key of
+    /// `violation_of`): its margins with the stop at the most favourable end of the margin.
+    pub bound: [f64; MAX_PLACEMENTS],
+}
+
+/// What the kernel would report of the rows of `designs` (one design point, one design per
+/// placement), when its stopping point decides them infeasible for certain; `None` when it
+/// needs its run.
+pub(crate) fn certain(p: &Params, designs: &[Design], dt: f64) -> Option<Certain> {
     let first = designs.first()?;
     let derived = Derived::new(p, first);
     let tr = Train::new(p, first, &derived);
@@ -82,13 +90,24 @@ pub(crate) fn certain(
     if !(x.is_finite() && tr.kc > 0.0 && tr.cc > 0.0 && (short || long)) {
         return None;
     }
+    let favourable = if short {
+        x + margin(x, dt)
+    } else {
+        x - margin(x, dt)
+    };
     let (_, traction) = start_line(p, first, &derived, dt);
-    let mut known = [Violations::NONE; super::screen::MAX_PLACEMENTS];
+    let limit = p.traction_limit_n(derived.mass_kg);
+    let mut out = Certain {
+        known: [Violations::NONE; MAX_PLACEMENTS],
+        bound: [0.0; MAX_PLACEMENTS],
+    };
     for (k, d) in designs.iter().enumerate() {
         let placed = derived.placed(p, d);
-        known[k] = Margins::new(p, d, &placed, traction, x).violations(true);
+        out.known[k] = Margins::new(p, d, &placed, traction, x).violations(true);
+        let at_best = Margins::new(p, d, &placed, traction, favourable);
+        out.bound[k] = violation_of(p, &at_best, limit, true).max(f64::MIN_POSITIVE);
     }
-    Some(known)
+    Some(out)
 }
 
 #[cfg(test)]
@@ -173,12 +192,15 @@ mod tests {
         for bounds in boxes() {
             for d in designs(20_000, &bounds, 7) {
                 let both = Placement::ALL.map(|pl| Design { placement: pl, ..d });
-                let Some(known) = certain(&p, &both, opts.dt_s) else {
+                let Some(c) = certain(&p, &both, opts.dt_s) else {
                     continue;
                 };
                 for (k, d) in both.iter().enumerate() {
                     let e = evaluate(&p, d, &opts);
-                    assert_eq!(known[k], e.violations, "{d:?}");
+                    assert_eq!(c.known[k], e.violations, "{d:?}");
+                    let limit = p.traction_limit_n(e.derived.mass_kg);
+                    let key = violation_of(&p, &e.margins, limit, e.outcome.status == Status::Ok);
+                    assert!(c.bound[k] <= key.max(f64::MIN_POSITIVE), "{d:?}");
                     assert!(
                         e.violations.contains(Constraint::Finish)
                             || e.violations.contains(Constraint::TrackEnd)

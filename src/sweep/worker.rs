@@ -316,24 +316,27 @@ impl Scratch {
         for (at, &j) in self.js.iter().enumerate() {
             let s = &mut self.slot[(j - jmin) as usize];
             let x = self.xs.each_ref().map(|c| c[at]);
-            let reach = || {
-                let mut designs =
-                    [Design::from_array(x, batch.material, placements[0]); MAX_PLACEMENTS];
-                for (d, &pl) in designs.iter_mut().zip(placements.iter()) {
-                    d.placement = pl;
-                }
-                reach::certain(&plan.params, &designs[..placements.len()], dt)
-            };
-            let by_reach = screening && !least_infeasible;
-            let known = self.known[m * n + at].or_else(|| by_reach.then(reach).flatten());
+            let reached = (screening && self.known[m * n + at].is_none())
+                .then(|| {
+                    let mut designs =
+                        [Design::from_array(x, batch.material, placements[0]); MAX_PLACEMENTS];
+                    for (d, &pl) in designs.iter_mut().zip(placements.iter()) {
+                        d.placement = pl;
+                    }
+                    reach::certain(&plan.params, &designs[..placements.len()], dt)
+                })
+                .flatten();
+            let known = self.known[m * n + at].or(reached.map(|r| r.known));
             if let Some(known) = known {
                 *s = SCREENED | self.screened.len() as u32;
                 self.screened.push(known);
                 if least_infeasible {
                     self.screened_at.push(at);
                     let material = batch.material;
-                    self.bounds
-                        .push(least_violation(&plan.params, x, material, placements, dt));
+                    self.bounds.push(match reached {
+                        Some(r) => r.bound,
+                        None => least_violation(&plan.params, x, material, placements, dt),
+                    });
                 }
                 continue;
             }
