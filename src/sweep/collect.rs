@@ -97,11 +97,8 @@ impl<'e> Files<'e> {
     ) -> Result<&mut Open<'e>> {
         if !self.open.contains_key(&chunk) {
             let c = plan.chunk(chunk);
-            let slot = if plan.shares_points() {
-                (chunk / plan.chunks_per_material()) as usize
-            } else {
-                0
-            };
+            // Open files hold distinct materials (at most one file a material is open).
+            let slot = (chunk / plan.chunks_per_material()) as usize % plan.task_chunks();
             let path = store::chunk_path(&plan.spec.output.dir, c.material, c.part);
             let file = ChunkWriter::create(
                 &path,
@@ -211,11 +208,7 @@ pub(crate) fn writer(
     reporter: &mut Reporter<'_>,
     opts: &RunOptions,
 ) -> Result<()> {
-    let slots = if plan.shares_points() {
-        plan.spec.materials.len()
-    } else {
-        1
-    };
+    let slots = plan.task_chunks();
     let schema = store::schema_for(plan.sampler.has_design_id());
     let encoders: Vec<Encoders> = (0..slots)
         .map(|_| Encoders::with_schema(encoders, schema.clone()))

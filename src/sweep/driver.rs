@@ -489,13 +489,8 @@ fn pipeline(
     // per column.
     let encoders = threads.min(store::schema().fields().len());
     let mut reporter = Reporter::new(schedule.rows(plan), opts.progress, obs);
-    // A task is one batch of each material when the points are shared.
-    let per_task = if plan.shares_points() {
-        plan.spec.materials.len() as u64
-    } else {
-        1
-    };
-    let window = (2 * threads as u64 + 4) * per_task;
+    // A task is one batch of each of its chunks.
+    let window = (2 * threads as u64 + 4) * plan.task_chunks() as u64;
     let gate = Gate::new(window);
     let (tx, rx) = sync_channel::<Done>(window as usize);
     let say = reporter.sayer();

@@ -234,6 +234,16 @@ impl Plan {
         self.screens() && self.spec.materials.len() > 1
     }
 
+    /// The most chunks a task holds, and so the files the writer keeps open at once: one per
+    /// material when the points are shared, else one.
+    pub fn task_chunks(&self) -> usize {
+        if self.shares_points() {
+            self.spec.materials.len()
+        } else {
+            1
+        }
+    }
+
     /// Design points per block (see the module docs).
     pub fn block_points(&self) -> u64 {
         (BATCH_ROWS / self.spec.placements.len() as u64).max(1)

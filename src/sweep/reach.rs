@@ -10,8 +10,9 @@
 //! ```
 //!
 //! The integral, with `x = b (exp(t W) - 1)`, `W = ln(1 + L_a / b)`, is `W` times the integral
-//! over `t` in 0..1 of `exp(-2 kk (L_a - x(t)))`, a smooth function that 10 Gauss-Legendre nodes
-//! integrate to about 1e-12 relative. The drive falls with x, so `u` rises to one peak and
+//! over `t` in 0..1 of `exp(-2 kk (L_a - x(t)))`, a smooth function (nearly constant where the
+//! drag over the stroke is small) that 10 Gauss-Legendre nodes integrate far below the
+//! kernel's own error. The drive falls with x, so `u` rises to one peak and
 //! then falls: the train stalls exactly when `u(L_a) <= 0`. After the stroke the coast has its
 //! closed form, so the train stops at `L_a + ln(1 + kc u / cc) / (2 kc)`.
 //!
@@ -19,11 +20,14 @@
 //! point lies short of the finish line, or beyond the track's end, by more than [`margin`]
 //! is infeasible for certain: its row is not integrated when it would not be written, and its
 //! violations are those the kernel would report (the start line's traction standing for the
-//! run's largest, as for every screened design). `tests/reach.rs` holds the margin to at least
-//! ten times the largest difference from the kernel over the box and its short-thrust corner.
+//! run's largest, as for every screened design). The tests below hold the margin to at least
+//! ten times the largest difference from the kernel over the box and its short-thrust corner
+//! (it is about 1e7 times it), at steps from 1e-5 to 0.1 s.
 
 use super::screen::MAX_PLACEMENTS;
-use crate::model::{violation_of, Derived, Design, Margins, Params, Violations};
+use crate::model::{
+    violation_of, Derived, Design, Margins, Material, Params, Placement, Violations,
+};
 use crate::sim::{start_line, Train};
 
 /// Gauss-Legendre nodes on -1..1 (the positive half) and their weights, 10 points.
@@ -75,13 +79,19 @@ pub(crate) struct Certain {
     pub bound: [f64; MAX_PLACEMENTS],
 }
 
-/// What the kernel would report of the rows of `designs` (one design point, one design per
-/// placement), when its stopping point decides them infeasible for certain; `None` when it
-/// needs its run.
-pub(crate) fn certain(p: &Params, designs: &[Design], dt: f64) -> Option<Certain> {
-    let first = designs.first()?;
-    let derived = Derived::new(p, first);
-    let tr = Train::new(p, first, &derived);
+/// What the kernel would report of the rows of design point `x` of `material` (one per
+/// placement, as [`super::screen::least_violation`] takes them), when its stopping point
+/// decides them infeasible for certain; `None` when it needs its run.
+pub(crate) fn certain(
+    p: &Params,
+    x: [f64; 6],
+    material: Material,
+    placements: &[Placement],
+    dt: f64,
+) -> Option<Certain> {
+    let first = Design::from_array(x, material, *placements.first()?);
+    let derived = Derived::new(p, &first);
+    let tr = Train::new(p, &first, &derived);
     let (u, x_stop) = stop(&tr);
     // The stall or stop position standing for the run's: beyond doubt on one side of a line.
     let x = if u > 0.0 { x_stop } else { tr.la };
@@ -95,16 +105,17 @@ pub(crate) fn certain(p: &Params, designs: &[Design], dt: f64) -> Option<Certain
     } else {
         x - margin(x, dt)
     };
-    let (_, traction) = start_line(p, first, &derived, dt);
+    let (_, traction) = start_line(p, &first, &derived, dt);
     let limit = p.traction_limit_n(derived.mass_kg);
     let mut out = Certain {
         known: [Violations::NONE; MAX_PLACEMENTS],
         bound: [0.0; MAX_PLACEMENTS],
     };
-    for (k, d) in designs.iter().enumerate() {
-        let placed = derived.placed(p, d);
-        out.known[k] = Margins::new(p, d, &placed, traction, x).violations(true);
-        let at_best = Margins::new(p, d, &placed, traction, favourable);
+    for (k, &placement) in placements.iter().enumerate() {
+        let d = Design { placement, ..first };
+        let placed = derived.placed(p, &d);
+        out.known[k] = Margins::new(p, &d, &placed, traction, x).violations(true);
+        let at_best = Margins::new(p, &d, &placed, traction, favourable);
         out.bound[k] = violation_of(p, &at_best, limit, true).max(f64::MIN_POSITIVE);
     }
     Some(out)
@@ -192,7 +203,8 @@ mod tests {
         for bounds in boxes() {
             for d in designs(20_000, &bounds, 7) {
                 let both = Placement::ALL.map(|pl| Design { placement: pl, ..d });
-                let Some(c) = certain(&p, &both, opts.dt_s) else {
+                let Some(c) = certain(&p, d.to_array(), d.material, &Placement::ALL, opts.dt_s)
+                else {
                     continue;
                 };
                 for (k, d) in both.iter().enumerate() {

@@ -17,7 +17,8 @@
 //! is what is known without its run: the geometry and range checks exactly, `wheel_slip` when
 //! it slips at the start line (or, without a start, from its static drive, exactly as the
 //! kernel reports it), and nothing of `finish` or `track_end`, which are counted among the
-//! integrated designs only ([`super::Group::screened`]).
+//! integrated designs only ([`super::Group::screened`]), and among the designs that pass these
+//! checks and are then decided by their stopping point (`super::reach`).
 
 use crate::model::{violation_of, Derived, Design, Margins, Material, Params, Placement};
 #[cfg(test)]

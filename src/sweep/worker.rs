@@ -315,16 +315,10 @@ impl Scratch {
         let n = self.js.len();
         for (at, &j) in self.js.iter().enumerate() {
             let s = &mut self.slot[(j - jmin) as usize];
-            let x = self.xs.each_ref().map(|c| c[at]);
+            let x = || self.xs.each_ref().map(|c| c[at]);
+            let material = batch.material;
             let reached = (screening && self.known[m * n + at].is_none())
-                .then(|| {
-                    let mut designs =
-                        [Design::from_array(x, batch.material, placements[0]); MAX_PLACEMENTS];
-                    for (d, &pl) in designs.iter_mut().zip(placements.iter()) {
-                        d.placement = pl;
-                    }
-                    reach::certain(&plan.params, &designs[..placements.len()], dt)
-                })
+                .then(|| reach::certain(&plan.params, x(), material, placements, dt))
                 .flatten();
             let known = self.known[m * n + at].or(reached.map(|r| r.known));
             if let Some(known) = known {
@@ -332,17 +326,16 @@ impl Scratch {
                 self.screened.push(known);
                 if least_infeasible {
                     self.screened_at.push(at);
-                    let material = batch.material;
                     self.bounds.push(match reached {
                         Some(r) => r.bound,
-                        None => least_violation(&plan.params, x, material, placements, dt),
+                        None => least_violation(&plan.params, x(), material, placements, dt),
                     });
                 }
                 continue;
             }
             *s = self.points.len() as u32;
             self.points
-                .push(Design::from_array(x, batch.material, placements[0]));
+                .push(Design::from_array(x(), material, placements[0]));
         }
         self.point_evals.resize(self.points.len(), self.filler);
         for (designs, out) in self
